@@ -1,0 +1,187 @@
+//! `host-sim`: run the MA-HEAD-Net system model with a policy and print what it achieved.
+//!
+//! Every error ends with one line naming the field, file or flag at fault and exit code 2.
+
+use anyhow::{anyhow, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use host_sim::policy::{by_name, POLICY_NAMES};
+use host_sim::run::{run_episodes, table, RunSummary};
+use host_sim::scenario::Scenario;
+use host_sim::trace::TraceWriter;
+use std::io::Write;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "host-sim",
+    version,
+    about = "Simulate the UAV emergency network of MA-HEAD-Net (paper Sections II-III) with a policy in the loop"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the built-in paper scenarios (paper-k{K}-a{d}) and their main parameters.
+    Scenarios,
+    /// Run one policy for some episodes and print mean ± 95 % interval of every figure.
+    Run(RunArgs),
+    /// Run several policies on the same episode seeds and print one table.
+    Compare(CompareArgs),
+}
+
+#[derive(Args)]
+struct ScenarioArgs {
+    /// Built-in scenario name (see `host-sim scenarios`) or path of a TOML scenario file.
+    #[arg(long, default_value = "paper-k20-a1000")]
+    scenario: String,
+    /// Override a scenario field, e.g. `--set W=2e6`, `--set people.lambda_high=2`. Aliases:
+    /// U, K, d (area_m), W (bandwidth_hz), rho_oh, rho_lambda (burstiness), T (slots).
+    /// Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Number of episodes.
+    #[arg(long, default_value_t = 5)]
+    episodes: u64,
+    /// Run seed; episode e uses a seed derived from it, so equal seeds give equal results.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print the result as JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[command(flatten)]
+    common: ScenarioArgs,
+    /// Policy: random, aoi-sto-lite, aoi-hungarian, wi-lyap.
+    #[arg(long, default_value = "wi-lyap")]
+    policy: String,
+    /// Write a JSON Lines trace of every slot (format in ARCHITECTURE.md).
+    #[arg(long, value_name = "FILE")]
+    trace: Option<String>,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    #[command(flatten)]
+    common: ScenarioArgs,
+    /// Comma-separated policies to compare (default: every built-in policy).
+    #[arg(long, value_delimiter = ',')]
+    policies: Vec<String>,
+}
+
+fn load_scenario(a: &ScenarioArgs) -> Result<Scenario> {
+    let mut s = Scenario::load(&a.scenario)?;
+    for kv in &a.set {
+        s.set(kv).map_err(|e| anyhow!("--set {kv}: {e}"))?;
+    }
+    s.validate()?;
+    if a.episodes == 0 {
+        return Err(anyhow!("--episodes must be at least 1"));
+    }
+    Ok(s)
+}
+
+fn print_runs(runs: &[RunSummary], json: bool) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    if json {
+        let v = if runs.len() == 1 {
+            serde_json::to_value(&runs[0])?
+        } else {
+            serde_json::to_value(runs)?
+        };
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+    } else {
+        write!(out, "{}", table(runs))?;
+    }
+    Ok(())
+}
+
+fn real_main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Scenarios => {
+            println!(
+                "{:<18} {:>3} {:>3} {:>8} {:>7} {:>6}",
+                "name", "U", "K", "area m", "W MHz", "slots"
+            );
+            for n in Scenario::builtin_names() {
+                let s = Scenario::builtin(&n).expect("built-in names are valid");
+                println!(
+                    "{:<18} {:>3} {:>3} {:>8} {:>7} {:>6}",
+                    n,
+                    s.num_uavs,
+                    s.num_gts,
+                    s.area_m,
+                    s.bandwidth_hz / 1e6,
+                    s.slots
+                );
+            }
+        }
+        Command::Run(a) => {
+            let s = load_scenario(&a.common)?;
+            let mut policy = by_name(&a.policy).map_err(|e| anyhow!("--policy: {e}"))?;
+            let mut trace = match &a.trace {
+                Some(path) => {
+                    let f =
+                        std::fs::File::create(path).with_context(|| format!("--trace {path}"))?;
+                    Some(
+                        TraceWriter::new(Box::new(std::io::BufWriter::new(f)), &s)
+                            .with_context(|| format!("--trace {path}"))?,
+                    )
+                }
+                None => None,
+            };
+            let eps = run_episodes(
+                &s,
+                policy.as_mut(),
+                a.common.episodes,
+                a.common.seed,
+                trace.as_mut(),
+            )?;
+            if let Some(t) = trace.as_mut() {
+                t.flush().context("--trace")?;
+            }
+            print_runs(
+                &[RunSummary::new(policy.name(), &s.name, eps)],
+                a.common.json,
+            )?;
+        }
+        Command::Compare(a) => {
+            let s = load_scenario(&a.common)?;
+            let names: Vec<String> = if a.policies.is_empty() {
+                POLICY_NAMES.iter().map(|s| s.to_string()).collect()
+            } else {
+                a.policies.clone()
+            };
+            let mut runs = Vec::new();
+            for n in &names {
+                let mut policy = by_name(n).map_err(|e| anyhow!("--policies: {e}"))?;
+                let eps =
+                    run_episodes(&s, policy.as_mut(), a.common.episodes, a.common.seed, None)?;
+                runs.push(RunSummary::new(policy.name(), &s.name, eps));
+            }
+            print_runs(&runs, a.common.json)?;
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the context chain joined, no backtrace.
+            let msg: Vec<String> = e
+                .chain()
+                .map(|c| c.to_string().replace('\n', " "))
+                .collect();
+            eprintln!("error: {}", msg.join(": "));
+            ExitCode::from(2)
+        }
+    }
+}

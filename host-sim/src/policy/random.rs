@@ -1,0 +1,37 @@
+//! `random`: uniform over the unmasked actions of each head, the interval uniform over 𝓛^int.
+
+use super::{Decision, Policy, SlotContext};
+use crate::rng::{below, Rng};
+
+/// Uniform over the allowed actions of each head.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RandomPolicy;
+
+/// Index of the `r`-th `true` entry of `mask`, with `r` uniform over the `true` entries.
+pub(crate) fn uniform_allowed(mask: &[bool], rng: &mut Rng) -> Option<usize> {
+    let n = mask.iter().filter(|&&m| m).count() as u32;
+    if n == 0 {
+        return None;
+    }
+    let r = below(rng, n) as usize;
+    mask.iter()
+        .enumerate()
+        .filter(|(_, &m)| m)
+        .nth(r)
+        .map(|(i, _)| i)
+}
+
+impl Policy for RandomPolicy {
+    fn name(&self) -> &str {
+        "random"
+    }
+
+    fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
+        for (u, d) in out.iter_mut().enumerate() {
+            let m = &ctx.masks[u];
+            d.gt = uniform_allowed(m.sch(), rng).unwrap_or(m.no_gt());
+            d.mv = uniform_allowed(m.tra(), rng).unwrap_or(0);
+            d.interval = below(rng, ctx.params.intervals.len() as u32) as usize;
+        }
+    }
+}

@@ -1,0 +1,301 @@
+//! Running episodes and summarizing them: the figures of the CLI table (SPEC §7 metrics).
+
+use crate::policy::Policy;
+use crate::rng::episode_seed;
+use crate::scenario::{Scenario, ScenarioError};
+use crate::sim::{Env, EpisodeTotals};
+use crate::trace::TraceWriter;
+use serde::Serialize;
+use std::io;
+
+/// The figures of one episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeSummary {
+    /// Episode index within the run, from 0.
+    pub episode: u64,
+    /// Seed of the episode's traffic, decoding and policy streams.
+    pub seed: u64,
+    /// Slots simulated.
+    pub slots: usize,
+    /// Σ r_t.
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Mean LP AoI over slots and LP-generating GTs, s.
+    pub aoi_lp: f64,
+    /// Mean SP AoI over slots and SP-generating GTs, s.
+    pub aoi_sp: f64,
+    /// Objective P1 (mean over slots of Σ_k normalized AoI).
+    pub objective: f64,
+    /// LP packet success ratio (delivered / generated).
+    pub psr_lp: f64,
+    /// SP packet success ratio.
+    pub psr_sp: f64,
+    /// Σ over slots of UAV pairs closer than d_safe.
+    pub collisions: u64,
+    /// Slots with a UAV outside the area.
+    pub boundary: u64,
+    /// Whether a UAV ran below E_min before T.
+    pub energy_violation: bool,
+    /// Decisions the masks did not allow (replaced by the safe action).
+    pub mask_violations: u64,
+}
+
+fn ratio(a: u64, b: u64) -> f64 {
+    if b == 0 {
+        f64::NAN
+    } else {
+        a as f64 / b as f64
+    }
+}
+
+impl EpisodeSummary {
+    /// Summarizes the totals of one episode.
+    pub fn from_totals(episode: u64, seed: u64, t: &EpisodeTotals) -> Self {
+        EpisodeSummary {
+            episode,
+            seed,
+            slots: t.slots,
+            ret: t.ret,
+            aoi_lp: if t.aoi_lp_n == 0 {
+                0.0
+            } else {
+                t.aoi_lp_sum / t.aoi_lp_n as f64
+            },
+            aoi_sp: if t.aoi_sp_n == 0 {
+                0.0
+            } else {
+                t.aoi_sp_sum / t.aoi_sp_n as f64
+            },
+            objective: t.objective_sum / t.slots.max(1) as f64,
+            psr_lp: ratio(t.delivered[0], t.generated[0]),
+            psr_sp: ratio(t.delivered[1], t.generated[1]),
+            collisions: t.collisions,
+            boundary: t.boundary,
+            energy_violation: t.energy_violation,
+            mask_violations: t.mask_violations,
+        }
+    }
+}
+
+/// Runs one episode to its end, writing every slot to `trace` if given.
+pub fn run_episode(
+    scenario: &Scenario,
+    policy: &mut dyn Policy,
+    episode: u64,
+    seed: u64,
+    mut trace: Option<&mut TraceWriter>,
+) -> Result<EpisodeSummary, RunError> {
+    let mut env = Env::new(scenario, seed)?;
+    while !env.done() {
+        let report = env.step(policy, trace.is_some());
+        if let Some(w) = trace.as_deref_mut() {
+            w.slot(episode, &report)?;
+        }
+    }
+    let summary = EpisodeSummary::from_totals(episode, seed, env.totals());
+    if let Some(w) = trace.as_deref_mut() {
+        w.episode(&summary)?;
+    }
+    Ok(summary)
+}
+
+/// Runs `episodes` episodes seeded from `run_seed` (episode e uses [`episode_seed`]).
+pub fn run_episodes(
+    scenario: &Scenario,
+    policy: &mut dyn Policy,
+    episodes: u64,
+    run_seed: u64,
+    mut trace: Option<&mut TraceWriter>,
+) -> Result<Vec<EpisodeSummary>, RunError> {
+    (0..episodes)
+        .map(|e| {
+            run_episode(
+                scenario,
+                policy,
+                e,
+                episode_seed(run_seed, e),
+                trace.as_deref_mut(),
+            )
+        })
+        .collect()
+}
+
+/// Why a run failed.
+#[derive(Debug)]
+pub enum RunError {
+    /// The scenario is invalid.
+    Scenario(ScenarioError),
+    /// Writing the trace failed.
+    Io(io::Error),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Scenario(e) => e.fmt(f),
+            RunError::Io(e) => write!(f, "writing the trace: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<ScenarioError> for RunError {
+    fn from(e: ScenarioError) -> Self {
+        RunError::Scenario(e)
+    }
+}
+
+impl From<io::Error> for RunError {
+    fn from(e: io::Error) -> Self {
+        RunError::Io(e)
+    }
+}
+
+/// Mean and half-width of the 95 % confidence interval (Student t) of `xs`; NaN entries are
+/// skipped. The half-width is 0 for fewer than two values.
+pub fn mean_ci95(xs: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    let v: Vec<f64> = xs.into_iter().filter(|x| !x.is_nan()).collect();
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, 0.0);
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (mean, 0.0);
+    }
+    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64;
+    // Two-sided 97.5 % quantiles of Student's t for 1…30 degrees of freedom.
+    const T975: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    let t = T975.get(n - 2).copied().unwrap_or(1.960);
+    (mean, t * (var / n as f64).sqrt())
+}
+
+/// Mean ± 95 % interval of every figure over a run's episodes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// Policy name.
+    pub policy: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// Number of episodes.
+    pub episodes: usize,
+    /// (mean, 95 % half-width) of LP AoI, s.
+    pub aoi_lp: (f64, f64),
+    /// SP AoI, s.
+    pub aoi_sp: (f64, f64),
+    /// Objective P1.
+    pub objective: (f64, f64),
+    /// LP PSR.
+    pub psr_lp: (f64, f64),
+    /// SP PSR.
+    pub psr_sp: (f64, f64),
+    /// Return.
+    #[serde(rename = "return")]
+    pub ret: (f64, f64),
+    /// Total collisions over the run.
+    pub collisions: u64,
+    /// Total boundary violations over the run.
+    pub boundary: u64,
+    /// Episodes ended by energy before T.
+    pub energy_violations: u64,
+    /// Total masked decisions replaced.
+    pub mask_violations: u64,
+    /// Every episode.
+    pub per_episode: Vec<EpisodeSummary>,
+}
+
+impl RunSummary {
+    /// Aggregates episodes.
+    pub fn new(policy: &str, scenario: &str, eps: Vec<EpisodeSummary>) -> Self {
+        let col = |f: fn(&EpisodeSummary) -> f64| mean_ci95(eps.iter().map(f));
+        RunSummary {
+            policy: policy.into(),
+            scenario: scenario.into(),
+            episodes: eps.len(),
+            aoi_lp: col(|e| e.aoi_lp),
+            aoi_sp: col(|e| e.aoi_sp),
+            objective: col(|e| e.objective),
+            psr_lp: col(|e| e.psr_lp),
+            psr_sp: col(|e| e.psr_sp),
+            ret: col(|e| e.ret),
+            collisions: eps.iter().map(|e| e.collisions).sum(),
+            boundary: eps.iter().map(|e| e.boundary).sum(),
+            energy_violations: eps.iter().map(|e| u64::from(e.energy_violation)).sum(),
+            mask_violations: eps.iter().map(|e| e.mask_violations).sum(),
+            per_episode: eps,
+        }
+    }
+}
+
+/// Formats run summaries as an aligned text table, one row per run.
+pub fn table(runs: &[RunSummary]) -> String {
+    let f = |(m, h): (f64, f64), prec: usize| {
+        if m.is_nan() {
+            "-".to_string()
+        } else {
+            format!("{m:.prec$} ± {h:.prec$}")
+        }
+    };
+    let header = [
+        "policy",
+        "LP AoI (s)",
+        "SP AoI (s)",
+        "objective P1",
+        "LP PSR",
+        "SP PSR",
+        "return",
+        "coll.",
+        "bound.",
+        "energy",
+    ];
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            vec![
+                r.policy.clone(),
+                f(r.aoi_lp, 2),
+                f(r.aoi_sp, 3),
+                f(r.objective, 2),
+                f(r.psr_lp, 3),
+                f(r.psr_sp, 3),
+                f(r.ret, 0),
+                r.collisions.to_string(),
+                r.boundary.to_string(),
+                r.energy_violations.to_string(),
+            ]
+        })
+        .collect();
+    let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for row in &rows {
+        for (w, c) in width.iter_mut().zip(row) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let line = |cells: Vec<String>| {
+        let mut s = String::new();
+        for (i, (c, w)) in cells.iter().zip(&width).enumerate() {
+            let pad = w - c.chars().count();
+            if i == 0 {
+                s.push_str(c);
+                s.push_str(&" ".repeat(pad));
+            } else {
+                s.push_str("  ");
+                s.push_str(&" ".repeat(pad));
+                s.push_str(c);
+            }
+        }
+        s.trim_end().to_string()
+    };
+    let mut out = line(header.iter().map(|h| h.to_string()).collect());
+    out.push('\n');
+    for row in rows {
+        out.push_str(&line(row));
+        out.push('\n');
+    }
+    out
+}

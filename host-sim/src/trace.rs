@@ -1,0 +1,208 @@
+//! The JSON Lines trace (`--trace FILE`), a stable format users parse (SPEC §5).
+//!
+//! Line kinds, in order: one `header`, then per episode its `slot` lines and one `episode`
+//! line. Version 1; key names exactly as SPEC §5 writes them.
+
+use crate::run::EpisodeSummary;
+use crate::scenario::Scenario;
+use crate::sim::{layout, start_positions, SlotReport};
+use serde::Serialize;
+use std::io::{self, Write};
+
+/// Trace format version written in the header.
+pub const TRACE_VERSION: u32 = 1;
+
+#[derive(Serialize)]
+struct GtHeader {
+    id: usize,
+    x: f64,
+    y: f64,
+    #[serde(rename = "type")]
+    kind: &'static str,
+}
+
+#[derive(Serialize)]
+struct UavHeader {
+    id: usize,
+    x: f64,
+    y: f64,
+}
+
+#[derive(Serialize)]
+struct Header<'a> {
+    kind: &'static str,
+    version: u32,
+    scenario: &'a Scenario,
+    gts: Vec<GtHeader>,
+    uavs: Vec<UavHeader>,
+}
+
+#[derive(Serialize)]
+struct Classes {
+    lp: u32,
+    sp: u32,
+}
+
+#[derive(Serialize)]
+struct UavLine<'a> {
+    id: usize,
+    x: f64,
+    y: f64,
+    energy_j: f64,
+    #[serde(rename = "move")]
+    mv: usize,
+    speed: f64,
+    gt: Option<usize>,
+    interval: u16,
+    sinr_db: Option<f64>,
+    lp_bits: f64,
+    sp_served: &'a [usize],
+}
+
+#[derive(Serialize)]
+struct GtLine {
+    aoi_lp: Option<f64>,
+    aoi_sp: Option<f64>,
+    q_lp: usize,
+    q_sp: usize,
+    high: bool,
+}
+
+#[derive(Serialize)]
+struct SlotLine<'a> {
+    kind: &'static str,
+    episode: u64,
+    t: usize,
+    reward: f64,
+    objective: f64,
+    delivered: Classes,
+    generated: Classes,
+    uavs: Vec<UavLine<'a>>,
+    gts: Vec<GtLine>,
+}
+
+#[derive(Serialize)]
+struct EpisodeLine {
+    kind: &'static str,
+    episode: u64,
+    #[serde(rename = "return")]
+    ret: f64,
+    aoi_lp: f64,
+    aoi_sp: f64,
+    objective: f64,
+    psr_lp: f64,
+    psr_sp: f64,
+    collisions: u64,
+    boundary: u64,
+    energy_violation: bool,
+}
+
+/// Writes a trace to any writer.
+pub struct TraceWriter {
+    out: Box<dyn Write>,
+}
+
+impl TraceWriter {
+    /// Starts a trace of `scenario`, writing its header line.
+    pub fn new(out: Box<dyn Write>, scenario: &Scenario) -> io::Result<Self> {
+        let mut w = TraceWriter { out };
+        let header = Header {
+            kind: "header",
+            version: TRACE_VERSION,
+            scenario,
+            gts: layout(scenario)
+                .into_iter()
+                .enumerate()
+                .map(|(id, (x, y, t))| GtHeader {
+                    id,
+                    x,
+                    y,
+                    kind: t.as_str(),
+                })
+                .collect(),
+            uavs: start_positions(scenario)
+                .into_iter()
+                .enumerate()
+                .map(|(id, (x, y))| UavHeader { id, x, y })
+                .collect(),
+        };
+        w.line(&header)?;
+        Ok(w)
+    }
+
+    fn line(&mut self, v: &impl Serialize) -> io::Result<()> {
+        serde_json::to_writer(&mut self.out, v).map_err(io::Error::other)?;
+        self.out.write_all(b"\n")
+    }
+
+    /// Writes one slot (the report must carry details).
+    pub fn slot(&mut self, episode: u64, r: &SlotReport) -> io::Result<()> {
+        let line = SlotLine {
+            kind: "slot",
+            episode,
+            t: r.t,
+            reward: r.reward,
+            objective: r.objective,
+            delivered: Classes {
+                lp: r.delivered[0],
+                sp: r.delivered[1],
+            },
+            generated: Classes {
+                lp: r.generated[0],
+                sp: r.generated[1],
+            },
+            uavs: r
+                .uavs
+                .iter()
+                .enumerate()
+                .map(|(id, u)| UavLine {
+                    id,
+                    x: u.x,
+                    y: u.y,
+                    energy_j: u.energy_j,
+                    mv: u.mv,
+                    speed: u.speed,
+                    gt: u.gt,
+                    interval: u.interval,
+                    sinr_db: u.sinr_db,
+                    lp_bits: u.lp_bits,
+                    sp_served: &u.sp_served,
+                })
+                .collect(),
+            gts: r
+                .gts
+                .iter()
+                .map(|g| GtLine {
+                    aoi_lp: g.aoi_lp,
+                    aoi_sp: g.aoi_sp,
+                    q_lp: g.q_lp,
+                    q_sp: g.q_sp,
+                    high: g.high,
+                })
+                .collect(),
+        };
+        self.line(&line)
+    }
+
+    /// Writes the closing line of an episode.
+    pub fn episode(&mut self, s: &EpisodeSummary) -> io::Result<()> {
+        self.line(&EpisodeLine {
+            kind: "episode",
+            episode: s.episode,
+            ret: s.ret,
+            aoi_lp: s.aoi_lp,
+            aoi_sp: s.aoi_sp,
+            objective: s.objective,
+            psr_lp: s.psr_lp,
+            psr_sp: s.psr_sp,
+            collisions: s.collisions,
+            boundary: s.boundary,
+            energy_violation: s.energy_violation,
+        })
+    }
+
+    /// Flushes the writer.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}

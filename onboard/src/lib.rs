@@ -1,0 +1,35 @@
+//! # onboard — the decision runtime that flies
+//!
+//! `onboard` is what runs on the UAV's flight controller every slot (τ = 1 s): it turns the
+//! UAV's *local view* (own state, neighbour positions, GT statuses) into masks of the feasible
+//! actions, the communication-domain rule priors, and finally a decision. It is the single
+//! definition of these steps: `host-sim` enforces exactly these masks, and the trainer's
+//! rollouts act through exactly these functions.
+//!
+//! Guarantees (see ARCHITECTURE.md, "Architecture Invariants"):
+//! - `#![no_std]`, no `alloc`: every buffer has a capacity fixed in [`config`].
+//! - no `unsafe`, no panicking path: capacities are checked once when a [`view::LocalView`]
+//!   is built; afterwards every function is total.
+//! - no clock and no RNG of its own: time is in the view, randomness comes from the caller.
+//!
+//! Layers, bottom up: [`real`] (the float abstraction, `libm` underneath), [`channel`]
+//! (air-to-ground channel of the paper), [`moves`] (the 9 trajectory actions), [`view`]
+//! (what a UAV knows), [`mask`] (coverage and `eq:action_masking`), [`assign`] (the joint
+//! GT assignment of the scheduling prior), [`checkpoint`] (which SP to serve at a checkpoint).
+#![no_std]
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod assign;
+pub mod channel;
+pub mod checkpoint;
+pub mod config;
+pub mod mask;
+pub mod moves;
+pub mod params;
+pub mod real;
+pub mod view;
+
+pub use config::{MAX_GT, MAX_INTERVALS, MAX_UAV, N_MOVES};
+pub use params::Params;
+pub use view::LocalView;

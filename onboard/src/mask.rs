@@ -1,0 +1,122 @@
+//! Feasible-action masks: the coverage set 𝒦^cov_u, the scheduling mask and the trajectory
+//! mask Ψ^tra_u (`eq:action_masking`).
+//!
+//! Coverage is conservative: the SINR of GT k assumes **every** neighbour transmits
+//! (I = Σ_{j∈𝒩_u} P G_{j,k}), so a UAV decides from neighbour positions alone and the realized
+//! SINR, with fewer transmitters, is never lower. A masked entry is `false`.
+
+use crate::channel::horizontal_distance;
+use crate::config::{MAX_GT, N_MOVES};
+use crate::moves::{next_position, HOVER};
+use crate::params::Params;
+use crate::view::LocalView;
+
+/// Masks of one UAV for one slot. `true` = allowed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Masks {
+    sch: [bool; MAX_GT + 1],
+    tra: [bool; N_MOVES],
+    num_gts: usize,
+    num_covered: usize,
+    forced_hover: bool,
+}
+
+impl Masks {
+    /// Scheduling mask over K + 1 actions: GT indices 0…K−1, then "no GT" at index K.
+    #[inline]
+    pub fn sch(&self) -> &[bool] {
+        &self.sch[..self.num_gts + 1]
+    }
+
+    /// Trajectory mask over the 9 moves.
+    #[inline]
+    pub fn tra(&self) -> &[bool; N_MOVES] {
+        &self.tra
+    }
+
+    /// Index of the "no GT" scheduling action (= K).
+    #[inline]
+    pub fn no_gt(&self) -> usize {
+        self.num_gts
+    }
+
+    /// Whether GT `k` is in the coverage set.
+    #[inline]
+    pub fn covered(&self, k: usize) -> bool {
+        k < self.num_gts && self.sch[k]
+    }
+
+    /// |𝒦^cov_u|.
+    #[inline]
+    pub fn num_covered(&self) -> usize {
+        self.num_covered
+    }
+
+    /// Whether every move failed `eq:action_masking` and hover was allowed as the fallback.
+    #[inline]
+    pub fn forced_hover(&self) -> bool {
+        self.forced_hover
+    }
+}
+
+/// Worst-case coverage SINR of GT `k` for the UAV of `view` (linear): own received power over
+/// noise plus the power of every neighbour. Returns 0 for `k` out of range.
+pub fn coverage_sinr(view: &LocalView, p: &Params, k: usize) -> f32 {
+    let Some(gt) = view.gts.get(k) else {
+        return 0.0;
+    };
+    let ch = &p.channel;
+    let signal = ch.received_w(horizontal_distance(view.x, view.y, gt.x, gt.y));
+    let mut interference = 0.0f32;
+    for n in &view.neighbors {
+        interference += ch.received_w(horizontal_distance(n.x, n.y, gt.x, gt.y));
+    }
+    ch.sinr(signal, interference)
+}
+
+/// Whether a move keeps the UAV inside [0, d_area]² and at least d_safe from every neighbour's
+/// current position (`eq:action_masking`).
+pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
+    let (nx, ny) = next_position(view.x, view.y, action, p.v_max_mps, p.tau_s);
+    let inside = nx >= 0.0 && nx <= p.area_m && ny >= 0.0 && ny <= p.area_m;
+    inside
+        && view
+            .neighbors
+            .iter()
+            .all(|n| horizontal_distance(nx, ny, n.x, n.y) >= p.d_safe_m)
+}
+
+/// Computes both masks for one UAV.
+///
+/// - Scheduling: GT k is allowed iff γ^cov_{u,k} ≥ γ_th; "no GT" (index K) is allowed only
+///   when no GT is covered, so exactly one of the two kinds is ever available.
+/// - Trajectory: `eq:action_masking`; if every move is masked, hover is forced.
+pub fn compute(view: &LocalView, p: &Params) -> Masks {
+    let k_total = view.num_gts();
+    let mut sch = [false; MAX_GT + 1];
+    let mut num_covered = 0;
+    for k in 0..k_total {
+        // NaN compares false: a corrupt view covers nothing.
+        if coverage_sinr(view, p, k) >= p.gamma_th {
+            sch[k] = true;
+            num_covered += 1;
+        }
+    }
+    sch[k_total] = num_covered == 0;
+    let mut tra = [false; N_MOVES];
+    let mut any = false;
+    for (a, slot) in tra.iter_mut().enumerate() {
+        *slot = move_allowed(view, p, a);
+        any |= *slot;
+    }
+    if !any {
+        tra[HOVER] = true;
+    }
+    Masks {
+        sch,
+        tra,
+        num_gts: k_total,
+        num_covered,
+        forced_hover: !any,
+    }
+}

@@ -1,0 +1,112 @@
+//! Scenario constants a UAV needs on board, in `f32`.
+//!
+//! The simulator derives one [`Params`] from its scenario; firmware builds it from its mission
+//! configuration. [`Params::check`] validates it once; the rest of the runtime relies on that.
+
+use crate::channel::Channel;
+use crate::config::MAX_INTERVALS;
+use heapless::Vec;
+
+/// Onboard scenario constants (units in the field names).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    /// Side d_area of the square area, m.
+    pub area_m: f32,
+    /// Maximum flight speed V_max, m/s.
+    pub v_max_mps: f32,
+    /// Slot length τ, s.
+    pub tau_s: f32,
+    /// Minimum inter-UAV distance d_safe, m.
+    pub d_safe_m: f32,
+    /// Neighbour radius: UAVs farther than this are not in 𝒩_u (∞ = every other UAV).
+    pub neighbor_radius_m: f32,
+    /// Channel model used for the coverage set.
+    pub channel: Channel<f32>,
+    /// SINR threshold γ_th, linear.
+    pub gamma_th: f32,
+    /// LP AoI threshold Δ_th^LP, s.
+    pub aoi_th_lp_s: f32,
+    /// SP AoI threshold Δ_th^SP, s.
+    pub aoi_th_sp_s: f32,
+    /// Initial energy E_init, J.
+    pub e_init_j: f32,
+    /// LP FIFO capacity Q_max.
+    pub q_max_lp: u16,
+    /// SP queue capacity Q_max^SP of the interval prior.
+    pub q_max_sp: u16,
+    /// Checkpoint-interval set 𝓛^int in mini-slots, ascending.
+    pub intervals: Vec<u16, MAX_INTERVALS>,
+    /// Mini-slots per slot, L.
+    pub minislots: u16,
+}
+
+/// Why a [`Params`] is unusable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ParamsError {
+    /// A length, time or power is not finite and positive.
+    NotPositive(&'static str),
+    /// The interval set is empty, not strictly ascending, or has an entry outside 1..=L.
+    BadIntervals,
+}
+
+impl core::fmt::Display for ParamsError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ParamsError::NotPositive(name) => write!(f, "{name} must be finite and positive"),
+            ParamsError::BadIntervals => {
+                f.write_str("checkpoint intervals must be ascending, distinct, within 1..=L")
+            }
+        }
+    }
+}
+
+impl core::error::Error for ParamsError {}
+
+impl Params {
+    /// Validates every field once.
+    pub fn check(&self) -> Result<(), ParamsError> {
+        let positive = [
+            ("area_m", self.area_m),
+            ("v_max_mps", self.v_max_mps),
+            ("tau_s", self.tau_s),
+            ("aoi_th_lp_s", self.aoi_th_lp_s),
+            ("aoi_th_sp_s", self.aoi_th_sp_s),
+            ("e_init_j", self.e_init_j),
+            ("gamma_th", self.gamma_th),
+            ("carrier_hz", self.channel.carrier_hz),
+            ("tx_power_w", self.channel.tx_power_w),
+            ("noise_w", self.channel.noise_w),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ParamsError::NotPositive(name));
+            }
+        }
+        if !(self.d_safe_m >= 0.0 && self.d_safe_m.is_finite()) {
+            return Err(ParamsError::NotPositive("d_safe_m"));
+        }
+        if !(self.neighbor_radius_m > 0.0) {
+            return Err(ParamsError::NotPositive("neighbor_radius_m"));
+        }
+        if self.q_max_lp == 0 {
+            return Err(ParamsError::NotPositive("q_max_lp"));
+        }
+        if self.q_max_sp == 0 {
+            return Err(ParamsError::NotPositive("q_max_sp"));
+        }
+        if self.minislots == 0 {
+            return Err(ParamsError::NotPositive("minislots"));
+        }
+        let ok = !self.intervals.is_empty()
+            && self.intervals.windows(2).all(|w| w[0] < w[1])
+            && self
+                .intervals
+                .iter()
+                .all(|&l| l >= 1 && l <= self.minislots);
+        if !ok {
+            return Err(ParamsError::BadIntervals);
+        }
+        Ok(())
+    }
+}
