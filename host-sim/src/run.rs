@@ -93,7 +93,7 @@ pub fn run_episode(
         }
     }
     let summary = EpisodeSummary::from_totals(episode, seed, env.totals());
-    if let Some(w) = trace.as_deref_mut() {
+    if let Some(w) = trace {
         w.episode(&summary)?;
     }
     Ok(summary)

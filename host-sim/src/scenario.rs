@@ -265,6 +265,45 @@ pub const BUILTIN_K: [usize; 2] = [20, 40];
 /// Area sides of the built-in paper scenarios, m.
 pub const BUILTIN_AREA: [u32; 4] = [500, 1000, 1500, 2000];
 
+/// Deep-merges `over` into `base`: tables merge key by key, anything else replaces; an
+/// integer replacing a float stays a float (`area_m = 1500` means 1500.0).
+fn merge(base: &mut toml::Value, over: toml::Value) {
+    match over {
+        toml::Value::Table(o) if base.is_table() => {
+            if let toml::Value::Table(b) = base {
+                for (k, v) in o {
+                    match b.get_mut(&k) {
+                        Some(slot) => merge(slot, v),
+                        None => {
+                            b.insert(k, v);
+                        }
+                    }
+                }
+            }
+        }
+        toml::Value::Integer(n) if base.is_float() => *base = toml::Value::Float(n as f64),
+        o => *base = o,
+    }
+}
+
+/// The dotted key of the TOML line containing byte `pos` (`[table]` prefix included).
+fn key_at(text: &str, pos: usize) -> String {
+    let upto = &text[..pos.min(text.len())];
+    let line_start = upto.rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let key = line.split('=').next().unwrap_or("").trim();
+    let table = upto[..line_start].lines().rev().find_map(|l| {
+        l.trim()
+            .strip_prefix('[')
+            .and_then(|l| l.strip_suffix(']'))
+            .map(str::trim)
+    });
+    match table {
+        Some(t) => format!("{t}.{key}"),
+        None => key.to_string(),
+    }
+}
+
 /// Short aliases accepted by [`Scenario::set`] for the sweep variables of SPEC §7.
 const ALIASES: [(&str, &str); 7] = [
     ("U", "num_uavs"),
@@ -305,16 +344,30 @@ impl Scenario {
         })
     }
 
-    /// Parses a TOML scenario (unknown keys are an error; missing keys take defaults).
+    /// Parses a TOML scenario (unknown keys are an error; missing keys take defaults, also
+    /// inside the per-type tables such as `[people]`).
     pub fn from_toml(text: &str) -> Result<Scenario, ScenarioError> {
-        toml::from_str(text).map_err(|e| {
-            let msg = e.message().to_string();
+        let user: toml::Table = toml::from_str(text)
+            .map_err(|e| ScenarioError::new("toml", e.message().replace('\n', " ")))?;
+        let mut root = toml::Value::try_from(Scenario::default())
+            .map_err(|e| ScenarioError::new("toml", e.to_string()))?;
+        merge(&mut root, toml::Value::Table(user));
+        root.try_into().map_err(|e: toml::de::Error| {
+            let msg = e.message().replace('\n', " ");
+            // Unknown keys are named in the message; for type errors, parsing the text alone
+            // yields a span, whose line names the key.
             let field = msg
-                .split('`')
-                .nth(1)
+                .strip_prefix("unknown field `")
+                .and_then(|m| m.split('`').next())
                 .map(str::to_string)
+                .or_else(|| {
+                    toml::from_str::<Scenario>(text)
+                        .err()
+                        .and_then(|d| d.span())
+                        .map(|sp| key_at(text, sp.start))
+                })
                 .unwrap_or_else(|| "toml".to_string());
-            ScenarioError::new(field, msg.replace('\n', " "))
+            ScenarioError::new(field, msg)
         })
     }
 
@@ -686,6 +739,14 @@ mod tests {
         assert_eq!(partial.num_gts, 30);
         assert_eq!(partial.people.lambda_high, 2.0);
         assert_eq!(partial.people.lambda_low, 0.3);
+        assert_eq!(
+            Scenario::from_toml("area_m = 1500\n").unwrap().area_m,
+            1500.0
+        );
+        let e = Scenario::from_toml("[people]\nlambda_low = \"x\"\n").unwrap_err();
+        assert_eq!(e.field, "people.lambda_low");
+        let e = Scenario::from_toml("num_gts = -3\n").unwrap_err();
+        assert_eq!(e.field, "num_gts");
     }
 
     #[test]
@@ -722,8 +783,10 @@ mod tests {
             s.set(set).unwrap();
             assert_eq!(s.validate().unwrap_err().field, field, "{set}");
         }
-        let mut s = Scenario::default();
-        s.area_m = f64::NAN;
+        let s = Scenario {
+            area_m: f64::NAN,
+            ..Scenario::default()
+        };
         assert_eq!(s.validate().unwrap_err().field, "area_m");
     }
 }

@@ -474,27 +474,31 @@ impl Env {
         [lps, self.arrivals.len() as u32 - lps]
     }
 
-    /// Realized gain matrix G_{u,k} at slot-start positions.
-    fn compute_gains(&mut self) {
-        let k = self.gts.len();
-        for (u, uav) in self.uavs.iter().enumerate() {
-            for (i, g) in self.gts.iter().enumerate() {
-                self.gain[u * k + i] = self.ch.gain(horizontal_distance(uav.x, uav.y, g.x, g.y));
-            }
+    /// Realized gain G_{u,k} at slot-start positions, computed on first use in a slot (most
+    /// pairs are never needed: only links of transmitting UAVs to GTs they serve).
+    fn gain_at(&mut self, u: usize, k: usize) -> f64 {
+        let i = u * self.gts.len() + k;
+        let g = self.gain[i];
+        if !g.is_nan() {
+            return g;
         }
+        let (uav, gt) = (&self.uavs[u], &self.gts[k]);
+        let g = self.ch.gain(horizontal_distance(uav.x, uav.y, gt.x, gt.y));
+        self.gain[i] = g;
+        g
     }
 
     /// Realized SINR of link u → k: interference from every other UAV with a scheduled GT.
-    fn realized_sinr(&self, u: usize, k: usize) -> f64 {
-        let kk = self.gts.len();
+    fn realized_sinr(&mut self, u: usize, k: usize) -> f64 {
         let p = self.ch.tx_power_w;
         let mut interference = 0.0;
-        for (j, s) in self.service.iter().enumerate() {
-            if j != u && s.sched.is_some() {
-                interference += p * self.gain[j * kk + k];
+        for j in 0..self.service.len() {
+            if j != u && self.service[j].sched.is_some() {
+                interference += p * self.gain_at(j, k);
             }
         }
-        self.ch.sinr(p * self.gain[u * kk + k], interference)
+        let signal = p * self.gain_at(u, k);
+        self.ch.sinr(signal, interference)
     }
 
     /// Simulates one slot with `policy`. With `details`, the report carries per-UAV and per-GT
@@ -587,7 +591,7 @@ impl Env {
             s.lp_bits = 0.0;
             s.sp_served.clear();
         }
-        self.compute_gains();
+        self.gain.fill(f64::NAN);
 
         // 5. Mini-slot service.
         let delivered = self.serve_minislots(slot_start);

@@ -99,7 +99,7 @@ pub(crate) fn load_adaptive_interval(view: &LocalView, p: &Params) -> usize {
 }
 
 /// **AoI-STO-Lite** — a light version of AoI-aware sensing scheduling and trajectory
-/// optimization (Long et al., 2024, the paper's [Long2024AoISTO]):
+/// optimization (Long et al., 2024, the paper's `Long2024AoISTO`):
 /// - scheduling, SP first: the covered GT with a pending SP and the largest SP AoI; else the
 ///   covered GT with queued LPs and the largest LP AoI; else the lowest covered GT;
 /// - trajectory: towards the most SP-urgent GT, score (Δ^SP/Δ^SP_th) / ln(1 + d), assigned
@@ -165,8 +165,8 @@ fn queued_age(p: &Params, g: &GtStatus) -> f32 {
 }
 
 /// **AoI-Hungarian** — centralized maximum-weight matching of UAVs to GTs (Kuhn's Hungarian
-/// method, [Kuhn1955Hungarian], on AoI-aware weights after Kadota et al. 2018
-/// [Kadota2018AoIScheduling]):
+/// method, `Kuhn1955Hungarian`, on AoI-aware weights after Kadota et al. 2018
+/// `Kadota2018AoIScheduling`):
 /// - scheduling: match on w_{u,k} = A_k · (1 − ε) over covered pairs (success probability
 ///   1 − ε on a covered link, 0 otherwise); a UAV left unmatched takes its lowest covered GT;
 /// - trajectory: match on w_{u,k} = A_k / ln(1 + d_{u,k}) over all pairs and fly to the
@@ -217,13 +217,13 @@ impl Policy for AoiHungarian {
 
 /// Whittle index of one class with age `h` slots, weight `w` and success probability `p`:
 /// W = w · ½ p h (h + 2/p − 1) (Kadota et al. 2018, the index for an unreliable channel; Hsu
-/// 2018 [Hsu2018WhittleAoI] derives the stochastic-arrival analogue).
+/// 2018 `Hsu2018WhittleAoI` derives the stochastic-arrival analogue).
 fn whittle(w: f32, p: f32, h: f32) -> f32 {
     w * 0.5 * p * h * (h + 2.0 / p - 1.0)
 }
 
 /// **WI-Lyap** — Whittle-index scheduling with Lyapunov-drift movement (after Hsu 2018
-/// [Hsu2018WhittleAoI]):
+/// `Hsu2018WhittleAoI`):
 /// - per GT index W_k = Σ_c whittle(1/Δ^c_th, 1 − ε, Δ^c_k/τ) over its tracked classes;
 /// - scheduling: the covered GT with the largest index among those with queued packets;
 /// - trajectory: GTs are partitioned by nearest UAV (ties: lower id), and the UAV takes the
@@ -232,8 +232,11 @@ fn whittle(w: f32, p: f32, h: f32) -> f32 {
 ///   high-index GTs rises, and distance is its first-order proxy. The partition keeps UAVs
 ///   on distinct GTs;
 /// - checkpoint interval: the paper's load-adaptive rule (argmax of S^int).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct WiLyap;
+#[derive(Debug, Clone, Default)]
+pub struct WiLyap {
+    /// Per GT of the UAV's cell: (x, y, W_k); reused across slots.
+    cell: Vec<(f32, f32, f32)>,
+}
 
 impl Policy for WiLyap {
     fn name(&self) -> &str {
@@ -258,13 +261,17 @@ impl Policy for WiLyap {
                 }
             });
             // Cell of this UAV: GTs for which no neighbour is strictly nearer (ties: lower id).
-            let mine = |g: &GtStatus| {
+            self.cell.clear();
+            for g in &v.gts {
                 let me = horizontal_distance(v.x, v.y, g.x, g.y);
-                v.neighbors.iter().all(|n| {
+                let mine = v.neighbors.iter().all(|n| {
                     let dn = horizontal_distance(n.x, n.y, g.x, g.y);
                     me < dn || (me == dn && v.id < n.id)
-                })
-            };
+                });
+                if mine {
+                    self.cell.push((g.x, g.y, index(g)));
+                }
+            }
             let tra = m.tra();
             let mut best = (first_allowed(tra), f32::INFINITY);
             for a in 0..tra.len() {
@@ -272,11 +279,10 @@ impl Policy for WiLyap {
                     continue;
                 }
                 let (nx, ny) = next_position(v.x, v.y, a, p.v_max_mps, p.tau_s);
-                let cost: f32 = v
-                    .gts
+                let cost: f32 = self
+                    .cell
                     .iter()
-                    .filter(|g| mine(g))
-                    .map(|g| index(g) * horizontal_distance(nx, ny, g.x, g.y))
+                    .map(|&(x, y, w)| w * horizontal_distance(nx, ny, x, y))
                     .sum();
                 if cost < best.1 {
                     best = (a, cost);

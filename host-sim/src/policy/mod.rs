@@ -59,7 +59,7 @@ pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
         "random" => Ok(Box::new(RandomPolicy)),
         "aoi-sto-lite" => Ok(Box::new(AoiStoLite)),
         "aoi-hungarian" => Ok(Box::new(AoiHungarian)),
-        "wi-lyap" => Ok(Box::new(WiLyap)),
+        "wi-lyap" => Ok(Box::new(WiLyap::default())),
         _ => Err(format!(
             "unknown policy `{name}` (known: {})",
             POLICY_NAMES.join(", ")

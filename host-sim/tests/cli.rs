@@ -1,0 +1,104 @@
+//! Bad input ends with one line naming the culprit and exit code 2, never a panic (SPEC §8).
+
+use std::process::Command;
+
+fn host_sim(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn check_rejected(args: &[&str], needle: &str) {
+    let (code, _, err) = host_sim(args);
+    assert_eq!(code, 2, "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: not one line: {err}"
+    );
+    assert!(
+        err.contains(needle),
+        "{args:?}: `{err}` does not name `{needle}`"
+    );
+}
+
+#[test]
+fn bad_scenario_values_name_the_field() {
+    let base = ["run", "--episodes", "1", "--set", "T=5"];
+    for (set, field) in [
+        ("area_m=-5", "area_m"),
+        ("K=0", "num_gts"),
+        ("area_m=nan", "area_m"),
+        ("W=inf", "bandwidth_hz"),
+        ("U=9", "num_uavs"),
+        ("bogus=1", "bogus"),
+        ("people.lambda_low=-1", "people.lambda_low"),
+    ] {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(["--set", set]);
+        check_rejected(&args, field);
+    }
+}
+
+#[test]
+fn bad_names_files_and_flags() {
+    check_rejected(&["run", "--policy", "magic"], "magic");
+    check_rejected(
+        &["run", "--scenario", "no-such-scenario"],
+        "no-such-scenario",
+    );
+    let dir = std::env::temp_dir().join(format!("host-sim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "num_gts = 20\nbandwith_hz = 2e6\n").unwrap();
+    check_rejected(&["run", "--scenario", bad.to_str().unwrap()], "bandwith_hz");
+    std::fs::write(&bad, "num_gts = \"twenty\"\n").unwrap();
+    check_rejected(&["run", "--scenario", bad.to_str().unwrap()], "num_gts");
+    check_rejected(&["run", "--episodes", "0"], "--episodes");
+    check_rejected(
+        &["run", "--set", "T=2", "--trace", "/nonexistent-dir/x.jsonl"],
+        "--trace",
+    );
+    let (code, _, err) = host_sim(&["run", "--episodes", "many"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--episodes"));
+}
+
+#[test]
+fn good_runs_print_tables_and_json() {
+    let (code, out, err) = host_sim(&[
+        "run",
+        "--policy",
+        "aoi-hungarian",
+        "--episodes",
+        "2",
+        "--set",
+        "T=50",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("aoi-hungarian") && out.contains("LP AoI"));
+    let (code, out, _) = host_sim(&[
+        "compare",
+        "--episodes",
+        "1",
+        "--set",
+        "T=30",
+        "--json",
+        "--policies",
+        "random,wi-lyap",
+    ]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 2);
+    assert_eq!(v[1]["policy"], "wi-lyap");
+    let (code, out, _) = host_sim(&["scenarios"]);
+    assert_eq!(code, 0);
+    assert_eq!(out.lines().filter(|l| l.starts_with("paper-k")).count(), 8);
+}
