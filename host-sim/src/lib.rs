@@ -16,6 +16,7 @@
 
 pub mod energy;
 pub mod fbl;
+pub mod model;
 pub mod policy;
 pub mod rng;
 pub mod run;

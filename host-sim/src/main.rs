@@ -30,6 +30,11 @@ enum Command {
     Run(RunArgs),
     /// Run several policies on the same episode seeds and print one table.
     Compare(CompareArgs),
+    /// Print the header and sizes of a model file (`.q8` blob or `.safetensors` policy).
+    InspectModel {
+        /// The model file.
+        file: String,
+    },
 }
 
 #[derive(Args)]
@@ -57,12 +62,17 @@ struct ScenarioArgs {
 struct RunArgs {
     #[command(flatten)]
     common: ScenarioArgs,
-    /// Policy: random, aoi-sto-lite, aoi-hungarian, wi-lyap.
+    /// Policy: random, rule-only, aoi-sto-lite, aoi-hungarian, wi-lyap, model:FILE.q8 (the int8
+    /// onboard path) or model-f32:FILE.safetensors (the f32 onboard path).
     #[arg(long, default_value = "wi-lyap")]
     policy: String,
     /// Write a JSON Lines trace of every slot (format in ARCHITECTURE.md).
     #[arg(long, value_name = "FILE")]
     trace: Option<String>,
+    /// Add each UAV's decision internals (observation, masks, priors, logits, gates) to the
+    /// trace; needs --trace.
+    #[arg(long, requires = "trace")]
+    trace_decisions: bool,
 }
 
 #[derive(Args)]
@@ -151,6 +161,7 @@ fn real_main() -> Result<()> {
                 a.common.json,
             )?;
         }
+        Command::InspectModel { file } => inspect_model(&file)?,
         Command::Compare(a) => {
             let s = load_scenario(&a.common)?;
             let names: Vec<String> = if a.policies.is_empty() {
@@ -167,6 +178,76 @@ fn real_main() -> Result<()> {
             }
             print_runs(&runs, a.common.json)?;
         }
+    }
+    Ok(())
+}
+
+fn inspect_model(path: &str) -> Result<()> {
+    let bytes = std::fs::read(path).with_context(|| format!("model file {path}"))?;
+    if bytes.starts_with(&onboard::blob::MAGIC) {
+        let m =
+            onboard::blob::QModel::new(&bytes).map_err(|e| anyhow!("model file {path}: {e}"))?;
+        let h = m.header();
+        let d = h.dims();
+        println!(
+            "{path}: quantized blob, format version {}",
+            onboard::blob::FORMAT_VERSION
+        );
+        println!("method          {}", h.method.name());
+        println!("obs layout      {}", h.obs_layout);
+        println!("UAVs, GTs       {}, {}", h.n_uav, h.n_gt);
+        println!("intervals       {:?}", &h.intervals[..usize::from(h.n_int)]);
+        println!(
+            "layers          {} -> {} -> {} -> {} (sch {} | tra {} | int {} | gates 3)",
+            d.obs(),
+            d.hidden,
+            d.hidden,
+            d.out(),
+            d.n_sch(),
+            onboard::N_MOVES,
+            d.n_int
+        );
+        println!(
+            "actors          {} ({} bytes each)",
+            h.n_actors,
+            m.actor_len()
+        );
+        println!(
+            "MACs/decision   {}",
+            d.hidden * d.obs() + d.hidden * d.hidden + d.out() * d.hidden
+        );
+        for a in 0..usize::from(h.n_actors) {
+            let k = m.actor(a).kappa_values();
+            println!(
+                "actor {a} kappa   sch {:.4}, tra {:.4}, int {:.4}",
+                k[0], k[1], k[2]
+            );
+        }
+        println!("file size       {} bytes (CRC ok)", bytes.len());
+    } else {
+        let p = host_sim::model::FloatPolicy::from_safetensors(&bytes)
+            .map_err(|e| anyhow!("model file {path}: {e}"))?;
+        let d = p.dims;
+        println!("{path}: safetensors float policy");
+        println!("method          {}", p.method.name());
+        println!("scenario        {}", p.scenario);
+        println!("UAVs, GTs       {}, {}", d.n_uav, d.n_gt);
+        println!("intervals       {:?}", p.intervals);
+        println!(
+            "layers          {} -> {} -> {} -> {}",
+            d.obs(),
+            d.hidden,
+            d.hidden,
+            d.out()
+        );
+        println!("actors          {}", p.actors.len());
+        for (a, act) in p.actors.iter().enumerate() {
+            println!(
+                "actor {a} kappa   sch {:.4}, tra {:.4}, int {:.4}",
+                act.kappa[0], act.kappa[1], act.kappa[2]
+            );
+        }
+        println!("file size       {} bytes", bytes.len());
     }
     Ok(())
 }

@@ -86,10 +86,14 @@ pub fn run_episode(
     mut trace: Option<&mut TraceWriter>,
 ) -> Result<EpisodeSummary, RunError> {
     let mut env = Env::new(scenario, seed)?;
+    policy.check_scenario(scenario).map_err(RunError::Policy)?;
+    let decisions = trace.as_ref().is_some_and(|w| w.decisions());
+    policy.record_details(decisions);
     while !env.done() {
         let report = env.step(policy, trace.is_some());
         if let Some(w) = trace.as_deref_mut() {
-            w.slot(episode, &report)?;
+            let details: Vec<_> = (0..scenario.num_uavs).map(|u| policy.details(u)).collect();
+            w.slot(episode, &report, &details)?;
         }
     }
     let summary = EpisodeSummary::from_totals(episode, seed, env.totals());
@@ -127,6 +131,8 @@ pub enum RunError {
     Scenario(ScenarioError),
     /// Writing the trace failed.
     Io(io::Error),
+    /// The policy cannot fly this scenario.
+    Policy(String),
 }
 
 impl std::fmt::Display for RunError {
@@ -134,6 +140,7 @@ impl std::fmt::Display for RunError {
         match self {
             RunError::Scenario(e) => e.fmt(f),
             RunError::Io(e) => write!(f, "writing the trace: {e}"),
+            RunError::Policy(e) => write!(f, "--policy: {e}"),
         }
     }
 }

@@ -3,6 +3,7 @@
 //! Line kinds, in order: one `header`, then per episode its `slot` lines and one `episode`
 //! line. Version 1; key names exactly as SPEC §5 writes them.
 
+use crate::policy::DecisionDetails;
 use crate::run::EpisodeSummary;
 use crate::scenario::Scenario;
 use crate::sim::{layout, start_positions, SlotReport};
@@ -57,6 +58,78 @@ struct UavLine<'a> {
     sinr_db: Option<f64>,
     lp_bits: f64,
     sp_served: &'a [usize],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    decision: Option<DecisionLine<'a>>,
+}
+
+#[derive(Serialize)]
+struct HeadsLine<'a, T> {
+    sch: &'a [T],
+    tra: &'a [T],
+    int: &'a [T],
+}
+
+#[derive(Serialize)]
+struct GatesLine {
+    sch: f32,
+    tra: f32,
+    int: f32,
+}
+
+#[derive(Serialize)]
+struct ChosenLine {
+    sch: usize,
+    tra: usize,
+    int: usize,
+}
+
+#[derive(Serialize)]
+struct MasksLine<'a> {
+    sch: &'a [bool],
+    tra: &'a [bool],
+}
+
+#[derive(Serialize)]
+struct DecisionLine<'a> {
+    obs: &'a [f32],
+    masks: MasksLine<'a>,
+    target: Option<usize>,
+    priors: HeadsLine<'a, f32>,
+    learned: Option<HeadsLine<'a, f32>>,
+    gates: Option<GatesLine>,
+    fused: HeadsLine<'a, f32>,
+    chosen: ChosenLine,
+}
+
+impl<'a> DecisionLine<'a> {
+    fn new(d: &'a DecisionDetails) -> Self {
+        let heads = |h: &'a crate::policy::Heads| HeadsLine {
+            sch: &h.sch,
+            tra: &h.tra,
+            int: &h.int,
+        };
+        DecisionLine {
+            obs: &d.obs,
+            masks: MasksLine {
+                sch: &d.masks_sch,
+                tra: &d.masks_tra,
+            },
+            target: d.target,
+            priors: heads(&d.priors),
+            learned: d.learned.as_ref().map(heads),
+            gates: d.gates.map(|g| GatesLine {
+                sch: g[0],
+                tra: g[1],
+                int: g[2],
+            }),
+            fused: heads(&d.fused),
+            chosen: ChosenLine {
+                sch: d.chosen[0],
+                tra: d.chosen[1],
+                int: d.chosen[2],
+            },
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -100,12 +173,16 @@ struct EpisodeLine {
 /// Writes a trace to any writer.
 pub struct TraceWriter {
     out: Box<dyn Write>,
+    decisions: bool,
 }
 
 impl TraceWriter {
     /// Starts a trace of `scenario`, writing its header line.
     pub fn new(out: Box<dyn Write>, scenario: &Scenario) -> io::Result<Self> {
-        let mut w = TraceWriter { out };
+        let mut w = TraceWriter {
+            out,
+            decisions: false,
+        };
         let header = Header {
             kind: "header",
             version: TRACE_VERSION,
@@ -130,13 +207,30 @@ impl TraceWriter {
         Ok(w)
     }
 
+    /// Also write each UAV's `decision` object (`--trace-decisions`).
+    pub fn with_decisions(mut self, on: bool) -> Self {
+        self.decisions = on;
+        self
+    }
+
+    /// Whether decision objects are written.
+    pub fn decisions(&self) -> bool {
+        self.decisions
+    }
+
     fn line(&mut self, v: &impl Serialize) -> io::Result<()> {
         serde_json::to_writer(&mut self.out, v).map_err(io::Error::other)?;
         self.out.write_all(b"\n")
     }
 
-    /// Writes one slot (the report must carry details).
-    pub fn slot(&mut self, episode: u64, r: &SlotReport) -> io::Result<()> {
+    /// Writes one slot (the report must carry details); `decisions[u]`, when given, adds the
+    /// `decision` object of UAV u (`--trace-decisions`).
+    pub fn slot(
+        &mut self,
+        episode: u64,
+        r: &SlotReport,
+        decisions: &[Option<&DecisionDetails>],
+    ) -> io::Result<()> {
         let line = SlotLine {
             kind: "slot",
             episode,
@@ -167,6 +261,7 @@ impl TraceWriter {
                     sinr_db: u.sinr_db,
                     lp_bits: u.lp_bits,
                     sp_served: &u.sp_served,
+                    decision: decisions.get(id).copied().flatten().map(DecisionLine::new),
                 })
                 .collect(),
             gts: r

@@ -13,3 +13,16 @@ pub const MAX_GT: usize = 128;
 pub const N_MOVES: usize = 9;
 /// Largest size of the checkpoint-interval set 𝓛^int.
 pub const MAX_INTERVALS: usize = 8;
+/// Largest hidden width of the gated MLP.
+pub const MAX_HIDDEN: usize = 256;
+/// Features of the UAV itself in the observation: x/d, y/d, E/E_init.
+pub const OWN_FEATURES: usize = 3;
+/// Features per neighbour slot: relative x/d, y/d.
+pub const NEIGHBOR_FEATURES: usize = 2;
+/// Features per GT: relative x/d, y/d, LP AoI, SP AoI, LP queue, SP queue.
+pub const GT_FEATURES: usize = 6;
+/// Largest observation length.
+pub const MAX_OBS: usize = OWN_FEATURES + NEIGHBOR_FEATURES * (MAX_UAV - 1) + GT_FEATURES * MAX_GT;
+/// Largest output of the head layer: K + 1 scheduling, 9 trajectory, |𝓛^int| interval logits
+/// and 3 gate logits.
+pub const MAX_OUT: usize = MAX_GT + 1 + N_MOVES + MAX_INTERVALS + 3;

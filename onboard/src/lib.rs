@@ -15,21 +15,31 @@
 //! Layers, bottom up: [`real`] (the float abstraction, `libm` underneath), [`channel`]
 //! (air-to-ground channel of the paper), [`moves`] (the 9 trajectory actions), [`view`]
 //! (what a UAV knows), [`mask`] (coverage and `eq:action_masking`), [`assign`] (the joint
-//! GT assignment of the scheduling prior), [`checkpoint`] (which SP to serve at a checkpoint).
+//! GT assignment of the scheduling prior), [`checkpoint`] (which SP to serve at a checkpoint),
+//! [`obs`] (the normalized observation), [`prior`] (rule priors), [`mlp`] (the gated MLP, f32),
+//! [`quant`] and [`blob`] (fixed-point arithmetic, the quantized model and the int8 path),
+//! [`decide`] (fusion, masking, selection).
 #![no_std]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod assign;
+pub mod blob;
 pub mod channel;
 pub mod checkpoint;
 pub mod config;
+pub mod decide;
 pub mod mask;
+pub mod mlp;
 pub mod moves;
+pub mod obs;
 pub mod params;
+pub mod prior;
+pub mod quant;
 pub mod real;
 pub mod view;
 
-pub use config::{MAX_GT, MAX_INTERVALS, MAX_UAV, N_MOVES};
+pub use config::{MAX_GT, MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV, N_MOVES};
+pub use decide::{decide, Decision, Outcome, Selection};
 pub use params::Params;
 pub use view::LocalView;

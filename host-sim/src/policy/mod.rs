@@ -7,26 +7,20 @@
 //! masks allow it (see [`crate::sim`]).
 
 mod heuristics;
+mod onboard_policies;
 mod random;
 
 pub use heuristics::{AoiHungarian, AoiStoLite, WiLyap};
+pub use onboard_policies::{F32Policy, Q8Policy, RuleOnly};
 pub use random::RandomPolicy;
 
 use crate::rng::Rng;
 use crate::scenario::Scenario;
 use onboard::mask::Masks;
 use onboard::LocalView;
+use serde::Serialize;
 
-/// One UAV's decision for one slot: a_u(t) = (k_u, v_u, L^int_u).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Decision {
-    /// Scheduled GT index, or K for "no GT".
-    pub gt: usize,
-    /// Trajectory action index (0 = hover, 1…8 = directions).
-    pub mv: usize,
-    /// Index into the checkpoint-interval set 𝓛^int.
-    pub interval: usize,
-}
+pub use onboard::decide::Decision;
 
 /// Everything a policy may read in one slot.
 pub struct SlotContext<'a> {
@@ -42,26 +36,90 @@ pub struct SlotContext<'a> {
     pub masks: &'a [Masks],
 }
 
+/// Values of the three heads.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Heads {
+    /// Scheduling head (K + 1).
+    pub sch: Vec<f32>,
+    /// Trajectory head (9).
+    pub tra: Vec<f32>,
+    /// Interval head (|𝓛^int|).
+    pub int: Vec<f32>,
+}
+
+/// What one UAV's decision was made of (the `decision` object of `--trace-decisions`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DecisionDetails {
+    /// The normalized observation.
+    pub obs: Vec<f32>,
+    /// Scheduling mask (true = allowed).
+    pub masks_sch: Vec<bool>,
+    /// Trajectory mask.
+    pub masks_tra: Vec<bool>,
+    /// The prior's target k*.
+    pub target: Option<usize>,
+    /// Rule priors.
+    pub priors: Heads,
+    /// Learned logits (None without a network).
+    pub learned: Option<Heads>,
+    /// Gates ζ (None without a network).
+    pub gates: Option<[f32; 3]>,
+    /// Fused logits.
+    pub fused: Heads,
+    /// Chosen action indices: GT, move, interval index.
+    pub chosen: [usize; 3],
+}
+
 /// A policy for all UAVs of the swarm.
 pub trait Policy {
     /// The name the CLI knows it by.
     fn name(&self) -> &str;
     /// Writes one decision per UAV into `out` (`out.len()` = U). `rng` is the policy stream.
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]);
+    /// Asks the policy to keep [`DecisionDetails`] of its last decisions (for traces).
+    fn record_details(&mut self, _on: bool) {}
+    /// Details of UAV `u`'s last decision, if the policy records them.
+    fn details(&self, _u: usize) -> Option<&DecisionDetails> {
+        None
+    }
+    /// Whether the policy can fly `scenario` (a model built for other dimensions cannot).
+    fn check_scenario(&self, _scenario: &Scenario) -> Result<(), String> {
+        Ok(())
+    }
 }
 
-/// Names of the policies [`by_name`] builds.
-pub const POLICY_NAMES: [&str; 4] = ["random", "aoi-sto-lite", "aoi-hungarian", "wi-lyap"];
+/// Names of the built-in policies [`by_name`] knows (besides `model:FILE` and `model-f32:FILE`).
+pub const POLICY_NAMES: [&str; 5] = [
+    "random",
+    "rule-only",
+    "aoi-sto-lite",
+    "aoi-hungarian",
+    "wi-lyap",
+];
 
-/// Builds a policy by its CLI name.
+/// Builds a policy by its CLI name: a built-in name, `model:FILE.q8` (int8 onboard path) or
+/// `model-f32:FILE.safetensors` (f32 onboard path).
 pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
+    if let Some(path) = name.strip_prefix("model:") {
+        let bytes = std::fs::read(path).map_err(|e| format!("model file {path}: {e}"))?;
+        let p = Q8Policy::new(name.to_string(), bytes)
+            .map_err(|e| format!("model file {path}: {e}"))?;
+        return Ok(Box::new(p));
+    }
+    if let Some(path) = name.strip_prefix("model-f32:") {
+        let bytes = std::fs::read(path).map_err(|e| format!("model file {path}: {e}"))?;
+        let fp = crate::model::FloatPolicy::from_safetensors(&bytes)
+            .map_err(|e| format!("model file {path}: {e}"))?;
+        return Ok(Box::new(F32Policy::new(name.to_string(), fp)));
+    }
     match name {
         "random" => Ok(Box::new(RandomPolicy)),
+        "rule-only" => Ok(Box::new(RuleOnly::default())),
         "aoi-sto-lite" => Ok(Box::new(AoiStoLite)),
         "aoi-hungarian" => Ok(Box::new(AoiHungarian)),
         "wi-lyap" => Ok(Box::new(WiLyap::default())),
         _ => Err(format!(
-            "unknown policy `{name}` (known: {})",
+            "unknown policy `{name}` (known: {}, model:FILE.q8, model-f32:FILE.safetensors)",
             POLICY_NAMES.join(", ")
         )),
     }

@@ -1,0 +1,408 @@
+//! Float policies (one actor per UAV, or one shared) and their safetensors file.
+//!
+//! Tensor names (row-major f32, shapes [out, in]) for actor `a` ∈ 0…n_actors−1:
+//!
+//! | name | shape |
+//! | --- | --- |
+//! | `actor{a}.l1.weight`, `actor{a}.l1.bias` | [H, D], [H] |
+//! | `actor{a}.l2.weight`, `actor{a}.l2.bias` | [H, H], [H] |
+//! | `actor{a}.head_sch.weight`, `.bias` | [K+1, H], [K+1] |
+//! | `actor{a}.head_tra.weight`, `.bias` | [9, H], [9] |
+//! | `actor{a}.head_int.weight`, `.bias` | [\|𝓛^int\|, H], [\|𝓛^int\|] |
+//! | `actor{a}.gate.weight`, `.bias` | [3, H], [3] (rows: sch, tra, int) |
+//! | `actor{a}.kappa` | [3] (κ_sch, κ_tra, κ_int) |
+//!
+//! Header metadata (all strings): `format` = `ma-head-net-policy`, `format_version` = `1`,
+//! `method`, `obs_layout`, `n_uav`, `n_gt`, `hidden`, `intervals` (comma-separated mini-slots),
+//! `n_actors`, `scenario`. Python reads it with `safetensors.numpy.load_file` alone.
+
+use crate::rng::{stream, uniform, Purpose};
+use onboard::blob::Method;
+use onboard::mlp::{check_dims, Dims, F32Actor};
+use onboard::obs::OBS_LAYOUT_VERSION;
+use safetensors::tensor::{Dtype, TensorView};
+use std::collections::HashMap;
+
+/// Float weights of one actor, rows [out][in]; the head layer concatenates sch | tra | int |
+/// gate rows (the layout of [`onboard::mlp`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FloatActor {
+    /// W1 [H·D].
+    pub w1: Vec<f32>,
+    /// b1 [H].
+    pub b1: Vec<f32>,
+    /// W2 [H·H].
+    pub w2: Vec<f32>,
+    /// b2 [H].
+    pub b2: Vec<f32>,
+    /// W3 [O·H].
+    pub w3: Vec<f32>,
+    /// b3 [O].
+    pub b3: Vec<f32>,
+    /// κ.
+    pub kappa: [f32; 3],
+}
+
+/// A set of float actors with their shape and provenance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FloatPolicy {
+    /// Shape of every actor.
+    pub dims: Dims,
+    /// Training method.
+    pub method: Method,
+    /// 𝓛^int, mini-slots.
+    pub intervals: Vec<u16>,
+    /// Scenario name it was built for.
+    pub scenario: String,
+    /// One per UAV, or one shared.
+    pub actors: Vec<FloatActor>,
+}
+
+/// A model file that cannot be used.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelError(pub String);
+
+impl std::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+fn err(msg: impl Into<String>) -> ModelError {
+    ModelError(msg.into())
+}
+
+/// A standard normal draw (Box–Muller on the init stream).
+fn gaussian(rng: &mut crate::rng::Rng) -> f64 {
+    let u1 = uniform(rng).max(f64::MIN_POSITIVE);
+    let u2 = uniform(rng);
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// An orthogonal [rows × cols] matrix scaled by `gain` (rows orthonormal when rows ≤ cols,
+/// columns otherwise): Gram–Schmidt on a Gaussian matrix, the MAPPO reference's init.
+pub fn orthogonal(rows: usize, cols: usize, gain: f64, rng: &mut crate::rng::Rng) -> Vec<f32> {
+    let (n, m) = if rows <= cols {
+        (rows, cols)
+    } else {
+        (cols, rows)
+    };
+    // n orthonormal vectors of length m.
+    let mut q: Vec<Vec<f64>> = Vec::with_capacity(n);
+    while q.len() < n {
+        let mut v: Vec<f64> = (0..m).map(|_| gaussian(rng)).collect();
+        for _ in 0..2 {
+            for u in &q {
+                let d: f64 = v.iter().zip(u).map(|(a, b)| a * b).sum();
+                for (a, b) in v.iter_mut().zip(u) {
+                    *a -= d * b;
+                }
+            }
+        }
+        let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        if norm > 1e-8 {
+            v.iter_mut().for_each(|a| *a /= norm);
+            q.push(v);
+        }
+    }
+    let mut out = vec![0.0f32; rows * cols];
+    for r in 0..rows {
+        for c in 0..cols {
+            let x = if rows <= cols { q[r][c] } else { q[c][r] };
+            out[r * cols + c] = (gain * x) as f32;
+        }
+    }
+    out
+}
+
+impl FloatPolicy {
+    /// Freshly initialized actors: orthogonal weights (gain √2 for the hidden layers, 0.01 for
+    /// the policy and gate heads), zero biases (so every gate starts at ζ = ½), κ = 1. The
+    /// Fixed-Gate ablation gets zero gate weights, so its gates stay at ζ = ½.
+    pub fn init(
+        dims: Dims,
+        method: Method,
+        intervals: Vec<u16>,
+        n_actors: usize,
+        seed: u64,
+    ) -> Result<Self, ModelError> {
+        check_dims(&dims).map_err(|e| err(e.to_string()))?;
+        if intervals.len() != dims.n_int {
+            return Err(err("interval set size differs from dims.n_int"));
+        }
+        let (d, h, o) = (dims.obs(), dims.hidden, dims.out());
+        let actors = (0..n_actors.max(1))
+            .map(|a| {
+                let mut rng = stream(seed, a as u64, Purpose::Policy);
+                let w1 = orthogonal(h, d, std::f64::consts::SQRT_2, &mut rng);
+                let w2 = orthogonal(h, h, std::f64::consts::SQRT_2, &mut rng);
+                let mut w3 = orthogonal(o, h, 0.01, &mut rng);
+                if method == Method::FixedGate {
+                    w3[dims.gate_offset() * h..]
+                        .iter_mut()
+                        .for_each(|w| *w = 0.0);
+                }
+                FloatActor {
+                    w1,
+                    b1: vec![0.0; h],
+                    w2,
+                    b2: vec![0.0; h],
+                    w3,
+                    b3: vec![0.0; o],
+                    kappa: [1.0; 3],
+                }
+            })
+            .collect();
+        Ok(FloatPolicy {
+            dims,
+            method,
+            intervals,
+            scenario: String::new(),
+            actors,
+        })
+    }
+
+    /// The f32 network of the actor that flies UAV `uav` (shared actor 0 if there is one).
+    pub fn actor(&self, uav: usize) -> F32Actor<'_> {
+        let a = &self.actors[if self.actors.len() > uav { uav } else { 0 }];
+        F32Actor::new(
+            self.dims,
+            [(&a.w1, &a.b1), (&a.w2, &a.b2), (&a.w3, &a.b3)],
+            a.kappa,
+            self.method.uses_priors(),
+        )
+        .expect("FloatPolicy keeps its shapes consistent")
+    }
+
+    /// Serializes to safetensors bytes (tensor names and metadata in the module docs).
+    pub fn to_safetensors(&self) -> Vec<u8> {
+        let d = self.dims;
+        let h = d.hidden;
+        let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+        let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        for (i, a) in self.actors.iter().enumerate() {
+            let p = format!("actor{i}");
+            tensors.push((format!("{p}.l1.weight"), vec![h, d.obs()], bytes(&a.w1)));
+            tensors.push((format!("{p}.l1.bias"), vec![h], bytes(&a.b1)));
+            tensors.push((format!("{p}.l2.weight"), vec![h, h], bytes(&a.w2)));
+            tensors.push((format!("{p}.l2.bias"), vec![h], bytes(&a.b2)));
+            let heads = [
+                ("head_sch", 0, d.n_sch()),
+                ("head_tra", d.tra_offset(), onboard::N_MOVES),
+                ("head_int", d.int_offset(), d.n_int),
+                ("gate", d.gate_offset(), 3),
+            ];
+            for (name, off, n) in heads {
+                tensors.push((
+                    format!("{p}.{name}.weight"),
+                    vec![n, h],
+                    bytes(&a.w3[off * h..(off + n) * h]),
+                ));
+                tensors.push((
+                    format!("{p}.{name}.bias"),
+                    vec![n],
+                    bytes(&a.b3[off..off + n]),
+                ));
+            }
+            tensors.push((format!("{p}.kappa"), vec![3], bytes(&a.kappa)));
+        }
+        let views: Vec<(String, TensorView<'_>)> = tensors
+            .iter()
+            .map(|(n, s, b)| {
+                (
+                    n.clone(),
+                    TensorView::new(Dtype::F32, s.clone(), b).expect("sizes match"),
+                )
+            })
+            .collect();
+        let intervals: Vec<String> = self.intervals.iter().map(|v| v.to_string()).collect();
+        let meta: HashMap<String, String> = [
+            ("format", "ma-head-net-policy".to_string()),
+            ("format_version", "1".to_string()),
+            ("method", self.method.name().to_string()),
+            ("obs_layout", OBS_LAYOUT_VERSION.to_string()),
+            ("n_uav", d.n_uav.to_string()),
+            ("n_gt", d.n_gt.to_string()),
+            ("hidden", d.hidden.to_string()),
+            ("intervals", intervals.join(",")),
+            ("n_actors", self.actors.len().to_string()),
+            ("scenario", self.scenario.clone()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        safetensors::serialize(views, Some(meta)).expect("tensors are consistent")
+    }
+
+    /// Reads a policy from safetensors bytes, checking every name, shape and dtype.
+    pub fn from_safetensors(bytes: &[u8]) -> Result<Self, ModelError> {
+        let st = safetensors::SafeTensors::deserialize(bytes)
+            .map_err(|e| err(format!("not a safetensors file: {e}")))?;
+        let (_, meta) =
+            safetensors::SafeTensors::read_metadata(bytes).map_err(|e| err(e.to_string()))?;
+        let meta = meta.metadata().clone().unwrap_or_default();
+        let get = |k: &str| {
+            meta.get(k)
+                .ok_or_else(|| err(format!("metadata `{k}` missing")))
+        };
+        let num = |k: &str| -> Result<usize, ModelError> {
+            get(k)?
+                .parse()
+                .map_err(|_| err(format!("metadata `{k}` is not a number")))
+        };
+        if get("format")? != "ma-head-net-policy" {
+            return Err(err("metadata `format` is not ma-head-net-policy"));
+        }
+        if num("obs_layout")? != usize::from(OBS_LAYOUT_VERSION) {
+            return Err(err(format!(
+                "metadata `obs_layout` differs from this runtime's {OBS_LAYOUT_VERSION}"
+            )));
+        }
+        let method =
+            Method::from_name(get("method")?).ok_or_else(|| err("metadata `method` unknown"))?;
+        let intervals: Vec<u16> = get("intervals")?
+            .split(',')
+            .map(|s| {
+                s.trim()
+                    .parse()
+                    .map_err(|_| err("metadata `intervals` malformed"))
+            })
+            .collect::<Result<_, _>>()?;
+        let dims = Dims {
+            n_uav: num("n_uav")?,
+            n_gt: num("n_gt")?,
+            n_int: intervals.len(),
+            hidden: num("hidden")?,
+        };
+        check_dims(&dims).map_err(|e| err(e.to_string()))?;
+        let n_actors = num("n_actors")?;
+        if n_actors == 0 || n_actors > onboard::MAX_UAV {
+            return Err(err("metadata `n_actors` out of range"));
+        }
+        let h = dims.hidden;
+        let tensor = |name: &str, shape: &[usize]| -> Result<Vec<f32>, ModelError> {
+            let t = st
+                .tensor(name)
+                .map_err(|_| err(format!("tensor `{name}` missing")))?;
+            if t.dtype() != Dtype::F32 || t.shape() != shape {
+                return Err(err(format!(
+                    "tensor `{name}`: want F32 {shape:?}, got {:?} {:?}",
+                    t.dtype(),
+                    t.shape()
+                )));
+            }
+            Ok(t.data()
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect())
+        };
+        let mut actors = Vec::new();
+        for i in 0..n_actors {
+            let p = format!("actor{i}");
+            let mut w3 = Vec::new();
+            let mut b3 = Vec::new();
+            for (name, n) in [
+                ("head_sch", dims.n_sch()),
+                ("head_tra", onboard::N_MOVES),
+                ("head_int", dims.n_int),
+                ("gate", 3),
+            ] {
+                w3.extend(tensor(&format!("{p}.{name}.weight"), &[n, h])?);
+                b3.extend(tensor(&format!("{p}.{name}.bias"), &[n])?);
+            }
+            let k = tensor(&format!("{p}.kappa"), &[3])?;
+            actors.push(FloatActor {
+                w1: tensor(&format!("{p}.l1.weight"), &[h, dims.obs()])?,
+                b1: tensor(&format!("{p}.l1.bias"), &[h])?,
+                w2: tensor(&format!("{p}.l2.weight"), &[h, h])?,
+                b2: tensor(&format!("{p}.l2.bias"), &[h])?,
+                w3,
+                b3,
+                kappa: [k[0], k[1], k[2]],
+            });
+        }
+        let all_finite = actors.iter().all(|a| {
+            [&a.w1, &a.b1, &a.w2, &a.b2, &a.w3, &a.b3]
+                .iter()
+                .all(|v| v.iter().all(|x| x.is_finite()))
+                && a.kappa.iter().all(|x| x.is_finite())
+        });
+        if !all_finite {
+            return Err(err("a weight is not finite"));
+        }
+        Ok(FloatPolicy {
+            dims,
+            method,
+            intervals,
+            scenario: meta.get("scenario").cloned().unwrap_or_default(),
+            actors,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dims() -> Dims {
+        Dims {
+            n_uav: 2,
+            n_gt: 5,
+            n_int: 8,
+            hidden: 16,
+        }
+    }
+
+    #[test]
+    fn orthogonal_rows_are_orthonormal() {
+        let mut rng = stream(1, 0, Purpose::Policy);
+        let w = orthogonal(6, 10, 1.0, &mut rng);
+        for i in 0..6 {
+            for j in 0..6 {
+                let d: f32 = (0..10).map(|c| w[i * 10 + c] * w[j * 10 + c]).sum();
+                assert!((d - if i == j { 1.0 } else { 0.0 }).abs() < 1e-5);
+            }
+        }
+        let tall = orthogonal(10, 4, 2.0, &mut rng);
+        for i in 0..4 {
+            let d: f32 = (0..10).map(|r| tall[r * 4 + i] * tall[r * 4 + i]).sum();
+            assert!((d - 4.0).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn safetensors_round_trip_and_rejections() {
+        let mut p = FloatPolicy::init(
+            dims(),
+            Method::MaHeadNet,
+            vec![1, 2, 5, 10, 20, 50, 100, 200],
+            2,
+            9,
+        )
+        .unwrap();
+        p.scenario = "paper-k20-a1000".into();
+        p.actors[1].kappa = [0.5, 2.0, 3.0];
+        let bytes = p.to_safetensors();
+        assert_eq!(FloatPolicy::from_safetensors(&bytes).unwrap(), p);
+        assert!(FloatPolicy::from_safetensors(&bytes[..bytes.len() - 4]).is_err());
+        assert!(FloatPolicy::from_safetensors(b"nonsense").is_err());
+    }
+
+    #[test]
+    fn fixed_gate_init_has_constant_gates() {
+        let p = FloatPolicy::init(
+            dims(),
+            Method::FixedGate,
+            vec![1, 2, 5, 10, 20, 50, 100, 200],
+            1,
+            3,
+        )
+        .unwrap();
+        let h = dims().hidden;
+        assert!(p.actors[0].w3[dims().gate_offset() * h..]
+            .iter()
+            .all(|&w| w == 0.0));
+    }
+}

@@ -1,0 +1,249 @@
+//! Policies that run the `onboard` runtime exactly as firmware does: `rule-only`, the int8
+//! path `model:FILE.q8` and the f32 path `model-f32:FILE.safetensors`.
+//!
+//! Each UAV decides from its own view only (decentralized execution); the masks `onboard`
+//! computes inside `decide` are the same the simulator enforces. Model policies act greedily
+//! (argmax), as in evaluation and deployment.
+
+use super::{Decision, DecisionDetails, Heads, Policy, SlotContext};
+use crate::model::FloatPolicy;
+use crate::rng::Rng;
+use onboard::blob::QModel;
+use onboard::decide::{decide, decide_rule_only, Outcome, Selection};
+use onboard::mlp::Network;
+use onboard::obs::observe;
+
+fn details_from(outcome: &Outcome, obs: Vec<f32>, network: bool) -> DecisionDetails {
+    let d = outcome.decision;
+    DecisionDetails {
+        obs,
+        masks_sch: outcome.masks.sch().to_vec(),
+        masks_tra: outcome.masks.tra().to_vec(),
+        target: outcome.priors.target(),
+        priors: Heads {
+            sch: outcome.priors.sch().to_vec(),
+            tra: outcome.priors.tra().to_vec(),
+            int: outcome.priors.int().to_vec(),
+        },
+        learned: network.then(|| Heads {
+            sch: outcome.learned.sch().to_vec(),
+            tra: outcome.learned.tra().to_vec(),
+            int: outcome.learned.int().to_vec(),
+        }),
+        gates: network.then_some(outcome.gates),
+        fused: Heads {
+            sch: outcome.fused.sch().to_vec(),
+            tra: outcome.fused.tra().to_vec(),
+            int: outcome.fused.int().to_vec(),
+        },
+        chosen: [d.gt, d.mv, d.interval],
+    }
+}
+
+fn observation(ctx: &SlotContext<'_>, u: usize, n_uav: usize) -> Vec<f32> {
+    let mut obs = vec![0.0f32; onboard::MAX_OBS];
+    let n = observe(&ctx.views[u], ctx.params, n_uav, &mut obs);
+    obs.truncate(n);
+    obs
+}
+
+/// `rule-only`: argmax of the masked rule priors (κ = 1), the paper's ablation baseline.
+#[derive(Debug, Clone, Default)]
+pub struct RuleOnly {
+    last: Vec<DecisionDetails>,
+    record: bool,
+}
+
+impl Policy for RuleOnly {
+    fn name(&self) -> &str {
+        "rule-only"
+    }
+
+    fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {
+        self.last.clear();
+        for (u, d) in out.iter_mut().enumerate() {
+            let (dec, priors, masks) = decide_rule_only(&ctx.views[u], ctx.params);
+            *d = dec;
+            if self.record {
+                self.last.push(DecisionDetails {
+                    obs: observation(ctx, u, ctx.views.len()),
+                    masks_sch: masks.sch().to_vec(),
+                    masks_tra: masks.tra().to_vec(),
+                    target: priors.target(),
+                    priors: Heads {
+                        sch: priors.sch().to_vec(),
+                        tra: priors.tra().to_vec(),
+                        int: priors.int().to_vec(),
+                    },
+                    learned: None,
+                    gates: None,
+                    fused: Heads {
+                        sch: priors.sch().to_vec(),
+                        tra: priors.tra().to_vec(),
+                        int: priors.int().to_vec(),
+                    },
+                    chosen: [dec.gt, dec.mv, dec.interval],
+                });
+            }
+        }
+    }
+
+    fn record_details(&mut self, on: bool) {
+        self.record = on;
+    }
+
+    fn details(&self, u: usize) -> Option<&DecisionDetails> {
+        self.last.get(u)
+    }
+}
+
+/// The int8 onboard path over a `.q8` blob.
+pub struct Q8Policy {
+    name: String,
+    model: QModel<'static>,
+    last: Vec<DecisionDetails>,
+    record: bool,
+}
+
+impl Q8Policy {
+    /// Validates `bytes` as a blob. The bytes live as long as the process, as the blob does in
+    /// firmware (`include_bytes!`).
+    pub fn new(name: String, bytes: Vec<u8>) -> Result<Self, String> {
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        let model = QModel::new(bytes).map_err(|e| e.to_string())?;
+        Ok(Q8Policy {
+            name,
+            model,
+            last: Vec::new(),
+            record: false,
+        })
+    }
+
+    /// The validated blob.
+    pub fn model(&self) -> &QModel<'static> {
+        &self.model
+    }
+}
+
+impl Policy for Q8Policy {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {
+        self.last.clear();
+        for (u, d) in out.iter_mut().enumerate() {
+            let actor = self.model.actor(u);
+            match decide::<_, Rng>(&actor, &ctx.views[u], ctx.params, Selection::Greedy) {
+                Ok(o) => {
+                    *d = o.decision;
+                    if self.record {
+                        self.last.push(details_from(
+                            &o,
+                            observation(ctx, u, actor.dims().n_uav),
+                            true,
+                        ));
+                    }
+                }
+                // Shapes are checked against the scenario when the policy is built; a mismatch
+                // here leaves the safe default decision.
+                Err(_) => {}
+            }
+        }
+    }
+
+    fn record_details(&mut self, on: bool) {
+        self.record = on;
+    }
+
+    fn details(&self, u: usize) -> Option<&DecisionDetails> {
+        self.last.get(u)
+    }
+
+    fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), String> {
+        let h = self.model.header();
+        check_shape(s, h.dims(), &h.intervals[..usize::from(h.n_int)])
+    }
+}
+
+/// The f32 onboard path over a safetensors policy.
+pub struct F32Policy {
+    name: String,
+    policy: FloatPolicy,
+    last: Vec<DecisionDetails>,
+    record: bool,
+}
+
+impl F32Policy {
+    /// Wraps a float policy.
+    pub fn new(name: String, policy: FloatPolicy) -> Self {
+        F32Policy {
+            name,
+            policy,
+            last: Vec::new(),
+            record: false,
+        }
+    }
+}
+
+impl Policy for F32Policy {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {
+        self.last.clear();
+        for (u, d) in out.iter_mut().enumerate() {
+            let actor = self.policy.actor(u);
+            if let Ok(o) = decide::<_, Rng>(&actor, &ctx.views[u], ctx.params, Selection::Greedy) {
+                *d = o.decision;
+                if self.record {
+                    self.last.push(details_from(
+                        &o,
+                        observation(ctx, u, actor.dims().n_uav),
+                        true,
+                    ));
+                }
+            }
+        }
+    }
+
+    fn record_details(&mut self, on: bool) {
+        self.record = on;
+    }
+
+    fn details(&self, u: usize) -> Option<&DecisionDetails> {
+        self.last.get(u)
+    }
+
+    fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), String> {
+        check_shape(s, self.policy.dims, &self.policy.intervals)
+    }
+}
+
+/// A model fits a scenario when K, U and 𝓛^int agree.
+fn check_shape(
+    s: &crate::scenario::Scenario,
+    d: onboard::mlp::Dims,
+    intervals: &[u16],
+) -> Result<(), String> {
+    if d.n_gt != s.num_gts {
+        return Err(format!(
+            "model is for K = {}, scenario has num_gts = {}",
+            d.n_gt, s.num_gts
+        ));
+    }
+    if d.n_uav != s.num_uavs {
+        return Err(format!(
+            "model is for U = {}, scenario has num_uavs = {}",
+            d.n_uav, s.num_uavs
+        ));
+    }
+    if intervals != s.intervals.as_slice() {
+        return Err(format!(
+            "model intervals {intervals:?} differ from scenario intervals {:?}",
+            s.intervals
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,537 @@
+//! The quantized model blob and its zero-copy view; the int8 inference path.
+//!
+//! **API Boundary** — the blob format, version 1 (all integers little-endian):
+//!
+//! | offset | size | field |
+//! | --- | --- | --- |
+//! | 0 | 4 | magic `MHN8` |
+//! | 4 | 2 | format version = 1 |
+//! | 6 | 2 | header length `hl` |
+//! | 8 | hl | [`Header`], postcard-encoded |
+//! | 8 + hl | 4 | payload length `pl` |
+//! | 12 + hl | 4 | CRC-32 (IEEE) of the payload |
+//! | 16 + hl | pl | payload: `n_actors` actor sections |
+//!
+//! Actor section (D = observation length, H = hidden width, O = head outputs):
+//!
+//! | field | type | count |
+//! | --- | --- | --- |
+//! | input scale s_in | f32 | 1 |
+//! | input zero point z_in, hidden zero points z_1, z_2 | i32 | 3 |
+//! | κ_sch, κ_tra, κ_int | f32 | 3 |
+//! | W1, b1, M1, shift1 | i8, i32, i32, i32 | H·D, H, H, H |
+//! | W2, b2, M2, shift2 | i8, i32, i32, i32 | H·H, H, H, H |
+//! | W3, b3, deq3 | i8, i32, f32 | O·H, O, O |
+//!
+//! Integer semantics (TFLite/CMSIS-NN): weights symmetric per output channel; activations
+//! per-tensor with zero point; b = round(b_f/(s_x s_w)) − z_x Σ_i w_q (the zero-point term is
+//! folded in at export); y = clamp(z_y + MBQM(acc, M, shift), z_y if ReLU else −128, 127). The
+//! head layer is not requantized: logit = acc · deq3 with deq3 = s_h2 · s_w3 per channel.
+//!
+//! [`QModel::new`] validates everything once (magic, version, header, capacities, exact
+//! length, CRC, zero points, shifts, finite scales); after that no accessor and no inference
+//! call can fail or panic — the view only reads bytes at offsets it has checked.
+
+use crate::config::{MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV};
+use crate::mlp::{check_dims, Dims, Network};
+use crate::obs::OBS_LAYOUT_VERSION;
+use crate::quant::{multiply_by_quantized_multiplier, quantize};
+use serde::{Deserialize, Serialize};
+
+/// Magic bytes of a blob.
+pub const MAGIC: [u8; 4] = *b"MHN8";
+/// Blob format version.
+pub const FORMAT_VERSION: u16 = 1;
+/// Bytes before the header.
+pub const PREFIX_LEN: usize = 8;
+/// Bytes of the actor prelude (s_in, z_in, z_1, z_2, κ).
+pub const PRELUDE_LEN: usize = 4 * 7;
+
+/// Which method produced the weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Method {
+    /// MA-HEAD-Net: priors and learned gates.
+    MaHeadNet,
+    /// MAPPO: the same actor without priors (ζ ≡ 1).
+    Mappo,
+    /// Fixed-Gate ablation: priors, gates frozen (zero gate weights, constant bias).
+    FixedGate,
+    /// HAPPO: separate actors, no priors.
+    Happo,
+}
+
+impl Method {
+    /// Every method an onboard blob can hold.
+    pub const ALL: [Method; 4] = [
+        Method::MaHeadNet,
+        Method::Mappo,
+        Method::FixedGate,
+        Method::Happo,
+    ];
+
+    /// The CLI name: `ma-head-net`, `mappo`, `fixed-gate`, `happo`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::MaHeadNet => "ma-head-net",
+            Method::Mappo => "mappo",
+            Method::FixedGate => "fixed-gate",
+            Method::Happo => "happo",
+        }
+    }
+
+    /// The method of a CLI name.
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Whether the method fuses rule priors.
+    pub fn uses_priors(self) -> bool {
+        matches!(self, Method::MaHeadNet | Method::FixedGate)
+    }
+}
+
+/// The blob header (postcard-encoded).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Header {
+    /// Observation layout version ([`OBS_LAYOUT_VERSION`]).
+    pub obs_layout: u16,
+    /// Method.
+    pub method: Method,
+    /// UAVs the observation is laid out for.
+    pub n_uav: u8,
+    /// GTs K.
+    pub n_gt: u16,
+    /// Hidden width.
+    pub hidden: u16,
+    /// Number of entries of `intervals` in use.
+    pub n_int: u8,
+    /// 𝓛^int in mini-slots (first `n_int` entries).
+    pub intervals: [u16; MAX_INTERVALS],
+    /// Number of actor sections (1 = shared by every UAV, else one per UAV).
+    pub n_actors: u8,
+}
+
+impl Header {
+    /// The actors' shape.
+    pub fn dims(&self) -> Dims {
+        Dims {
+            n_uav: usize::from(self.n_uav),
+            n_gt: usize::from(self.n_gt),
+            n_int: usize::from(self.n_int),
+            hidden: usize::from(self.hidden),
+        }
+    }
+}
+
+/// Why a blob was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum BlobError {
+    /// Shorter than the fixed prefix, or than its stated lengths.
+    Truncated,
+    /// Wrong magic bytes.
+    BadMagic,
+    /// Unsupported format version.
+    UnsupportedVersion(u16),
+    /// The header does not decode.
+    BadHeader,
+    /// The observation layout differs from this runtime's.
+    ObsLayoutMismatch(u16),
+    /// Dimensions beyond onboard capacity, or inconsistent.
+    BadDims,
+    /// The payload length differs from the one the dimensions imply, or trailing bytes.
+    BadLength,
+    /// The payload CRC does not match.
+    BadCrc,
+    /// A zero point, shift, multiplier or scale is out of range.
+    BadQuantParams,
+}
+
+impl core::fmt::Display for BlobError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            BlobError::Truncated => f.write_str("blob is truncated"),
+            BlobError::BadMagic => f.write_str("not a model blob (bad magic)"),
+            BlobError::UnsupportedVersion(v) => write!(f, "unsupported blob version {v}"),
+            BlobError::BadHeader => f.write_str("blob header does not decode"),
+            BlobError::ObsLayoutMismatch(v) => {
+                write!(
+                    f,
+                    "blob was built for observation layout {v}, runtime has {OBS_LAYOUT_VERSION}"
+                )
+            }
+            BlobError::BadDims => {
+                f.write_str("blob dimensions exceed onboard capacity or are inconsistent")
+            }
+            BlobError::BadLength => f.write_str("blob length does not match its dimensions"),
+            BlobError::BadCrc => f.write_str("blob payload CRC mismatch"),
+            BlobError::BadQuantParams => f.write_str("blob quantization parameters out of range"),
+        }
+    }
+}
+
+impl core::error::Error for BlobError {}
+
+/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320). Written by hand: none of the
+/// project's crates provide it, and it is a dozen lines with a table built at compile time.
+pub fn crc32(bytes: &[u8]) -> u32 {
+    const TABLE: [u32; 256] = {
+        let mut t = [0u32; 256];
+        let mut i = 0;
+        while i < 256 {
+            let mut c = i as u32;
+            let mut k = 0;
+            while k < 8 {
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+                k += 1;
+            }
+            t[i] = c;
+            i += 1;
+        }
+        t
+    };
+    let mut crc = !0u32;
+    for &b in bytes {
+        crc = TABLE[((crc ^ u32::from(b)) & 0xFF) as usize] ^ (crc >> 8);
+    }
+    !crc
+}
+
+/// Byte offsets of the parts of one actor section, relative to the section start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ActorLayout {
+    /// W1 (i8, H·D).
+    pub w1: usize,
+    /// b1, M1, shift1 (i32, H each).
+    pub b1: usize,
+    /// W2.
+    pub w2: usize,
+    /// b2, M2, shift2.
+    pub b2: usize,
+    /// W3 (i8, O·H).
+    pub w3: usize,
+    /// b3 (i32, O), deq3 (f32, O).
+    pub b3: usize,
+    /// Total bytes of the section.
+    pub len: usize,
+}
+
+impl ActorLayout {
+    /// The layout for `dims`, `None` on arithmetic overflow.
+    pub fn new(d: &Dims) -> Option<ActorLayout> {
+        let (n_in, h, o) = (d.obs(), d.hidden, d.out());
+        let w1 = PRELUDE_LEN;
+        let b1 = w1.checked_add(h.checked_mul(n_in)?)?;
+        let w2 = b1.checked_add(h.checked_mul(12)?)?;
+        let b2 = w2.checked_add(h.checked_mul(h)?)?;
+        let w3 = b2.checked_add(h.checked_mul(12)?)?;
+        let b3 = w3.checked_add(o.checked_mul(h)?)?;
+        let len = b3.checked_add(o.checked_mul(8)?)?;
+        Some(ActorLayout {
+            w1,
+            b1,
+            w2,
+            b2,
+            w3,
+            b3,
+            len,
+        })
+    }
+}
+
+/// A validated blob.
+#[derive(Debug, Clone, Copy)]
+pub struct QModel<'a> {
+    header: Header,
+    layout: ActorLayout,
+    payload: &'a [u8],
+}
+
+#[inline]
+fn rd_u32(b: &[u8], at: usize) -> u32 {
+    let mut w = [0u8; 4];
+    if let Some(s) = b.get(at..at + 4) {
+        w.copy_from_slice(s);
+    }
+    u32::from_le_bytes(w)
+}
+
+#[inline]
+fn rd_i32(b: &[u8], at: usize) -> i32 {
+    rd_u32(b, at) as i32
+}
+
+#[inline]
+fn rd_f32(b: &[u8], at: usize) -> f32 {
+    f32::from_bits(rd_u32(b, at))
+}
+
+impl<'a> QModel<'a> {
+    /// Validates `bytes` as a blob. After `Ok`, inference cannot fail.
+    pub fn new(bytes: &'a [u8]) -> Result<QModel<'a>, BlobError> {
+        let prefix = bytes.get(..PREFIX_LEN).ok_or(BlobError::Truncated)?;
+        if prefix[..4] != MAGIC {
+            return Err(BlobError::BadMagic);
+        }
+        let version = u16::from_le_bytes([prefix[4], prefix[5]]);
+        if version != FORMAT_VERSION {
+            return Err(BlobError::UnsupportedVersion(version));
+        }
+        let hl = usize::from(u16::from_le_bytes([prefix[6], prefix[7]]));
+        let header_bytes = bytes
+            .get(PREFIX_LEN..PREFIX_LEN + hl)
+            .ok_or(BlobError::Truncated)?;
+        let (header, rest): (Header, &[u8]) =
+            postcard::take_from_bytes(header_bytes).map_err(|_| BlobError::BadHeader)?;
+        if !rest.is_empty() {
+            return Err(BlobError::BadHeader);
+        }
+        if header.obs_layout != OBS_LAYOUT_VERSION {
+            return Err(BlobError::ObsLayoutMismatch(header.obs_layout));
+        }
+        let dims = header.dims();
+        check_dims(&dims).map_err(|_| BlobError::BadDims)?;
+        let n_int = usize::from(header.n_int);
+        let iv = &header.intervals[..n_int];
+        if iv.first() == Some(&0) || !iv.windows(2).all(|w| w[0] < w[1]) {
+            return Err(BlobError::BadDims);
+        }
+        let n_actors = usize::from(header.n_actors);
+        if n_actors == 0 || n_actors > MAX_UAV {
+            return Err(BlobError::BadDims);
+        }
+        let layout = ActorLayout::new(&dims).ok_or(BlobError::BadDims)?;
+        let start = PREFIX_LEN + hl;
+        let lens = bytes.get(start..start + 8).ok_or(BlobError::Truncated)?;
+        let pl = rd_u32(lens, 0) as usize;
+        let crc = rd_u32(lens, 4);
+        let want = layout.len.checked_mul(n_actors).ok_or(BlobError::BadDims)?;
+        if pl != want {
+            return Err(BlobError::BadLength);
+        }
+        let body = start + 8;
+        let end = body.checked_add(pl).ok_or(BlobError::BadLength)?;
+        if bytes.len() < end {
+            return Err(BlobError::Truncated);
+        }
+        if bytes.len() != end {
+            return Err(BlobError::BadLength);
+        }
+        let payload = &bytes[body..end];
+        if crc32(payload) != crc {
+            return Err(BlobError::BadCrc);
+        }
+        let m = QModel {
+            header,
+            layout,
+            payload,
+        };
+        for a in 0..n_actors {
+            m.check_actor(a)?;
+        }
+        Ok(m)
+    }
+
+    fn check_actor(&self, a: usize) -> Result<(), BlobError> {
+        let s = self.section(a);
+        let d = self.header.dims();
+        let zp_ok = |z: i32| (-128..=127).contains(&z);
+        let s_in = rd_f32(s, 0);
+        if !(s_in.is_finite() && s_in > 0.0) || !(1.0 / s_in).is_finite() {
+            return Err(BlobError::BadQuantParams);
+        }
+        for i in 0..3 {
+            if !zp_ok(rd_i32(s, 4 + 4 * i)) {
+                return Err(BlobError::BadQuantParams);
+            }
+            if !rd_f32(s, 16 + 4 * i).is_finite() {
+                return Err(BlobError::BadQuantParams);
+            }
+        }
+        for base in [self.layout.b1, self.layout.b2] {
+            for c in 0..d.hidden {
+                let m = rd_i32(s, base + 4 * (d.hidden + c));
+                let sh = rd_i32(s, base + 4 * (2 * d.hidden + c));
+                if m < 0 || !(-31..=30).contains(&sh) {
+                    return Err(BlobError::BadQuantParams);
+                }
+            }
+        }
+        for c in 0..d.out() {
+            if !rd_f32(s, self.layout.b3 + 4 * (d.out() + c)).is_finite() {
+                return Err(BlobError::BadQuantParams);
+            }
+        }
+        Ok(())
+    }
+
+    fn section(&self, a: usize) -> &'a [u8] {
+        let len = self.layout.len;
+        let a = a.min(usize::from(self.header.n_actors).saturating_sub(1));
+        self.payload.get(a * len..(a + 1) * len).unwrap_or(&[])
+    }
+
+    /// The header.
+    pub fn header(&self) -> &Header {
+        &self.header
+    }
+
+    /// Payload bytes per actor.
+    pub fn actor_len(&self) -> usize {
+        self.layout.len
+    }
+
+    /// The actor that flies UAV `uav`: section `uav` when there is one per UAV, else the
+    /// shared section 0 (also for an out-of-range `uav`).
+    pub fn actor(&self, uav: usize) -> QActor<'a> {
+        let a = if usize::from(self.header.n_actors) > uav {
+            uav
+        } else {
+            0
+        };
+        QActor {
+            dims: self.header.dims(),
+            method: self.header.method,
+            layout: self.layout,
+            s: self.section(a),
+        }
+    }
+}
+
+/// One validated int8 actor.
+#[derive(Debug, Clone, Copy)]
+pub struct QActor<'a> {
+    dims: Dims,
+    method: Method,
+    layout: ActorLayout,
+    s: &'a [u8],
+}
+
+/// Integer intermediates of one int8 forward pass (for golden-model comparison).
+#[derive(Debug, Clone, PartialEq)]
+pub struct QTrace {
+    /// Quantized input.
+    pub x: [i8; MAX_OBS],
+    /// First hidden layer.
+    pub h1: [i8; MAX_HIDDEN],
+    /// Second hidden layer.
+    pub h2: [i8; MAX_HIDDEN],
+    /// Head accumulators.
+    pub acc3: [i32; MAX_OUT],
+}
+
+impl Default for QTrace {
+    fn default() -> Self {
+        QTrace {
+            x: [0; MAX_OBS],
+            h1: [0; MAX_HIDDEN],
+            h2: [0; MAX_HIDDEN],
+            acc3: [0; MAX_OUT],
+        }
+    }
+}
+
+/// One requantized int8 layer: out[o] = clamp(z + MBQM(b[o] + Σ w[o][i] x[i], M[o], s[o])).
+#[inline]
+fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32) {
+    let n_in = x.len().max(1);
+    let h = out.len();
+    let (b, rest) = bmq.split_at(bmq.len().min(4 * h));
+    let (m, sh) = rest.split_at(rest.len().min(4 * h));
+    for ((((o, row), b), m), sh) in out
+        .iter_mut()
+        .zip(w.chunks_exact(n_in))
+        .zip(b.chunks_exact(4))
+        .zip(m.chunks_exact(4))
+        .zip(sh.chunks_exact(4))
+    {
+        let mut acc = i32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        for (&wi, &xi) in row.iter().zip(x) {
+            acc = acc.wrapping_add(i32::from(wi as i8) * i32::from(xi));
+        }
+        let mult = i32::from_le_bytes([m[0], m[1], m[2], m[3]]);
+        let shift = i32::from_le_bytes([sh[0], sh[1], sh[2], sh[3]]);
+        let y = z_out.saturating_add(multiply_by_quantized_multiplier(acc, mult, shift));
+        // ReLU in the quantized domain: the real value 0 is z_out.
+        *o = y.clamp(z_out, 127) as i8;
+    }
+}
+
+impl QActor<'_> {
+    /// The int8 forward pass, recording the integer intermediates into `t`, and writing the
+    /// dequantized head output into `out`.
+    pub fn forward_traced(&self, obs: &[f32], t: &mut QTrace, out: &mut [f32; MAX_OUT]) {
+        let d = self.dims;
+        let (n_in, h, o) = (
+            d.obs().min(MAX_OBS),
+            d.hidden.min(MAX_HIDDEN),
+            d.out().min(MAX_OUT),
+        );
+        let s = self.s;
+        let inv = 1.0 / rd_f32(s, 0);
+        let (z_in, z1, z2) = (rd_i32(s, 4), rd_i32(s, 8), rd_i32(s, 12));
+        for (q, &x) in t.x[..n_in].iter_mut().zip(obs) {
+            *q = quantize(x, inv, z_in);
+        }
+        let l = self.layout;
+        let part = |a: usize, b: usize| s.get(a..b).unwrap_or(&[]);
+        dense_q8(
+            part(l.w1, l.b1),
+            part(l.b1, l.w2),
+            &t.x[..n_in],
+            &mut t.h1[..h],
+            z1,
+        );
+        dense_q8(
+            part(l.w2, l.b2),
+            part(l.b2, l.w3),
+            &t.h1[..h],
+            &mut t.h2[..h],
+            z2,
+        );
+        let w3 = part(l.w3, l.b3);
+        let b3 = part(l.b3, l.b3 + 4 * o);
+        let deq = part(l.b3 + 4 * o, l.len);
+        for ((((acc_out, logit), row), b), dq) in t.acc3[..o]
+            .iter_mut()
+            .zip(out.iter_mut())
+            .zip(w3.chunks_exact(h.max(1)))
+            .zip(b3.chunks_exact(4))
+            .zip(deq.chunks_exact(4))
+        {
+            let mut acc = i32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            for (&wi, &xi) in row.iter().zip(&t.h2[..h]) {
+                acc = acc.wrapping_add(i32::from(wi as i8) * i32::from(xi));
+            }
+            *acc_out = acc;
+            *logit = acc as f32 * f32::from_le_bytes([dq[0], dq[1], dq[2], dq[3]]);
+        }
+    }
+
+    /// κ of this actor.
+    pub fn kappa_values(&self) -> [f32; 3] {
+        [rd_f32(self.s, 16), rd_f32(self.s, 20), rd_f32(self.s, 24)]
+    }
+}
+
+impl Network for QActor<'_> {
+    fn dims(&self) -> Dims {
+        self.dims
+    }
+    fn kappa(&self) -> [f32; 3] {
+        self.kappa_values()
+    }
+    fn uses_priors(&self) -> bool {
+        self.method.uses_priors()
+    }
+    fn forward(&self, obs: &[f32], out: &mut [f32; MAX_OUT]) {
+        let mut t = QTrace::default();
+        self.forward_traced(obs, &mut t, out);
+    }
+}
