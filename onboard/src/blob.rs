@@ -343,7 +343,7 @@ impl<'a> QModel<'a> {
         let d = self.header.dims();
         let zp_ok = |z: i32| (-128..=127).contains(&z);
         let s_in = rd_f32(s, 0);
-        if !(s_in.is_finite() && s_in > 0.0) || !(1.0 / s_in).is_finite() {
+        if !(s_in.is_finite() && s_in > 0.0 && (1.0 / s_in).is_finite()) {
             return Err(BlobError::BadQuantParams);
         }
         for i in 0..3 {

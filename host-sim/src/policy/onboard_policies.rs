@@ -134,20 +134,17 @@ impl Policy for Q8Policy {
         self.last.clear();
         for (u, d) in out.iter_mut().enumerate() {
             let actor = self.model.actor(u);
-            match decide::<_, Rng>(&actor, &ctx.views[u], ctx.params, Selection::Greedy) {
-                Ok(o) => {
-                    *d = o.decision;
-                    if self.record {
-                        self.last.push(details_from(
-                            &o,
-                            observation(ctx, u, actor.dims().n_uav),
-                            true,
-                        ));
-                    }
+            // Shapes are checked against the scenario before the run (`check_scenario`); a
+            // mismatch here would leave the safe default decision.
+            if let Ok(o) = decide::<_, Rng>(&actor, &ctx.views[u], ctx.params, Selection::Greedy) {
+                *d = o.decision;
+                if self.record {
+                    self.last.push(details_from(
+                        &o,
+                        observation(ctx, u, actor.dims().n_uav),
+                        true,
+                    ));
                 }
-                // Shapes are checked against the scenario when the policy is built; a mismatch
-                // here leaves the safe default decision.
-                Err(_) => {}
             }
         }
     }

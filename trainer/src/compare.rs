@@ -1,0 +1,91 @@
+//! Float versus int8: the same observations through both paths of one policy.
+
+use host_sim::model::FloatPolicy;
+use host_sim::policy::by_name;
+use host_sim::scenario::Scenario;
+use host_sim::sim::Env;
+use onboard::blob::QModel;
+use onboard::decide::{decide, Selection};
+use onboard::LocalView;
+use serde::Serialize;
+
+/// Agreement of the two paths over a set of views.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Agreement {
+    /// Decisions compared.
+    pub decisions: u64,
+    /// Share of equal greedy choices per head (sch, tra, int).
+    pub argmax_agreement: [f64; 3],
+    /// Largest |fused logit difference| over allowed actions, per head.
+    pub max_abs_logit_error: [f64; 3],
+    /// Mean |fused logit difference| over allowed actions, per head.
+    pub mean_abs_logit_error: [f64; 3],
+}
+
+/// Views every UAV saw over `episodes` rollouts of `slots` slots of `policy` (a CLI policy
+/// name), seeded from `seed`.
+pub fn rollout_views(
+    scenario: &Scenario,
+    policy: &str,
+    episodes: u64,
+    slots: usize,
+    seed: u64,
+) -> Result<Vec<LocalView>, String> {
+    let mut s = scenario.clone();
+    s.slots = slots.clamp(1, s.slots);
+    let mut pol = by_name(policy)?;
+    let mut out = Vec::new();
+    for e in 0..episodes {
+        let mut env =
+            Env::new(&s, host_sim::rng::episode_seed(seed, e)).map_err(|e| e.to_string())?;
+        while !env.done() {
+            env.step(pol.as_mut(), false);
+            out.extend(env.views().iter().cloned());
+        }
+    }
+    Ok(out)
+}
+
+/// Compares the f32 and int8 paths of a policy on `views` (greedy, fused logits).
+pub fn agreement(
+    fp: &FloatPolicy,
+    q: &QModel<'_>,
+    params: &onboard::Params,
+    views: &[LocalView],
+) -> Agreement {
+    let mut a = Agreement::default();
+    let mut same = [0u64; 3];
+    let mut sum_err = [0.0f64; 3];
+    let mut n_err = [0u64; 3];
+    for v in views {
+        let u = usize::from(v.id);
+        let f = decide::<_, rand_chacha::ChaCha8Rng>(&fp.actor(u), v, params, Selection::Greedy);
+        let i = decide::<_, rand_chacha::ChaCha8Rng>(&q.actor(u), v, params, Selection::Greedy);
+        let (Ok(f), Ok(i)) = (f, i) else { continue };
+        a.decisions += 1;
+        same[0] += u64::from(f.decision.gt == i.decision.gt);
+        same[1] += u64::from(f.decision.mv == i.decision.mv);
+        same[2] += u64::from(f.decision.interval == i.decision.interval);
+        let heads = [
+            (f.fused.sch(), i.fused.sch(), Some(f.masks.sch())),
+            (f.fused.tra(), i.fused.tra(), Some(&f.masks.tra()[..])),
+            (f.fused.int(), i.fused.int(), None),
+        ];
+        for (h, (fl, il, mask)) in heads.into_iter().enumerate() {
+            for (k, (x, y)) in fl.iter().zip(il).enumerate() {
+                if mask.is_some_and(|m| !m[k]) {
+                    continue;
+                }
+                let e = f64::from((x - y).abs());
+                a.max_abs_logit_error[h] = a.max_abs_logit_error[h].max(e);
+                sum_err[h] += e;
+                n_err[h] += 1;
+            }
+        }
+    }
+    for h in 0..3 {
+        a.argmax_agreement[h] = same[h] as f64 / a.decisions.max(1) as f64;
+        a.mean_abs_logit_error[h] = sum_err[h] / n_err[h].max(1) as f64;
+    }
+    a
+}

@@ -1,0 +1,271 @@
+//! `trainer`: build, quantize and check MA-HEAD-Net policies.
+//!
+//! Every error ends with one line naming the flag or file at fault and exit code 2.
+
+use anyhow::{anyhow, Context, Result};
+use clap::{Parser, Subcommand};
+use host_sim::model::FloatPolicy;
+use host_sim::scenario::Scenario;
+use onboard::blob::{Method, QModel};
+use onboard::decide::{decide, Selection};
+use onboard::mlp::Dims;
+use std::process::ExitCode;
+use trainer::compare::{agreement, rollout_views};
+use trainer::golden::{onboard_digest, write_vectors};
+use trainer::quantize::quantize_policy;
+
+#[derive(Parser)]
+#[command(
+    name = "trainer",
+    version,
+    about = "Build, quantize and check MA-HEAD-Net policies for the onboard runtime"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Write a freshly initialized float policy (orthogonal init) as safetensors.
+    Init {
+        /// Scenario (built-in name or TOML file) whose K, U and 𝓛^int fix the shape.
+        #[arg(long, default_value = "paper-k20-a1000")]
+        scenario: String,
+        /// Override a scenario field (repeatable), as in host-sim.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Method: ma-head-net, mappo, fixed-gate, happo.
+        #[arg(long, default_value = "ma-head-net")]
+        method: String,
+        /// Hidden width of the MLP.
+        #[arg(long, default_value_t = 128)]
+        hidden: usize,
+        /// One actor shared by every UAV instead of one per UAV.
+        #[arg(long)]
+        shared: bool,
+        /// Seed of the initialization.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output file (.safetensors).
+        #[arg(long)]
+        out: String,
+    },
+    /// Calibrate on host-sim rollouts of the float policy and write the int8 blob (.q8).
+    Quantize {
+        /// The float policy (.safetensors).
+        #[arg(long)]
+        model: String,
+        /// Scenario of the calibration rollouts.
+        #[arg(long, default_value = "paper-k20-a1000")]
+        scenario: String,
+        /// Override a scenario field (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Calibration episodes.
+        #[arg(long, default_value_t = 4)]
+        episodes: u64,
+        /// Slots per calibration episode.
+        #[arg(long, default_value_t = 250)]
+        slots: usize,
+        /// Seed of the calibration rollouts.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output blob (.q8).
+        #[arg(long)]
+        out: String,
+    },
+    /// Write golden vectors (views, expected decisions and int8 digests) for the firmware test.
+    Golden {
+        /// The int8 blob (.q8).
+        #[arg(long)]
+        model: String,
+        /// Scenario of the rollouts that provide views.
+        #[arg(long, default_value = "paper-k20-a1000")]
+        scenario: String,
+        /// Override a scenario field (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Number of vectors.
+        #[arg(long, default_value_t = 64)]
+        count: usize,
+        /// Seed of the rollouts.
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Output file (.gld).
+        #[arg(long)]
+        out: String,
+    },
+    /// Compare the f32 and int8 paths of a policy on rollout views: greedy agreement per head
+    /// and fused-logit error.
+    Agreement {
+        /// The float policy (.safetensors).
+        #[arg(long)]
+        model: String,
+        /// Its int8 blob (.q8).
+        #[arg(long)]
+        q8: String,
+        /// Scenario of the rollouts.
+        #[arg(long, default_value = "paper-k20-a1000")]
+        scenario: String,
+        /// Override a scenario field (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Policy that flies the rollouts (any host-sim policy name).
+        #[arg(long, default_value = "wi-lyap")]
+        rollout_policy: String,
+        /// Rollout episodes.
+        #[arg(long, default_value_t = 5)]
+        episodes: u64,
+        /// Slots per episode.
+        #[arg(long, default_value_t = 1000)]
+        slots: usize,
+        /// Seed of the rollouts.
+        #[arg(long, default_value_t = 3)]
+        seed: u64,
+    },
+}
+
+fn scenario(name: &str, set: &[String]) -> Result<Scenario> {
+    let mut s = Scenario::load(name)?;
+    for kv in set {
+        s.set(kv).map_err(|e| anyhow!("--set {kv}: {e}"))?;
+    }
+    s.validate()?;
+    Ok(s)
+}
+
+fn read(path: &str) -> Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("model file {path}"))
+}
+
+fn write(path: &str, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).with_context(|| format!("--out {path}"))
+}
+
+fn float_policy(path: &str) -> Result<FloatPolicy> {
+    FloatPolicy::from_safetensors(&read(path)?).map_err(|e| anyhow!("model file {path}: {e}"))
+}
+
+fn real_main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Init {
+            scenario: sc,
+            set,
+            method,
+            hidden,
+            shared,
+            seed,
+            out,
+        } => {
+            let s = scenario(&sc, &set)?;
+            let m = Method::from_name(&method).ok_or_else(|| {
+                anyhow!(
+                    "--method: unknown method `{method}` (ma-head-net, mappo, fixed-gate, happo)"
+                )
+            })?;
+            let dims = Dims {
+                n_uav: s.num_uavs,
+                n_gt: s.num_gts,
+                n_int: s.intervals.len(),
+                hidden,
+            };
+            let n_actors = if shared { 1 } else { s.num_uavs };
+            let mut p = FloatPolicy::init(dims, m, s.intervals.clone(), n_actors, seed)
+                .map_err(|e| anyhow!("--hidden: {e}"))?;
+            p.scenario = s.name.clone();
+            write(&out, &p.to_safetensors())?;
+            println!(
+                "wrote {out}: {} actor(s), {} -> {hidden} -> {hidden} -> {}",
+                n_actors,
+                dims.obs(),
+                dims.out()
+            );
+        }
+        Command::Quantize {
+            model,
+            scenario: sc,
+            set,
+            episodes,
+            slots,
+            seed,
+            out,
+        } => {
+            let s = scenario(&sc, &set)?;
+            let fp = float_policy(&model)?;
+            let q = quantize_policy(&fp, &s, episodes, slots, seed)
+                .map_err(|e| anyhow!("--model {model}: {e}"))?;
+            let blob = q.to_blob();
+            QModel::new(&blob)
+                .map_err(|e| anyhow!("internal: the written blob does not validate: {e}"))?;
+            write(&out, &blob)?;
+            println!("wrote {out}: {} bytes", blob.len());
+        }
+        Command::Golden {
+            model,
+            scenario: sc,
+            set,
+            count,
+            seed,
+            out,
+        } => {
+            let s = scenario(&sc, &set)?;
+            let bytes = read(&model)?;
+            let q = QModel::new(&bytes).map_err(|e| anyhow!("model file {model}: {e}"))?;
+            let params = s.onboard_params();
+            let views = rollout_views(&s, "wi-lyap", 1, count.div_ceil(s.num_uavs).max(1), seed)
+                .map_err(|e| anyhow!(e))?;
+            let mut vectors = Vec::new();
+            for v in views.into_iter().take(count) {
+                let actor = q.actor(usize::from(v.id));
+                let o =
+                    decide::<_, rand_chacha::ChaCha8Rng>(&actor, &v, &params, Selection::Greedy)
+                        .map_err(|e| anyhow!("--scenario does not fit the model: {e}"))?;
+                let mut obs = vec![0.0f32; onboard::MAX_OBS];
+                let n = onboard::obs::observe(&v, &params, actor_dims(&q).n_uav, &mut obs);
+                let dig = onboard_digest(&actor, &actor_dims(&q), &obs[..n]);
+                vectors.push((v, o.decision, dig));
+            }
+            write(&out, &write_vectors(&params, &vectors))?;
+            println!("wrote {out}: {} vectors", vectors.len());
+        }
+        Command::Agreement {
+            model,
+            q8,
+            scenario: sc,
+            set,
+            rollout_policy,
+            episodes,
+            slots,
+            seed,
+        } => {
+            let s = scenario(&sc, &set)?;
+            let fp = float_policy(&model)?;
+            let bytes = read(&q8)?;
+            let q = QModel::new(&bytes).map_err(|e| anyhow!("model file {q8}: {e}"))?;
+            let views = rollout_views(&s, &rollout_policy, episodes, slots, seed)
+                .map_err(|e| anyhow!("--rollout-policy: {e}"))?;
+            let a = agreement(&fp, &q, &s.onboard_params(), &views);
+            println!("{}", serde_json::to_string_pretty(&a)?);
+        }
+    }
+    Ok(())
+}
+
+fn actor_dims(q: &QModel<'_>) -> Dims {
+    q.header().dims()
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let msg: Vec<String> = e
+                .chain()
+                .map(|c| c.to_string().replace('\n', " "))
+                .collect();
+            eprintln!("error: {}", msg.join(": "));
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,389 @@
+//! Post-training quantization of a float policy into the onboard int8 blob (format in
+//! `onboard::blob`).
+//!
+//! - Activations, per tensor: the input's range is calibrated on observations from host-sim
+//!   rollouts of the float policy itself (min/max, widened to contain 0), asymmetric with zero
+//!   point; hidden ReLU outputs use [0, max] with zero point −128.
+//! - Weights, per output channel, symmetric: s_w = max|w|/127.
+//! - Biases: round(b/(s_x s_w)) − z_x Σ_i w_q (zero-point term folded in).
+//! - Requantization: M = s_x s_w / s_y as a Q31 multiplier and a power-of-two shift.
+
+use host_sim::model::FloatPolicy;
+use host_sim::policy::{F32Policy, Policy, SlotContext};
+use host_sim::rng::Rng;
+use host_sim::scenario::Scenario;
+use host_sim::sim::Env;
+use onboard::blob::{crc32, Header, Method, FORMAT_VERSION, MAGIC};
+use onboard::mlp::{dense_f32, Dims};
+use onboard::obs::{observe, OBS_LAYOUT_VERSION};
+
+/// Observed value ranges of one actor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ranges {
+    /// Input min and max.
+    pub input: (f32, f32),
+    /// Max of the first hidden layer.
+    pub h1_max: f32,
+    /// Max of the second hidden layer.
+    pub h2_max: f32,
+}
+
+/// One quantized actor (plain vectors; the blob serializes them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantActor {
+    /// Input scale s_in.
+    pub s_in: f32,
+    /// Input zero point.
+    pub z_in: i32,
+    /// Zero points of the two hidden layers.
+    pub z1: i32,
+    /// Zero point of the second hidden layer.
+    pub z2: i32,
+    /// κ.
+    pub kappa: [f32; 3],
+    /// Layer 1: weights, folded biases, Q31 multipliers, shifts.
+    pub l1: QuantLayer,
+    /// Layer 2.
+    pub l2: QuantLayer,
+    /// Head weights (O·H).
+    pub w3: Vec<i8>,
+    /// Head folded biases.
+    pub b3: Vec<i32>,
+    /// Head dequantization scales s_h2 · s_w3.
+    pub deq3: Vec<f32>,
+}
+
+/// A requantized layer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantLayer {
+    /// Weights [out·in].
+    pub w: Vec<i8>,
+    /// Folded biases.
+    pub b: Vec<i32>,
+    /// Q31 multipliers.
+    pub m: Vec<i32>,
+    /// Shifts.
+    pub shift: Vec<i32>,
+}
+
+/// A quantized policy: header plus actors.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantPolicy {
+    /// Shape.
+    pub dims: Dims,
+    /// Method.
+    pub method: Method,
+    /// 𝓛^int.
+    pub intervals: Vec<u16>,
+    /// Actors.
+    pub actors: Vec<QuantActor>,
+}
+
+/// Splits a positive real multiplier into a Q31 multiplier in [2³⁰, 2³¹) and a shift, so
+/// that M ≈ m · 2^shift / 2³¹ (TFLite `QuantizeMultiplier`). Returns (0, 0) for M ≤ 0 or
+/// M below 2⁻³².
+pub fn quantize_multiplier(real: f64) -> (i32, i32) {
+    if !(real > 0.0) || !real.is_finite() {
+        return (0, 0);
+    }
+    let mut e = real.log2().floor() as i32 + 1;
+    let mut q = real / 2f64.powi(e);
+    // q ∈ [0.5, 1); guard the floor against rounding.
+    while q >= 1.0 {
+        q /= 2.0;
+        e += 1;
+    }
+    while q < 0.5 {
+        q *= 2.0;
+        e -= 1;
+    }
+    let mut m = (q * (1u64 << 31) as f64).round() as i64;
+    if m == 1i64 << 31 {
+        m /= 2;
+        e += 1;
+    }
+    if e < -31 {
+        return (0, 0);
+    }
+    (m as i32, e.min(30))
+}
+
+fn symmetric_per_channel(w: &[f32], rows: usize, cols: usize) -> (Vec<i8>, Vec<f64>) {
+    let mut q = vec![0i8; rows * cols];
+    let mut scales = vec![1.0f64; rows];
+    for r in 0..rows {
+        let row = &w[r * cols..(r + 1) * cols];
+        let max = row.iter().fold(0.0f64, |m, &x| m.max(f64::from(x).abs()));
+        let s = if max > 0.0 { max / 127.0 } else { 1.0 };
+        scales[r] = s;
+        for c in 0..cols {
+            q[r * cols + c] = (f64::from(row[c]) / s).round().clamp(-127.0, 127.0) as i8;
+        }
+    }
+    (q, scales)
+}
+
+fn fold_bias(b: &[f32], wq: &[i8], cols: usize, s_x: f64, s_w: &[f64], z_x: i32) -> Vec<i32> {
+    b.iter()
+        .enumerate()
+        .map(|(r, &bf)| {
+            let sum: i64 = wq[r * cols..(r + 1) * cols]
+                .iter()
+                .map(|&w| i64::from(w))
+                .sum();
+            let v = (f64::from(bf) / (s_x * s_w[r])).round() as i64 - i64::from(z_x) * sum;
+            v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+        })
+        .collect()
+}
+
+fn asymmetric(lo: f32, hi: f32) -> (f32, i32) {
+    let (lo, hi) = (f64::from(lo.min(0.0)), f64::from(hi.max(0.0)));
+    let s = if hi > lo {
+        (hi - lo) / 255.0
+    } else {
+        1.0 / 255.0
+    };
+    let z = (-128.0 - lo / s).round().clamp(-128.0, 127.0) as i32;
+    (s as f32, z)
+}
+
+fn layer(
+    w: &[f32],
+    b: &[f32],
+    rows: usize,
+    cols: usize,
+    s_x: f32,
+    z_x: i32,
+    s_y: f32,
+) -> QuantLayer {
+    let (wq, sw) = symmetric_per_channel(w, rows, cols);
+    let bq = fold_bias(b, &wq, cols, f64::from(s_x), &sw, z_x);
+    let (m, shift): (Vec<i32>, Vec<i32>) = sw
+        .iter()
+        .map(|&s| quantize_multiplier(f64::from(s_x) * s / f64::from(s_y)))
+        .unzip();
+    QuantLayer {
+        w: wq,
+        b: bq,
+        m,
+        shift,
+    }
+}
+
+/// Quantizes one float actor with the given ranges.
+pub fn quantize_actor(p: &FloatPolicy, a: usize, r: &Ranges) -> QuantActor {
+    let d = p.dims;
+    let act = &p.actors[a];
+    let (h, n_in, o) = (d.hidden, d.obs(), d.out());
+    let (s_in, z_in) = asymmetric(r.input.0, r.input.1);
+    let (s1, z1) = asymmetric(0.0, r.h1_max);
+    let (s2, z2) = asymmetric(0.0, r.h2_max);
+    let l1 = layer(&act.w1, &act.b1, h, n_in, s_in, z_in, s1);
+    let l2 = layer(&act.w2, &act.b2, h, h, s1, z1, s2);
+    let (w3, sw3) = symmetric_per_channel(&act.w3, o, h);
+    let b3 = fold_bias(&act.b3, &w3, h, f64::from(s2), &sw3, z2);
+    let deq3 = sw3.iter().map(|&s| (f64::from(s2) * s) as f32).collect();
+    QuantActor {
+        s_in,
+        z_in,
+        z1,
+        z2,
+        kappa: act.kappa,
+        l1,
+        l2,
+        w3,
+        b3,
+        deq3,
+    }
+}
+
+/// Records the observations every UAV sees while the float policy flies.
+struct Recorder {
+    inner: F32Policy,
+    n_uav: usize,
+    obs: Vec<Vec<Vec<f32>>>,
+}
+
+impl Policy for Recorder {
+    fn name(&self) -> &str {
+        "calibration"
+    }
+    fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [onboard::Decision]) {
+        for (u, v) in ctx.views.iter().enumerate() {
+            let mut o = vec![0.0f32; onboard::MAX_OBS];
+            let n = observe(v, ctx.params, self.n_uav, &mut o);
+            o.truncate(n);
+            self.obs[u].push(o);
+        }
+        self.inner.act(ctx, rng, out);
+    }
+}
+
+/// Observations per UAV from `episodes` rollouts of `slots` slots of the float policy.
+pub fn rollout_observations(
+    p: &FloatPolicy,
+    scenario: &Scenario,
+    episodes: u64,
+    slots: usize,
+    seed: u64,
+) -> Result<Vec<Vec<Vec<f32>>>, String> {
+    let mut s = scenario.clone();
+    s.slots = slots.min(s.slots).max(1);
+    let mut rec = Recorder {
+        inner: F32Policy::new("calibration".into(), p.clone()),
+        n_uav: p.dims.n_uav,
+        obs: vec![Vec::new(); s.num_uavs],
+    };
+    rec.inner.check_scenario(&s)?;
+    for e in 0..episodes {
+        let mut env =
+            Env::new(&s, host_sim::rng::episode_seed(seed, e)).map_err(|e| e.to_string())?;
+        while !env.done() {
+            env.step(&mut rec, false);
+        }
+    }
+    Ok(rec.obs)
+}
+
+/// Activation ranges of actor `a` over observations `obs`.
+pub fn ranges(p: &FloatPolicy, a: usize, obs: &[Vec<f32>]) -> Ranges {
+    let d = p.dims;
+    let act = &p.actors[a];
+    let h = d.hidden;
+    let mut r = Ranges {
+        input: (0.0, 0.0),
+        h1_max: 0.0,
+        h2_max: 0.0,
+    };
+    let (mut h1, mut h2) = (vec![0.0f32; h], vec![0.0f32; h]);
+    for o in obs {
+        for &x in o {
+            r.input.0 = r.input.0.min(x);
+            r.input.1 = r.input.1.max(x);
+        }
+        dense_f32(&act.w1, &act.b1, o, &mut h1, true);
+        dense_f32(&act.w2, &act.b2, &h1, &mut h2, true);
+        r.h1_max = h1.iter().fold(r.h1_max, |m, &x| m.max(x));
+        r.h2_max = h2.iter().fold(r.h2_max, |m, &x| m.max(x));
+    }
+    r
+}
+
+/// Calibrates on rollouts and quantizes every actor. Actor a is calibrated on the
+/// observations of the UAVs it flies (UAV a, or every UAV for a shared actor).
+pub fn quantize_policy(
+    p: &FloatPolicy,
+    scenario: &Scenario,
+    episodes: u64,
+    slots: usize,
+    seed: u64,
+) -> Result<QuantPolicy, String> {
+    let obs = rollout_observations(p, scenario, episodes, slots, seed)?;
+    let actors = (0..p.actors.len())
+        .map(|a| {
+            let data: Vec<Vec<f32>> = if p.actors.len() == 1 {
+                obs.concat()
+            } else {
+                obs[a].clone()
+            };
+            quantize_actor(p, a, &ranges(p, a, &data))
+        })
+        .collect();
+    Ok(QuantPolicy {
+        dims: p.dims,
+        method: p.method,
+        intervals: p.intervals.clone(),
+        actors,
+    })
+}
+
+impl QuantPolicy {
+    /// The blob header.
+    pub fn header(&self) -> Header {
+        let mut intervals = [0u16; onboard::MAX_INTERVALS];
+        for (slot, &v) in intervals.iter_mut().zip(&self.intervals) {
+            *slot = v;
+        }
+        Header {
+            obs_layout: OBS_LAYOUT_VERSION,
+            method: self.method,
+            n_uav: self.dims.n_uav as u8,
+            n_gt: self.dims.n_gt as u16,
+            hidden: self.dims.hidden as u16,
+            n_int: self.dims.n_int as u8,
+            intervals,
+            n_actors: self.actors.len() as u8,
+        }
+    }
+
+    /// Serializes to the blob format of `onboard::blob`.
+    pub fn to_blob(&self) -> Vec<u8> {
+        let header = postcard::to_allocvec(&self.header()).expect("header serializes");
+        let mut payload = Vec::new();
+        let i32s =
+            |out: &mut Vec<u8>, v: &[i32]| v.iter().for_each(|x| out.extend(x.to_le_bytes()));
+        let i8s = |out: &mut Vec<u8>, v: &[i8]| out.extend(v.iter().map(|&x| x as u8));
+        for a in &self.actors {
+            payload.extend(a.s_in.to_le_bytes());
+            i32s(&mut payload, &[a.z_in, a.z1, a.z2]);
+            a.kappa.iter().for_each(|k| payload.extend(k.to_le_bytes()));
+            for l in [&a.l1, &a.l2] {
+                i8s(&mut payload, &l.w);
+                i32s(&mut payload, &l.b);
+                i32s(&mut payload, &l.m);
+                i32s(&mut payload, &l.shift);
+            }
+            i8s(&mut payload, &a.w3);
+            i32s(&mut payload, &a.b3);
+            a.deq3.iter().for_each(|k| payload.extend(k.to_le_bytes()));
+        }
+        let mut out = Vec::with_capacity(16 + header.len() + payload.len());
+        out.extend(MAGIC);
+        out.extend(FORMAT_VERSION.to_le_bytes());
+        out.extend((header.len() as u16).to_le_bytes());
+        out.extend(&header);
+        out.extend((payload.len() as u32).to_le_bytes());
+        out.extend(crc32(&payload).to_le_bytes());
+        out.extend(payload);
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn multiplier_hand_values() {
+        // 0.75 = 0.75·2^0 → m = 0.75·2^31, shift 0.
+        assert_eq!(
+            quantize_multiplier(0.75),
+            ((0.75 * 2f64.powi(31)) as i32, 0)
+        );
+        // 0.0375 = 0.6·2^−4.
+        assert_eq!(
+            quantize_multiplier(0.0375),
+            ((0.6 * 2f64.powi(31)).round() as i32, -4)
+        );
+        // 3.0 = 0.75·2^2.
+        assert_eq!(quantize_multiplier(3.0), ((0.75 * 2f64.powi(31)) as i32, 2));
+        assert_eq!(quantize_multiplier(0.0), (0, 0));
+        assert_eq!(quantize_multiplier(1e-12), (0, 0));
+        for real in [1e-6, 0.001, 0.3, 0.5, 0.999_999_999_9, 1.0, 7.7] {
+            let (m, s) = quantize_multiplier(real);
+            assert!(m >= 1 << 30, "{real}");
+            let back = f64::from(m) / 2f64.powi(31) * 2f64.powi(s);
+            assert!((back / real - 1.0).abs() < 1e-9, "{real} → {back}");
+        }
+    }
+
+    #[test]
+    fn asymmetric_contains_zero_exactly() {
+        let (s, z) = asymmetric(-1.0, 10.0);
+        assert!((s - 11.0 / 255.0).abs() < 1e-7);
+        // Real 0 maps to an integer: z = round(−128 + 1/s).
+        assert_eq!(z, (-128.0f64 + 255.0 / 11.0).round() as i32);
+        assert_eq!(asymmetric(0.0, 4.0).1, -128);
+    }
+}
