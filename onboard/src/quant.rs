@@ -6,7 +6,8 @@
 //! input can panic.
 
 /// Saturating rounding doubling high multiply: round(a·b / 2³¹), saturated for
-/// a = b = i32::MIN (gemmlowp semantics; the rounding nudge makes it round-half-away-from-zero).
+/// a = b = i32::MIN (gemmlowp semantics: the nudge and the truncating division round halves
+/// up, 1.5 → 2 and −1.5 → −1).
 #[inline]
 pub fn srdhm(a: i32, b: i32) -> i32 {
     if a == i32::MIN && b == i32::MIN {
@@ -63,9 +64,11 @@ mod tests {
     fn srdhm_hand_values() {
         // 2^30 · 2^30 / 2^31 = 2^29.
         assert_eq!(srdhm(1 << 30, 1 << 30), 1 << 29);
-        // Rounding: 3 · 2^30 / 2^31 = 1.5 → 2; −1.5 → −2 (half away from zero).
+        // Rounding: 3 · 2^30 / 2^31 = 1.5 → 2; −1.5 → −1 (halves round up, as gemmlowp);
+        // −1.75 → −2.
         assert_eq!(srdhm(3, 1 << 30), 2);
-        assert_eq!(srdhm(-3, 1 << 30), -2);
+        assert_eq!(srdhm(-3, 1 << 30), -1);
+        assert_eq!(srdhm(-7, 1 << 29), -2);
         assert_eq!(srdhm(i32::MIN, i32::MIN), i32::MAX);
         assert_eq!(srdhm(i32::MIN, i32::MAX), -i32::MAX);
     }

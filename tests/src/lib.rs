@@ -1,3 +1,82 @@
-//! Cross-crate tests live in `tests/tests/`; this library is empty on purpose (Cargo needs a
-//! target to hang integration tests on).
+//! Shared helpers of the cross-crate tests in `tests/tests/`.
 #![deny(missing_docs)]
+
+use host_sim::model::FloatPolicy;
+use host_sim::scenario::Scenario;
+use onboard::blob::Method;
+use onboard::mlp::Dims;
+use trainer::quantize::{quantize_policy, QuantPolicy};
+
+/// A scenario by built-in name with overrides.
+pub fn scenario(name: &str, set: &[&str]) -> Scenario {
+    let mut s = Scenario::builtin(name).expect("built-in scenario");
+    for kv in set {
+        s.set(kv).expect("valid override");
+    }
+    s.validate().expect("valid scenario");
+    s
+}
+
+/// A freshly initialized float policy for `s` and its calibrated int8 quantization.
+pub fn model(
+    s: &Scenario,
+    method: Method,
+    hidden: usize,
+    shared: bool,
+    seed: u64,
+) -> (FloatPolicy, QuantPolicy, Vec<u8>) {
+    let dims = Dims {
+        n_uav: s.num_uavs,
+        n_gt: s.num_gts,
+        n_int: s.intervals.len(),
+        hidden,
+    };
+    let n_actors = if shared { 1 } else { s.num_uavs };
+    let mut fp =
+        FloatPolicy::init(dims, method, s.intervals.clone(), n_actors, seed).expect("init");
+    // Give the learned logits and κ a realistic spread instead of the 0.01-gain init, so the
+    // comparisons exercise the whole head layer.
+    for (i, a) in fp.actors.iter_mut().enumerate() {
+        for (j, w) in a.w3.iter_mut().enumerate() {
+            *w *= 40.0 + (j % 7) as f32;
+        }
+        for (j, b) in a.b1.iter_mut().enumerate() {
+            *b = ((j * 37 + i * 11) % 17) as f32 * 0.02 - 0.15;
+        }
+        a.kappa = [1.5, 0.8 + i as f32 * 0.1, 2.0];
+    }
+    let q = quantize_policy(&fp, s, 2, 120, seed).expect("quantize");
+    let blob = q.to_blob();
+    (fp, q, blob)
+}
+
+/// A deterministic xorshift generator for test inputs.
+pub struct XorShift(pub u64);
+
+impl XorShift {
+    /// Next raw value.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * ((self.next_u64() >> 40) as f32 / (1u64 << 24) as f32)
+    }
+
+    /// A value for adversarial inputs: mostly in range, sometimes NaN, ±∞, huge or negative.
+    pub fn wild(&mut self, lo: f32, hi: f32) -> f32 {
+        match self.next_u64() % 16 {
+            0 => f32::NAN,
+            1 => f32::INFINITY,
+            2 => f32::NEG_INFINITY,
+            3 => 1e30,
+            4 => -1e30,
+            5 => -self.range(lo, hi),
+            _ => self.range(lo, hi),
+        }
+    }
+}

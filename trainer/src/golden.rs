@@ -42,7 +42,7 @@ pub struct GoldenOut {
     pub logits: Vec<f32>,
 }
 
-/// round(a·b/2³¹) with ties away from zero, saturating the single overflow case.
+/// round(a·b/2³¹) with ties rounded up (gemmlowp), saturating the single overflow case.
 fn high_mul(a: i32, b: i32) -> i32 {
     if a == i32::MIN && b == i32::MIN {
         return i32::MAX;
