@@ -1,0 +1,239 @@
+//! Property tests: arbitrary views (NaN, ±∞, huge, negative) and arbitrary masks never panic
+//! and never yield a masked action; the all-masked fallback holds (SPEC §8).
+
+use onboard::channel::{db_to_linear, Channel};
+use onboard::decide::{argmax_allowed, decide, decide_rule_only, sample_allowed, Selection};
+use onboard::mlp::{Dims, F32Actor};
+use onboard::obs::{observe, AOI_CLIP};
+use onboard::view::{GtStatus, Neighbor};
+use onboard::{LocalView, Params};
+use proptest::prelude::*;
+use rand_chacha::rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn params() -> Params {
+    let mut intervals = heapless::Vec::new();
+    for l in [1u16, 2, 5, 10, 20, 50, 100, 200] {
+        intervals.push(l).unwrap();
+    }
+    Params {
+        area_m: 1000.0,
+        v_max_mps: 20.0,
+        tau_s: 1.0,
+        d_safe_m: 20.0,
+        neighbor_radius_m: f32::INFINITY,
+        channel: Channel {
+            a_s: 11.95,
+            b_s: 0.14,
+            xi_los_db: 3.0,
+            xi_nlos_db: 23.0,
+            carrier_hz: 2e9,
+            height_diff_m: 50.0,
+            tx_power_w: 0.1,
+            noise_w: db_to_linear(-134.0f32),
+        },
+        gamma_th: db_to_linear(5.0f32),
+        aoi_th_lp_s: 10.0,
+        aoi_th_sp_s: 1.0,
+        e_init_j: 200e3,
+        q_max_lp: 10,
+        q_max_sp: 20,
+        intervals,
+        minislots: 200,
+    }
+}
+
+/// Any f32, with the special values well represented.
+fn any_f32() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        4 => -100.0f32..1100.0,
+        1 => Just(f32::NAN),
+        1 => Just(f32::INFINITY),
+        1 => Just(f32::NEG_INFINITY),
+        1 => prop::num::f32::ANY,
+        1 => Just(-0.0f32),
+    ]
+}
+
+fn any_gt() -> impl Strategy<Value = GtStatus> {
+    (
+        any_f32(),
+        any_f32(),
+        any_f32(),
+        any_f32(),
+        any::<u16>(),
+        any::<u16>(),
+    )
+        .prop_map(|(x, y, aoi_lp_s, aoi_sp_s, q_lp, q_sp)| GtStatus {
+            x,
+            y,
+            aoi_lp_s,
+            aoi_sp_s,
+            q_lp,
+            q_sp,
+        })
+}
+
+fn any_view() -> impl Strategy<Value = LocalView> {
+    (
+        0u8..8,
+        any_f32(),
+        any_f32(),
+        any_f32(),
+        prop::collection::vec((0u8..8, any_f32(), any_f32()), 0..7),
+        prop::collection::vec(any_gt(), 1..24),
+    )
+        .prop_map(|(id, x, y, e, nbs, gts)| {
+            let mut v = LocalView::new(id, x, y, e);
+            for (nid, nx, ny) in nbs {
+                let _ = v.neighbors.push(Neighbor {
+                    id: nid,
+                    x: nx,
+                    y: ny,
+                });
+            }
+            for g in gts {
+                let _ = v.gts.push(g);
+            }
+            v
+        })
+}
+
+/// A small deterministic network for a view with `n_gt` GTs.
+struct Net {
+    dims: Dims,
+    w: [Vec<f32>; 6],
+}
+
+impl Net {
+    fn new(n_gt: usize, seed: u32) -> Net {
+        let dims = Dims {
+            n_uav: 3,
+            n_gt,
+            n_int: 8,
+            hidden: 8,
+        };
+        let mut s = seed | 1;
+        let mut gen = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|_| {
+                    s ^= s << 13;
+                    s ^= s >> 17;
+                    s ^= s << 5;
+                    (s % 2001) as f32 / 1000.0 - 1.0
+                })
+                .collect()
+        };
+        let (d, h, o) = (dims.obs(), dims.hidden, dims.out());
+        Net {
+            dims,
+            w: [gen(h * d), gen(h), gen(h * h), gen(h), gen(o * h), gen(o)],
+        }
+    }
+
+    fn actor(&self) -> F32Actor<'_> {
+        let w = &self.w;
+        F32Actor::new(
+            self.dims,
+            [(&w[0], &w[1]), (&w[2], &w[3]), (&w[4], &w[5])],
+            [1.0, 2.0, 0.5],
+            true,
+        )
+        .unwrap()
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn decisions_respect_masks_on_any_view(view in any_view(), seed in any::<u32>(), rng_seed in any::<u64>()) {
+        let p = params();
+        let net = Net::new(view.num_gts(), seed);
+        let actor = net.actor();
+        let greedy = decide::<_, ChaCha8Rng>(&actor, &view, &p, Selection::Greedy).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(rng_seed);
+        let sampled = decide(&actor, &view, &p, Selection::Sample(&mut rng)).unwrap();
+        for o in [&greedy, &sampled] {
+            let d = o.decision;
+            prop_assert!(o.masks.sch()[d.gt], "masked GT {} chosen", d.gt);
+            prop_assert!(o.masks.tra()[d.mv], "masked move {} chosen", d.mv);
+            prop_assert!(d.interval < 8);
+            prop_assert!(o.gates.iter().all(|g| (0.0..=1.0).contains(g)));
+        }
+        let (d, _, m) = decide_rule_only(&view, &p);
+        prop_assert!(m.sch()[d.gt] && m.tra()[d.mv] && d.interval < 8);
+    }
+
+    #[test]
+    fn observations_are_finite_and_in_range(view in any_view()) {
+        let p = params();
+        let mut o = [0.0f32; onboard::MAX_OBS];
+        let n = observe(&view, &p, 3, &mut o);
+        prop_assert_eq!(n, onboard::obs::obs_dim(3, view.num_gts()));
+        for &x in &o[..n] {
+            prop_assert!(x.is_finite() && (-1.0..=AOI_CLIP).contains(&x), "{}", x);
+        }
+    }
+
+    #[test]
+    fn selection_never_picks_a_masked_entry(
+        logits in prop::collection::vec(any_f32(), 1..40),
+        mask in prop::collection::vec(any::<bool>(), 1..40),
+        seed in any::<u64>(),
+    ) {
+        let any_allowed = mask.iter().take(logits.len()).any(|&m| m);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for got in [argmax_allowed(&logits, Some(&mask)), sample_allowed(&logits, Some(&mask), &mut rng)] {
+            match got {
+                Some(i) => prop_assert!(i < logits.len() && mask[i]),
+                None => prop_assert!(!any_allowed, "an allowed entry exists but none was chosen"),
+            }
+        }
+    }
+}
+
+#[test]
+fn all_masked_heads_fall_back() {
+    // The masks of `onboard::mask` always allow one action per head; a head whose mask allows
+    // nothing selects nothing, and `decide` then returns hover / "no GT" / the longest interval.
+    assert_eq!(argmax_allowed(&[1.0, 2.0], Some(&[false, false])), None);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    assert_eq!(
+        sample_allowed(&[1.0, 2.0], Some(&[false, false]), &mut rng),
+        None
+    );
+    // A UAV boxed in by neighbours on every side: every move is masked, hover is forced.
+    let p = params();
+    let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
+    for (i, (dx, dy)) in [(15.0, 0.0), (-15.0, 0.0), (0.0, 15.0), (0.0, -15.0)]
+        .iter()
+        .enumerate()
+    {
+        v.neighbors
+            .push(Neighbor {
+                id: i as u8 + 1,
+                x: 500.0 + dx,
+                y: 500.0 + dy,
+            })
+            .unwrap();
+    }
+    v.gts
+        .push(GtStatus {
+            x: 0.0,
+            y: 0.0,
+            aoi_lp_s: 1.0,
+            aoi_sp_s: 1.0,
+            q_lp: 1,
+            q_sp: 1,
+        })
+        .unwrap();
+    let m = onboard::mask::compute(&v, &p);
+    assert!(m.forced_hover());
+    assert_eq!(m.tra().iter().filter(|&&t| t).count(), 1);
+    let (d, _, _) = decide_rule_only(&v, &p);
+    assert_eq!(d.mv, 0);
+    // Nothing covered: only "no GT".
+    assert_eq!(m.sch(), &[false, true]);
+    assert_eq!(d.gt, 1);
+}
