@@ -57,6 +57,57 @@ impl Assignment {
 
 type Candidates<F> = Vec<(u16, F), MAX_UAV>;
 
+/// Inserts `item` into `list`, kept sorted by score descending (earlier entries win ties) and
+/// cut to `cap` entries. Written with checked accesses only, so no panic path remains.
+/// Swaps `s[i − 1]` and `s[i]` if both exist (no panic path).
+fn swap_down<T>(s: &mut [T], i: usize) {
+    if i == 0 {
+        return;
+    }
+    if let Some(pair) = s.get_mut(i - 1..=i) {
+        if let Ok([a, b]) = <&mut [T; 2]>::try_from(pair) {
+            core::mem::swap(a, b);
+        }
+    }
+}
+
+/// Stable insertion sort by key, for the ≤ 8-element lists of this module (the core sorts
+/// keep panic paths for inconsistent orderings).
+fn sort_small_by_key<T: Copy, K: Ord>(s: &mut [T], key: impl Fn(&T) -> K) {
+    for i in 1..s.len() {
+        let mut j = i;
+        while j > 0 {
+            match (s.get(j - 1), s.get(j)) {
+                (Some(a), Some(b)) if key(a) > key(b) => swap_down(s, j),
+                _ => break,
+            }
+            j -= 1;
+        }
+    }
+}
+
+fn insert_sorted<F: Real>(list: &mut Candidates<F>, cap: usize, item: (u16, F)) {
+    let pos = list
+        .iter()
+        .position(|&(_, t)| item.1 > t)
+        .unwrap_or(list.len());
+    if pos >= cap {
+        return;
+    }
+    if list.len() >= cap {
+        list.pop();
+    }
+    if list.push(item).is_err() {
+        return;
+    }
+    let s = list.as_mut_slice();
+    let mut i = s.len().saturating_sub(1);
+    while i > pos {
+        swap_down(s, i);
+        i -= 1;
+    }
+}
+
 struct Search<'a, F> {
     cands: &'a [Candidates<F>],
     best_score: &'a [F],
@@ -70,7 +121,7 @@ struct Search<'a, F> {
 impl<F: Real> Search<'_, F> {
     fn bound(&self, j: usize, acc: F) -> F {
         let mut b = acc;
-        for m in &self.best_score[j..self.n] {
+        for m in self.best_score.iter().take(self.n).skip(j) {
             b = b + *m;
         }
         b
@@ -78,7 +129,8 @@ impl<F: Real> Search<'_, F> {
 
     fn leaf(&mut self, acc: F) {
         let better = acc > self.best_val
-            || (acc == self.best_val && self.cur[..self.n] < self.best[..self.n]);
+            // Entries past n stay "no GT" in both, so whole arrays compare like their prefixes.
+            || (acc == self.best_val && self.cur < self.best);
         if better {
             self.best_val = acc;
             self.best = self.cur;
@@ -90,8 +142,10 @@ impl<F: Real> Search<'_, F> {
             self.leaf(acc);
             return;
         }
-        let cands = self.cands;
-        for &(k, s) in cands[j].iter() {
+        let Some(list) = self.cands.get(j) else {
+            return;
+        };
+        for &(k, s) in list.iter() {
             if used & (1u128 << k) != 0 {
                 continue;
             }
@@ -99,11 +153,15 @@ impl<F: Real> Search<'_, F> {
             if self.bound(j + 1, a) < self.best_val {
                 continue;
             }
-            self.cur[j] = k;
+            if let Some(c) = self.cur.get_mut(j) {
+                *c = k;
+            }
             self.dfs(j + 1, used | (1u128 << k), a);
         }
         if self.bound(j + 1, acc) >= self.best_val {
-            self.cur[j] = self.no_gt;
+            if let Some(c) = self.cur.get_mut(j) {
+                *c = self.no_gt;
+            }
             self.dfs(j + 1, used, acc);
         }
     }
@@ -131,17 +189,10 @@ pub fn best_assignment<F: Real>(
             if !(s.is_finite() && s > zero) {
                 continue;
             }
-            let pos = list.iter().position(|&(_, t)| s > t).unwrap_or(list.len());
-            if pos < n {
-                if list.len() == n {
-                    list.pop();
-                }
-                // Cannot fail: the list has fewer than n ≤ MAX_UAV entries here.
-                let _ = list.insert(pos, (k as u16, s));
-            }
+            insert_sorted(list, n, (k as u16, s));
         }
         best_score[j] = list.first().map_or(zero, |&(_, s)| s);
-        list.sort_unstable_by_key(|&(k, _)| k);
+        sort_small_by_key(list.as_mut_slice(), |&(k, _)| k);
     }
     // Greedy incumbent (each UAV in order takes its best free candidate) to sharpen the cut.
     let mut greedy = [no_gt; MAX_UAV];
@@ -187,9 +238,13 @@ pub fn group(view: &crate::view::LocalView) -> (Vec<(f32, f32), MAX_UAV>, usize)
             break;
         }
     }
-    members.sort_unstable_by_key(|m| m.0);
+    sort_small_by_key(members.as_mut_slice(), |m| m.0);
     let me = members.iter().position(|m| m.0 == view.id).unwrap_or(0);
-    (members.iter().map(|&(_, x, y)| (x, y)).collect(), me)
+    let mut positions: Vec<(f32, f32), MAX_UAV> = Vec::new();
+    for &(_, x, y) in &members {
+        let _ = positions.push((x, y));
+    }
+    (positions, me)
 }
 
 /// This UAV's target in the joint assignment of its group: `score(x, y, k)` is the score of
@@ -199,9 +254,9 @@ pub fn own_target<F: Real>(
     score: impl Fn(f32, f32, usize) -> F,
 ) -> Option<usize> {
     let (members, me) = group(view);
-    let a = best_assignment(members.len(), view.num_gts(), |j, k| {
-        let (x, y) = members[j];
-        score(x, y, k)
+    let a = best_assignment(members.len(), view.num_gts(), |j, k| match members.get(j) {
+        Some(&(x, y)) => score(x, y, k),
+        None => F::from_f64(0.0),
     });
     a.target(me)
 }

@@ -299,7 +299,7 @@ impl<'a> QModel<'a> {
         check_dims(&dims).map_err(|_| BlobError::BadDims)?;
         let n_int = usize::from(header.n_int);
         let iv = &header.intervals[..n_int];
-        if iv.first() == Some(&0) || !iv.windows(2).all(|w| w[0] < w[1]) {
+        if iv.first() == Some(&0) || !iv.iter().zip(iv.iter().skip(1)).all(|(a, b)| a < b) {
             return Err(BlobError::BadDims);
         }
         let n_actors = usize::from(header.n_actors);
@@ -437,29 +437,83 @@ impl Default for QTrace {
     }
 }
 
-/// One requantized int8 layer: out[o] = clamp(z + MBQM(b[o] + Σ w[o][i] x[i], M[o], s[o])).
+/// acc[o] += Σ_i w[o][i] · x[i] for the rows of `w` (row-major, `x.len()` columns), four rows
+/// at a time so that each activation load serves four multiply-accumulates (`ldrsb` + `smlabb`
+/// per MAC on Cortex-M4). Rows past `acc.len()` are ignored; no index can go out of bounds.
+#[inline]
+fn matvec_i8(w: &[u8], x: &[i8], acc: &mut [i32]) {
+    let n = x.len().max(1);
+    let mut rows = w.chunks_exact(n);
+    let mut accs = acc.chunks_exact_mut(2);
+    for a in accs.by_ref() {
+        let (Some(r0), Some(r1)) = (rows.next(), rows.next()) else {
+            return;
+        };
+        let (mut s0, mut s1) = (0i32, 0i32);
+        let (xc, wc0, wc1) = (x.chunks_exact(4), r0.chunks_exact(4), r1.chunks_exact(4));
+        let (xt, t0, t1) = (xc.remainder(), wc0.remainder(), wc1.remainder());
+        for ((xq, q0), q1) in xc.zip(wc0).zip(wc1) {
+            if let (Ok(xq), Ok(q0), Ok(q1)) = (
+                <[i8; 4]>::try_from(xq),
+                <[u8; 4]>::try_from(q0),
+                <[u8; 4]>::try_from(q1),
+            ) {
+                for k in 0..4 {
+                    let xi = i32::from(xq[k]);
+                    s0 = s0.wrapping_add(i32::from(q0[k] as i8) * xi);
+                    s1 = s1.wrapping_add(i32::from(q1[k] as i8) * xi);
+                }
+            }
+        }
+        for ((&xi, &a0), &a1) in xt.iter().zip(t0).zip(t1) {
+            let xi = i32::from(xi);
+            s0 = s0.wrapping_add(i32::from(a0 as i8) * xi);
+            s1 = s1.wrapping_add(i32::from(a1 as i8) * xi);
+        }
+        for (d, s) in a.iter_mut().zip([s0, s1]) {
+            *d = d.wrapping_add(s);
+        }
+    }
+    for (d, row) in accs.into_remainder().iter_mut().zip(rows) {
+        let mut s = 0i32;
+        for (&xi, &wi) in x.iter().zip(row) {
+            s = s.wrapping_add(i32::from(wi as i8) * i32::from(xi));
+        }
+        *d = d.wrapping_add(s);
+    }
+}
+
+#[inline]
+fn le_i32(b: &[u8]) -> i32 {
+    let mut w = [0u8; 4];
+    if let Some(s) = b.get(..4) {
+        w.copy_from_slice(s);
+    }
+    i32::from_le_bytes(w)
+}
+
+/// One requantized int8 layer: out[o] = clamp(z + MBQM(b[o] + Σ w[o][i] x[i], M[o], s[o])),
+/// with `bmq` holding the biases, multipliers and shifts (i32 LE, `out.len()` each).
 #[inline]
 fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32) {
-    let n_in = x.len().max(1);
-    let h = out.len();
+    let h = out.len().min(MAX_HIDDEN);
+    let mut acc = [0i32; MAX_HIDDEN];
+    let acc = &mut acc[..h];
     let (b, rest) = bmq.split_at(bmq.len().min(4 * h));
     let (m, sh) = rest.split_at(rest.len().min(4 * h));
-    for ((((o, row), b), m), sh) in out
+    for (a, bias) in acc.iter_mut().zip(b.chunks_exact(4)) {
+        *a = le_i32(bias);
+    }
+    matvec_i8(w, x, acc);
+    for (((o, &a), m), sh) in out
         .iter_mut()
-        .zip(w.chunks_exact(n_in))
-        .zip(b.chunks_exact(4))
+        .zip(acc.iter())
         .zip(m.chunks_exact(4))
         .zip(sh.chunks_exact(4))
     {
-        let mut acc = i32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-        for (&wi, &xi) in row.iter().zip(x) {
-            acc = acc.wrapping_add(i32::from(wi as i8) * i32::from(xi));
-        }
-        let mult = i32::from_le_bytes([m[0], m[1], m[2], m[3]]);
-        let shift = i32::from_le_bytes([sh[0], sh[1], sh[2], sh[3]]);
-        let y = z_out.saturating_add(multiply_by_quantized_multiplier(acc, mult, shift));
+        let y = z_out.saturating_add(multiply_by_quantized_multiplier(a, le_i32(m), le_i32(sh)));
         // ReLU in the quantized domain: the real value 0 is z_out.
-        *o = y.clamp(z_out, 127) as i8;
+        *o = y.max(z_out).min(127) as i8;
     }
 }
 
@@ -498,19 +552,13 @@ impl QActor<'_> {
         let w3 = part(l.w3, l.b3);
         let b3 = part(l.b3, l.b3 + 4 * o);
         let deq = part(l.b3 + 4 * o, l.len);
-        for ((((acc_out, logit), row), b), dq) in t.acc3[..o]
-            .iter_mut()
-            .zip(out.iter_mut())
-            .zip(w3.chunks_exact(h.max(1)))
-            .zip(b3.chunks_exact(4))
-            .zip(deq.chunks_exact(4))
-        {
-            let mut acc = i32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-            for (&wi, &xi) in row.iter().zip(&t.h2[..h]) {
-                acc = acc.wrapping_add(i32::from(wi as i8) * i32::from(xi));
-            }
-            *acc_out = acc;
-            *logit = acc as f32 * f32::from_le_bytes([dq[0], dq[1], dq[2], dq[3]]);
+        let acc = &mut t.acc3[..o];
+        for (a, b) in acc.iter_mut().zip(b3.chunks_exact(4)) {
+            *a = le_i32(b);
+        }
+        matvec_i8(w3, &t.h2[..h], acc);
+        for ((logit, &a), dq) in out.iter_mut().zip(acc.iter()).zip(deq.chunks_exact(4)) {
+            *logit = a as f32 * f32::from_le_bytes([dq[0], dq[1], dq[2], dq[3]]);
         }
     }
 

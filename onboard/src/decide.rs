@@ -10,7 +10,7 @@
 //!   covers masks from elsewhere.)
 //! - Rule reliance of head i is 1 − ζ_i.
 
-use crate::config::{MAX_GT, MAX_INTERVALS, MAX_OBS, MAX_OUT, N_MOVES};
+use crate::config::{MAX_GT, MAX_OBS, MAX_OUT, N_MOVES};
 use crate::mask::{self, Masks};
 use crate::mlp::{Dims, Network};
 use crate::moves::HOVER;
@@ -39,6 +39,26 @@ pub enum Selection<'r, R: RngCore> {
     /// A draw from the masked softmax (training rollouts).
     Sample(&'r mut R),
 }
+
+/// The RNG type of a greedy decision: uninhabited, so `Selection::<NoRng>::Greedy` needs no
+/// generator at all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoRng {}
+
+impl RngCore for NoRng {
+    fn next_u32(&mut self) -> u32 {
+        match *self {}
+    }
+    fn next_u64(&mut self) -> u64 {
+        match *self {}
+    }
+    fn fill_bytes(&mut self, _dst: &mut [u8]) {
+        match *self {}
+    }
+}
+
+/// Greedy selection without an RNG.
+pub const GREEDY: Selection<'static, NoRng> = Selection::Greedy;
 
 /// Logits of the three heads in one buffer: sch (K + 1) | tra (9) | int (|𝓛^int|).
 #[derive(Debug, Clone, PartialEq)]
@@ -256,32 +276,26 @@ pub fn decide<N: Network, R: RngCore>(
     let priors = prior::compute(view, params, kappa);
 
     let mut raw = [0.0f32; MAX_OUT];
-    net.forward(&obs[..n_obs], &mut raw);
+    net.forward(obs.get(..n_obs).unwrap_or(&obs), &mut raw);
     let mut learned = HeadLogits::zero(dims);
     let g = dims.gate_offset();
-    learned.values[..g.min(MAX_OUT)].copy_from_slice(&raw[..g.min(MAX_OUT)]);
-    let gates = if uses_priors {
-        let gl = raw.get(g..g + 3).unwrap_or(&[0.0; 3]);
-        [sigmoid(gl[0]), sigmoid(gl[1]), sigmoid(gl[2])]
-    } else {
-        [1.0; 3]
+    for (l, r) in learned.values.iter_mut().zip(raw.iter()).take(g) {
+        *l = *r;
+    }
+    let gates = match raw.get(g..g + 3) {
+        Some(&[a, b, c]) if uses_priors => [sigmoid(a), sigmoid(b), sigmoid(c)],
+        _ => [1.0; 3],
     };
 
+    // fused = sch | tra | int, each written through `fuse`, which stops at the shorter input.
     let mut fused = HeadLogits::zero(dims);
-    let (ts, is) = (dims.tra_offset(), dims.int_offset());
     {
-        let (fs, rest) = fused.values.split_at_mut(ts.min(MAX_OUT));
+        let (fs, rest) = fused.values.split_at_mut(dims.tra_offset().min(MAX_OUT));
         let (ft, fi) = rest.split_at_mut(N_MOVES.min(rest.len()));
         fuse(learned.sch(), priors.sch(), gates[0], fs);
         fuse(learned.tra(), priors.tra(), gates[1], ft);
-        fuse(
-            learned.int(),
-            priors.int(),
-            gates[2],
-            &mut fi[..dims.n_int.min(MAX_INTERVALS)],
-        );
+        fuse(learned.int(), priors.int(), gates[2], fi);
     }
-    let _ = is;
     let sch_mask = masks.sch();
     let gt = select(fused.sch(), Some(sch_mask), &mut sel).unwrap_or(masks.no_gt());
     let mv = select(fused.tra(), Some(masks.tra()), &mut sel).unwrap_or(HOVER);

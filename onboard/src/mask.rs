@@ -25,7 +25,7 @@ impl Masks {
     /// Scheduling mask over K + 1 actions: GT indices 0…K−1, then "no GT" at index K.
     #[inline]
     pub fn sch(&self) -> &[bool] {
-        &self.sch[..self.num_gts + 1]
+        self.sch.get(..self.num_gts + 1).unwrap_or(&self.sch)
     }
 
     /// Trajectory mask over the 9 moves.
@@ -98,11 +98,15 @@ pub fn compute(view: &LocalView, p: &Params) -> Masks {
     for k in 0..k_total {
         // NaN compares false: a corrupt view covers nothing.
         if coverage_sinr(view, p, k) >= p.gamma_th {
-            sch[k] = true;
-            num_covered += 1;
+            if let Some(s) = sch.get_mut(k) {
+                *s = true;
+                num_covered += 1;
+            }
         }
     }
-    sch[k_total] = num_covered == 0;
+    if let Some(s) = sch.get_mut(k_total) {
+        *s = num_covered == 0;
+    }
     let mut tra = [false; N_MOVES];
     let mut any = false;
     for (a, slot) in tra.iter_mut().enumerate() {

@@ -30,7 +30,7 @@ pub struct Priors {
 impl Priors {
     /// Scheduling prior over K + 1 actions.
     pub fn sch(&self) -> &[f32] {
-        &self.sch[..self.n_gt + 1]
+        self.sch.get(..self.n_gt + 1).unwrap_or(&self.sch)
     }
     /// Trajectory prior over the 9 moves.
     pub fn tra(&self) -> &[f32; N_MOVES] {
@@ -38,7 +38,7 @@ impl Priors {
     }
     /// Interval prior over 𝓛^int.
     pub fn int(&self) -> &[f32] {
-        &self.int[..self.n_int]
+        self.int.get(..self.n_int).unwrap_or(&self.int)
     }
     /// The assigned target k* (`None` for "no GT").
     pub fn target(&self) -> Option<usize> {
@@ -54,7 +54,7 @@ pub fn sch_score(p: &Params, x: f32, y: f32, g: &GtStatus) -> f32 {
     }
     let r = horizontal_distance(x, y, g.x, g.y);
     let h = p.channel.height_diff_m;
-    let d = libm::sqrtf(r * r + h * h);
+    let d = crate::real::sqrt_f32(r * r + h * h);
     (g.aoi_lp_s / p.aoi_th_lp_s) / libm::logf(1.0 + d)
 }
 
@@ -101,14 +101,13 @@ pub fn compute(view: &LocalView, p: &Params, kappa: [f32; 3]) -> Priors {
         None => 0.0,
     });
     pr.target = target;
-    match target {
-        Some(k) => pr.sch[k] = kappa[0],
-        None => pr.sch[n_gt] = kappa[0],
+    if let Some(b) = pr.sch.get_mut(target.unwrap_or(n_gt)) {
+        *b = kappa[0];
     }
     if let Some(g) = target.and_then(|k| view.gts.get(k)) {
         let (dx, dy) = (g.x - view.x, g.y - view.y);
         let dz = -p.channel.height_diff_m;
-        let norm = libm::sqrtf(dx * dx + dy * dy + dz * dz);
+        let norm = crate::real::sqrt_f32(dx * dx + dy * dy + dz * dz);
         if norm > 0.0 {
             // Skip hover (index 0): its prior is 0.
             for (b, dir) in pr.tra.iter_mut().zip(DIRECTIONS.iter()).skip(1) {

@@ -83,12 +83,47 @@ macro_rules! impl_real {
     };
 }
 
+/// √x in f32 by Newton–Raphson from a bit-level first guess (three steps, relative error
+/// below 2e-7), with IEEE special cases. `libm::sqrtf` is a bit-by-bit software routine on
+/// targets without a stable hardware-sqrt path (Cortex-M4F among them); this uses only basic
+/// FPU operations, so it is fast there and gives the same bits on every IEEE platform.
+#[inline]
+pub fn sqrt_f32(x: f32) -> f32 {
+    if !(x > 0.0) || x == f32::INFINITY {
+        // 0 → 0, −0 → −0, ∞ → ∞, negative and NaN → NaN.
+        return if x == 0.0 || x == f32::INFINITY {
+            x
+        } else {
+            f32::NAN
+        };
+    }
+    // Subnormals: scale into the normal range first.
+    let (x, scale) = if x < f32::MIN_POSITIVE {
+        (x * 16_777_216.0, 1.0 / 4096.0)
+    } else {
+        (x, 1.0)
+    };
+    let mut y = f32::from_bits(0x1FBD_1DF5 + (x.to_bits() >> 1));
+    y = 0.5 * (y + x / y);
+    y = 0.5 * (y + x / y);
+    y = 0.5 * (y + x / y);
+    y * scale
+}
+
+/// 10^x in f32 as e^(x ln 10). `libm::exp10f` computes in f64, which the Cortex-M4F FPU
+/// cannot do in hardware; the relative error here is about |x ln 10| · 2⁻²⁴ (≤ 4e-6 for the
+/// path-loss exponents of the channel model).
+#[inline]
+pub fn exp10_f32(x: f32) -> f32 {
+    libm::expf(x * core::f32::consts::LN_10)
+}
+
 impl_real!(
     f32,
-    libm::sqrtf,
+    sqrt_f32,
     libm::expf,
     libm::log10f,
-    libm::exp10f,
+    exp10_f32,
     libm::atan2f,
     libm::fabsf
 );
@@ -101,3 +136,38 @@ impl_real!(
     libm::atan2,
     libm::fabs
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sqrt_f32_is_accurate_and_handles_special_values() {
+        let mut x = 1e-38f32;
+        while x < 1e38 {
+            let got = f64::from(sqrt_f32(x));
+            let want = f64::from(x).sqrt();
+            assert!(
+                (got / want - 1.0).abs() < 2e-7,
+                "sqrt({x}) = {got}, want {want}"
+            );
+            x *= 1.37;
+        }
+        assert_eq!(sqrt_f32(4.0), 2.0);
+        assert_eq!(sqrt_f32(0.0), 0.0);
+        assert_eq!(sqrt_f32(f32::INFINITY), f32::INFINITY);
+        assert!(sqrt_f32(-1.0).is_nan() && sqrt_f32(f32::NAN).is_nan());
+        let tiny = f32::from_bits(1);
+        assert!((f64::from(sqrt_f32(tiny)) / f64::from(tiny).sqrt() - 1.0).abs() < 2e-7);
+    }
+
+    #[test]
+    fn exp10_f32_is_accurate() {
+        for i in -200..=200 {
+            let x = i as f32 * 0.07;
+            let got = f64::from(exp10_f32(x));
+            let want = 10f64.powf(f64::from(x));
+            assert!((got / want - 1.0).abs() < 5e-6, "10^{x}");
+        }
+    }
+}
