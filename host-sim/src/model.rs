@@ -4,13 +4,13 @@
 //!
 //! | name | shape |
 //! | --- | --- |
-//! | `actor{a}.l1.weight`, `actor{a}.l1.bias` | [H, D], [H] |
-//! | `actor{a}.l2.weight`, `actor{a}.l2.bias` | [H, H], [H] |
-//! | `actor{a}.head_sch.weight`, `.bias` | [K+1, H], [K+1] |
-//! | `actor{a}.head_tra.weight`, `.bias` | [9, H], [9] |
-//! | `actor{a}.head_int.weight`, `.bias` | [\|𝓛^int\|, H], [\|𝓛^int\|] |
-//! | `actor{a}.gate.weight`, `.bias` | [3, H], [3] (rows: sch, tra, int) |
-//! | `actor{a}.kappa` | [3] (κ_sch, κ_tra, κ_int) |
+//! | `actor{a}.l1.weight`, `actor{a}.l1.bias` | `[H, D]`, `[H]` |
+//! | `actor{a}.l2.weight`, `actor{a}.l2.bias` | `[H, H]`, `[H]` |
+//! | `actor{a}.head_sch.weight`, `.bias` | `[K+1, H]`, `[K+1]` |
+//! | `actor{a}.head_tra.weight`, `.bias` | `[9, H]`, `[9]` |
+//! | `actor{a}.head_int.weight`, `.bias` | `[n_int, H]`, `[n_int]` (n_int = \|𝓛^int\|) |
+//! | `actor{a}.gate.weight`, `.bias` | `[3, H]`, `[3]` (rows: sch, tra, int) |
+//! | `actor{a}.kappa` | `[3]` (κ_sch, κ_tra, κ_int) |
 //!
 //! Header metadata (all strings): `format` = `ma-head-net-policy`, `format_version` = `1`,
 //! `method`, `obs_layout`, `n_uav`, `n_gt`, `hidden`, `intervals` (comma-separated mini-slots),
@@ -23,21 +23,21 @@ use onboard::obs::OBS_LAYOUT_VERSION;
 use safetensors::tensor::{Dtype, TensorView};
 use std::collections::HashMap;
 
-/// Float weights of one actor, rows [out][in]; the head layer concatenates sch | tra | int |
+/// Float weights of one actor, rows `[out][in]`; the head layer concatenates sch | tra | int |
 /// gate rows (the layout of [`onboard::mlp`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FloatActor {
-    /// W1 [H·D].
+    /// W1 `[H·D]`.
     pub w1: Vec<f32>,
-    /// b1 [H].
+    /// b1 `[H]`.
     pub b1: Vec<f32>,
-    /// W2 [H·H].
+    /// W2 `[H·H]`.
     pub w2: Vec<f32>,
-    /// b2 [H].
+    /// b2 `[H]`.
     pub b2: Vec<f32>,
-    /// W3 [O·H].
+    /// W3 `[O·H]`.
     pub w3: Vec<f32>,
-    /// b3 [O].
+    /// b3 `[O]`.
     pub b3: Vec<f32>,
     /// κ.
     pub kappa: [f32; 3],

@@ -18,7 +18,7 @@
 //! GT assignment of the scheduling prior), [`checkpoint`] (which SP to serve at a checkpoint),
 //! [`obs`] (the normalized observation), [`prior`] (rule priors), [`mlp`] (the gated MLP, f32),
 //! [`quant`] and [`blob`] (fixed-point arithmetic, the quantized model and the int8 path),
-//! [`decide`] (fusion, masking, selection).
+//! [`mod@decide`] (fusion, masking, selection).
 #![no_std]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]

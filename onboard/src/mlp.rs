@@ -2,9 +2,9 @@
 //!
 //! h = ReLU(W2 · ReLU(W1 · o + b1) + b2); one head layer W3 · h + b3 gives, in order, the
 //! scheduling logits (K + 1), trajectory logits (9), interval logits (|𝓛^int|) and the three
-//! gate logits (sch, tra, int), with ζ_i = σ(gate_i). Weights are row-major [out][in].
+//! gate logits (sch, tra, int), with ζ_i = σ(gate_i). Weights are row-major `[out][in]`.
 //!
-//! [`Network`] is what the decision pipeline ([`crate::decide`]) needs from a network; the f32
+//! [`Network`] is what the decision pipeline ([`mod@crate::decide`]) needs from a network; the f32
 //! path here and the int8 path ([`crate::blob`]) both implement it.
 
 use crate::config::{MAX_HIDDEN, MAX_OUT, N_MOVES};
@@ -143,7 +143,7 @@ impl<'a> F32Actor<'a> {
     }
 }
 
-/// out[o] = b[o] + Σ_i w[o][i] x[i], optionally ReLU; lengths are taken from the slices, so
+/// `out[o] = b[o] + Σ_i w[o][i] x[i]`, optionally ReLU; lengths are taken from the slices, so
 /// mismatched input computes less rather than panicking.
 #[inline]
 pub fn dense_f32(w: &[f32], b: &[f32], x: &[f32], out: &mut [f32], relu: bool) {

@@ -2,12 +2,12 @@
 //! values (AoI in seconds, distances in metres) and scaled by κ_i.
 //!
 //! - Scheduling: C^sch_{u,k} = (Δ^LP_k/Δ^LP_th) / ln(1 + d_{u,k}) · I(Q^LP_k > 0), d the 3-D
-//!   distance; the joint assignment k* over {u} ∪ 𝒩_u ([`crate::assign`]); b_sch[k*] = κ_sch.
+//!   distance; the joint assignment k* over {u} ∪ 𝒩_u ([`crate::assign`]); `b_sch[k*] = κ_sch`.
 //!   When the assignment gives this UAV "no GT", the prior is κ_sch on the "no GT" action K.
-//! - Trajectory: b_tra[v] = κ_tra · max(0, cos(d*, v)), d* = q_{k*} − q_u in 3-D; 0 for hover
+//! - Trajectory: `b_tra[v] = κ_tra · max(0, cos(d*, v))`, d* = q_{k*} − q_u in 3-D; 0 for hover
 //!   and when the UAV has no target.
 //! - Interval: ϱ^SP = min(1, Σ_k Q^SP_k / Q^SP_max), L̄_l = (L_l − L_min)/(L_max − L_min) on the
-//!   interval *values*, S_l = 1 − |L̄_l − (1 − ϱ^SP)|, b_int[l] = κ_int · S_l.
+//!   interval *values*, S_l = 1 − |L̄_l − (1 − ϱ^SP)|, `b_int[l] = κ_int · S_l`.
 
 use crate::assign::own_target;
 use crate::channel::horizontal_distance;
