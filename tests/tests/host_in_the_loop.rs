@@ -37,3 +37,62 @@ fn a_model_that_does_not_fit_the_scenario_is_refused() {
     let e = run_episodes(&other, &mut p, 1, 1, None).unwrap_err();
     assert!(e.to_string().contains("K = 20"), "{e}");
 }
+
+#[test]
+fn trace_decisions_carry_the_onboard_internals() {
+    use host_sim::trace::TraceWriter;
+    use std::io::Write;
+    use std::sync::{Arc, Mutex};
+
+    #[derive(Clone, Default)]
+    struct Shared(Arc<Mutex<Vec<u8>>>);
+    impl Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    let s = scenario("paper-k20-a1000", &["T=20"]);
+    let (_, _, blob) = model(&s, Method::MaHeadNet, 32, false, 8);
+    for (mut p, network) in [
+        (
+            Box::new(Q8Policy::new("model".into(), blob).unwrap()) as Box<dyn Policy>,
+            true,
+        ),
+        (by_name("rule-only").unwrap(), false),
+    ] {
+        let buf = Shared::default();
+        let mut w = TraceWriter::new(Box::new(buf.clone()), &s)
+            .unwrap()
+            .with_decisions(true);
+        run_episodes(&s, p.as_mut(), 1, 3, Some(&mut w)).unwrap();
+        w.flush().unwrap();
+        let text = String::from_utf8(buf.0.lock().unwrap().clone()).unwrap();
+        let slot: serde_json::Value = serde_json::from_str(text.lines().nth(1).unwrap()).unwrap();
+        let d = &slot["uavs"][0]["decision"];
+        assert_eq!(
+            d["obs"].as_array().unwrap().len(),
+            onboard::obs::obs_dim(2, 20)
+        );
+        assert_eq!(d["masks"]["sch"].as_array().unwrap().len(), 21);
+        assert_eq!(d["masks"]["tra"].as_array().unwrap().len(), 9);
+        for head in ["sch", "tra", "int"] {
+            assert!(
+                d["priors"][head].is_array()
+                    && d["fused"][head].is_array()
+                    && d["chosen"][head].is_u64()
+            );
+        }
+        assert_eq!(d["learned"].is_null(), !network, "{}", p.name());
+        assert_eq!(d["gates"].is_null(), !network);
+        // The chosen actions are the executed ones (masks allowed them, no conflict at t = 1
+        // changes the move) and the chosen GT is allowed by the recorded mask.
+        let chosen_gt = d["chosen"]["sch"].as_u64().unwrap() as usize;
+        assert_eq!(d["masks"]["sch"][chosen_gt], true);
+        assert_eq!(slot["uavs"][0]["move"], d["chosen"]["tra"]);
+    }
+}
