@@ -117,6 +117,23 @@ pub fn orthogonal(rows: usize, cols: usize, gain: f64, rng: &mut crate::rng::Rng
     out
 }
 
+/// Rewrites a safetensors file with its JSON header keys sorted (the crate writes metadata in
+/// hash-map order, which differs between runs), so that equal policies give equal bytes.
+fn canonical_header(bytes: &[u8]) -> Vec<u8> {
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("8-byte length")) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).expect("valid header");
+    // serde_json's map is a BTreeMap here: keys come out sorted.
+    let mut text = serde_json::to_string(&header).expect("serializes");
+    while !text.len().is_multiple_of(8) {
+        text.push(' ');
+    }
+    let mut out = Vec::with_capacity(bytes.len());
+    out.extend((text.len() as u64).to_le_bytes());
+    out.extend(text.as_bytes());
+    out.extend(&bytes[8 + n..]);
+    out
+}
+
 impl FloatPolicy {
     /// Freshly initialized actors: orthogonal weights (gain √2 for the hidden layers, 0.01 for
     /// the policy and gate heads), zero biases (so every gate starts at ζ = ½), κ = 1. The
@@ -233,7 +250,8 @@ impl FloatPolicy {
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
         .collect();
-        safetensors::serialize(views, Some(meta)).expect("tensors are consistent")
+        let bytes = safetensors::serialize(views, Some(meta)).expect("tensors are consistent");
+        canonical_header(&bytes)
     }
 
     /// Reads a policy from safetensors bytes, checking every name, shape and dtype.
@@ -386,6 +404,10 @@ mod tests {
         p.actors[1].kappa = [0.5, 2.0, 3.0];
         let bytes = p.to_safetensors();
         assert_eq!(FloatPolicy::from_safetensors(&bytes).unwrap(), p);
+        // Byte-deterministic despite the hash-map metadata.
+        for _ in 0..5 {
+            assert_eq!(p.to_safetensors(), bytes);
+        }
         assert!(FloatPolicy::from_safetensors(&bytes[..bytes.len() - 4]).is_err());
         assert!(FloatPolicy::from_safetensors(b"nonsense").is_err());
     }

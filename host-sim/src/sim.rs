@@ -389,6 +389,14 @@ impl Env {
         &self.views
     }
 
+    /// The local views of the current state (what the next slot's policy will see, before that
+    /// slot's arrivals), e.g. to bootstrap a value estimate after the last simulated slot.
+    pub fn current_views(&mut self) -> &[LocalView] {
+        let now = self.t as f64 * self.sc.tau_s;
+        self.build_views(now);
+        &self.views
+    }
+
     /// LP and SP AoI of a GT at time `now` (`None` where the class is untracked).
     fn aoi(g: &Gt, now: f64) -> (Option<f64>, Option<f64>) {
         (

@@ -11,4 +11,8 @@
 
 pub mod compare;
 pub mod golden;
+pub mod net;
+pub mod ppo;
 pub mod quantize;
+pub mod rollout;
+pub mod train;

@@ -25,8 +25,58 @@ struct Cli {
     command: Command,
 }
 
+#[derive(clap::Args)]
+struct TrainArgs {
+    /// Scenario (built-in name or TOML file).
+    #[arg(long, default_value = "paper-k20-a1000")]
+    scenario: String,
+    /// Override a scenario field (repeatable), as in host-sim.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Method: ma-head-net, mappo, fixed-gate, happo.
+    #[arg(long, default_value = "ma-head-net")]
+    method: String,
+    /// Episodes in total (paper: 1000).
+    #[arg(long, default_value_t = 1000)]
+    episodes: u64,
+    /// Slots per episode (paper: 1000; overrides the scenario's `slots`).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Run seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output directory: metrics.csv, checkpoint.safetensors, policy.safetensors, policy.q8,
+    /// manifest.json.
+    #[arg(long)]
+    out: String,
+    /// Continue from the checkpoint in --out (no completed episode is lost).
+    #[arg(long)]
+    resume: bool,
+    /// Environments stepped in parallel (each episode round runs this many episodes).
+    #[arg(long, default_value_t = 2)]
+    envs: usize,
+    /// Threads for the environments; results do not depend on it.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Hidden width of actor and critic.
+    #[arg(long, default_value_t = 128)]
+    hidden: usize,
+    /// Greedy evaluation episodes on held-out seeds at the end.
+    #[arg(long, default_value_t = 5)]
+    eval_episodes: u64,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// Train a policy with MAPPO (ma-head-net, mappo, fixed-gate) or HAPPO (happo), acting
+    /// through the onboard f32 path; writes metrics, checkpoints and the exported models.
+    Train(TrainArgs),
+    /// Re-export a run directory (policy.safetensors, policy.q8, manifest.json) from its last
+    /// checkpoint; takes the same flags as `train`.
+    Export(TrainArgs),
     /// Write a freshly initialized float policy (orthogonal init) as safetensors.
     Init {
         /// Scenario (built-in name or TOML file) whose K, U and 𝓛^int fix the shape.
@@ -147,8 +197,66 @@ fn float_policy(path: &str) -> Result<FloatPolicy> {
     FloatPolicy::from_safetensors(&read(path)?).map_err(|e| anyhow!("model file {path}: {e}"))
 }
 
+fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
+    let mut s = scenario(&a.scenario, &a.set)?;
+    if let Some(t) = a.steps {
+        s.set(&format!("slots={t}"))
+            .map_err(|e| anyhow!("--steps: {e}"))?;
+        s.validate().map_err(|e| anyhow!("--steps: {e}"))?;
+    }
+    let method = Method::from_name(&a.method).ok_or_else(|| {
+        anyhow!(
+            "--method: unknown method `{}` (ma-head-net, mappo, fixed-gate, happo)",
+            a.method
+        )
+    })?;
+    if a.episodes == 0 {
+        return Err(anyhow!("--episodes must be at least 1"));
+    }
+    if a.envs == 0 || a.threads == 0 {
+        return Err(anyhow!("--envs and --threads must be at least 1"));
+    }
+    Ok(trainer::train::TrainConfig {
+        scenario: s,
+        method,
+        episodes: a.episodes,
+        seed: a.seed,
+        out: a.out.clone().into(),
+        resume: a.resume,
+        envs: a.envs,
+        threads: a.threads,
+        hidden: a.hidden,
+        hyper: trainer::ppo::Hyper::default(),
+        progress: !a.quiet,
+        eval_episodes: a.eval_episodes.max(1),
+        stop_after_rounds: None,
+    })
+}
+
 fn real_main() -> Result<()> {
     match Cli::parse().command {
+        Command::Train(a) => {
+            let cfg = train_config(&a)?;
+            let m = trainer::train::train(&cfg).map_err(|e| anyhow!("train: {e}"))?;
+            println!(
+                "trained {} on {} in {:.0} s ({:.0} env steps/s); greedy eval f32: objective {:.2}, int8: {:.2}; int8 agreement sch {:.4} tra {:.4} int {:.4}",
+                m.method, m.scenario.name, m.training_time_s, m.env_steps_per_s, m.eval_f32.objective.0, m.eval_int8.objective.0,
+                m.agreement.argmax_agreement[0], m.agreement.argmax_agreement[1], m.agreement.argmax_agreement[2]
+            );
+        }
+        Command::Export(a) => {
+            let cfg = train_config(&a)?;
+            let p =
+                trainer::train::policy_from_checkpoint(&cfg).map_err(|e| anyhow!("export: {e}"))?;
+            let m = trainer::train::export(&cfg, &p, f64::NAN, f64::NAN)
+                .map_err(|e| anyhow!("export: {e}"))?;
+            println!(
+                "exported {} ({} int8 agreement sch {:.4})",
+                cfg.out.display(),
+                m.method,
+                m.agreement.argmax_agreement[0]
+            );
+        }
         Command::Init {
             scenario: sc,
             set,

@@ -1,0 +1,275 @@
+//! The gradient side: actors and the centralized critic as candle variables, the fused masked
+//! policy of the paper (`eq:logit_mixing`, `eq:hybrid_logits`, `eq:HEAD`), and Adam.
+//!
+//! The actor computes exactly what `onboard::decide` computes on the rollout side — the same
+//! layers, the same fusion ζ z + (1 − ζ) κ B with B the unit-strength priors (κ = 1) recorded
+//! during the rollout — so the PPO ratio starts at 1 (see the `ratio_starts_at_one` test).
+
+use candle_core::{DType, Device, Result, Tensor, Var, D};
+use host_sim::model::{orthogonal, FloatActor};
+use onboard::mlp::Dims;
+
+/// Additive mask of disallowed actions (their probability underflows to exactly 0).
+pub const MASKED: f32 = -1e9;
+
+fn var(data: &[f32], shape: &[usize], dev: &Device) -> Result<Var> {
+    Var::from_tensor(&Tensor::from_slice(data, shape, dev)?)
+}
+
+fn linear(x: &Tensor, w: &Var, b: &Var) -> Result<Tensor> {
+    x.matmul(&w.as_tensor().t()?)?.broadcast_add(b.as_tensor())
+}
+
+/// One actor: shared latent, three policy heads, three gate heads, κ.
+pub struct ActorVars {
+    /// Shape.
+    pub dims: Dims,
+    /// Hidden layer 1.
+    pub w1: Var,
+    /// Bias 1.
+    pub b1: Var,
+    /// Hidden layer 2.
+    pub w2: Var,
+    /// Bias 2.
+    pub b2: Var,
+    /// Policy heads (sch | tra | int rows).
+    pub wh: Var,
+    /// Policy-head biases.
+    pub bh: Var,
+    /// Gate heads (3 rows).
+    pub wg: Var,
+    /// Gate biases.
+    pub bg: Var,
+    /// κ = [κ_sch, κ_tra, κ_int].
+    pub kappa: Var,
+}
+
+impl ActorVars {
+    /// From a float actor.
+    pub fn from_float(a: &FloatActor, dims: Dims, dev: &Device) -> Result<Self> {
+        let (d, h) = (dims.obs(), dims.hidden);
+        let g = dims.gate_offset();
+        Ok(ActorVars {
+            dims,
+            w1: var(&a.w1, &[h, d], dev)?,
+            b1: var(&a.b1, &[h], dev)?,
+            w2: var(&a.w2, &[h, h], dev)?,
+            b2: var(&a.b2, &[h], dev)?,
+            wh: var(&a.w3[..g * h], &[g, h], dev)?,
+            bh: var(&a.b3[..g], &[g], dev)?,
+            wg: var(&a.w3[g * h..], &[3, h], dev)?,
+            bg: var(&a.b3[g..], &[3], dev)?,
+            kappa: var(&a.kappa, &[3], dev)?,
+        })
+    }
+
+    /// Back to a float actor (the rollout side's weights).
+    pub fn to_float(&self) -> Result<FloatActor> {
+        let flat = |v: &Var| v.as_tensor().flatten_all()?.to_vec1::<f32>();
+        let mut w3 = flat(&self.wh)?;
+        w3.extend(flat(&self.wg)?);
+        let mut b3 = flat(&self.bh)?;
+        b3.extend(flat(&self.bg)?);
+        let k = flat(&self.kappa)?;
+        Ok(FloatActor {
+            w1: flat(&self.w1)?,
+            b1: flat(&self.b1)?,
+            w2: flat(&self.w2)?,
+            b2: flat(&self.b2)?,
+            w3,
+            b3,
+            kappa: [k[0], k[1], k[2]],
+        })
+    }
+
+    /// Parameters trained with the base learning rate.
+    pub fn base_params(&self) -> Vec<&Var> {
+        vec![&self.w1, &self.b1, &self.w2, &self.b2, &self.wh, &self.bh]
+    }
+
+    /// Gate heads and κ (the gate learning rate).
+    pub fn gate_params(&self) -> Vec<&Var> {
+        vec![&self.wg, &self.bg, &self.kappa]
+    }
+
+    /// Learned logits [B, K+1+9+|𝓛|] and gate logits [B, 3].
+    pub fn forward(&self, obs: &Tensor) -> Result<(Tensor, Tensor)> {
+        let h1 = linear(obs, &self.w1, &self.b1)?.relu()?;
+        let h2 = linear(&h1, &self.w2, &self.b2)?.relu()?;
+        Ok((
+            linear(&h2, &self.wh, &self.bh)?,
+            linear(&h2, &self.wg, &self.bg)?,
+        ))
+    }
+}
+
+/// A minibatch for one agent, as tensors.
+pub struct PolicyBatch {
+    /// Observations [B, D].
+    pub obs: Tensor,
+    /// Unit-strength priors [B, K+1+9+|𝓛|].
+    pub prior: Tensor,
+    /// Additive masks (0 or [`MASKED`]) [B, K+1+9+|𝓛|].
+    pub mask: Tensor,
+    /// Chosen action per head [B, 3] (u32).
+    pub actions: Tensor,
+}
+
+/// How the gates behave.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GateMode {
+    /// ζ = σ(gate logits).
+    Learned,
+    /// No priors, ζ ≡ 1 (MAPPO, HAPPO).
+    NoPriors,
+}
+
+/// Log-probability of the chosen joint action [B], mean entropy over the heads [B], and ζ [B, 3].
+pub fn policy_terms(
+    actor: &ActorVars,
+    b: &PolicyBatch,
+    gates: GateMode,
+) -> Result<(Tensor, Tensor, Tensor)> {
+    let d = actor.dims;
+    let (z, gl) = actor.forward(&b.obs)?;
+    let zeta = match gates {
+        GateMode::Learned => candle_nn::ops::sigmoid(&gl)?,
+        GateMode::NoPriors => gl.ones_like()?,
+    };
+    let heads = [
+        (0usize, d.n_sch()),
+        (d.tra_offset(), onboard::N_MOVES),
+        (d.int_offset(), d.n_int),
+    ];
+    let mut logp: Option<Tensor> = None;
+    let mut ent: Option<Tensor> = None;
+    for (i, (off, n)) in heads.into_iter().enumerate() {
+        let zh = z.narrow(1, off, n)?;
+        let fused = match gates {
+            GateMode::NoPriors => zh,
+            GateMode::Learned => {
+                let zeta_h = zeta.narrow(1, i, 1)?;
+                let bh = b
+                    .prior
+                    .narrow(1, off, n)?
+                    .broadcast_mul(&actor.kappa.as_tensor().narrow(0, i, 1)?)?;
+                (zh.broadcast_mul(&zeta_h)? + bh.broadcast_mul(&(zeta_h.affine(-1.0, 1.0)?))?)?
+            }
+        };
+        let masked = (fused + b.mask.narrow(1, off, n)?)?;
+        let lsm = candle_nn::ops::log_softmax(&masked, D::Minus1)?;
+        let a = b.actions.narrow(1, i, 1)?.contiguous()?;
+        let lp = lsm.gather(&a, 1)?.squeeze(1)?;
+        let p = lsm.exp()?;
+        let h = (p * &lsm)?.sum(1)?.neg()?;
+        logp = Some(match logp {
+            Some(t) => (t + lp)?,
+            None => lp,
+        });
+        ent = Some(match ent {
+            Some(t) => (t + h)?,
+            None => h,
+        });
+    }
+    let ent = ent.expect("three heads").affine(1.0 / 3.0, 0.0)?;
+    Ok((logp.expect("three heads"), ent, zeta))
+}
+
+/// The centralized critic V_φ(s): an MLP on the global state.
+pub struct Critic {
+    /// Layers (w, b).
+    pub layers: Vec<(Var, Var)>,
+}
+
+impl Critic {
+    /// Orthogonal init (gain √2, output gain 1), zero biases.
+    pub fn init(state_dim: usize, hidden: usize, seed: u64, dev: &Device) -> Result<Self> {
+        let mut rng = host_sim::rng::stream(seed, 999, host_sim::rng::Purpose::Policy);
+        let shapes = [
+            (hidden, state_dim, std::f64::consts::SQRT_2),
+            (hidden, hidden, std::f64::consts::SQRT_2),
+            (1, hidden, 1.0),
+        ];
+        let mut layers = Vec::new();
+        for (o, i, gain) in shapes {
+            let w = orthogonal(o, i, gain, &mut rng);
+            layers.push((var(&w, &[o, i], dev)?, Var::zeros(o, DType::F32, dev)?));
+        }
+        Ok(Critic { layers })
+    }
+
+    /// V(s) for states [B, S] → [B].
+    pub fn forward(&self, s: &Tensor) -> Result<Tensor> {
+        let mut x = s.clone();
+        for (i, (w, b)) in self.layers.iter().enumerate() {
+            x = linear(&x, w, b)?;
+            if i + 1 < self.layers.len() {
+                x = x.relu()?;
+            }
+        }
+        x.squeeze(1)
+    }
+
+    /// Its parameters.
+    pub fn params(&self) -> Vec<&Var> {
+        self.layers.iter().flat_map(|(w, b)| [w, b]).collect()
+    }
+}
+
+/// Adam (ε = 1e-5, β = (0.9, 0.999)) over named parameter groups, with its moments kept as
+/// plain tensors so that checkpoints can store them.
+pub struct Adam {
+    /// First moments, one per parameter.
+    pub m: Vec<Tensor>,
+    /// Second moments.
+    pub v: Vec<Tensor>,
+    /// Steps taken.
+    pub t: u64,
+}
+
+impl Adam {
+    /// Zero moments for `params`.
+    pub fn new(params: &[Var]) -> Result<Self> {
+        let m = params
+            .iter()
+            .map(|p| p.as_tensor().zeros_like())
+            .collect::<Result<Vec<_>>>()?;
+        let v = m.clone();
+        Ok(Adam { m, v, t: 0 })
+    }
+
+    /// One step: parameter i moves with learning rate `lrs[i]` along its (already clipped)
+    /// gradient `grads[i]`.
+    pub fn step(&mut self, params: &[Var], grads: &[Tensor], lrs: &[f64]) -> Result<()> {
+        let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-5f64);
+        self.t += 1;
+        let c1 = 1.0 - b1.powi(self.t as i32);
+        let c2 = 1.0 - b2.powi(self.t as i32);
+        for i in 0..params.len() {
+            let g = &grads[i];
+            self.m[i] = ((&self.m[i] * b1)? + (g * (1.0 - b1))?)?;
+            self.v[i] = ((&self.v[i] * b2)? + (g.sqr()? * (1.0 - b2))?)?;
+            let mhat = (&self.m[i] / c1)?;
+            let vhat = (&self.v[i] / c2)?;
+            let upd = (mhat / (vhat.sqrt()? + eps)?)?;
+            params[i].set(&(params[i].as_tensor() - (upd * lrs[i])?)?)?;
+        }
+        Ok(())
+    }
+}
+
+/// Scales `grads` so that their global L2 norm is at most `max_norm`; returns the norm.
+pub fn clip_global_norm(grads: &mut [Tensor], max_norm: f64) -> Result<f64> {
+    let mut total = 0.0f64;
+    for g in grads.iter() {
+        total += f64::from(g.sqr()?.sum_all()?.to_scalar::<f32>()?);
+    }
+    let norm = total.sqrt();
+    if norm > max_norm {
+        let s = max_norm / (norm + 1e-6);
+        for g in grads.iter_mut() {
+            *g = (&*g * s)?;
+        }
+    }
+    Ok(norm)
+}

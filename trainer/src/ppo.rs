@@ -1,0 +1,416 @@
+//! MAPPO / HAPPO updates (paper Section IV-E; SPEC §6): GAE (`eq:GAE`), the clipped surrogate
+//! with one joint ratio per agent (`eq:actor_loss`), mean entropy over the heads, the value loss
+//! (`eq:value_loss`) with value normalization, advantage normalization, global gradient-norm
+//! clipping and Adam with a separate learning rate for gate heads and κ (`eq:total_loss`).
+
+use crate::net::{clip_global_norm, policy_terms, ActorVars, Adam, Critic, GateMode, PolicyBatch};
+use crate::rollout::Step;
+use candle_core::{DType, Device, Result, Tensor, Var};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+
+/// PPO hyperparameters (paper Table I defaults).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hyper {
+    /// Base learning rate.
+    pub lr: f64,
+    /// Learning rate of gate heads and κ.
+    pub gate_lr: f64,
+    /// Discount γ.
+    pub gamma: f64,
+    /// GAE λ.
+    pub lambda: f64,
+    /// Clip ε.
+    pub clip: f64,
+    /// Entropy coefficient.
+    pub entropy: f64,
+    /// Value-loss coefficient.
+    pub value: f64,
+    /// Epochs per update.
+    pub epochs: usize,
+    /// Minibatch size.
+    pub batch: usize,
+    /// Transitions per update (across environments).
+    pub buffer: usize,
+    /// Max global gradient norm.
+    pub max_grad_norm: f64,
+}
+
+impl Default for Hyper {
+    fn default() -> Self {
+        Hyper {
+            lr: 5e-5,
+            gate_lr: 1e-4,
+            gamma: 0.99,
+            lambda: 0.95,
+            clip: 0.1,
+            entropy: 0.05,
+            value: 0.5,
+            epochs: 4,
+            batch: 256,
+            buffer: 512,
+            max_grad_norm: 0.5,
+        }
+    }
+}
+
+/// Running mean and variance of value targets (the MAPPO reference's `ValueNorm`, β = 0.99999).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValueNorm {
+    /// Running mean.
+    pub mean: f64,
+    /// Running mean of squares.
+    pub mean_sq: f64,
+    /// Debiasing term.
+    pub debias: f64,
+}
+
+impl Default for ValueNorm {
+    fn default() -> Self {
+        ValueNorm {
+            mean: 0.0,
+            mean_sq: 0.0,
+            debias: 0.0,
+        }
+    }
+}
+
+impl ValueNorm {
+    const BETA: f64 = 0.99999;
+
+    /// Folds a batch of targets in.
+    pub fn update(&mut self, xs: &[f64]) {
+        let n = xs.len().max(1) as f64;
+        let m = xs.iter().sum::<f64>() / n;
+        let m2 = xs.iter().map(|x| x * x).sum::<f64>() / n;
+        self.mean = Self::BETA * self.mean + (1.0 - Self::BETA) * m;
+        self.mean_sq = Self::BETA * self.mean_sq + (1.0 - Self::BETA) * m2;
+        self.debias = Self::BETA * self.debias + (1.0 - Self::BETA);
+    }
+
+    fn stats(&self) -> (f64, f64) {
+        if self.debias <= 0.0 {
+            return (0.0, 1.0);
+        }
+        let mean = self.mean / self.debias;
+        let var = (self.mean_sq / self.debias - mean * mean).max(1e-2);
+        (mean, var.sqrt())
+    }
+
+    /// (x − μ)/σ.
+    pub fn normalize(&self, x: f64) -> f64 {
+        let (m, s) = self.stats();
+        (x - m) / s
+    }
+
+    /// x σ + μ.
+    pub fn denormalize(&self, x: f64) -> f64 {
+        let (m, s) = self.stats();
+        x * s + m
+    }
+}
+
+/// The learner: actors (one per UAV or one shared), critic, optimizer, value normalizer.
+pub struct Learner {
+    /// Actors.
+    pub actors: Vec<ActorVars>,
+    /// Critic.
+    pub critic: Critic,
+    /// Optimizer over [`Learner::params`].
+    pub adam: Adam,
+    /// Value normalizer.
+    pub vnorm: ValueNorm,
+    /// Gate behaviour.
+    pub gates: GateMode,
+    /// Whether gate heads are trained (false for Fixed-Gate and the methods without priors).
+    pub train_gates: bool,
+    /// Whether κ is trained.
+    pub train_kappa: bool,
+    /// HAPPO's sequential agent updates.
+    pub sequential: bool,
+    /// Hyperparameters.
+    pub hyper: Hyper,
+    /// Device.
+    pub dev: Device,
+}
+
+/// Flattened rollout data of one update.
+pub struct Batch {
+    /// Transitions.
+    pub n: usize,
+    /// Per agent: observation, prior, mask, actions, old log-prob tensors.
+    pub agents: Vec<(Tensor, Tensor, Tensor, Tensor, Tensor)>,
+    /// Global states [N, S].
+    pub states: Tensor,
+    /// Normalized advantages [N].
+    pub adv: Tensor,
+    /// Normalized value targets [N].
+    pub targets: Tensor,
+}
+
+impl Learner {
+    /// Every trained parameter (shared handles) with its learning rate, in a fixed order.
+    pub fn params(&self) -> (Vec<Var>, Vec<f64>) {
+        let (mut p, mut lr) = (Vec::new(), Vec::new());
+        for a in &self.actors {
+            for v in a.base_params() {
+                p.push(v.clone());
+                lr.push(self.hyper.lr);
+            }
+            if self.train_gates {
+                p.push(a.wg.clone());
+                p.push(a.bg.clone());
+                lr.push(self.hyper.gate_lr);
+                lr.push(self.hyper.gate_lr);
+            }
+            if self.train_kappa {
+                p.push(a.kappa.clone());
+                lr.push(self.hyper.gate_lr);
+            }
+        }
+        for v in self.critic.params() {
+            p.push(v.clone());
+            lr.push(self.hyper.lr);
+        }
+        (p, lr)
+    }
+
+    fn actor(&self, u: usize) -> &ActorVars {
+        &self.actors[if self.actors.len() > u { u } else { 0 }]
+    }
+
+    /// GAE over per-environment sequences, value targets, and the tensors of one update.
+    pub fn prepare(
+        &mut self,
+        envs: &[(Vec<Step>, Option<Vec<f32>>)],
+        n_uav: usize,
+    ) -> Result<Batch> {
+        let dev = self.dev.clone();
+        let mut all_states: Vec<f32> = Vec::new();
+        let mut rows = 0usize;
+        for (steps, boot) in envs {
+            for s in steps {
+                all_states.extend(&s.state);
+                rows += 1;
+            }
+            if let Some(b) = boot {
+                all_states.extend(b);
+                rows += 1;
+            }
+        }
+        let sdim = envs
+            .iter()
+            .find_map(|(s, _)| s.first().map(|x| x.state.len()))
+            .unwrap_or(1);
+        let st = Tensor::from_slice(&all_states, (rows, sdim), &dev)?;
+        let v_all: Vec<f32> = self.critic.forward(&st)?.to_vec1()?;
+        let (g, l) = (self.hyper.gamma, self.hyper.lambda);
+        let mut adv: Vec<f64> = Vec::new();
+        let mut ret: Vec<f64> = Vec::new();
+        let mut at = 0usize;
+        for (steps, boot) in envs {
+            let n = steps.len();
+            let v: Vec<f64> = v_all[at..at + n]
+                .iter()
+                .map(|&x| self.vnorm.denormalize(f64::from(x)))
+                .collect();
+            let v_boot = if boot.is_some() {
+                self.vnorm.denormalize(f64::from(v_all[at + n]))
+            } else {
+                0.0
+            };
+            at += n + usize::from(boot.is_some());
+            let mut a = vec![0.0f64; n];
+            let mut next_adv = 0.0;
+            for t in (0..n).rev() {
+                let (next_v, nonterminal) = if t + 1 < n {
+                    (v[t + 1], if steps[t].done { 0.0 } else { 1.0 })
+                } else {
+                    (v_boot, if steps[t].done { 0.0 } else { 1.0 })
+                };
+                let delta = f64::from(steps[t].reward) + g * next_v * nonterminal - v[t];
+                next_adv = delta + g * l * nonterminal * next_adv;
+                a[t] = next_adv;
+            }
+            for t in 0..n {
+                ret.push(a[t] + v[t]);
+            }
+            adv.extend(a);
+        }
+        self.vnorm.update(&ret);
+        let targets: Vec<f32> = ret
+            .iter()
+            .map(|&r| self.vnorm.normalize(r) as f32)
+            .collect();
+        let n = adv.len();
+        let mean = adv.iter().sum::<f64>() / n.max(1) as f64;
+        let std =
+            (adv.iter().map(|a| (a - mean) * (a - mean)).sum::<f64>() / n.max(1) as f64).sqrt();
+        let adv_n: Vec<f32> = adv
+            .iter()
+            .map(|a| ((a - mean) / (std + 1e-8)) as f32)
+            .collect();
+        let mut states: Vec<f32> = Vec::with_capacity(n * sdim);
+        for (steps, _) in envs {
+            for s in steps {
+                states.extend(&s.state);
+            }
+        }
+        let mut agents = Vec::new();
+        for u in 0..n_uav {
+            let (mut o, mut p, mut m): (Vec<f32>, Vec<f32>, Vec<f32>) =
+                (Vec::new(), Vec::new(), Vec::new());
+            let (mut a, mut lp): (Vec<u32>, Vec<f32>) = (Vec::new(), Vec::new());
+            for (steps, _) in envs {
+                for s in steps {
+                    let x = &s.agents[u];
+                    o.extend(&x.obs);
+                    p.extend(&x.prior);
+                    m.extend(&x.mask);
+                    a.extend(x.actions);
+                    lp.push(x.logp);
+                }
+            }
+            let d = o.len() / n.max(1);
+            let pw = p.len() / n.max(1);
+            agents.push((
+                Tensor::from_slice(&o, (n, d), &dev)?,
+                Tensor::from_slice(&p, (n, pw), &dev)?,
+                Tensor::from_slice(&m, (n, pw), &dev)?,
+                Tensor::from_slice(&a, (n, 3), &dev)?,
+                Tensor::from_slice(&lp, n, &dev)?,
+            ));
+        }
+        Ok(Batch {
+            n,
+            agents,
+            states: Tensor::from_slice(&states, (n, sdim), &dev)?,
+            adv: Tensor::from_slice(&adv_n, n, &dev)?,
+            targets: Tensor::from_slice(&targets, n, &dev)?,
+        })
+    }
+
+    fn policy_batch(b: &Batch, u: usize, idx: &Tensor) -> Result<(PolicyBatch, Tensor)> {
+        let (o, p, m, a, lp) = &b.agents[u];
+        Ok((
+            PolicyBatch {
+                obs: o.index_select(idx, 0)?,
+                prior: p.index_select(idx, 0)?,
+                mask: m.index_select(idx, 0)?,
+                actions: a.index_select(idx, 0)?,
+            },
+            lp.index_select(idx, 0)?,
+        ))
+    }
+
+    /// The PPO ratios of agent `u` on the first `k` transitions of `b` (for the start-at-one
+    /// check).
+    pub fn ratios(&self, b: &Batch, u: usize, k: usize) -> Result<Vec<f32>> {
+        let idx = Tensor::arange(0u32, k.min(b.n) as u32, &self.dev)?;
+        let (pb, lp_old) = Self::policy_batch(b, u, &idx)?;
+        let (lp, _, _) = policy_terms(self.actor(u), &pb, self.gates)?;
+        (lp - lp_old)?.exp()?.to_vec1()
+    }
+
+    fn actor_loss(
+        &self,
+        b: &Batch,
+        u: usize,
+        idx: &Tensor,
+        factor: Option<&Tensor>,
+    ) -> Result<Tensor> {
+        let (pb, lp_old) = Self::policy_batch(b, u, idx)?;
+        let (lp, ent, _) = policy_terms(self.actor(u), &pb, self.gates)?;
+        let mut adv = b.adv.index_select(idx, 0)?;
+        if let Some(m) = factor {
+            // HAPPO: the factor M of the agents updated before multiplies the advantage,
+            // outside the clip.
+            adv = (adv * m.index_select(idx, 0)?)?;
+        }
+        let ratio = (lp - lp_old)?.exp()?;
+        let clipped = ratio.clamp(1.0 - self.hyper.clip, 1.0 + self.hyper.clip)?;
+        let surr = (ratio * &adv)?.minimum(&(clipped * &adv)?)?;
+        surr.mean_all()?.neg()? - (ent.mean_all()? * self.hyper.entropy)?
+    }
+
+    fn value_loss(&self, b: &Batch, idx: &Tensor) -> Result<Tensor> {
+        let v = self.critic.forward(&b.states.index_select(idx, 0)?)?;
+        (v - b.targets.index_select(idx, 0)?)?.sqr()?.mean_all()
+    }
+
+    fn apply(&mut self, loss: &Tensor) -> Result<()> {
+        let grads = loss.backward()?;
+        let (params, lrs) = self.params();
+        let mut g: Vec<Tensor> = params
+            .iter()
+            .map(|p| {
+                grads
+                    .get(p.as_tensor())
+                    .cloned()
+                    .map_or_else(|| p.as_tensor().zeros_like(), Ok)
+            })
+            .collect::<Result<_>>()?;
+        clip_global_norm(&mut g, self.hyper.max_grad_norm)?;
+        self.adam.step(&params, &g, &lrs)
+    }
+
+    fn minibatches(&self, n: usize, seed: u64) -> Vec<Tensor> {
+        let mut idx: Vec<u32> = (0..n as u32).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for i in (1..n).rev() {
+            let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+            idx.swap(i, j);
+        }
+        idx.chunks(self.hyper.batch.max(1))
+            .filter_map(|c| Tensor::from_slice(c, c.len(), &Device::Cpu).ok())
+            .collect()
+    }
+
+    /// One PPO update on `b`; `seed` fixes minibatch order and (HAPPO) agent order.
+    pub fn update(&mut self, b: &Batch, n_uav: usize, seed: u64) -> Result<()> {
+        let h = self.hyper;
+        if !self.sequential {
+            for epoch in 0..h.epochs {
+                for idx in self.minibatches(b.n, host_sim::rng::mix(seed ^ epoch as u64)) {
+                    let mut loss = (self.value_loss(b, &idx)? * h.value)?;
+                    // A shared actor learns from every agent's samples.
+                    for u in 0..n_uav {
+                        loss = (loss + self.actor_loss(b, u, &idx, None)?)?;
+                    }
+                    self.apply(&loss)?;
+                }
+            }
+            return Ok(());
+        }
+        // HAPPO: the critic first, then the agents one by one in a random order.
+        for epoch in 0..h.epochs {
+            for idx in self.minibatches(b.n, host_sim::rng::mix(seed ^ epoch as u64)) {
+                let loss = (self.value_loss(b, &idx)? * h.value)?;
+                self.apply(&loss)?;
+            }
+        }
+        let mut order: Vec<usize> = (0..n_uav).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(host_sim::rng::mix(seed ^ 0xA5A5));
+        for i in (1..order.len()).rev() {
+            let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+            order.swap(i, j);
+        }
+        let mut m = Tensor::ones(b.n, DType::F32, &self.dev)?;
+        for &u in &order {
+            for epoch in 0..h.epochs {
+                for idx in self.minibatches(
+                    b.n,
+                    host_sim::rng::mix(seed ^ (epoch as u64) << 8 ^ u as u64),
+                ) {
+                    let loss = self.actor_loss(b, u, &idx, Some(&m))?;
+                    self.apply(&loss)?;
+                }
+            }
+            let all = Tensor::arange(0u32, b.n as u32, &self.dev)?;
+            let (pb, lp_old) = Self::policy_batch(b, u, &all)?;
+            let (lp, _, _) = policy_terms(self.actor(u), &pb, self.gates)?;
+            m = (m * (lp - lp_old)?.exp()?)?.detach();
+        }
+        Ok(())
+    }
+}

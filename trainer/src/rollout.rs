@@ -1,0 +1,240 @@
+//! Rollouts through `onboard`'s f32 path: several environments step in parallel (one thread
+//! per group), each with its own seeded streams, so the data do not depend on the thread count.
+
+use crate::net::MASKED;
+use host_sim::model::FloatPolicy;
+use host_sim::policy::{Decision, Policy, SlotContext};
+use host_sim::rng::Rng;
+use host_sim::run::EpisodeSummary;
+use host_sim::scenario::Scenario;
+use host_sim::sim::Env;
+use onboard::decide::{decide, Selection};
+use onboard::obs::{clean, observe, AOI_CLIP};
+use onboard::{LocalView, Params};
+
+/// One agent's part of a transition.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentStep {
+    /// Observation.
+    pub obs: Vec<f32>,
+    /// Unit-strength priors (sch | tra | int).
+    pub prior: Vec<f32>,
+    /// Additive masks (0 or [`MASKED`]), same layout.
+    pub mask: Vec<f32>,
+    /// Chosen actions: GT, move, interval index.
+    pub actions: [u32; 3],
+    /// log π_old(a | o) as the rollout computed it.
+    pub logp: f32,
+    /// Gates ζ.
+    pub zeta: [f32; 3],
+}
+
+/// One transition of the swarm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Per agent.
+    pub agents: Vec<AgentStep>,
+    /// Global state for the critic.
+    pub state: Vec<f32>,
+    /// Shared reward r_t.
+    pub reward: f32,
+    /// Whether the episode ended with this step.
+    pub done: bool,
+}
+
+/// The critic's global state: every UAV's (x/d, y/d, E/E_init), then every GT's six
+/// observation features (absolute positions), normalized as the observation is.
+pub fn global_state(views: &[LocalView], p: &Params) -> Vec<f32> {
+    let d = p.area_m;
+    let mut s = Vec::with_capacity(3 * views.len() + 6 * views[0].gts.len());
+    for v in views {
+        s.push(clean(v.x / d, 0.0, 1.0));
+        s.push(clean(v.y / d, 0.0, 1.0));
+        s.push(clean(v.energy_j / p.e_init_j, 0.0, 1.0));
+    }
+    for g in &views[0].gts {
+        s.push(clean(g.x / d, 0.0, 1.0));
+        s.push(clean(g.y / d, 0.0, 1.0));
+        s.push(clean(g.aoi_lp_s / p.aoi_th_lp_s, 0.0, AOI_CLIP));
+        s.push(clean(g.aoi_sp_s / p.aoi_th_sp_s, 0.0, AOI_CLIP));
+        s.push(clean(f32::from(g.q_lp) / f32::from(p.q_max_lp), 0.0, 1.0));
+        s.push(clean(f32::from(g.q_sp), 0.0, 1.0));
+    }
+    s
+}
+
+/// Length of the global state.
+pub fn state_dim(n_uav: usize, n_gt: usize) -> usize {
+    3 * n_uav + 6 * n_gt
+}
+
+/// log Σ exp over allowed entries (f64).
+fn log_prob(logits: &[f32], allowed: impl Fn(usize) -> bool, a: usize) -> f64 {
+    let max = logits
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| allowed(*i))
+        .map(|(_, &z)| f64::from(z))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let lse = logits
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| allowed(*i))
+        .map(|(_, &z)| (f64::from(z) - max).exp())
+        .sum::<f64>()
+        .ln()
+        + max;
+    f64::from(logits[a]) - lse
+}
+
+/// The rollout policy: every UAV samples from `onboard::decide` on the f32 actor and records
+/// what the gradient side needs.
+pub struct RolloutPolicy<'a> {
+    policy: &'a FloatPolicy,
+    /// The record of the last `act`.
+    pub last: Vec<AgentStep>,
+    /// Global state of the last `act`.
+    pub last_state: Vec<f32>,
+}
+
+impl<'a> RolloutPolicy<'a> {
+    /// Wraps the current weights.
+    pub fn new(policy: &'a FloatPolicy) -> Self {
+        RolloutPolicy {
+            policy,
+            last: Vec::new(),
+            last_state: Vec::new(),
+        }
+    }
+}
+
+impl Policy for RolloutPolicy<'_> {
+    fn name(&self) -> &str {
+        "rollout"
+    }
+
+    fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
+        self.last.clear();
+        let dims = self.policy.dims;
+        for (u, d) in out.iter_mut().enumerate() {
+            let view = &ctx.views[u];
+            let actor = self.policy.actor(u);
+            let Ok(o) = decide(&actor, view, ctx.params, Selection::Sample(rng)) else {
+                continue;
+            };
+            *d = o.decision;
+            let mut obs = vec![0.0f32; onboard::MAX_OBS];
+            let n = observe(view, ctx.params, dims.n_uav, &mut obs);
+            obs.truncate(n);
+            let unit = onboard::prior::compute(view, ctx.params, [1.0; 3]);
+            let mut prior = unit.sch().to_vec();
+            prior.extend_from_slice(unit.tra());
+            prior.extend_from_slice(unit.int());
+            let sch = o.masks.sch();
+            let tra = o.masks.tra();
+            let mut mask: Vec<f32> = sch.iter().map(|&m| if m { 0.0 } else { MASKED }).collect();
+            mask.extend(tra.iter().map(|&m| if m { 0.0 } else { MASKED }));
+            mask.extend(std::iter::repeat_n(0.0, dims.n_int));
+            let dd = o.decision;
+            let lp = log_prob(o.fused.sch(), |i| sch[i], dd.gt)
+                + log_prob(o.fused.tra(), |i| tra[i], dd.mv)
+                + log_prob(o.fused.int(), |_| true, dd.interval);
+            self.last.push(AgentStep {
+                obs,
+                prior,
+                mask,
+                actions: [dd.gt as u32, dd.mv as u32, dd.interval as u32],
+                logp: lp as f32,
+                zeta: o.gates,
+            });
+        }
+        self.last_state = global_state(ctx.views, ctx.params);
+    }
+}
+
+/// What one environment returns from a collection: transitions, the bootstrap state (if the
+/// episode goes on) and the finished episode (if it ended).
+pub type Chunk = (Vec<Step>, Option<Vec<f32>>, Option<Finished>);
+
+/// One environment of the parallel set, with its episode bookkeeping.
+pub struct EnvSlot {
+    /// The simulator.
+    pub env: Env,
+    /// Global episode index.
+    pub episode: u64,
+    /// Σ (1 − ζ) per UAV and head over the episode, and the number of decisions.
+    pub reliance: Vec<[f64; 3]>,
+    /// Decisions summed in `reliance`.
+    pub decisions: u64,
+}
+
+/// A finished episode: its figures and mean rule reliance per UAV and head.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finished {
+    /// Figures.
+    pub summary: EpisodeSummary,
+    /// Mean 1 − ζ per UAV and head.
+    pub reliance: Vec<[f64; 3]>,
+}
+
+impl EnvSlot {
+    /// Starts episode `episode` of `scenario` (seeded from the run seed).
+    pub fn new(scenario: &Scenario, run_seed: u64, episode: u64) -> Result<Self, String> {
+        let env = Env::new(scenario, host_sim::rng::episode_seed(run_seed, episode))
+            .map_err(|e| e.to_string())?;
+        Ok(EnvSlot {
+            env,
+            episode,
+            reliance: vec![[0.0; 3]; scenario.num_uavs],
+            decisions: 0,
+        })
+    }
+
+    /// Runs up to `steps` slots (fewer if the episode ends); returns the transitions and, if
+    /// the episode did not end, the bootstrap state.
+    pub fn collect(
+        &mut self,
+        policy: &FloatPolicy,
+        steps: usize,
+        run_seed: u64,
+    ) -> (Vec<Step>, Option<Vec<f32>>, Option<Finished>) {
+        let mut pol = RolloutPolicy::new(policy);
+        let mut out = Vec::with_capacity(steps);
+        for _ in 0..steps {
+            if self.env.done() {
+                break;
+            }
+            let r = self.env.step(&mut pol, false);
+            for (u, a) in pol.last.iter().enumerate() {
+                for h in 0..3 {
+                    self.reliance[u][h] += 1.0 - f64::from(a.zeta[h]);
+                }
+            }
+            self.decisions += 1;
+            out.push(Step {
+                agents: std::mem::take(&mut pol.last),
+                state: std::mem::take(&mut pol.last_state),
+                reward: r.reward as f32,
+                done: r.done,
+            });
+        }
+        if self.env.done() {
+            let n = self.decisions.max(1) as f64;
+            let summary = EpisodeSummary::from_totals(
+                self.episode,
+                host_sim::rng::episode_seed(run_seed, self.episode),
+                self.env.totals(),
+            );
+            let reliance = self
+                .reliance
+                .iter()
+                .map(|r| [r[0] / n, r[1] / n, r[2] / n])
+                .collect();
+            (out, None, Some(Finished { summary, reliance }))
+        } else {
+            let p = self.env.params().clone();
+            let s = global_state(self.env.current_views(), &p);
+            (out, Some(s), None)
+        }
+    }
+}

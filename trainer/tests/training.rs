@@ -1,0 +1,162 @@
+//! Training: the PPO ratio starts at exactly 1 (rollout and gradient sides agree), results do
+//! not depend on the thread count, and `--resume` continues a run bit for bit.
+
+use host_sim::scenario::Scenario;
+use onboard::blob::Method;
+use trainer::ppo::Hyper;
+use trainer::train::{train, TrainConfig};
+
+fn config(method: Method, out: &str) -> TrainConfig {
+    let mut s = Scenario::builtin("paper-k20-a1000").unwrap();
+    s.set("T=120").unwrap();
+    s.set("K=8").unwrap();
+    let dir = std::env::temp_dir().join(format!("trainer-test-{}-{out}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    TrainConfig {
+        scenario: s,
+        method,
+        episodes: 4,
+        seed: 3,
+        out: dir,
+        resume: false,
+        envs: 2,
+        threads: 2,
+        hidden: 32,
+        hyper: Hyper {
+            buffer: 128,
+            batch: 64,
+            ..Hyper::default()
+        },
+        progress: false,
+        eval_episodes: 1,
+        stop_after_rounds: None,
+    }
+}
+
+/// metrics.csv without the wall-time column (the only non-deterministic output) and a digest
+/// of the trained policy file.
+fn outputs(c: &TrainConfig) -> (String, u32) {
+    let metrics = std::fs::read_to_string(c.out.join("metrics.csv")).unwrap();
+    let metrics: String = metrics
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+        .collect();
+    (
+        metrics,
+        onboard::blob::crc32(&std::fs::read(c.out.join("policy.safetensors")).unwrap()),
+    )
+}
+
+#[test]
+fn ratio_starts_at_one() {
+    use candle_core::Device;
+    use host_sim::model::FloatPolicy;
+    use onboard::mlp::Dims;
+    use trainer::net::{ActorVars, Adam, Critic, GateMode};
+    use trainer::ppo::{Learner, ValueNorm};
+    use trainer::rollout::{state_dim, EnvSlot};
+
+    for (method, gates) in [
+        (Method::MaHeadNet, GateMode::Learned),
+        (Method::Mappo, GateMode::NoPriors),
+    ] {
+        let c = config(method, "ratio");
+        let s = &c.scenario;
+        let dims = Dims {
+            n_uav: 2,
+            n_gt: s.num_gts,
+            n_int: 8,
+            hidden: 32,
+        };
+        let mut fp = FloatPolicy::init(dims, method, s.intervals.clone(), 2, 5).unwrap();
+        // Make the learned logits matter (the 0.01-gain init makes them tiny).
+        for a in fp.actors.iter_mut() {
+            a.w3.iter_mut().for_each(|w| *w *= 100.0);
+        }
+        let dev = Device::Cpu;
+        let actors: Vec<ActorVars> = fp
+            .actors
+            .iter()
+            .map(|a| ActorVars::from_float(a, dims, &dev).unwrap())
+            .collect();
+        let mut l = Learner {
+            actors,
+            critic: Critic::init(state_dim(2, s.num_gts), 32, 1, &dev).unwrap(),
+            adam: Adam {
+                m: vec![],
+                v: vec![],
+                t: 0,
+            },
+            vnorm: ValueNorm::default(),
+            gates,
+            train_gates: true,
+            train_kappa: true,
+            sequential: false,
+            hyper: c.hyper,
+            dev,
+        };
+        let mut slot = EnvSlot::new(s, 1, 0).unwrap();
+        let (steps, boot, _) = slot.collect(&fp, 100, 1);
+        let b = l.prepare(&[(steps, boot)], 2).unwrap();
+        for u in 0..2 {
+            let r = l.ratios(&b, u, 64).unwrap();
+            let worst = r.iter().map(|x| (x - 1.0).abs()).fold(0.0f32, f32::max);
+            assert!(
+                worst < 1e-5,
+                "{method:?} agent {u}: max |ratio − 1| = {worst}"
+            );
+        }
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_threads_and_resume_is_exact() {
+    let a = config(Method::MaHeadNet, "a");
+    train(&a).unwrap();
+    let b = TrainConfig {
+        threads: 1,
+        ..config(Method::MaHeadNet, "b")
+    };
+    train(&b).unwrap();
+    assert_eq!(outputs(&a), outputs(&b), "thread count changed the result");
+    // Interrupted after the first round, then resumed.
+    let c = TrainConfig {
+        stop_after_rounds: Some(1),
+        ..config(Method::MaHeadNet, "c")
+    };
+    assert!(train(&c).is_err());
+    let rows = std::fs::read_to_string(c.out.join("metrics.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows, 1 + 2, "the completed round's episodes are on disk");
+    train(&TrainConfig {
+        resume: true,
+        stop_after_rounds: None,
+        ..c.clone()
+    })
+    .unwrap();
+    assert_eq!(outputs(&a), outputs(&c), "resume changed the result");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(c.out.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(manifest["method"], "ma-head-net");
+    assert!(manifest["agreement"]["decisions"].as_u64().unwrap() >= 1000);
+}
+
+#[test]
+fn every_method_trains() {
+    for m in [Method::Mappo, Method::FixedGate, Method::Happo] {
+        let c = TrainConfig {
+            episodes: 2,
+            ..config(m, m.name())
+        };
+        let man = train(&c).unwrap();
+        assert_eq!(man.method, m.name());
+        let blob = std::fs::read(c.out.join("policy.q8")).unwrap();
+        assert_eq!(
+            onboard::blob::QModel::new(&blob).unwrap().header().method,
+            m
+        );
+    }
+}
