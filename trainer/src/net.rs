@@ -92,7 +92,7 @@ impl ActorVars {
         vec![&self.wg, &self.bg, &self.kappa]
     }
 
-    /// Learned logits [B, K+1+9+|𝓛|] and gate logits [B, 3].
+    /// Learned logits `[B, K+1+9+|𝓛|]` and gate logits `[B, 3]`.
     pub fn forward(&self, obs: &Tensor) -> Result<(Tensor, Tensor)> {
         let h1 = linear(obs, &self.w1, &self.b1)?.relu()?;
         let h2 = linear(&h1, &self.w2, &self.b2)?.relu()?;
@@ -105,13 +105,13 @@ impl ActorVars {
 
 /// A minibatch for one agent, as tensors.
 pub struct PolicyBatch {
-    /// Observations [B, D].
+    /// Observations `[B, D]`.
     pub obs: Tensor,
-    /// Unit-strength priors [B, K+1+9+|𝓛|].
+    /// Unit-strength priors `[B, K+1+9+|𝓛|]`.
     pub prior: Tensor,
-    /// Additive masks (0 or [`MASKED`]) [B, K+1+9+|𝓛|].
+    /// Additive masks (0 or [`MASKED`]) `[B, K+1+9+|𝓛|]`.
     pub mask: Tensor,
-    /// Chosen action per head [B, 3] (u32).
+    /// Chosen action per head `[B, 3]` (u32).
     pub actions: Tensor,
 }
 
@@ -124,7 +124,7 @@ pub enum GateMode {
     NoPriors,
 }
 
-/// Log-probability of the chosen joint action [B], mean entropy over the heads [B], and ζ [B, 3].
+/// Log-probability of the chosen joint action `[B]`, mean entropy over the heads `[B]`, and ζ `[B, 3]`.
 pub fn policy_terms(
     actor: &ActorVars,
     b: &PolicyBatch,
@@ -198,7 +198,7 @@ impl Critic {
         Ok(Critic { layers })
     }
 
-    /// V(s) for states [B, S] → [B].
+    /// V(s) for states `[B, S]` → `[B]`.
     pub fn forward(&self, s: &Tensor) -> Result<Tensor> {
         let mut x = s.clone();
         for (i, (w, b)) in self.layers.iter().enumerate() {

@@ -140,11 +140,11 @@ pub struct Batch {
     pub n: usize,
     /// Per agent: observation, prior, mask, actions, old log-prob tensors.
     pub agents: Vec<(Tensor, Tensor, Tensor, Tensor, Tensor)>,
-    /// Global states [N, S].
+    /// Global states `[N, S]`.
     pub states: Tensor,
-    /// Normalized advantages [N].
+    /// Normalized advantages `[N]`.
     pub adv: Tensor,
-    /// Normalized value targets [N].
+    /// Normalized value targets `[N]`.
     pub targets: Tensor,
 }
 

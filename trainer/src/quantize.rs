@@ -3,7 +3,7 @@
 //!
 //! - Activations, per tensor: the input's range is calibrated on observations from host-sim
 //!   rollouts of the float policy itself (min/max, widened to contain 0), asymmetric with zero
-//!   point; hidden ReLU outputs use [0, max] with zero point −128.
+//!   point; hidden ReLU outputs use `[0, max]` with zero point −128.
 //! - Weights, per output channel, symmetric: s_w = max|w|/127.
 //! - Biases: round(b/(s_x s_w)) − z_x Σ_i w_q (zero-point term folded in).
 //! - Requantization: M = s_x s_w / s_y as a Q31 multiplier and a power-of-two shift.
@@ -56,7 +56,7 @@ pub struct QuantActor {
 /// A requantized layer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QuantLayer {
-    /// Weights [out·in].
+    /// Weights `[out·in]`.
     pub w: Vec<i8>,
     /// Folded biases.
     pub b: Vec<i32>,
