@@ -89,6 +89,7 @@ pub fn run_episode(
     policy.check_scenario(scenario).map_err(RunError::Policy)?;
     let decisions = trace.as_ref().is_some_and(|w| w.decisions());
     policy.record_details(decisions);
+    policy.begin_episode();
     while !env.done() {
         let report = env.step(policy, trace.is_some());
         if let Some(w) = trace.as_deref_mut() {

@@ -59,24 +59,29 @@ pub enum Method {
     FixedGate,
     /// HAPPO: separate actors, no priors.
     Happo,
+    /// LSTM-MAPPO: a recurrent actor without priors. Trained and evaluated on the host only:
+    /// the blob format has no recurrent layer, so [`QModel::new`] rejects it.
+    LstmMappo,
 }
 
 impl Method {
     /// Every method an onboard blob can hold.
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::MaHeadNet,
         Method::Mappo,
         Method::FixedGate,
         Method::Happo,
+        Method::LstmMappo,
     ];
 
-    /// The CLI name: `ma-head-net`, `mappo`, `fixed-gate`, `happo`.
+    /// The CLI name: `ma-head-net`, `mappo`, `fixed-gate`, `happo`, `lstm-mappo`.
     pub fn name(self) -> &'static str {
         match self {
             Method::MaHeadNet => "ma-head-net",
             Method::Mappo => "mappo",
             Method::FixedGate => "fixed-gate",
             Method::Happo => "happo",
+            Method::LstmMappo => "lstm-mappo",
         }
     }
 
@@ -290,6 +295,9 @@ impl<'a> QModel<'a> {
         let (header, rest): (Header, &[u8]) =
             postcard::take_from_bytes(header_bytes).map_err(|_| BlobError::BadHeader)?;
         if !rest.is_empty() {
+            return Err(BlobError::BadHeader);
+        }
+        if header.method == Method::LstmMappo {
             return Err(BlobError::BadHeader);
         }
         if header.obs_layout != OBS_LAYOUT_VERSION {

@@ -40,10 +40,12 @@ fn train_export_quantize_and_fly() {
         stop_after_rounds: None,
     };
     let manifest = train(&cfg).unwrap();
+    let agreement = manifest
+        .agreement
+        .expect("a feed-forward policy has an int8 twin");
     assert!(
-        manifest.agreement.argmax_agreement.iter().all(|&a| a > 0.9),
-        "{:?}",
-        manifest.agreement
+        agreement.argmax_agreement.iter().all(|&a| a > 0.9),
+        "{agreement:?}"
     );
     for f in [
         "metrics.csv",

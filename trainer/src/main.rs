@@ -33,7 +33,7 @@ struct TrainArgs {
     /// Override a scenario field (repeatable), as in host-sim.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
-    /// Method: ma-head-net, mappo, fixed-gate, happo.
+    /// Method: ma-head-net, mappo, fixed-gate, happo, lstm-mappo.
     #[arg(long, default_value = "ma-head-net")]
     method: String,
     /// Episodes in total (paper: 1000).
@@ -206,7 +206,7 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
     }
     let method = Method::from_name(&a.method).ok_or_else(|| {
         anyhow!(
-            "--method: unknown method `{}` (ma-head-net, mappo, fixed-gate, happo)",
+            "--method: unknown method `{}` (ma-head-net, mappo, fixed-gate, happo, lstm-mappo)",
             a.method
         )
     })?;
@@ -233,16 +233,26 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
     })
 }
 
+fn summary_line(what: &str, m: &trainer::train::Manifest) -> String {
+    let mut line = format!(
+        "{what} {} on {} in {:.0} s ({:.0} env steps/s); greedy eval f32: objective {:.2}",
+        m.method, m.scenario.name, m.training_time_s, m.env_steps_per_s, m.eval_f32.objective.0
+    );
+    if let (Some(q), Some(a)) = (&m.eval_int8, &m.agreement) {
+        line.push_str(&format!(
+            ", int8: {:.2}; int8 agreement sch {:.4} tra {:.4} int {:.4}",
+            q.objective.0, a.argmax_agreement[0], a.argmax_agreement[1], a.argmax_agreement[2]
+        ));
+    }
+    line
+}
+
 fn real_main() -> Result<()> {
     match Cli::parse().command {
         Command::Train(a) => {
             let cfg = train_config(&a)?;
             let m = trainer::train::train(&cfg).map_err(|e| anyhow!("train: {e}"))?;
-            println!(
-                "trained {} on {} in {:.0} s ({:.0} env steps/s); greedy eval f32: objective {:.2}, int8: {:.2}; int8 agreement sch {:.4} tra {:.4} int {:.4}",
-                m.method, m.scenario.name, m.training_time_s, m.env_steps_per_s, m.eval_f32.objective.0, m.eval_int8.objective.0,
-                m.agreement.argmax_agreement[0], m.agreement.argmax_agreement[1], m.agreement.argmax_agreement[2]
-            );
+            println!("{}", summary_line("trained", &m));
         }
         Command::Export(a) => {
             let cfg = train_config(&a)?;
@@ -250,12 +260,7 @@ fn real_main() -> Result<()> {
                 trainer::train::policy_from_checkpoint(&cfg).map_err(|e| anyhow!("export: {e}"))?;
             let m = trainer::train::export(&cfg, &p, f64::NAN, f64::NAN)
                 .map_err(|e| anyhow!("export: {e}"))?;
-            println!(
-                "exported {} ({} int8 agreement sch {:.4})",
-                cfg.out.display(),
-                m.method,
-                m.agreement.argmax_agreement[0]
-            );
+            println!("{}", summary_line("exported", &m));
         }
         Command::Init {
             scenario: sc,
@@ -269,9 +274,14 @@ fn real_main() -> Result<()> {
             let s = scenario(&sc, &set)?;
             let m = Method::from_name(&method).ok_or_else(|| {
                 anyhow!(
-                    "--method: unknown method `{method}` (ma-head-net, mappo, fixed-gate, happo)"
+                    "--method: unknown method `{method}` (ma-head-net, mappo, fixed-gate, happo, lstm-mappo)"
                 )
             })?;
+            if m == Method::LstmMappo {
+                return Err(anyhow!(
+                    "--method: lstm-mappo has a recurrent actor; train it with `trainer train`"
+                ));
+            }
             let dims = Dims {
                 n_uav: s.num_uavs,
                 n_gt: s.num_gts,

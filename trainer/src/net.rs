@@ -42,6 +42,59 @@ pub struct ActorVars {
     pub bg: Var,
     /// κ = [κ_sch, κ_tra, κ_int].
     pub kappa: Var,
+    /// LSTM cell between the two hidden layers (LSTM-MAPPO only).
+    pub lstm: Option<LstmVars>,
+}
+
+/// An LSTM cell of width H: gates = W_ih x + W_hh h + b in the order (i, f, g, o).
+pub struct LstmVars {
+    /// Input weights `[4H, H]`.
+    pub w_ih: Var,
+    /// Recurrent weights `[4H, H]`.
+    pub w_hh: Var,
+    /// Bias `[4H]`.
+    pub b: Var,
+}
+
+/// Float LSTM weights (the rollout side's copy), rows `[out][in]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LstmWeights {
+    /// W_ih `[4H·H]`.
+    pub w_ih: Vec<f32>,
+    /// W_hh `[4H·H]`.
+    pub w_hh: Vec<f32>,
+    /// b `[4H]`.
+    pub b: Vec<f32>,
+}
+
+impl LstmWeights {
+    /// Orthogonal init (gain 1), zero bias.
+    pub fn init(h: usize, seed: u64, actor: u64) -> Self {
+        let mut rng = host_sim::rng::stream(seed, 1000 + actor, host_sim::rng::Purpose::Policy);
+        LstmWeights {
+            w_ih: orthogonal(4 * h, h, 1.0, &mut rng),
+            w_hh: orthogonal(4 * h, h, 1.0, &mut rng),
+            b: vec![0.0; 4 * h],
+        }
+    }
+
+    /// One step of the cell in f32 (rollouts): updates `h` and `c` in place from input `x`.
+    pub fn step(&self, x: &[f32], h: &mut [f32], c: &mut [f32]) {
+        let n = h.len();
+        let mut g = vec![0.0f32; 4 * n];
+        onboard::mlp::dense_f32(&self.w_ih, &self.b, x, &mut g, false);
+        let mut r = vec![0.0f32; 4 * n];
+        onboard::mlp::dense_f32(&self.w_hh, &vec![0.0; 4 * n], h, &mut r, false);
+        let sig = |v: f32| 1.0 / (1.0 + (-v).exp());
+        for k in 0..n {
+            let i = sig(g[k] + r[k]);
+            let f = sig(g[n + k] + r[n + k]);
+            let gg = (g[2 * n + k] + r[2 * n + k]).tanh();
+            let o = sig(g[3 * n + k] + r[3 * n + k]);
+            c[k] = f * c[k] + i * gg;
+            h[k] = o * c[k].tanh();
+        }
+    }
 }
 
 impl ActorVars {
@@ -60,7 +113,34 @@ impl ActorVars {
             wg: var(&a.w3[g * h..], &[3, h], dev)?,
             bg: var(&a.b3[g..], &[3], dev)?,
             kappa: var(&a.kappa, &[3], dev)?,
+            lstm: None,
         })
+    }
+
+    /// Adds an LSTM cell with the given weights (LSTM-MAPPO).
+    pub fn with_lstm(mut self, w: &LstmWeights, dev: &Device) -> Result<Self> {
+        let h = self.dims.hidden;
+        self.lstm = Some(LstmVars {
+            w_ih: var(&w.w_ih, &[4 * h, h], dev)?,
+            w_hh: var(&w.w_hh, &[4 * h, h], dev)?,
+            b: var(&w.b, &[4 * h], dev)?,
+        });
+        Ok(self)
+    }
+
+    /// The float LSTM weights, if any.
+    pub fn lstm_weights(&self) -> Result<Option<LstmWeights>> {
+        let flat = |v: &Var| v.as_tensor().flatten_all()?.to_vec1::<f32>();
+        self.lstm
+            .as_ref()
+            .map(|l| {
+                Ok(LstmWeights {
+                    w_ih: flat(&l.w_ih)?,
+                    w_hh: flat(&l.w_hh)?,
+                    b: flat(&l.b)?,
+                })
+            })
+            .transpose()
     }
 
     /// Back to a float actor (the rollout side's weights).
@@ -84,7 +164,11 @@ impl ActorVars {
 
     /// Parameters trained with the base learning rate.
     pub fn base_params(&self) -> Vec<&Var> {
-        vec![&self.w1, &self.b1, &self.w2, &self.b2, &self.wh, &self.bh]
+        let mut v = vec![&self.w1, &self.b1, &self.w2, &self.b2, &self.wh, &self.bh];
+        if let Some(l) = &self.lstm {
+            v.extend([&l.w_ih, &l.w_hh, &l.b]);
+        }
+        v
     }
 
     /// Gate heads and κ (the gate learning rate).
@@ -92,9 +176,25 @@ impl ActorVars {
         vec![&self.wg, &self.bg, &self.kappa]
     }
 
-    /// Learned logits `[B, K+1+9+|𝓛|]` and gate logits `[B, 3]`.
-    pub fn forward(&self, obs: &Tensor) -> Result<(Tensor, Tensor)> {
-        let h1 = linear(obs, &self.w1, &self.b1)?.relu()?;
+    /// Learned logits `[B, K+1+9+|𝓛|]` and gate logits `[B, 3]`. With an LSTM cell, `state`
+    /// is the recurrent state (h, c) before the step, each `[B, H]`; the cell sits between the
+    /// first hidden layer and the second.
+    pub fn forward(
+        &self,
+        obs: &Tensor,
+        state: Option<(&Tensor, &Tensor)>,
+    ) -> Result<(Tensor, Tensor)> {
+        let mut h1 = linear(obs, &self.w1, &self.b1)?.relu()?;
+        if let (Some(l), Some((h0, c0))) = (&self.lstm, state) {
+            let n = self.dims.hidden;
+            let g = (linear(&h1, &l.w_ih, &l.b)? + h0.matmul(&l.w_hh.as_tensor().t()?)?)?;
+            let i = candle_nn::ops::sigmoid(&g.narrow(1, 0, n)?)?;
+            let f = candle_nn::ops::sigmoid(&g.narrow(1, n, n)?)?;
+            let gg = g.narrow(1, 2 * n, n)?.tanh()?;
+            let o = candle_nn::ops::sigmoid(&g.narrow(1, 3 * n, n)?)?;
+            let c1 = ((f * c0)? + (i * gg)?)?;
+            h1 = (o * c1.tanh()?)?;
+        }
         let h2 = linear(&h1, &self.w2, &self.b2)?.relu()?;
         Ok((
             linear(&h2, &self.wh, &self.bh)?,
@@ -113,6 +213,8 @@ pub struct PolicyBatch {
     pub mask: Tensor,
     /// Chosen action per head `[B, 3]` (u32).
     pub actions: Tensor,
+    /// Recurrent state before the step, (h, c) each `[B, H]` (LSTM actors only).
+    pub state: Option<(Tensor, Tensor)>,
 }
 
 /// How the gates behave.
@@ -131,7 +233,7 @@ pub fn policy_terms(
     gates: GateMode,
 ) -> Result<(Tensor, Tensor, Tensor)> {
     let d = actor.dims;
-    let (z, gl) = actor.forward(&b.obs)?;
+    let (z, gl) = actor.forward(&b.obs, b.state.as_ref().map(|(h, c)| (h, c)))?;
     let zeta = match gates {
         GateMode::Learned => candle_nn::ops::sigmoid(&gl)?,
         GateMode::NoPriors => gl.ones_like()?,

@@ -134,12 +134,23 @@ pub struct Learner {
     pub dev: Device,
 }
 
+/// One agent's rollout data as tensors (rows = transitions).
+pub type AgentTensors = (
+    Tensor,
+    Tensor,
+    Tensor,
+    Tensor,
+    Tensor,
+    Option<(Tensor, Tensor)>,
+);
+
 /// Flattened rollout data of one update.
 pub struct Batch {
     /// Transitions.
     pub n: usize,
-    /// Per agent: observation, prior, mask, actions, old log-prob tensors.
-    pub agents: Vec<(Tensor, Tensor, Tensor, Tensor, Tensor)>,
+    /// Per agent: observation, prior, mask, actions, old log-prob tensors, and the recurrent
+    /// state before each step (LSTM actors).
+    pub agents: Vec<AgentTensors>,
     /// Global states `[N, S]`.
     pub states: Tensor,
     /// Normalized advantages `[N]`.
@@ -261,6 +272,7 @@ impl Learner {
             let (mut o, mut p, mut m): (Vec<f32>, Vec<f32>, Vec<f32>) =
                 (Vec::new(), Vec::new(), Vec::new());
             let (mut a, mut lp): (Vec<u32>, Vec<f32>) = (Vec::new(), Vec::new());
+            let (mut hs, mut cs): (Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new());
             for (steps, _) in envs {
                 for s in steps {
                     let x = &s.agents[u];
@@ -269,16 +281,28 @@ impl Learner {
                     m.extend(&x.mask);
                     a.extend(x.actions);
                     lp.push(x.logp);
+                    hs.extend(&x.state.0);
+                    cs.extend(&x.state.1);
                 }
             }
             let d = o.len() / n.max(1);
             let pw = p.len() / n.max(1);
+            let state = if hs.is_empty() {
+                None
+            } else {
+                let h = hs.len() / n.max(1);
+                Some((
+                    Tensor::from_slice(&hs, (n, h), &dev)?,
+                    Tensor::from_slice(&cs, (n, h), &dev)?,
+                ))
+            };
             agents.push((
                 Tensor::from_slice(&o, (n, d), &dev)?,
                 Tensor::from_slice(&p, (n, pw), &dev)?,
                 Tensor::from_slice(&m, (n, pw), &dev)?,
                 Tensor::from_slice(&a, (n, 3), &dev)?,
                 Tensor::from_slice(&lp, n, &dev)?,
+                state,
             ));
         }
         Ok(Batch {
@@ -291,13 +315,18 @@ impl Learner {
     }
 
     fn policy_batch(b: &Batch, u: usize, idx: &Tensor) -> Result<(PolicyBatch, Tensor)> {
-        let (o, p, m, a, lp) = &b.agents[u];
+        let (o, p, m, a, lp, st) = &b.agents[u];
+        let state = match st {
+            Some((h, c)) => Some((h.index_select(idx, 0)?, c.index_select(idx, 0)?)),
+            None => None,
+        };
         Ok((
             PolicyBatch {
                 obs: o.index_select(idx, 0)?,
                 prior: p.index_select(idx, 0)?,
                 mask: m.index_select(idx, 0)?,
                 actions: a.index_select(idx, 0)?,
+                state,
             },
             lp.index_select(idx, 0)?,
         ))

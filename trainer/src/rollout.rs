@@ -27,6 +27,25 @@ pub struct AgentStep {
     pub logp: f32,
     /// Gates ζ.
     pub zeta: [f32; 3],
+    /// Recurrent state (h, c) before the step (LSTM actors; empty otherwise).
+    pub state: (Vec<f32>, Vec<f32>),
+}
+
+/// The weights rollouts act with: the float policy, plus one LSTM cell per actor for
+/// LSTM-MAPPO.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Float actors.
+    pub policy: FloatPolicy,
+    /// LSTM cells, one per actor (LSTM-MAPPO only).
+    pub lstm: Option<Vec<crate::net::LstmWeights>>,
+}
+
+impl Snapshot {
+    /// A feed-forward policy.
+    pub fn mlp(policy: FloatPolicy) -> Self {
+        Snapshot { policy, lstm: None }
+    }
 }
 
 /// One transition of the swarm.
@@ -87,10 +106,15 @@ fn log_prob(logits: &[f32], allowed: impl Fn(usize) -> bool, a: usize) -> f64 {
     f64::from(logits[a]) - lse
 }
 
-/// The rollout policy: every UAV samples from `onboard::decide` on the f32 actor and records
-/// what the gradient side needs.
+/// The rollout policy: every UAV samples from `onboard::decide` on the f32 actor (or, for an
+/// LSTM actor, from the same masked heads after its recurrent cell) and records what the
+/// gradient side needs.
 pub struct RolloutPolicy<'a> {
-    policy: &'a FloatPolicy,
+    snap: &'a Snapshot,
+    /// Recurrent state per UAV (LSTM actors).
+    rnn: &'a mut [(Vec<f32>, Vec<f32>)],
+    /// Sample (training) or take the argmax (evaluation).
+    greedy: bool,
     /// The record of the last `act`.
     pub last: Vec<AgentStep>,
     /// Global state of the last `act`.
@@ -98,13 +122,76 @@ pub struct RolloutPolicy<'a> {
 }
 
 impl<'a> RolloutPolicy<'a> {
-    /// Wraps the current weights.
-    pub fn new(policy: &'a FloatPolicy) -> Self {
+    /// Wraps the current weights and the UAVs' recurrent states.
+    pub fn new(snap: &'a Snapshot, rnn: &'a mut [(Vec<f32>, Vec<f32>)], greedy: bool) -> Self {
         RolloutPolicy {
-            policy,
+            snap,
+            rnn,
+            greedy,
             last: Vec::new(),
             last_state: Vec::new(),
         }
+    }
+
+    fn act_lstm(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
+        let policy = &self.snap.policy;
+        let Some(cells) = &self.snap.lstm else { return };
+        let dims = policy.dims;
+        let h = dims.hidden;
+        let greedy = self.greedy;
+        for (u, d) in out.iter_mut().enumerate() {
+            let view = &ctx.views[u];
+            let ai = if policy.actors.len() > u { u } else { 0 };
+            let (a, cell) = (&policy.actors[ai], &cells[ai]);
+            let mut obs = vec![0.0f32; onboard::MAX_OBS];
+            let n = observe(view, ctx.params, dims.n_uav, &mut obs);
+            obs.truncate(n);
+            let masks = onboard::mask::compute(view, ctx.params);
+            let (hs, cs) = &mut self.rnn[u];
+            let before = (hs.clone(), cs.clone());
+            let mut x1 = vec![0.0f32; h];
+            onboard::mlp::dense_f32(&a.w1, &a.b1, &obs, &mut x1, true);
+            cell.step(&x1, hs, cs);
+            let mut x2 = vec![0.0f32; h];
+            onboard::mlp::dense_f32(&a.w2, &a.b2, hs, &mut x2, true);
+            let mut z = vec![0.0f32; dims.out()];
+            onboard::mlp::dense_f32(&a.w3, &a.b3, &x2, &mut z, false);
+            let sch = &z[..dims.n_sch()];
+            let tra = &z[dims.tra_offset()..dims.int_offset()];
+            let int = &z[dims.int_offset()..dims.gate_offset()];
+            let mut pick = |l: &[f32], m: Option<&[bool]>| {
+                if greedy {
+                    onboard::decide::argmax_allowed(l, m)
+                } else {
+                    onboard::decide::sample_allowed(l, m, &mut *rng)
+                }
+            };
+            let gt = pick(sch, Some(masks.sch())).unwrap_or(masks.no_gt());
+            let mv = pick(tra, Some(&masks.tra()[..])).unwrap_or(0);
+            let iv = pick(int, None).unwrap_or(dims.n_int - 1);
+            *d = Decision {
+                gt,
+                mv,
+                interval: iv,
+            };
+            let (ms, mt) = (masks.sch(), masks.tra());
+            let lp = log_prob(sch, |i| ms[i], gt)
+                + log_prob(tra, |i| mt[i], mv)
+                + log_prob(int, |_| true, iv);
+            let mut mask: Vec<f32> = ms.iter().map(|&m| if m { 0.0 } else { MASKED }).collect();
+            mask.extend(mt.iter().map(|&m| if m { 0.0 } else { MASKED }));
+            mask.extend(std::iter::repeat_n(0.0, dims.n_int));
+            self.last.push(AgentStep {
+                obs,
+                prior: vec![0.0; mask.len()],
+                mask,
+                actions: [gt as u32, mv as u32, iv as u32],
+                logp: lp as f32,
+                zeta: [1.0; 3],
+                state: before,
+            });
+        }
+        self.last_state = global_state(ctx.views, ctx.params);
     }
 }
 
@@ -115,11 +202,20 @@ impl Policy for RolloutPolicy<'_> {
 
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
         self.last.clear();
-        let dims = self.policy.dims;
+        if self.snap.lstm.is_some() {
+            return self.act_lstm(ctx, rng, out);
+        }
+        let policy = &self.snap.policy;
+        let dims = policy.dims;
         for (u, d) in out.iter_mut().enumerate() {
             let view = &ctx.views[u];
-            let actor = self.policy.actor(u);
-            let Ok(o) = decide(&actor, view, ctx.params, Selection::Sample(rng)) else {
+            let actor = policy.actor(u);
+            let sel = if self.greedy {
+                Selection::Greedy
+            } else {
+                Selection::Sample(&mut *rng)
+            };
+            let Ok(o) = decide(&actor, view, ctx.params, sel) else {
                 continue;
             };
             *d = o.decision;
@@ -146,9 +242,49 @@ impl Policy for RolloutPolicy<'_> {
                 actions: [dd.gt as u32, dd.mv as u32, dd.interval as u32],
                 logp: lp as f32,
                 zeta: o.gates,
+                state: (Vec::new(), Vec::new()),
             });
         }
         self.last_state = global_state(ctx.views, ctx.params);
+    }
+}
+
+/// A [`Snapshot`] as a host-sim policy (greedy or sampled), owning its recurrent state; used to
+/// evaluate policies the onboard runtime cannot fly (LSTM-MAPPO).
+pub struct SnapshotPolicy {
+    snap: Snapshot,
+    rnn: Vec<(Vec<f32>, Vec<f32>)>,
+    greedy: bool,
+    name: String,
+}
+
+impl SnapshotPolicy {
+    /// Wraps a snapshot.
+    pub fn new(name: String, snap: Snapshot, greedy: bool) -> Self {
+        SnapshotPolicy {
+            snap,
+            rnn: Vec::new(),
+            greedy,
+            name,
+        }
+    }
+}
+
+impl Policy for SnapshotPolicy {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn begin_episode(&mut self) {
+        self.rnn.clear();
+    }
+
+    fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
+        if self.rnn.is_empty() {
+            let h = self.snap.policy.dims.hidden;
+            self.rnn = vec![(vec![0.0; h], vec![0.0; h]); ctx.views.len()];
+        }
+        RolloutPolicy::new(&self.snap, &mut self.rnn, self.greedy).act(ctx, rng, out);
     }
 }
 
@@ -166,6 +302,8 @@ pub struct EnvSlot {
     pub reliance: Vec<[f64; 3]>,
     /// Decisions summed in `reliance`.
     pub decisions: u64,
+    /// Recurrent state per UAV (zeros at episode start; LSTM actors only).
+    pub rnn: Vec<(Vec<f32>, Vec<f32>)>,
 }
 
 /// A finished episode: its figures and mean rule reliance per UAV and head.
@@ -187,18 +325,18 @@ impl EnvSlot {
             episode,
             reliance: vec![[0.0; 3]; scenario.num_uavs],
             decisions: 0,
+            rnn: Vec::new(),
         })
     }
 
     /// Runs up to `steps` slots (fewer if the episode ends); returns the transitions and, if
     /// the episode did not end, the bootstrap state.
-    pub fn collect(
-        &mut self,
-        policy: &FloatPolicy,
-        steps: usize,
-        run_seed: u64,
-    ) -> (Vec<Step>, Option<Vec<f32>>, Option<Finished>) {
-        let mut pol = RolloutPolicy::new(policy);
+    pub fn collect(&mut self, snap: &Snapshot, steps: usize, run_seed: u64) -> Chunk {
+        if self.rnn.is_empty() {
+            let h = snap.policy.dims.hidden;
+            self.rnn = vec![(vec![0.0; h], vec![0.0; h]); self.reliance.len()];
+        }
+        let mut pol = RolloutPolicy::new(snap, &mut self.rnn, false);
         let mut out = Vec::with_capacity(steps);
         for _ in 0..steps {
             if self.env.done() {

@@ -3,10 +3,10 @@
 //! manifest with evaluation figures).
 
 use crate::compare::{agreement, rollout_views, Agreement};
-use crate::net::{ActorVars, Adam, Critic, GateMode};
+use crate::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
 use crate::ppo::{Hyper, Learner, ValueNorm};
 use crate::quantize::quantize_policy;
-use crate::rollout::{state_dim, Chunk, EnvSlot, Finished};
+use crate::rollout::{state_dim, Chunk, EnvSlot, Finished, Snapshot, SnapshotPolicy};
 use candle_core::{Device, Tensor};
 use host_sim::model::FloatPolicy;
 use host_sim::policy::{F32Policy, Q8Policy};
@@ -77,10 +77,10 @@ pub struct Manifest {
     pub env_steps_per_s: f64,
     /// Greedy evaluation of the f32 path on held-out seeds.
     pub eval_f32: RunSummary,
-    /// Greedy evaluation of the int8 path on the same seeds.
-    pub eval_int8: RunSummary,
-    /// f32 vs int8 on rollout observations.
-    pub agreement: Agreement,
+    /// Greedy evaluation of the int8 path on the same seeds (none for LSTM-MAPPO).
+    pub eval_int8: Option<RunSummary>,
+    /// f32 vs int8 on rollout observations (none for LSTM-MAPPO).
+    pub agreement: Option<Agreement>,
 }
 
 fn err(e: impl std::fmt::Display) -> String {
@@ -94,6 +94,7 @@ fn method_setup(m: Method) -> (GateMode, bool, bool, bool) {
         Method::FixedGate => (GateMode::Learned, false, true, false),
         Method::Mappo => (GateMode::NoPriors, false, false, false),
         Method::Happo => (GateMode::NoPriors, false, false, true),
+        Method::LstmMappo => (GateMode::NoPriors, false, false, false),
     }
 }
 
@@ -102,7 +103,15 @@ fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Lea
     let actors = fp
         .actors
         .iter()
-        .map(|a| ActorVars::from_float(a, fp.dims, dev))
+        .enumerate()
+        .map(|(i, a)| {
+            let v = ActorVars::from_float(a, fp.dims, dev)?;
+            if cfg.method == Method::LstmMappo {
+                v.with_lstm(&LstmWeights::init(fp.dims.hidden, cfg.seed, i as u64), dev)
+            } else {
+                Ok(v)
+            }
+        })
         .collect::<Result<Vec<_>, _>>()
         .map_err(err)?;
     let sdim = state_dim(cfg.scenario.num_uavs, cfg.scenario.num_gts);
@@ -128,7 +137,7 @@ fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Lea
     Ok(l)
 }
 
-fn snapshot(l: &Learner, template: &FloatPolicy) -> Result<FloatPolicy, String> {
+fn snapshot(l: &Learner, template: &FloatPolicy) -> Result<Snapshot, String> {
     let mut fp = template.clone();
     fp.actors = l
         .actors
@@ -136,7 +145,35 @@ fn snapshot(l: &Learner, template: &FloatPolicy) -> Result<FloatPolicy, String> 
         .map(|a| a.to_float())
         .collect::<Result<_, _>>()
         .map_err(err)?;
-    Ok(fp)
+    let cells: Vec<LstmWeights> = l
+        .actors
+        .iter()
+        .filter_map(|a| a.lstm_weights().transpose())
+        .collect::<Result<_, _>>()
+        .map_err(err)?;
+    Ok(Snapshot {
+        policy: fp,
+        lstm: (!cells.is_empty()).then_some(cells),
+    })
+}
+
+/// Checkpoint names of an actor's variables.
+fn actor_vars(a: &ActorVars) -> Vec<(&'static str, &candle_core::Var)> {
+    let mut v = vec![
+        ("w1", &a.w1),
+        ("b1", &a.b1),
+        ("w2", &a.w2),
+        ("b2", &a.b2),
+        ("wh", &a.wh),
+        ("bh", &a.bh),
+        ("wg", &a.wg),
+        ("bg", &a.bg),
+        ("kappa", &a.kappa),
+    ];
+    if let Some(l) = &a.lstm {
+        v.extend([("lstm_ih", &l.w_ih), ("lstm_hh", &l.w_hh), ("lstm_b", &l.b)]);
+    }
+    v
 }
 
 /// Checkpoint: every variable, the Adam moments, and the counters, in one safetensors file
@@ -151,17 +188,7 @@ fn save_checkpoint(
 ) -> Result<(), String> {
     let mut t: HashMap<String, Tensor> = HashMap::new();
     for (i, a) in l.actors.iter().enumerate() {
-        for (n, v) in [
-            ("w1", &a.w1),
-            ("b1", &a.b1),
-            ("w2", &a.w2),
-            ("b2", &a.b2),
-            ("wh", &a.wh),
-            ("bh", &a.bh),
-            ("wg", &a.wg),
-            ("bg", &a.bg),
-            ("kappa", &a.kappa),
-        ] {
+        for (n, v) in actor_vars(a) {
             t.insert(format!("actor{i}.{n}"), v.as_tensor().clone());
         }
     }
@@ -222,17 +249,7 @@ fn load_checkpoint(
         ));
     }
     for (i, a) in l.actors.iter().enumerate() {
-        for (n, v) in [
-            ("w1", &a.w1),
-            ("b1", &a.b1),
-            ("w2", &a.w2),
-            ("b2", &a.b2),
-            ("wh", &a.wh),
-            ("bh", &a.bh),
-            ("wg", &a.wg),
-            ("bg", &a.bg),
-            ("kappa", &a.kappa),
-        ] {
+        for (n, v) in actor_vars(a) {
             v.set(&get(&format!("actor{i}.{n}"))?).map_err(err)?;
         }
     }
@@ -476,39 +493,68 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
 /// Writes `policy.safetensors`, `policy.q8` and `manifest.json` for a trained policy.
 pub fn export(
     cfg: &TrainConfig,
-    policy: &FloatPolicy,
+    snap: &Snapshot,
     training_time_s: f64,
     env_steps_per_s: f64,
 ) -> Result<Manifest, String> {
     let s = &cfg.scenario;
-    let st = policy.to_safetensors();
-    std::fs::write(cfg.out.join("policy.safetensors"), &st).map_err(err)?;
-    let q = quantize_policy(policy, s, 4, 250, cfg.seed ^ 0xCA11).map_err(err)?;
-    let blob = q.to_blob();
-    std::fs::write(cfg.out.join("policy.q8"), &blob).map_err(err)?;
+    let policy = &snap.policy;
+    std::fs::write(cfg.out.join("policy.safetensors"), policy.to_safetensors()).map_err(err)?;
     // Held-out evaluation seeds: disjoint from the training episodes' seed stream.
     let eval_seed = host_sim::rng::mix(cfg.seed ^ 0xE7A1_5EED);
-    let mut f32p = F32Policy::new(format!("{}-f32", cfg.method.name()), policy.clone());
-    let eval_f32 = RunSummary::new(
-        "f32",
-        &s.name,
-        run_episodes(s, &mut f32p, cfg.eval_episodes, eval_seed, None).map_err(err)?,
-    );
-    let mut q8p = Q8Policy::new(format!("{}-int8", cfg.method.name()), blob.clone())?;
-    let eval_int8 = RunSummary::new(
-        "int8",
-        &s.name,
-        run_episodes(s, &mut q8p, cfg.eval_episodes, eval_seed, None).map_err(err)?,
-    );
-    let views = rollout_views(
-        s,
-        &format!("model-f32:{}", cfg.out.join("policy.safetensors").display()),
-        5,
-        1000,
-        eval_seed ^ 1,
-    )?;
-    let qm = onboard::blob::QModel::new(&blob).map_err(err)?;
-    let agreement = agreement(policy, &qm, &s.onboard_params(), &views);
+    let (eval_f32, eval_int8, agreement_figures) = if let Some(cells) = &snap.lstm {
+        // The recurrent cells go beside the feed-forward parts; onboard cannot fly them.
+        let mut t: HashMap<String, Tensor> = HashMap::new();
+        let h = policy.dims.hidden;
+        for (i, c) in cells.iter().enumerate() {
+            t.insert(
+                format!("actor{i}.lstm.w_ih"),
+                Tensor::from_slice(&c.w_ih, (4 * h, h), &Device::Cpu).map_err(err)?,
+            );
+            t.insert(
+                format!("actor{i}.lstm.w_hh"),
+                Tensor::from_slice(&c.w_hh, (4 * h, h), &Device::Cpu).map_err(err)?,
+            );
+            t.insert(
+                format!("actor{i}.lstm.b"),
+                Tensor::from_slice(&c.b, 4 * h, &Device::Cpu).map_err(err)?,
+            );
+        }
+        candle_core::safetensors::save(&t, cfg.out.join("policy.lstm.safetensors")).map_err(err)?;
+        let mut p = SnapshotPolicy::new(cfg.method.name().into(), snap.clone(), true);
+        let eval = RunSummary::new(
+            "f32",
+            &s.name,
+            run_episodes(s, &mut p, cfg.eval_episodes, eval_seed, None).map_err(err)?,
+        );
+        (eval, None, None)
+    } else {
+        let q = quantize_policy(policy, s, 4, 250, cfg.seed ^ 0xCA11).map_err(err)?;
+        let blob = q.to_blob();
+        std::fs::write(cfg.out.join("policy.q8"), &blob).map_err(err)?;
+        let mut f32p = F32Policy::new(format!("{}-f32", cfg.method.name()), policy.clone());
+        let eval_f32 = RunSummary::new(
+            "f32",
+            &s.name,
+            run_episodes(s, &mut f32p, cfg.eval_episodes, eval_seed, None).map_err(err)?,
+        );
+        let mut q8p = Q8Policy::new(format!("{}-int8", cfg.method.name()), blob.clone())?;
+        let eval_int8 = RunSummary::new(
+            "int8",
+            &s.name,
+            run_episodes(s, &mut q8p, cfg.eval_episodes, eval_seed, None).map_err(err)?,
+        );
+        let views = rollout_views(
+            s,
+            &format!("model-f32:{}", cfg.out.join("policy.safetensors").display()),
+            5,
+            1000,
+            eval_seed ^ 1,
+        )?;
+        let qm = onboard::blob::QModel::new(&blob).map_err(err)?;
+        let a = agreement(policy, &qm, &s.onboard_params(), &views);
+        (eval_f32, Some(eval_int8), Some(a))
+    };
     let manifest = Manifest {
         scenario: s.clone(),
         method: cfg.method.name().into(),
@@ -522,15 +568,15 @@ pub fn export(
         env_steps_per_s,
         eval_f32,
         eval_int8,
-        agreement,
+        agreement: agreement_figures,
     };
     let text = serde_json::to_string_pretty(&manifest).map_err(err)?;
     std::fs::write(cfg.out.join("manifest.json"), text + "\n").map_err(err)?;
     Ok(manifest)
 }
 
-/// The float policy of a run directory's checkpoint (for `trainer export`).
-pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<FloatPolicy, String> {
+/// The policy of a run directory's checkpoint (for `trainer export`).
+pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<Snapshot, String> {
     let s = &cfg.scenario;
     let dims = Dims {
         n_uav: s.num_uavs,

@@ -52,13 +52,14 @@ fn ratio_starts_at_one() {
     use candle_core::Device;
     use host_sim::model::FloatPolicy;
     use onboard::mlp::Dims;
-    use trainer::net::{ActorVars, Adam, Critic, GateMode};
+    use trainer::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
     use trainer::ppo::{Learner, ValueNorm};
-    use trainer::rollout::{state_dim, EnvSlot};
+    use trainer::rollout::{state_dim, EnvSlot, Snapshot};
 
     for (method, gates) in [
         (Method::MaHeadNet, GateMode::Learned),
         (Method::Mappo, GateMode::NoPriors),
+        (Method::LstmMappo, GateMode::NoPriors),
     ] {
         let c = config(method, "ratio");
         let s = &c.scenario;
@@ -74,10 +75,20 @@ fn ratio_starts_at_one() {
             a.w3.iter_mut().for_each(|w| *w *= 100.0);
         }
         let dev = Device::Cpu;
+        let lstm = method == Method::LstmMappo;
+        let cells: Vec<LstmWeights> = (0..2).map(|i| LstmWeights::init(32, 5, i)).collect();
         let actors: Vec<ActorVars> = fp
             .actors
             .iter()
-            .map(|a| ActorVars::from_float(a, dims, &dev).unwrap())
+            .zip(&cells)
+            .map(|(a, cell)| {
+                let v = ActorVars::from_float(a, dims, &dev).unwrap();
+                if lstm {
+                    v.with_lstm(cell, &dev).unwrap()
+                } else {
+                    v
+                }
+            })
             .collect();
         let mut l = Learner {
             actors,
@@ -96,7 +107,11 @@ fn ratio_starts_at_one() {
             dev,
         };
         let mut slot = EnvSlot::new(s, 1, 0).unwrap();
-        let (steps, boot, _) = slot.collect(&fp, 100, 1);
+        let snap = Snapshot {
+            policy: fp.clone(),
+            lstm: lstm.then(|| cells.clone()),
+        };
+        let (steps, boot, _) = slot.collect(&snap, 100, 1);
         let b = l.prepare(&[(steps, boot)], 2).unwrap();
         for u in 0..2 {
             let r = l.ratios(&b, u, 64).unwrap();
@@ -142,21 +157,53 @@ fn results_do_not_depend_on_threads_and_resume_is_exact() {
             .unwrap();
     assert_eq!(manifest["method"], "ma-head-net");
     assert!(manifest["agreement"]["decisions"].as_u64().unwrap() >= 1000);
+    // LSTM-MAPPO resumes too (its cells are in the checkpoint).
+    let l = TrainConfig {
+        stop_after_rounds: Some(1),
+        ..config(Method::LstmMappo, "l")
+    };
+    assert!(train(&l).is_err());
+    train(&TrainConfig {
+        resume: true,
+        stop_after_rounds: None,
+        ..l.clone()
+    })
+    .unwrap();
+    let whole = config(Method::LstmMappo, "l2");
+    train(&whole).unwrap();
+    assert_eq!(
+        outputs(&l),
+        outputs(&whole),
+        "LSTM resume changed the result"
+    );
 }
 
 #[test]
 fn every_method_trains() {
-    for m in [Method::Mappo, Method::FixedGate, Method::Happo] {
+    for m in [
+        Method::Mappo,
+        Method::FixedGate,
+        Method::Happo,
+        Method::LstmMappo,
+    ] {
         let c = TrainConfig {
             episodes: 2,
             ..config(m, m.name())
         };
         let man = train(&c).unwrap();
         assert_eq!(man.method, m.name());
-        let blob = std::fs::read(c.out.join("policy.q8")).unwrap();
-        assert_eq!(
-            onboard::blob::QModel::new(&blob).unwrap().header().method,
-            m
-        );
+        if m == Method::LstmMappo {
+            // Recurrent: host-only, no blob, the cells in their own file.
+            assert!(
+                !c.out.join("policy.q8").exists() && c.out.join("policy.lstm.safetensors").exists()
+            );
+            assert!(man.eval_int8.is_none());
+        } else {
+            let blob = std::fs::read(c.out.join("policy.q8")).unwrap();
+            assert_eq!(
+                onboard::blob::QModel::new(&blob).unwrap().header().method,
+                m
+            );
+        }
     }
 }

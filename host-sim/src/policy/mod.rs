@@ -76,6 +76,8 @@ pub trait Policy {
     fn name(&self) -> &str;
     /// Writes one decision per UAV into `out` (`out.len()` = U). `rng` is the policy stream.
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]);
+    /// Called before the first slot of every episode (recurrent policies reset their state).
+    fn begin_episode(&mut self) {}
     /// Asks the policy to keep [`DecisionDetails`] of its last decisions (for traces).
     fn record_details(&mut self, _on: bool) {}
     /// Details of UAV `u`'s last decision, if the policy records them.

@@ -214,6 +214,9 @@ impl Policy for F32Policy {
     }
 
     fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), String> {
+        if self.policy.method == onboard::blob::Method::LstmMappo {
+            return Err("an lstm-mappo policy is recurrent: it flies through `trainer`, not the feed-forward onboard path".into());
+        }
         check_shape(s, self.policy.dims, &self.policy.intervals)
     }
 }
