@@ -1,47 +1,17 @@
 //! Property tests: arbitrary views (NaN, ±∞, huge, negative) and arbitrary masks never panic
 //! and never yield a masked action; the all-masked fallback holds (SPEC §8).
 
-use onboard::channel::{db_to_linear, Channel};
+mod common;
+use common::params;
+
 use onboard::decide::{argmax_allowed, decide, decide_rule_only, sample_allowed, Selection};
 use onboard::mlp::{Dims, F32Actor};
 use onboard::obs::{observe, AOI_CLIP};
 use onboard::view::{GtStatus, Neighbor};
-use onboard::{LocalView, Params};
+use onboard::LocalView;
 use proptest::prelude::*;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-fn params() -> Params {
-    let mut intervals = heapless::Vec::new();
-    for l in [1u16, 2, 5, 10, 20, 50, 100, 200] {
-        intervals.push(l).unwrap();
-    }
-    Params {
-        area_m: 1000.0,
-        v_max_mps: 20.0,
-        tau_s: 1.0,
-        d_safe_m: 20.0,
-        neighbor_radius_m: f32::INFINITY,
-        channel: Channel {
-            a_s: 11.95,
-            b_s: 0.14,
-            xi_los_db: 3.0,
-            xi_nlos_db: 23.0,
-            carrier_hz: 2e9,
-            height_diff_m: 50.0,
-            tx_power_w: 0.1,
-            noise_w: db_to_linear(-134.0f32),
-        },
-        gamma_th: db_to_linear(5.0f32),
-        aoi_th_lp_s: 10.0,
-        aoi_th_sp_s: 1.0,
-        e_init_j: 200e3,
-        q_max_lp: 10,
-        q_max_sp: 20,
-        intervals,
-        minislots: 200,
-    }
-}
 
 /// Any f32, with the special values well represented.
 fn any_f32() -> impl Strategy<Value = f32> {

@@ -326,12 +326,10 @@ pub fn git_revision() -> String {
     }
 }
 
-/// Runs (or resumes) a training run and writes every output into `cfg.out`.
-pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
+/// The initial policy (also the shape template of every snapshot), its learner, and the run's
+/// fingerprint (what a checkpoint must match to be resumed).
+fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, String), String> {
     let s = &cfg.scenario;
-    s.validate().map_err(err)?;
-    std::fs::create_dir_all(&cfg.out).map_err(|e| format!("--out {}: {e}", cfg.out.display()))?;
-    let dev = Device::Cpu;
     let dims = Dims {
         n_uav: s.num_uavs,
         n_gt: s.num_gts,
@@ -342,7 +340,7 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
         FloatPolicy::init(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
             .map_err(err)?;
     template.scenario = s.name.clone();
-    let mut learner = learner_from(&template, cfg, &dev)?;
+    let learner = learner_from(&template, cfg, dev)?;
     let fingerprint = format!(
         "{}|{}|{}|{}|{}|{}|{}",
         s.name,
@@ -353,6 +351,16 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
         cfg.envs,
         cfg.hidden
     );
+    Ok((template, learner, fingerprint))
+}
+
+/// Runs (or resumes) a training run and writes every output into `cfg.out`.
+pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
+    let s = &cfg.scenario;
+    s.validate().map_err(err)?;
+    std::fs::create_dir_all(&cfg.out).map_err(|e| format!("--out {}: {e}", cfg.out.display()))?;
+    let dev = Device::Cpu;
+    let (template, mut learner, fingerprint) = setup(cfg, &dev)?;
     let envs = cfg.envs.max(1) as u64;
     let rounds_total = cfg.episodes.div_ceil(envs);
     let (mut rounds_done, mut updates, mut elapsed_before) = (0u64, 0u64, 0.0f64);
@@ -577,28 +585,7 @@ pub fn export(
 
 /// The policy of a run directory's checkpoint (for `trainer export`).
 pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<Snapshot, String> {
-    let s = &cfg.scenario;
-    let dims = Dims {
-        n_uav: s.num_uavs,
-        n_gt: s.num_gts,
-        n_int: s.intervals.len(),
-        hidden: cfg.hidden,
-    };
-    let mut template =
-        FloatPolicy::init(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
-            .map_err(err)?;
-    template.scenario = s.name.clone();
-    let mut learner = learner_from(&template, cfg, &Device::Cpu)?;
-    let fingerprint = format!(
-        "{}|{}|{}|{}|{}|{}|{}",
-        s.name,
-        cfg.method.name(),
-        cfg.seed,
-        cfg.episodes,
-        s.slots,
-        cfg.envs,
-        cfg.hidden
-    );
+    let (template, mut learner, fingerprint) = setup(cfg, &Device::Cpu)?;
     load_checkpoint(&cfg.out, &mut learner, &fingerprint)?
         .ok_or_else(|| format!("{}: no checkpoint", cfg.out.display()))?;
     snapshot(&learner, &template)

@@ -47,6 +47,32 @@ fn observation(ctx: &SlotContext<'_>, u: usize, n_uav: usize) -> Vec<f32> {
     obs
 }
 
+/// Greedy decisions of every UAV through `onboard::decide` on the network `actor(u)`, keeping
+/// their details in `last` when `record`. Shapes are checked against the scenario before a run
+/// (`check_scenario`); a view that still did not fit would keep the safe default decision.
+fn act_greedy<N: Network>(
+    ctx: &SlotContext<'_>,
+    out: &mut [Decision],
+    last: &mut Vec<DecisionDetails>,
+    record: bool,
+    actor: impl Fn(usize) -> N,
+) {
+    last.clear();
+    for (u, d) in out.iter_mut().enumerate() {
+        let net = actor(u);
+        if let Ok(o) = decide::<_, Rng>(&net, &ctx.views[u], ctx.params, Selection::Greedy) {
+            *d = o.decision;
+            if record {
+                last.push(details_from(
+                    &o,
+                    observation(ctx, u, net.dims().n_uav),
+                    true,
+                ));
+            }
+        }
+    }
+}
+
 /// `rule-only`: argmax of the masked rule priors (κ = 1), the paper's ablation baseline.
 #[derive(Debug, Clone, Default)]
 pub struct RuleOnly {
@@ -131,22 +157,8 @@ impl Policy for Q8Policy {
     }
 
     fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {
-        self.last.clear();
-        for (u, d) in out.iter_mut().enumerate() {
-            let actor = self.model.actor(u);
-            // Shapes are checked against the scenario before the run (`check_scenario`); a
-            // mismatch here would leave the safe default decision.
-            if let Ok(o) = decide::<_, Rng>(&actor, &ctx.views[u], ctx.params, Selection::Greedy) {
-                *d = o.decision;
-                if self.record {
-                    self.last.push(details_from(
-                        &o,
-                        observation(ctx, u, actor.dims().n_uav),
-                        true,
-                    ));
-                }
-            }
-        }
+        let model = self.model;
+        act_greedy(ctx, out, &mut self.last, self.record, |u| model.actor(u));
     }
 
     fn record_details(&mut self, on: bool) {
@@ -189,20 +201,8 @@ impl Policy for F32Policy {
     }
 
     fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {
-        self.last.clear();
-        for (u, d) in out.iter_mut().enumerate() {
-            let actor = self.policy.actor(u);
-            if let Ok(o) = decide::<_, Rng>(&actor, &ctx.views[u], ctx.params, Selection::Greedy) {
-                *d = o.decision;
-                if self.record {
-                    self.last.push(details_from(
-                        &o,
-                        observation(ctx, u, actor.dims().n_uav),
-                        true,
-                    ));
-                }
-            }
-        }
+        let policy = &self.policy;
+        act_greedy(ctx, out, &mut self.last, self.record, |u| policy.actor(u));
     }
 
     fn record_details(&mut self, on: bool) {
