@@ -18,11 +18,14 @@ fn main() {
             .map(PathBuf::from)
             .unwrap_or_else(|_| here.join("../target/fw").join(name));
         println!("cargo:rerun-if-changed={}", src.display());
-        if let Err(e) = std::fs::copy(&src, out.join(name)) {
-            panic!(
-                "{var}: cannot read {} ({e}); run scripts/firmware-check.sh, which writes it",
+        if std::fs::copy(&src, out.join(name)).is_err() {
+            // Lint and check builds need no model: embed nothing, and the program, if run,
+            // reports "model blob rejected" and fails.
+            println!(
+                "cargo:warning={var}: {} not found; embedding an empty file (scripts/firmware-check.sh writes it)",
                 src.display()
             );
+            std::fs::write(out.join(name), []).unwrap();
         }
     }
 }
