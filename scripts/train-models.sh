@@ -15,6 +15,6 @@ run() { # scenario method outdir
 for sc in paper-k20-a1000 paper-k20-a1500 paper-k40-a1000 paper-k40-a1500 paper-k20-a2000; do
   run "$sc" ma-head-net "models/$sc/ma-head-net"
 done
-for m in mappo fixed-gate happo; do
+for m in mappo fixed-gate happo lstm-mappo; do
   run paper-k20-a1000 "$m" "runs/k20-a1000/$m"
 done
