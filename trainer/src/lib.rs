@@ -3,10 +3,11 @@
 //! Depends on `host-sim` (the environment) and `onboard` (the single definition of
 //! observation, masks, priors and fusion).
 //!
-//! Now: [`quantize`] (activation calibration on host-sim rollouts, per-channel int8 weights,
-//! Q31 requantization, the `.q8` blob writer), [`golden`] (an independent integer model of the
-//! int8 path in plain std Rust, and golden vectors for firmware). Training (MAPPO family) is
-//! the next step.
+//! Modules: [`rollout`] (rollouts through `onboard::decide`, parallel environments),
+//! [`net`] (the gradient side in candle: actors, critic, Adam), [`ppo`] (GAE, MAPPO and HAPPO
+//! updates), [`train`] (the run: metrics, checkpoints, resume, export), [`quantize`]
+//! (calibration, per-channel int8, the `.q8` writer), [`golden`] (the independent integer model
+//! and firmware golden vectors), [`compare`] (f32 vs int8 agreement).
 #![deny(missing_docs)]
 
 pub mod compare;
