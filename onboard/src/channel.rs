@@ -29,6 +29,22 @@ pub struct Channel<F> {
 }
 
 impl<F: Real> Channel<F> {
+    /// The channel of the paper's Table I: a_s = 11.95, b_s = 0.14, ξ_LoS = 3 dB,
+    /// ξ_NLoS = 23 dB, f_c = 2 GHz, H − z_k = 50 m, P_u = 20 dBm, σ² = −104 dBm.
+    pub fn paper() -> Self {
+        let f = F::from_f64;
+        Channel {
+            a_s: f(11.95),
+            b_s: f(0.14),
+            xi_los_db: f(3.0),
+            xi_nlos_db: f(23.0),
+            carrier_hz: f(2e9),
+            height_diff_m: f(50.0),
+            tx_power_w: f(0.1),
+            noise_w: db_to_linear(f(-134.0)),
+        }
+    }
+
     /// Elevation angle θ_{u,k} = arctan((H − z_k)/r_{u,k}) in **degrees** (the a_s, b_s pair
     /// is fitted in degrees), for horizontal distance `r_m`.
     #[inline]
@@ -108,16 +124,7 @@ mod tests {
     use super::*;
 
     fn paper() -> Channel<f64> {
-        Channel {
-            a_s: 11.95,
-            b_s: 0.14,
-            xi_los_db: 3.0,
-            xi_nlos_db: 23.0,
-            carrier_hz: 2e9,
-            height_diff_m: 50.0,
-            tx_power_w: 0.1,
-            noise_w: db_to_linear(-134.0),
-        }
+        Channel::paper()
     }
 
     fn check(got: f64, want: f64, tol: f64) {
@@ -169,16 +176,7 @@ mod tests {
     #[test]
     fn f32_and_f64_agree() {
         let d = paper();
-        let s = Channel::<f32> {
-            a_s: 11.95,
-            b_s: 0.14,
-            xi_los_db: 3.0,
-            xi_nlos_db: 23.0,
-            carrier_hz: 2e9,
-            height_diff_m: 50.0,
-            tx_power_w: 0.1,
-            noise_w: db_to_linear(-134.0f32),
-        };
+        let s = Channel::<f32>::paper();
         for r in [0.0, 1.0, 10.0, 100.0, 500.0, 1000.0, 2828.0] {
             check(
                 s.mean_path_loss_db(r as f32) as f64,

@@ -3,7 +3,7 @@
 mod common;
 use common::params;
 
-use onboard::channel::{db_to_linear, Channel};
+use onboard::channel::Channel;
 use onboard::mask::{compute, coverage_sinr};
 use onboard::prior::{self, sch_score};
 use onboard::view::{GtStatus, Neighbor};
@@ -152,16 +152,7 @@ fn trajectory_mask_hand_cases() {
 fn coverage_hand_case() {
     let p = params();
     // GT directly below UAV 0; the neighbour 1000 m away horizontally interferes.
-    let ch = Channel::<f64> {
-        a_s: 11.95,
-        b_s: 0.14,
-        xi_los_db: 3.0,
-        xi_nlos_db: 23.0,
-        carrier_hz: 2e9,
-        height_diff_m: 50.0,
-        tx_power_w: 0.1,
-        noise_w: db_to_linear(-134.0f64),
-    };
+    let ch = Channel::<f64>::paper();
     let want = ch.received_w(0.0) / (ch.noise_w + ch.received_w(1000.0));
     let mut v = LocalView::new(0, 0.0, 0.0, 1e5);
     v.neighbors
