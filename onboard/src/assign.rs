@@ -321,7 +321,6 @@ mod tests {
                 for a1 in 0..7u16 {
                     for a2 in 0..7u16 {
                         let v = [a0, a1, a2];
-                        let gts = v.iter().filter(|&&k| k < 6);
                         let mut seen = [false; 6];
                         let mut ok = true;
                         let mut sum = 0.0f32;
@@ -332,7 +331,6 @@ mod tests {
                                 sum += m[j][k as usize];
                             }
                         }
-                        let _ = gts;
                         if ok && (sum > best.0 || (sum == best.0 && v < best.1)) {
                             best = (sum, v);
                         }

@@ -10,7 +10,7 @@
 //!   covers masks from elsewhere.)
 //! - Rule reliance of head i is 1 − ζ_i.
 
-use crate::config::{MAX_GT, MAX_OBS, MAX_OUT, N_MOVES};
+use crate::config::{MAX_OBS, MAX_OUT, N_MOVES};
 use crate::mask::{self, Masks};
 use crate::mlp::{Dims, Network};
 use crate::moves::HOVER;
@@ -300,7 +300,6 @@ pub fn decide<N: Network, R: RngCore>(
     let gt = select(fused.sch(), Some(sch_mask), &mut sel).unwrap_or(masks.no_gt());
     let mv = select(fused.tra(), Some(masks.tra()), &mut sel).unwrap_or(HOVER);
     let interval = select(fused.int(), None, &mut sel).unwrap_or(dims.n_int.saturating_sub(1));
-    debug_assert!(gt <= MAX_GT);
     Ok(Outcome {
         decision: Decision { gt, mv, interval },
         masks,

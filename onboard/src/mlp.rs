@@ -110,7 +110,6 @@ pub fn check_dims(d: &Dims) -> Result<(), ShapeError> {
 
 impl<'a> F32Actor<'a> {
     /// Wraps weight slices after checking every length against `dims`.
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         dims: Dims,
         layers: [(&'a [f32], &'a [f32]); 3],
