@@ -7,12 +7,15 @@
 //! [`net`] (the gradient side in candle: actors, critic, Adam), [`ppo`] (GAE, MAPPO and HAPPO
 //! updates), [`train`] (the run: metrics, checkpoints, resume, export), [`quantize`]
 //! (calibration, per-channel int8, the `.q8` writer), [`golden`] (the independent integer model
-//! and firmware golden vectors), [`compare`] (f32 vs int8 agreement).
+//! and firmware golden vectors), [`compare`] (f32 vs int8 agreement), [`experiment`] (the
+//! paper's figures as resumable parallel jobs, their CSV and claims), [`plot`] (PNG figures).
 #![deny(missing_docs)]
 
 pub mod compare;
+pub mod experiment;
 pub mod golden;
 pub mod net;
+pub mod plot;
 pub mod ppo;
 pub mod quantize;
 pub mod rollout;

@@ -174,6 +174,123 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         seed: u64,
     },
+    /// Reproduce a figure of the paper (SPEC §7): train what must be trained, evaluate every
+    /// method greedily on held-out seeds, write tidy CSV, PNG plots and markdown tables into
+    /// OUT/<experiment>/. Jobs (point × method × seed) live in OUT/jobs/ and are skipped when
+    /// done, so an interrupted run resumes where it stopped.
+    Experiment(ExperimentArgs),
+}
+
+#[derive(clap::Args)]
+struct ExperimentArgs {
+    /// reward-convergence, aoi-psr-convergence, rule-reliance, vs-area, vs-burstiness,
+    /// vs-bandwidth, vs-overhead, or all.
+    name: String,
+    /// Output directory (jobs/ and one directory per experiment).
+    #[arg(long)]
+    out: String,
+    /// Smoke protocol: 4 training episodes of 30 steps, 2 evaluation episodes per seed.
+    /// Without it: the paper's protocol (1000 episodes of 1000 steps, 5 evaluation episodes).
+    #[arg(long)]
+    quick: bool,
+    /// Seeds per method and point (1..=N).
+    #[arg(long, default_value_t = 1)]
+    seeds: u64,
+    /// Jobs run in parallel (each single-threaded); default: the number of cores.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Write OUT/jobs-<name>.txt (one shell command per job) and OUT/jobs-<name>.slurm (a Slurm
+    /// array running them) instead of running anything.
+    #[arg(long, conflicts_with_all = ["collect", "job"])]
+    emit_jobs: bool,
+    /// Only merge the job results present in OUT into CSV and plots; run nothing.
+    #[arg(long, conflicts_with = "job")]
+    collect: bool,
+    /// Run this one job (`<point>/<method>/seed<s>`, as in the --emit-jobs list) and nothing
+    /// else.
+    #[arg(long)]
+    job: Option<String>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn experiment(a: &ExperimentArgs) -> Result<()> {
+    use trainer::experiment::{self as ex, Experiment, Protocol};
+    let exps: Vec<Experiment> = if a.name == "all" {
+        Experiment::ALL.to_vec()
+    } else {
+        vec![Experiment::from_name(&a.name).ok_or_else(|| {
+            anyhow!(
+                "experiment: unknown name `{}` (known: {}, all)",
+                a.name,
+                Experiment::ALL.map(Experiment::name).join(", ")
+            )
+        })?]
+    };
+    if a.seeds == 0 {
+        return Err(anyhow!("--seeds must be at least 1"));
+    }
+    let proto = if a.quick {
+        Protocol::QUICK
+    } else {
+        Protocol::FULL
+    };
+    let out = std::path::Path::new(&a.out);
+    let jobs = ex::job_list(&exps, a.seeds);
+    if a.emit_jobs {
+        let (txt, slurm) = ex::emit_jobs(&a.name, &jobs, out, a.quick, a.seeds)
+            .map_err(|e| anyhow!("--emit-jobs: {e}"))?;
+        println!(
+            "{} jobs: {} and {}",
+            jobs.len(),
+            txt.display(),
+            slurm.display()
+        );
+        return Ok(());
+    }
+    if let Some(id) = &a.job {
+        let job = jobs
+            .iter()
+            .find(|j| &j.id() == id)
+            .ok_or_else(|| anyhow!("--job: `{id}` is not a job of {}", a.name))?;
+        return ex::run_job(job, proto, out).map_err(|e| anyhow!("--job {id}: {e}"));
+    }
+    if !a.collect {
+        let workers = a.jobs.unwrap_or_else(|| {
+            std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+        });
+        if workers == 0 {
+            return Err(anyhow!("--jobs must be at least 1"));
+        }
+        let failed = ex::run_jobs(&jobs, proto, out, workers, !a.quiet);
+        if !failed.is_empty() {
+            for (id, e) in &failed {
+                eprintln!("job {id}: {e}");
+            }
+            return Err(anyhow!("{} of {} jobs failed", failed.len(), jobs.len()));
+        }
+    }
+    let mut missing = 0;
+    for e in exps {
+        let c = ex::collect::collect(e, out, a.seeds).map_err(|x| anyhow!("{}: {x}", e.name()))?;
+        println!(
+            "{}: {} files in {}{}",
+            e.name(),
+            c.files.len(),
+            out.join(e.name()).display(),
+            if c.missing.is_empty() {
+                String::new()
+            } else {
+                format!("; {} jobs without results", c.missing.len())
+            }
+        );
+        missing += c.missing.len();
+    }
+    if missing > 0 && !a.collect {
+        return Err(anyhow!("{missing} jobs have no results"));
+    }
+    Ok(())
 }
 
 fn scenario(name: &str, set: &[String]) -> Result<Scenario> {
@@ -249,6 +366,7 @@ fn summary_line(what: &str, m: &trainer::train::Manifest) -> String {
 
 fn real_main() -> Result<()> {
     match Cli::parse().command {
+        Command::Experiment(a) => experiment(&a)?,
         Command::Train(a) => {
             let cfg = train_config(&a)?;
             let m = trainer::train::train(&cfg).map_err(|e| anyhow!("train: {e}"))?;

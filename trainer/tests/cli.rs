@@ -19,6 +19,22 @@ fn bad_flags_and_files() {
     let out = std::env::temp_dir().join(format!("trainer-cli-{}", std::process::id()));
     let o = out.to_str().unwrap();
     check_rejected(&["train", "--method", "magic", "--out", o], "--method");
+    check_rejected(&["experiment", "vs-magic", "--out", o], "vs-magic");
+    check_rejected(
+        &["experiment", "vs-area", "--seeds", "0", "--out", o],
+        "--seeds",
+    );
+    check_rejected(
+        &[
+            "experiment",
+            "vs-area",
+            "--job",
+            "nowhere/mappo/seed1",
+            "--out",
+            o,
+        ],
+        "--job",
+    );
     check_rejected(&["train", "--episodes", "0", "--out", o], "--episodes");
     check_rejected(&["train", "--set", "K=0", "--out", o], "num_gts");
     check_rejected(

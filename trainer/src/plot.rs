@@ -1,0 +1,191 @@
+//! PNG figures of the experiments: line charts with a legend, axis labels and optional 95 %
+//! error bars, drawn with plotters' bitmap backend. Text uses DejaVu Sans embedded from the
+//! `dejavu` crate, so a figure renders the same on every machine (no system font lookup).
+
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::path::Path;
+use std::sync::Once;
+
+/// One line of a chart.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend entry.
+    pub name: String,
+    /// (x, y) points in x order; NaN points are skipped.
+    pub points: Vec<(f64, f64)>,
+    /// Half-width of the 95 % interval at each point (empty: no error bars).
+    pub err: Vec<f64>,
+    /// Dashed line (a reference level, e.g. a heuristic's evaluated return).
+    pub dashed: bool,
+    /// Index into the palette (the same method keeps its colour in every figure).
+    pub color: usize,
+}
+
+/// A chart: one PNG.
+#[derive(Debug, Clone)]
+pub struct Chart {
+    /// Title above the plot.
+    pub title: String,
+    /// X axis label with unit.
+    pub x_label: String,
+    /// Y axis label with unit.
+    pub y_label: String,
+    /// The lines.
+    pub series: Vec<Series>,
+}
+
+/// Tableau-10 colours.
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+fn register() {
+    static FONT: Once = Once::new();
+    FONT.call_once(|| {
+        // The embedded font is a valid TrueType file; an error here would only cost text.
+        let _ = register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    });
+}
+
+/// The padded range of `values` (NaN skipped); a flat or empty range is widened.
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        0.5 * lo.abs().max(1.0)
+    };
+    (lo - pad, hi + pad)
+}
+
+/// Draws `chart` as a `width` × `height` PNG at `path`.
+pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> Result<(), String> {
+    register();
+    let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let all = || chart.series.iter().flat_map(|s| s.points.iter());
+    let (x0, x1) = range(all().map(|p| p.0));
+    let (y0, y1) = range(chart.series.iter().flat_map(|s| {
+        s.points.iter().enumerate().flat_map(move |(i, p)| {
+            let h = s.err.get(i).copied().unwrap_or(0.0);
+            [p.1 - h, p.1 + h]
+        })
+    }));
+    let mut c = ChartBuilder::on(&root)
+        .caption(&chart.title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|x| e(&x))?;
+    c.configure_mesh()
+        .x_desc(&chart.x_label)
+        .y_desc(&chart.y_label)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(|x| e(&x))?;
+    for s in &chart.series {
+        let color = PALETTE[s.color % PALETTE.len()];
+        let style = ShapeStyle::from(&color).stroke_width(2);
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .collect();
+        let anno = if s.dashed {
+            c.draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))
+                .map_err(|x| e(&x))?
+        } else {
+            c.draw_series(LineSeries::new(pts.clone(), style))
+                .map_err(|x| e(&x))?
+        };
+        anno.label(s.name.clone()).legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+        });
+        if !s.err.is_empty() {
+            let bars = s
+                .points
+                .iter()
+                .zip(&s.err)
+                .filter(|(p, h)| p.0.is_finite() && p.1.is_finite() && h.is_finite())
+                .map(|(p, h)| ErrorBar::new_vertical(p.0, p.1 - h, p.1, p.1 + h, style, 6));
+            c.draw_series(bars).map_err(|x| e(&x))?;
+            c.draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
+                .map_err(|x| e(&x))?;
+        }
+    }
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn range_pads_and_widens() {
+        assert_eq!(range([1.0, 3.0].into_iter()), (0.9, 3.1));
+        assert_eq!(range([f64::NAN].into_iter()), (0.0, 1.0));
+        assert_eq!(range([2.0, 2.0].into_iter()), (1.0, 3.0));
+    }
+
+    #[test]
+    fn renders_a_png() {
+        let dir = std::env::temp_dir().join(format!("plot-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("c.png");
+        let chart = Chart {
+            title: "t".into(),
+            x_label: "x (s)".into(),
+            y_label: "y (s)".into(),
+            series: vec![
+                Series {
+                    name: "a".into(),
+                    points: vec![(0.0, 1.0), (1.0, f64::NAN), (2.0, 3.0)],
+                    err: vec![0.1, 0.2, 0.3],
+                    dashed: false,
+                    color: 0,
+                },
+                Series {
+                    name: "b".into(),
+                    points: vec![(0.0, 2.0), (2.0, 2.0)],
+                    err: vec![],
+                    dashed: true,
+                    color: 1,
+                },
+            ],
+        };
+        render(&path, &chart, 320, 240).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,164 @@
+//! `trainer experiment … --quick` for every experiment: every file exists, parses, and has the
+//! rows and columns its definition implies; a deleted job result comes back byte-identical;
+//! the cluster job list has one command per job.
+
+use std::path::Path;
+use trainer::experiment::collect::collect;
+use trainer::experiment::{emit_jobs, job_list, run_jobs, Experiment, Job, Protocol};
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Parses a CSV; every row has the header's width; returns (header, rows).
+fn csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = read(path);
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    for r in &rows {
+        assert_eq!(r.len(), header.len(), "{}: {r:?}", path.display());
+    }
+    (header, rows)
+}
+
+fn col(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+}
+
+fn is_number(s: &str) -> bool {
+    s == "NaN" || s.parse::<f64>().is_ok_and(f64::is_finite)
+}
+
+fn png(path: &Path) {
+    let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(b.len() > 1000 && &b[1..4] == b"PNG", "{}", path.display());
+}
+
+#[test]
+fn quick_protocol_of_every_experiment_writes_complete_files() {
+    let out = std::env::temp_dir().join(format!("experiments-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let seeds = 1;
+    let jobs = job_list(&Experiment::ALL, seeds);
+    let failed = run_jobs(&jobs, Protocol::QUICK, &out, 2, false);
+    assert!(failed.is_empty(), "{failed:?}");
+    let q = Protocol::QUICK;
+    for exp in Experiment::ALL {
+        let c = collect(exp, &out, seeds).unwrap();
+        assert!(c.missing.is_empty(), "{}: {:?}", exp.name(), c.missing);
+        let dir = out.join(exp.name());
+        let (n_pts, n_m) = (exp.points().len(), exp.methods().len());
+        let n_learned = exp.methods().iter().filter(|m| m.is_learned()).count();
+        if exp != Experiment::RuleReliance {
+            let (h, rows) = csv(&dir.join("results.csv"));
+            assert_eq!(h.len(), 18);
+            let seed = col(&h, "seed");
+            let per_seed = rows.iter().filter(|r| r[seed] != "all").count();
+            let summary = rows.iter().filter(|r| r[seed] == "all").count();
+            assert_eq!(
+                (per_seed, summary),
+                (n_pts * n_m, n_pts * n_m),
+                "{}",
+                exp.name()
+            );
+            let eps = col(&h, "episodes");
+            assert!(rows.iter().all(|r| r[eps] == q.eval_episodes.to_string()));
+            for name in [
+                "objective",
+                "aoi_lp_s",
+                "aoi_sp_s",
+                "psr_lp",
+                "psr_sp",
+                "return",
+            ] {
+                let i = col(&h, name);
+                assert!(rows.iter().all(|r| is_number(&r[i])), "{name}");
+                let ci = col(&h, &format!("{name}_ci95"));
+                assert!(rows.iter().all(|r| is_number(&r[ci])), "{name}_ci95");
+            }
+            let aoi = col(&h, "aoi_lp_s");
+            assert!(rows.iter().all(|r| r[aoi].parse::<f64>().unwrap() > 0.0));
+            let table = read(&dir.join("table.md"));
+            assert_eq!(table.matches("| MA-HEAD-Net |").count(), n_pts);
+            assert_eq!(table.matches("| WI-Lyap |").count(), n_pts);
+        }
+        match exp {
+            Experiment::RewardConvergence | Experiment::AoiPsrConvergence => {
+                let (h, rows) = csv(&dir.join("curves.csv"));
+                assert_eq!(h.len(), 16);
+                let seed = col(&h, "seed");
+                let raw = rows.iter().filter(|r| r[seed] == "1").count();
+                let win = rows.iter().filter(|r| r[seed] == "all").count();
+                let per_run = q.episodes as usize;
+                assert_eq!(raw, n_pts * n_learned * per_run, "{}", exp.name());
+                assert_eq!(win, n_pts * n_learned * per_run, "window 1 at 4 episodes");
+                let ret = col(&h, "return");
+                assert!(rows.iter().all(|r| is_number(&r[ret])));
+                if exp == Experiment::RewardConvergence {
+                    for p in exp.points() {
+                        png(&dir.join(format!("return_{}.png", p.id)));
+                    }
+                    let claims = read(&dir.join("claims.md"));
+                    assert_eq!(claims.matches("| paper-k").count(), n_pts * n_learned);
+                } else {
+                    for f in ["aoi_lp_s", "aoi_sp_s", "psr_lp", "psr_sp"] {
+                        png(&dir.join(format!("{f}.png")));
+                    }
+                }
+            }
+            Experiment::RuleReliance => {
+                let (h, rows) = csv(&dir.join("reliance.csv"));
+                assert_eq!(h.len(), 10);
+                let (uav, seed, v) = (col(&h, "uav"), col(&h, "seed"), col(&h, "reliance"));
+                let means = rows
+                    .iter()
+                    .filter(|r| r[uav] == "all" && r[seed] == "1")
+                    .count();
+                assert_eq!(means, n_pts * q.episodes as usize);
+                // Per UAV (2) and head (3) at K=40, d=1500.
+                let detail = rows.iter().filter(|r| r[uav] != "all" && r[seed] == "1");
+                assert_eq!(detail.count(), 6 * q.episodes as usize);
+                assert!(rows.iter().all(|r| {
+                    let x: f64 = r[v].parse().unwrap();
+                    (0.0..=1.0).contains(&x)
+                }));
+                png(&dir.join("mean_per_scenario.png"));
+                png(&dir.join("per_uav_head_paper-k40-a1500.png"));
+                assert_eq!(
+                    read(&dir.join("claims.md")).matches("| paper-k").count(),
+                    n_pts
+                );
+            }
+            _ => {
+                for f in ["objective", "aoi_lp_s", "aoi_sp_s", "psr_lp", "psr_sp"] {
+                    png(&dir.join(format!("{f}.png")));
+                }
+            }
+        }
+    }
+
+    // Skip-if-done and determinism: a deleted result is recomputed to the same bytes, and
+    // nothing else runs again.
+    let again = |j: &Job| {
+        let p = j.dir(&out).join("eval.json");
+        let before = std::fs::read(&p).unwrap();
+        std::fs::remove_file(&p).unwrap();
+        assert!(run_jobs(&jobs, Protocol::QUICK, &out, 1, false).is_empty());
+        assert_eq!(std::fs::read(&p).unwrap(), before, "{}", j.id());
+    };
+    again(jobs.iter().find(|j| !j.method.is_learned()).unwrap());
+    let learned = jobs.iter().find(|j| j.method.is_learned()).unwrap();
+    std::fs::remove_file(learned.dir(&out).join("manifest.json")).unwrap();
+    again(learned);
+
+    let (txt, slurm) = emit_jobs("all", &jobs, &out, true, seeds).unwrap();
+    assert_eq!(read(&txt).lines().count(), jobs.len());
+    assert!(read(&slurm).contains(&format!("--array=1-{}", jobs.len())));
+    std::fs::remove_dir_all(&out).unwrap();
+}
