@@ -75,6 +75,39 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// A tick label that reads well at the axis' span (thousands as `k` on large spans).
+fn tick(v: f64, span: f64) -> String {
+    if span >= 2e4 {
+        format!("{:.0}k", v / 1e3)
+    } else if span >= 20.0 {
+        format!("{v:.0}")
+    } else if span >= 2.0 {
+        format!("{v:.1}")
+    } else if span >= 0.2 {
+        format!("{v:.2}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// Where the legend hides the least: the right-hand corner opposite to where the lines end
+/// (the mean height of the points in the right 30 % of the x range).
+fn legend_corner(chart: &Chart, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    let right: Vec<f64> = chart
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| p.1.is_finite() && p.0 >= x1 - 0.3 * (x1 - x0))
+        .map(|p| (p.1 - y0) / (y1 - y0))
+        .collect();
+    let mean = right.iter().sum::<f64>() / right.len().max(1) as f64;
+    if mean > 0.5 {
+        SeriesLabelPosition::LowerRight
+    } else {
+        SeriesLabelPosition::UpperRight
+    }
+}
+
 /// Draws `chart` as a `width` × `height` PNG at `path`.
 pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> Result<(), String> {
     register();
@@ -93,7 +126,7 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> Result<(),
         .caption(&chart.title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(45)
-        .y_label_area_size(70)
+        .y_label_area_size(85)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|x| e(&x))?;
     c.configure_mesh()
@@ -102,6 +135,8 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> Result<(),
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(WHITE.mix(0.0))
+        .x_label_formatter(&|v| tick(*v, x1 - x0))
+        .y_label_formatter(&|v| tick(*v, y1 - y0))
         .draw()
         .map_err(|x| e(&x))?;
     for s in &chart.series {
@@ -139,7 +174,7 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> Result<(),
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend_corner(chart, (x0, x1), (y0, y1)))
         .draw()
         .map_err(|x| e(&x))?;
     root.present().map_err(|x| e(&x))?;
@@ -149,6 +184,14 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> Result<(),
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ticks_read_at_their_span() {
+        assert_eq!(tick(-250_000.0, 9e5), "-250k");
+        assert_eq!(tick(500.0, 1500.0), "500");
+        assert_eq!(tick(0.05, 0.15), "0.050");
+        assert_eq!(tick(0.5, 1.0), "0.50");
+    }
 
     #[test]
     fn range_pads_and_widens() {

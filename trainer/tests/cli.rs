@@ -68,3 +68,47 @@ fn bad_flags_and_files() {
         "not a safetensors file",
     );
 }
+
+#[test]
+fn experiment_emits_a_job_list_and_collects_what_exists() {
+    let out = std::env::temp_dir().join(format!("trainer-exp-cli-{}", std::process::id()));
+    let o = out.to_str().unwrap();
+    let run = |args: &[&str]| {
+        let r = Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            r.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        String::from_utf8_lossy(&r.stdout).to_string()
+    };
+    let said = run(&[
+        "experiment",
+        "vs-area",
+        "--emit-jobs",
+        "--seeds",
+        "2",
+        "--out",
+        o,
+    ]);
+    assert!(said.starts_with("72 jobs"), "{said}");
+    let list = std::fs::read_to_string(out.join("jobs-vs-area.txt")).unwrap();
+    assert_eq!(list.lines().count(), 72);
+    assert!(list.contains("--job 'paper-k40-a500/ma-head-net/seed2'"));
+    // Nothing has run: collecting writes the (empty) files and counts the missing jobs.
+    let said = run(&[
+        "experiment",
+        "vs-area",
+        "--collect",
+        "--seeds",
+        "2",
+        "--out",
+        o,
+    ]);
+    assert!(said.contains("72 jobs without results"), "{said}");
+    assert!(out.join("vs-area").join("results.csv").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -69,9 +69,14 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    /// Reads `metrics.csv` of a learned job (None if absent or empty).
+    /// Reads `metrics.csv` of a finished learned job (None if absent, empty, or the run is
+    /// still in progress: a partial curve would misstate the final level).
     pub fn load(job: &Job, out: &Path) -> Option<Metrics> {
-        let text = std::fs::read_to_string(job.dir(out).join("metrics.csv")).ok()?;
+        let dir = job.dir(out);
+        if !dir.join("manifest.json").exists() {
+            return None;
+        }
+        let text = std::fs::read_to_string(dir.join("metrics.csv")).ok()?;
         let mut lines = text.lines();
         let header: Vec<String> = lines.next()?.split(',').map(String::from).collect();
         let rows: Vec<Vec<f64>> = lines
