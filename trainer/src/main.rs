@@ -273,7 +273,8 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
     }
     let mut missing = 0;
     for e in exps {
-        let c = ex::collect::collect(e, out, a.seeds).map_err(|x| anyhow!("{}: {x}", e.name()))?;
+        let c = ex::collect::collect(e, out, a.seeds, proto)
+            .map_err(|x| anyhow!("{}: {x}", e.name()))?;
         println!(
             "{}: {} files in {}{}",
             e.name(),

@@ -50,7 +50,7 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
     assert!(failed.is_empty(), "{failed:?}");
     let q = Protocol::QUICK;
     for exp in Experiment::ALL {
-        let c = collect(exp, &out, seeds).unwrap();
+        let c = collect(exp, &out, seeds, Protocol::QUICK).unwrap();
         assert!(c.missing.is_empty(), "{}: {:?}", exp.name(), c.missing);
         let dir = out.join(exp.name());
         let (n_pts, n_m) = (exp.points().len(), exp.methods().len());
@@ -156,6 +156,13 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
     let learned = jobs.iter().find(|j| j.method.is_learned()).unwrap();
     std::fs::remove_file(learned.dir(&out).join("manifest.json")).unwrap();
     again(learned);
+
+    // The full protocol refuses the quick results instead of mixing them in.
+    let c = collect(Experiment::VsArea, &out, seeds, Protocol::FULL).unwrap();
+    assert!(c.missing.iter().all(|m| m.ends_with("(another protocol)")));
+    assert_eq!(c.missing.len(), Experiment::VsArea.jobs(seeds).len());
+    let wrong = run_jobs(&jobs[..1], Protocol::FULL, &out, 1, false);
+    assert!(wrong[0].1.contains("another protocol"), "{wrong:?}");
 
     let (txt, slurm) = emit_jobs("all", &jobs, &out, true, seeds).unwrap();
     assert_eq!(read(&txt).lines().count(), jobs.len());

@@ -1,7 +1,7 @@
 //! Job results → tidy CSV, PNG figures, markdown tables and the figures behind the paper's
 //! claims. Reads only the job tree; a missing job is reported, never invented.
 
-use super::{eval_from_manifest, Experiment, Job, JobResult, MethodId, Point};
+use super::{eval_from_manifest, Experiment, Job, JobResult, MethodId, Point, Protocol};
 use crate::plot::{render, Chart, Series};
 use host_sim::run::mean_ci95;
 use std::collections::HashMap;
@@ -51,15 +51,7 @@ pub fn load_result(job: &Job, out: &Path) -> Option<JobResult> {
     if let Ok(t) = std::fs::read_to_string(dir.join("eval.json")) {
         return serde_json::from_str(&t).ok();
     }
-    let (episodes, train_episodes) = eval_from_manifest(&dir.join("manifest.json")).ok()?;
-    Some(JobResult {
-        job: job.id(),
-        method: job.method.name().into(),
-        seed: job.seed,
-        steps: 0,
-        train_episodes,
-        episodes,
-    })
+    eval_from_manifest(&dir.join("manifest.json"), job).ok()
 }
 
 /// A training run's `metrics.csv`: header and numeric rows.
@@ -182,7 +174,7 @@ fn draw(dir: &Path, file: &str, chart: &Chart, c: &mut Collected) -> Result<(), 
 /// Results of every job of `exp` present under `out`, by (point id, method).
 type Results = Vec<(Point, MethodId, Vec<JobResult>)>;
 
-fn gather(exp: Experiment, out: &Path, seeds: u64, c: &mut Collected) -> Results {
+fn gather(exp: Experiment, out: &Path, seeds: u64, proto: Protocol, c: &mut Collected) -> Results {
     let mut v: Results = Vec::new();
     for point in exp.points() {
         for m in exp.methods() {
@@ -194,7 +186,8 @@ fn gather(exp: Experiment, out: &Path, seeds: u64, c: &mut Collected) -> Results
                     seed,
                 };
                 match load_result(&job, out) {
-                    Some(r) => rs.push(r),
+                    Some(r) if proto.produced(&r, m.is_learned()) => rs.push(r),
+                    Some(_) => c.missing.push(format!("{} (another protocol)", job.id())),
                     None => c.missing.push(job.id()),
                 }
             }
@@ -204,12 +197,17 @@ fn gather(exp: Experiment, out: &Path, seeds: u64, c: &mut Collected) -> Results
     v
 }
 
-/// Writes every output of `exp` into `out/<exp>/`.
-pub fn collect(exp: Experiment, out: &Path, seeds: u64) -> Result<Collected, String> {
+/// Writes every output of `exp` into `out/<exp>/` from the results made under `proto`.
+pub fn collect(
+    exp: Experiment,
+    out: &Path,
+    seeds: u64,
+    proto: Protocol,
+) -> Result<Collected, String> {
     let dir = out.join(exp.name());
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut c = Collected::default();
-    let results = gather(exp, out, seeds, &mut c);
+    let results = gather(exp, out, seeds, proto, &mut c);
     match exp {
         Experiment::RuleReliance => reliance(exp, out, &dir, seeds, &mut c)?,
         _ => {

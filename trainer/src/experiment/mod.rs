@@ -376,12 +376,12 @@ fn num(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
 
-/// The evaluation episodes recorded in a training run's `manifest.json` (greedy f32 path).
-pub fn eval_from_manifest(path: &Path) -> Result<(Vec<EvalEpisode>, u64), String> {
+/// The result of a finished training run, from its `manifest.json` (greedy f32 evaluation).
+pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let m: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let eps = m["eval_f32"]["per_episode"]
+    let episodes = m["eval_f32"]["per_episode"]
         .as_array()
         .ok_or_else(|| format!("{}: no eval_f32.per_episode", path.display()))?
         .iter()
@@ -395,7 +395,24 @@ pub fn eval_from_manifest(path: &Path) -> Result<(Vec<EvalEpisode>, u64), String
             psr_sp: num(&e["psr_sp"]),
         })
         .collect();
-    Ok((eps, m["episodes"].as_u64().unwrap_or(0)))
+    Ok(JobResult {
+        job: job.id(),
+        method: job.method.name().into(),
+        seed: job.seed,
+        steps: m["steps_per_episode"].as_u64().unwrap_or(0) as usize,
+        train_episodes: m["episodes"].as_u64().unwrap_or(0),
+        episodes,
+    })
+}
+
+impl Protocol {
+    /// Whether `r` was produced under this protocol (episode length, training episodes and
+    /// evaluation episodes all agree).
+    pub fn produced(&self, r: &JobResult, learned: bool) -> bool {
+        r.steps == self.steps
+            && r.train_episodes == if learned { self.episodes } else { 0 }
+            && r.episodes.len() as u64 == self.eval_episodes
+    }
 }
 
 fn write_atomic(path: &Path, text: &str) -> Result<(), String> {
@@ -409,12 +426,23 @@ fn write_atomic(path: &Path, text: &str) -> Result<(), String> {
 pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<(), String> {
     let dir = job.dir(out);
     let done = dir.join("eval.json");
-    if done.exists() {
-        return Ok(());
+    if let Ok(t) = std::fs::read_to_string(&done) {
+        let r: JobResult =
+            serde_json::from_str(&t).map_err(|e| format!("{}: {e}", done.display()))?;
+        return if proto.produced(&r, job.method.is_learned()) {
+            Ok(())
+        } else {
+            Err(format!(
+                "{}: made with another protocol ({} steps, {} training episodes); use another --out",
+                done.display(),
+                r.steps,
+                r.train_episodes
+            ))
+        };
     }
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let scenario = job.point.scenario(Some(proto.steps))?;
-    let (episodes, train_episodes) = match job.method {
+    let result = match job.method {
         MethodId::Learned(method) => {
             let manifest = dir.join("manifest.json");
             if !manifest.exists() {
@@ -435,7 +463,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<(), String> {
                 })
                 .map_err(|e| format!("{}: {e}", job.id()))?;
             }
-            eval_from_manifest(&manifest)?
+            eval_from_manifest(&manifest, job)?
         }
         MethodId::Heuristic(name) => {
             let mut p = by_name(name)?;
@@ -459,17 +487,24 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<(), String> {
                     psr_sp: e.psr_sp,
                 })
                 .collect();
-            (eps, 0)
+            JobResult {
+                job: job.id(),
+                method: job.method.name().into(),
+                seed: job.seed,
+                steps: proto.steps,
+                train_episodes: 0,
+                episodes: eps,
+            }
         }
     };
-    let result = JobResult {
-        job: job.id(),
-        method: job.method.name().into(),
-        seed: job.seed,
-        steps: proto.steps,
-        train_episodes,
-        episodes,
-    };
+    if !proto.produced(&result, job.method.is_learned()) {
+        return Err(format!(
+            "{}: the training run in it has another protocol ({} steps, {} episodes); use another --out",
+            job.id(),
+            result.steps,
+            result.train_episodes
+        ));
+    }
     let text = serde_json::to_string_pretty(&result).map_err(|e| e.to_string())? + "\n";
     write_atomic(&done, &text)
 }
