@@ -265,8 +265,11 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
         }
         let failed = ex::run_jobs(&jobs, proto, out, workers, !a.quiet);
         if !failed.is_empty() {
-            for (id, e) in &failed {
+            for (id, e) in failed.iter().take(5) {
                 eprintln!("job {id}: {e}");
+            }
+            if failed.len() > 5 {
+                eprintln!("… and {} more", failed.len() - 5);
             }
             return Err(anyhow!("{} of {} jobs failed", failed.len(), jobs.len()));
         }

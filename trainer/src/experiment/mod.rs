@@ -534,10 +534,15 @@ pub fn run_jobs(
     workers: usize,
     progress: bool,
 ) -> Vec<(String, String)> {
-    let todo: Vec<&Job> = jobs
-        .iter()
-        .filter(|j| !j.dir(out).join("eval.json").exists())
-        .collect();
+    // Done = a result of this protocol; a result of another one goes to `run_job`, which
+    // reports it instead of skipping it silently.
+    let done = |j: &Job| {
+        std::fs::read_to_string(j.dir(out).join("eval.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<JobResult>(&t).ok())
+            .is_some_and(|r| proto.produced(&r, j.method.is_learned()))
+    };
+    let todo: Vec<&Job> = jobs.iter().filter(|j| !done(j)).collect();
     let bar = if progress {
         indicatif::ProgressBar::new(todo.len() as u64)
     } else {
