@@ -498,6 +498,13 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
     export(cfg, &policy, training_time, env_steps_per_s)
 }
 
+/// The held-out evaluation seed stream of a run seed, disjoint from the training episodes'
+/// stream; the experiments evaluate the heuristics on it too, so every method meets the same
+/// episodes.
+pub fn eval_seed(seed: u64) -> u64 {
+    host_sim::rng::mix(seed ^ 0xE7A1_5EED)
+}
+
 /// Writes `policy.safetensors`, `policy.q8` and `manifest.json` for a trained policy.
 pub fn export(
     cfg: &TrainConfig,
@@ -508,8 +515,7 @@ pub fn export(
     let s = &cfg.scenario;
     let policy = &snap.policy;
     std::fs::write(cfg.out.join("policy.safetensors"), policy.to_safetensors()).map_err(err)?;
-    // Held-out evaluation seeds: disjoint from the training episodes' seed stream.
-    let eval_seed = host_sim::rng::mix(cfg.seed ^ 0xE7A1_5EED);
+    let eval_seed = eval_seed(cfg.seed);
     let (eval_f32, eval_int8, agreement_figures) = if let Some(cells) = &snap.lstm {
         // The recurrent cells go beside the feed-forward parts; onboard cannot fly them.
         let mut t: HashMap<String, Tensor> = HashMap::new();

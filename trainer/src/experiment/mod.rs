@@ -10,7 +10,7 @@
 
 pub mod collect;
 
-use crate::train::{train, TrainConfig};
+use crate::train::{eval_seed, train, TrainConfig};
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
 use host_sim::scenario::Scenario;
@@ -333,6 +333,20 @@ pub struct EvalEpisode {
     pub psr_sp: f64,
 }
 
+impl From<&host_sim::run::EpisodeSummary> for EvalEpisode {
+    fn from(e: &host_sim::run::EpisodeSummary) -> Self {
+        EvalEpisode {
+            seed: e.seed,
+            ret: e.ret,
+            objective: e.objective,
+            aoi_lp: e.aoi_lp,
+            aoi_sp: e.aoi_sp,
+            psr_lp: e.psr_lp,
+            psr_sp: e.psr_sp,
+        }
+    }
+}
+
 /// `eval.json`: a finished job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JobResult {
@@ -364,12 +378,6 @@ mod nan_as_null {
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
     }
-}
-
-/// The held-out evaluation seed stream of a run seed: the one `train::export` uses, so learned
-/// and heuristic methods meet exactly the same evaluation episodes.
-pub fn eval_seed(seed: u64) -> u64 {
-    host_sim::rng::mix(seed ^ 0xE7A1_5EED)
 }
 
 fn num(v: &serde_json::Value) -> f64 {
@@ -475,18 +483,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<(), String> {
                 None,
             )
             .map_err(|e| format!("{}: {e}", job.id()))?;
-            let eps = eps
-                .iter()
-                .map(|e| EvalEpisode {
-                    seed: e.seed,
-                    ret: e.ret,
-                    objective: e.objective,
-                    aoi_lp: e.aoi_lp,
-                    aoi_sp: e.aoi_sp,
-                    psr_lp: e.psr_lp,
-                    psr_sp: e.psr_sp,
-                })
-                .collect();
+            let eps = eps.iter().map(EvalEpisode::from).collect();
             JobResult {
                 job: job.id(),
                 method: job.method.name().into(),
