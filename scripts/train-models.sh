@@ -1,20 +1,37 @@
 #!/usr/bin/env bash
-# Trains the shipped MA-HEAD-Net models with the paper's full protocol (1000 episodes of 1000
-# steps, seed 1) into models/<scenario>/ma-head-net/, and the learned baselines at K=20, d=1000
-# into runs/k20-a1000/<method>/. Resumable: rerun it after an interruption and every run
-# continues from its last checkpoint; finished runs (manifest.json present) are skipped.
+# Trains the shipped MA-HEAD-Net models with the full protocol (1000 episodes of 1000 steps,
+# the trainer's default profile) for seeds 1..SEEDS (default 3) of the five shipped scenarios,
+# JOBS at a time (default 2, each single-threaded), into runs/ma-head-net/<scenario>/seed<s>/.
+# Seed 1 is shipped (models/<scenario>/ma-head-net/); the figures of every seed (manifest,
+# metrics, validation) go to results/training/ma-head-net/<scenario>/seed<s>/.
+# Resumable: rerun it after an interruption and every run continues from its last checkpoint;
+# finished runs (manifest.json present) are skipped. PROFILE=paper trains the Table I protocol.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q -p trainer
-T=target/release/trainer
-run() { # scenario method outdir
-  if [ -f "$3/manifest.json" ]; then echo "done: $3"; return; fi
-  echo "training $2 on $1 -> $3"
-  "$T" train --scenario "$1" --method "$2" --episodes "${EPISODES:-1000}" --steps "${STEPS:-1000}" --seed 1 --out "$3" --resume --quiet
-}
-for sc in paper-k20-a1000 paper-k20-a1500 paper-k40-a1000 paper-k40-a1500 paper-k20-a2000; do
-  run "$sc" ma-head-net "models/$sc/ma-head-net"
+SEEDS="${SEEDS:-3}"
+SCENARIOS="paper-k40-a1000 paper-k40-a1500 paper-k20-a1000 paper-k20-a1500 paper-k20-a2000"
+jobs=()
+for seed in $(seq 1 "$SEEDS"); do
+  for sc in $SCENARIOS; do jobs+=("$sc $seed"); done
 done
-for m in mappo fixed-gate happo lstm-mappo; do
-  run paper-k20-a1000 "$m" "runs/k20-a1000/$m"
+printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-2}" -L 1 bash -c '
+  sc=$0 seed=$1 out=runs/ma-head-net/$0/seed$1
+  if [ -f "$out/manifest.json" ]; then echo "done: $out"; exit 0; fi
+  echo "training ma-head-net on $sc, seed $seed -> $out"
+  target/release/trainer train --scenario "$sc" --method ma-head-net \
+    --episodes "${EPISODES:-1000}" --steps "${STEPS:-1000}" --seed "$seed" \
+    --profile "${PROFILE:-default}" --threads 1 --out "$out" --resume --quiet > "$out.log" 2>&1 \
+    || { echo "FAILED: $out (see $out.log)"; exit 1; }
+  tail -1 "$out.log"'
+for sc in $SCENARIOS; do
+  for seed in $(seq 1 "$SEEDS"); do
+    run="runs/ma-head-net/$sc/seed$seed"
+    res="results/training/ma-head-net/$sc/seed$seed"
+    mkdir -p "$res"
+    cp "$run/manifest.json" "$run/metrics.csv" "$run/validation.csv" "$res/"
+  done
+  mkdir -p "models/$sc/ma-head-net"
+  cp runs/ma-head-net/"$sc"/seed1/{policy.q8,policy.safetensors,manifest.json,metrics.csv,validation.csv} \
+    "models/$sc/ma-head-net/"
 done

@@ -61,9 +61,28 @@ struct TrainArgs {
     /// Hidden width of actor and critic.
     #[arg(long, default_value_t = 128)]
     hidden: usize,
-    /// Greedy evaluation episodes on held-out seeds at the end.
-    #[arg(long, default_value_t = 5)]
+    /// Evaluation episodes on held-out seeds at the end (greedy f32, greedy int8 and sampled
+    /// f32, the same episodes for each).
+    #[arg(long, default_value_t = 20)]
     eval_episodes: u64,
+    /// Training protocol. `default`: κ₀ = 8 (κ = exp(s) trained), entropy bonus 0.01 on the
+    /// learned logits only, critic on ln(1 + AoI/Δ_th) with its own learning rate 5e-4 and
+    /// gradient clip 10, actor lr 1.5e-4 and gate lr 3e-4, bootstrap at the time limit T, and
+    /// the exported policy the best of greedy validations every 50 episodes (4 episodes of
+    /// their own seeds, the initial policy included). `paper`: Table I exactly (κ₀ = 1, entropy
+    /// 0.05 on the fused policy, one global clip 0.5, critic on clipped AoI at lr 5e-5, T
+    /// terminal, the last policy exported). Both apply alike to every method; ARCHITECTURE.md
+    /// gives the reason for each departure.
+    #[arg(long, default_value = "default", value_parser = ["default", "paper"])]
+    profile: String,
+    /// Initial prior strength κ₀ of the methods with priors (ma-head-net, fixed-gate);
+    /// default: the profile's (8 or 1).
+    #[arg(long)]
+    kappa0: Option<f64>,
+    /// Override one protocol value of the profile (repeatable), by its manifest name under
+    /// `hyper`: e.g. `--hyper entropy=0 --hyper critic_lr=1e-3 --hyper entropy_on=fused`.
+    #[arg(long = "hyper", value_name = "KEY=VALUE")]
+    hyper: Vec<String>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -337,6 +356,19 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
     if a.envs == 0 || a.threads == 0 {
         return Err(anyhow!("--envs and --threads must be at least 1"));
     }
+    let profile = trainer::ppo::Profile::from_name(&a.profile)
+        .ok_or_else(|| anyhow!("--profile: unknown profile `{}` (default, paper)", a.profile))?;
+    let mut hyper = trainer::ppo::Hyper::of(profile);
+    if let Some(k) = a.kappa0 {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(anyhow!("--kappa0 {k}: must be a positive number"));
+        }
+        hyper.kappa0 = k;
+    }
+    for kv in &a.hyper {
+        hyper = trainer::ppo::Hyper::with_override(&hyper, kv)
+            .map_err(|e| anyhow!("--hyper {kv}: {e}"))?;
+    }
     Ok(trainer::train::TrainConfig {
         scenario: s,
         method,
@@ -347,7 +379,7 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
         envs: a.envs,
         threads: a.threads,
         hidden: a.hidden,
-        hyper: trainer::ppo::Hyper::default(),
+        hyper,
         progress: !a.quiet,
         eval_episodes: a.eval_episodes.max(1),
         stop_after_rounds: None,
@@ -356,9 +388,24 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
 
 fn summary_line(what: &str, m: &trainer::train::Manifest) -> String {
     let mut line = format!(
-        "{what} {} on {} in {:.0} s ({:.0} env steps/s); greedy eval f32: objective {:.2}",
-        m.method, m.scenario.name, m.training_time_s, m.env_steps_per_s, m.eval_f32.objective.0
+        "{what} {} ({} profile) on {} in {:.0} s ({:.0} env steps/s); exported the {} policy \
+         (episode {}); eval objective P1 greedy f32 {:.2}, sampled f32 {:.2}",
+        m.method,
+        m.profile.name(),
+        m.scenario.name,
+        m.training_time_s,
+        m.env_steps_per_s,
+        m.selection.rule,
+        m.selection.episode,
+        m.eval_f32.objective.0,
+        m.eval_sampled.objective.0
     );
+    if let (Some(v), Some(r)) = (
+        m.selection.validation_objective,
+        m.selection.rule_only_validation_objective,
+    ) {
+        line.push_str(&format!(" (validation {v:.2}, rule-only {r:.2})"));
+    }
     if let (Some(q), Some(a)) = (&m.eval_int8, &m.agreement) {
         line.push_str(&format!(
             ", int8: {:.2}; int8 agreement sch {:.4} tra {:.4} int {:.4}",
@@ -378,9 +425,9 @@ fn real_main() -> Result<()> {
         }
         Command::Export(a) => {
             let cfg = train_config(&a)?;
-            let p =
+            let (p, sel) =
                 trainer::train::policy_from_checkpoint(&cfg).map_err(|e| anyhow!("export: {e}"))?;
-            let m = trainer::train::export(&cfg, &p, f64::NAN, f64::NAN)
+            let m = trainer::train::export(&cfg, &p, sel, f64::NAN, f64::NAN)
                 .map_err(|e| anyhow!("export: {e}"))?;
             println!("{}", summary_line("exported", &m));
         }

@@ -40,8 +40,11 @@ pub struct ActorVars {
     pub wg: Var,
     /// Gate biases.
     pub bg: Var,
-    /// κ = [κ_sch, κ_tra, κ_int].
+    /// The trained prior-strength parameter: κ = [κ_sch, κ_tra, κ_int] itself, or s with
+    /// κ = exp(s) when `log_kappa` (see [`ActorVars::kappa`]).
     pub kappa: Var,
+    /// Whether `kappa` holds ln κ.
+    pub log_kappa: bool,
     /// LSTM cell between the two hidden layers (LSTM-MAPPO only).
     pub lstm: Option<LstmVars>,
 }
@@ -98,8 +101,14 @@ impl LstmWeights {
 }
 
 impl ActorVars {
-    /// From a float actor.
-    pub fn from_float(a: &FloatActor, dims: Dims, dev: &Device) -> Result<Self> {
+    /// From a float actor; with `log_kappa` the trained variable is ln κ (κ > 0 always, and a
+    /// step of the gate learning rate changes κ by the same factor at any scale).
+    pub fn from_float(a: &FloatActor, dims: Dims, log_kappa: bool, dev: &Device) -> Result<Self> {
+        let kappa: Vec<f32> = if log_kappa {
+            a.kappa.iter().map(|k| k.max(f32::MIN_POSITIVE).ln()).collect()
+        } else {
+            a.kappa.to_vec()
+        };
         let (d, h) = (dims.obs(), dims.hidden);
         let g = dims.gate_offset();
         Ok(ActorVars {
@@ -112,7 +121,8 @@ impl ActorVars {
             bh: var(&a.b3[..g], &[g], dev)?,
             wg: var(&a.w3[g * h..], &[3, h], dev)?,
             bg: var(&a.b3[g..], &[3], dev)?,
-            kappa: var(&a.kappa, &[3], dev)?,
+            kappa: var(&kappa, &[3], dev)?,
+            log_kappa,
             lstm: None,
         })
     }
@@ -150,7 +160,7 @@ impl ActorVars {
         w3.extend(flat(&self.wg)?);
         let mut b3 = flat(&self.bh)?;
         b3.extend(flat(&self.bg)?);
-        let k = flat(&self.kappa)?;
+        let k: Vec<f32> = self.kappa()?.to_vec1()?;
         Ok(FloatActor {
             w1: flat(&self.w1)?,
             b1: flat(&self.b1)?,
@@ -160,6 +170,15 @@ impl ActorVars {
             b3,
             kappa: [k[0], k[1], k[2]],
         })
+    }
+
+    /// κ `[3]` as the fusion uses it.
+    pub fn kappa(&self) -> Result<Tensor> {
+        if self.log_kappa {
+            self.kappa.as_tensor().exp()
+        } else {
+            Ok(self.kappa.as_tensor().clone())
+        }
     }
 
     /// Parameters trained with the base learning rate.
@@ -226,17 +245,35 @@ pub enum GateMode {
     NoPriors,
 }
 
-/// Log-probability of the chosen joint action `[B]`, mean entropy over the heads `[B]`, and ζ `[B, 3]`.
-pub fn policy_terms(
-    actor: &ActorVars,
-    b: &PolicyBatch,
-    gates: GateMode,
-) -> Result<(Tensor, Tensor, Tensor)> {
+/// What the PPO losses need of a policy on a minibatch.
+pub struct PolicyTerms {
+    /// log π(a | o) of the chosen joint action, summed over the three heads `[B]`.
+    pub logp: Tensor,
+    /// Mean over the heads of the fused masked policy's entropy `[B]`.
+    pub entropy_fused: Tensor,
+    /// Mean over the heads of the entropy of softmax(z^learn) under the same masks `[B]`.
+    pub entropy_learned: Tensor,
+    /// Gates ζ `[B, 3]`.
+    pub zeta: Tensor,
+}
+
+/// Entropy of the masked softmax of `logits` (`mask` additive) per row.
+fn masked_entropy(logits: &Tensor, mask: &Tensor) -> Result<Tensor> {
+    let lsm = candle_nn::ops::log_softmax(&(logits + mask)?, D::Minus1)?;
+    (lsm.exp()? * &lsm)?.sum(1)?.neg()
+}
+
+/// The fused masked policy of `eq:logit_mixing` / `eq:hybrid_logits` on a minibatch.
+pub fn policy_terms(actor: &ActorVars, b: &PolicyBatch, gates: GateMode) -> Result<PolicyTerms> {
     let d = actor.dims;
     let (z, gl) = actor.forward(&b.obs, b.state.as_ref().map(|(h, c)| (h, c)))?;
     let zeta = match gates {
         GateMode::Learned => candle_nn::ops::sigmoid(&gl)?,
         GateMode::NoPriors => gl.ones_like()?,
+    };
+    let kappa = match gates {
+        GateMode::Learned => Some(actor.kappa()?),
+        GateMode::NoPriors => None,
     };
     let heads = [
         (0usize, d.n_sch()),
@@ -245,36 +282,47 @@ pub fn policy_terms(
     ];
     let mut logp: Option<Tensor> = None;
     let mut ent: Option<Tensor> = None;
+    let mut ent_learned: Option<Tensor> = None;
+    let add = |acc: Option<Tensor>, x: Tensor| -> Result<Tensor> {
+        match acc {
+            Some(t) => t + x,
+            None => Ok(x),
+        }
+    };
     for (i, (off, n)) in heads.into_iter().enumerate() {
         let zh = z.narrow(1, off, n)?;
-        let fused = match gates {
-            GateMode::NoPriors => zh,
-            GateMode::Learned => {
+        let mh = b.mask.narrow(1, off, n)?;
+        let fused = match &kappa {
+            None => zh.clone(),
+            Some(k) => {
                 let zeta_h = zeta.narrow(1, i, 1)?;
                 let bh = b
                     .prior
                     .narrow(1, off, n)?
-                    .broadcast_mul(&actor.kappa.as_tensor().narrow(0, i, 1)?)?;
+                    .broadcast_mul(&k.narrow(0, i, 1)?)?;
                 (zh.broadcast_mul(&zeta_h)? + bh.broadcast_mul(&(zeta_h.affine(-1.0, 1.0)?))?)?
             }
         };
-        let masked = (fused + b.mask.narrow(1, off, n)?)?;
-        let lsm = candle_nn::ops::log_softmax(&masked, D::Minus1)?;
+        let lsm = candle_nn::ops::log_softmax(&(fused + &mh)?, D::Minus1)?;
         let a = b.actions.narrow(1, i, 1)?.contiguous()?;
         let lp = lsm.gather(&a, 1)?.squeeze(1)?;
-        let p = lsm.exp()?;
-        let h = (p * &lsm)?.sum(1)?.neg()?;
-        logp = Some(match logp {
-            Some(t) => (t + lp)?,
-            None => lp,
-        });
-        ent = Some(match ent {
-            Some(t) => (t + h)?,
-            None => h,
-        });
+        let h = (lsm.exp()? * &lsm)?.sum(1)?.neg()?;
+        let hl = if kappa.is_some() {
+            masked_entropy(&zh, &mh)?
+        } else {
+            h.clone()
+        };
+        logp = Some(add(logp, lp)?);
+        ent = Some(add(ent, h)?);
+        ent_learned = Some(add(ent_learned, hl)?);
     }
-    let ent = ent.expect("three heads").affine(1.0 / 3.0, 0.0)?;
-    Ok((logp.expect("three heads"), ent, zeta))
+    let third = |t: Option<Tensor>| t.expect("three heads").affine(1.0 / 3.0, 0.0);
+    Ok(PolicyTerms {
+        logp: logp.expect("three heads"),
+        entropy_fused: third(ent)?,
+        entropy_learned: third(ent_learned)?,
+        zeta,
+    })
 }
 
 /// The centralized critic V_φ(s): an MLP on the global state.

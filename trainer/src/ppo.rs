@@ -3,19 +3,84 @@
 //! (`eq:value_loss`) with value normalization, advantage normalization, global gradient-norm
 //! clipping and Adam with a separate learning rate for gate heads and κ (`eq:total_loss`).
 
-use crate::net::{clip_global_norm, policy_terms, ActorVars, Adam, Critic, GateMode, PolicyBatch};
+use crate::net::{
+    clip_global_norm, policy_terms, ActorVars, Adam, Critic, GateMode, PolicyBatch,
+};
 use crate::rollout::Step;
 use candle_core::{DType, Device, Result, Tensor, Var};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
+use serde::{Deserialize, Serialize};
 
-/// PPO hyperparameters (paper Table I defaults).
-#[derive(Debug, Clone, Copy, PartialEq)]
+
+/// A named training protocol (SPEC §6): `paper` is Table I exactly; `default` departs from it
+/// where a measured learning defect demands it (ARCHITECTURE.md, "Training profiles").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Profile {
+    /// The paper's Table I protocol (κ₀ = 1, entropy 0.05 on the fused policy, one global
+    /// gradient clip, critic on clipped AoI at the actor's learning rate, T terminal, the last
+    /// policy exported).
+    Paper,
+    /// The default: strong prior at initialisation, entropy only on the learned logits, a
+    /// scale-free critic with its own learning rate and clip, bootstrap at the time limit, and
+    /// the exported policy chosen by greedy validation.
+    Default,
+}
+
+impl Profile {
+    /// Every profile, in `--help` order.
+    pub const ALL: [Profile; 2] = [Profile::Default, Profile::Paper];
+
+    /// Its CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Paper => "paper",
+            Profile::Default => "default",
+        }
+    }
+
+    /// The profile of a CLI name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == s)
+    }
+}
+
+/// Which distribution the entropy bonus of `eq:actor_loss` is taken on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EntropyOn {
+    /// The fused policy softmax(ζ z + (1 − ζ) κ B): rewards pushing ζ → 1 (away from the rule)
+    /// whenever the prior is sharper than the learned logits.
+    Fused,
+    /// The learned logits alone, masked: regularizes z toward "no preference", so the fused
+    /// policy toward the prior, and has no gradient on ζ or κ. For methods without priors the
+    /// two are the same.
+    Learned,
+}
+
+/// How the critic's global state encodes AoI (the observation `onboard` flies is unaffected).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CriticInput {
+    /// AoI / Δ_th clipped at `onboard::obs::AOI_CLIP`, as the observation.
+    ClippedAoi,
+    /// ln(1 + AoI / Δ_th), unclipped: SP AoI stays visible beyond 10 Δ_th (where it dominates
+    /// the reward) and the feature grows slowly.
+    LogAoi,
+}
+
+/// PPO hyperparameters and protocol choices of a [`Profile`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Hyper {
-    /// Base learning rate.
+    /// The profile these values came from.
+    pub profile: Profile,
+    /// Actor learning rate.
     pub lr: f64,
     /// Learning rate of gate heads and κ.
     pub gate_lr: f64,
+    /// Critic learning rate.
+    pub critic_lr: f64,
     /// Discount γ.
     pub gamma: f64,
     /// GAE λ.
@@ -24,6 +89,8 @@ pub struct Hyper {
     pub clip: f64,
     /// Entropy coefficient.
     pub entropy: f64,
+    /// What the entropy bonus is taken on.
+    pub entropy_on: EntropyOn,
     /// Value-loss coefficient.
     pub value: f64,
     /// Epochs per update.
@@ -32,25 +99,110 @@ pub struct Hyper {
     pub batch: usize,
     /// Transitions per update (across environments).
     pub buffer: usize,
-    /// Max global gradient norm.
+    /// Max gradient norm of the actors (with `critic_max_grad_norm` = `None`: of everything).
     pub max_grad_norm: f64,
+    /// Max gradient norm of the critic, clipped apart from the actors; `None`: one global clip
+    /// over actors and critic together.
+    pub critic_max_grad_norm: Option<f64>,
+    /// Initial prior strength κ₀ (the paper does not give it).
+    pub kappa0: f64,
+    /// κ = exp(s) with s trained (a multiplicative step, always positive) instead of κ itself.
+    pub log_kappa: bool,
+    /// The critic's AoI features.
+    pub critic_input: CriticInput,
+    /// The time limit T is a truncation (bootstrap with V(s_T)), not a terminal state; energy
+    /// exhaustion stays terminal.
+    pub bootstrap_time_limit: bool,
+    /// Export the policy with the best greedy validation objective (the initial one
+    /// included), not the last one.
+    pub select_best: bool,
+    /// Greedy validation every this many training episodes (with `select_best`).
+    pub validate_every: u64,
+    /// Validation episodes (their own seed stream, apart from training and evaluation).
+    pub validation_episodes: u64,
+    /// Truncated-BPTT chunk length of recurrent actors (the MAPPO reference's
+    /// `data_chunk_length`).
+    pub bptt_chunk: usize,
 }
 
-impl Default for Hyper {
-    fn default() -> Self {
+impl Hyper {
+    /// The paper's Table I protocol (SPEC §6), with κ₀ = 1.
+    pub fn paper() -> Self {
         Hyper {
+            profile: Profile::Paper,
             lr: 5e-5,
             gate_lr: 1e-4,
+            critic_lr: 5e-5,
             gamma: 0.99,
             lambda: 0.95,
             clip: 0.1,
             entropy: 0.05,
+            entropy_on: EntropyOn::Fused,
             value: 0.5,
             epochs: 4,
             batch: 256,
             buffer: 512,
             max_grad_norm: 0.5,
+            critic_max_grad_norm: None,
+            kappa0: 1.0,
+            log_kappa: false,
+            critic_input: CriticInput::ClippedAoi,
+            bootstrap_time_limit: false,
+            select_best: false,
+            validate_every: 50,
+            validation_episodes: 4,
+            bptt_chunk: 10,
         }
+    }
+
+    /// The default profile: Table I where no learning defect was measured, and these departures
+    /// (ARCHITECTURE.md lists the measurement behind each).
+    pub fn default_profile() -> Self {
+        Hyper {
+            profile: Profile::Default,
+            lr: 1.5e-4,
+            gate_lr: 3e-4,
+            critic_lr: 5e-4,
+            entropy: 0.01,
+            entropy_on: EntropyOn::Learned,
+            critic_max_grad_norm: Some(10.0),
+            kappa0: 8.0,
+            log_kappa: true,
+            critic_input: CriticInput::LogAoi,
+            bootstrap_time_limit: true,
+            select_best: true,
+            ..Self::paper()
+        }
+    }
+
+    /// `base` with one field set from `KEY=VALUE` (the field names of the manifest's `hyper`;
+    /// the value is read as JSON, else as a string). The profile name stays `base`'s: an
+    /// overridden run is told apart by its `hyper` values and its checkpoint fingerprint.
+    pub fn with_override(base: &Hyper, kv: &str) -> std::result::Result<Hyper, String> {
+        let (k, v) = kv.split_once('=').ok_or("expected KEY=VALUE")?;
+        let mut json = serde_json::to_value(base).map_err(|e| e.to_string())?;
+        let obj = json.as_object_mut().ok_or("not an object")?;
+        if k == "profile" || !obj.contains_key(k) {
+            let known: Vec<&str> = obj.keys().map(String::as_str).filter(|k| *k != "profile").collect();
+            return Err(format!("unknown key `{k}` (known: {})", known.join(", ")));
+        }
+        let value = serde_json::from_str(v).unwrap_or_else(|_| serde_json::Value::String(v.into()));
+        obj.insert(k.to_string(), value);
+        serde_json::from_value(json).map_err(|e| format!("`{k}`: {e}"))
+    }
+
+    /// The values of a profile.
+    pub fn of(profile: Profile) -> Self {
+        match profile {
+            Profile::Paper => Self::paper(),
+            Profile::Default => Self::default_profile(),
+        }
+    }
+}
+
+impl Default for Hyper {
+    fn default() -> Self {
+        Self::default_profile()
     }
 }
 
@@ -108,6 +260,31 @@ impl ValueNorm {
         let (m, s) = self.stats();
         x * s + m
     }
+}
+
+/// Generalized advantage estimation (`eq:GAE`) over one environment's consecutive
+/// transitions: δ_t = r_t + γ V(s_{t+1}) (1 − done_t) − V(s_t), Â_t = δ_t + γλ (1 − done_t)
+/// Â_{t+1}. `values` are V(s_t) for each transition, `v_boot` is V of the state after the last
+/// one (used only if that transition is not terminal). Returns Â; the value target is Â + V.
+pub fn gae(
+    rewards: &[f64],
+    values: &[f64],
+    v_boot: f64,
+    dones: &[bool],
+    gamma: f64,
+    lambda: f64,
+) -> Vec<f64> {
+    let n = rewards.len();
+    let mut a = vec![0.0f64; n];
+    let mut next_adv = 0.0;
+    for t in (0..n).rev() {
+        let next_v = if t + 1 < n { values[t + 1] } else { v_boot };
+        let nonterminal = if dones[t] { 0.0 } else { 1.0 };
+        let delta = rewards[t] + gamma * next_v * nonterminal - values[t];
+        next_adv = delta + gamma * lambda * nonterminal * next_adv;
+        a[t] = next_adv;
+    }
+    a
 }
 
 /// The learner: actors (one per UAV or one shared), critic, optimizer, value normalizer.
@@ -181,7 +358,7 @@ impl Learner {
         }
         for v in self.critic.params() {
             p.push(v.clone());
-            lr.push(self.hyper.lr);
+            lr.push(self.hyper.critic_lr);
         }
         (p, lr)
     }
@@ -231,21 +408,10 @@ impl Learner {
                 0.0
             };
             at += n + usize::from(boot.is_some());
-            let mut a = vec![0.0f64; n];
-            let mut next_adv = 0.0;
-            for t in (0..n).rev() {
-                let (next_v, nonterminal) = if t + 1 < n {
-                    (v[t + 1], if steps[t].done { 0.0 } else { 1.0 })
-                } else {
-                    (v_boot, if steps[t].done { 0.0 } else { 1.0 })
-                };
-                let delta = f64::from(steps[t].reward) + g * next_v * nonterminal - v[t];
-                next_adv = delta + g * l * nonterminal * next_adv;
-                a[t] = next_adv;
-            }
-            for t in 0..n {
-                ret.push(a[t] + v[t]);
-            }
+            let rewards: Vec<f64> = steps.iter().map(|s| f64::from(s.reward)).collect();
+            let dones: Vec<bool> = steps.iter().map(|s| s.done).collect();
+            let a = gae(&rewards, &v, v_boot, &dones, g, l);
+            ret.extend(a.iter().zip(&v).map(|(a, v)| a + v));
             adv.extend(a);
         }
         self.vnorm.update(&ret);
@@ -337,7 +503,7 @@ impl Learner {
     pub fn ratios(&self, b: &Batch, u: usize, k: usize) -> Result<Vec<f32>> {
         let idx = Tensor::arange(0u32, k.min(b.n) as u32, &self.dev)?;
         let (pb, lp_old) = Self::policy_batch(b, u, &idx)?;
-        let (lp, _, _) = policy_terms(self.actor(u), &pb, self.gates)?;
+        let lp = policy_terms(self.actor(u), &pb, self.gates)?.logp;
         (lp - lp_old)?.exp()?.to_vec1()
     }
 
@@ -349,7 +515,12 @@ impl Learner {
         factor: Option<&Tensor>,
     ) -> Result<Tensor> {
         let (pb, lp_old) = Self::policy_batch(b, u, idx)?;
-        let (lp, ent, _) = policy_terms(self.actor(u), &pb, self.gates)?;
+        let terms = policy_terms(self.actor(u), &pb, self.gates)?;
+        let ent = match self.hyper.entropy_on {
+            EntropyOn::Fused => terms.entropy_fused,
+            EntropyOn::Learned => terms.entropy_learned,
+        };
+        let lp = terms.logp;
         let mut adv = b.adv.index_select(idx, 0)?;
         if let Some(m) = factor {
             // HAPPO: the factor M of the agents updated before multiplies the advantage,
@@ -379,7 +550,19 @@ impl Learner {
                     .map_or_else(|| p.as_tensor().zeros_like(), Ok)
             })
             .collect::<Result<_>>()?;
-        clip_global_norm(&mut g, self.hyper.max_grad_norm)?;
+        match self.hyper.critic_max_grad_norm {
+            None => {
+                clip_global_norm(&mut g, self.hyper.max_grad_norm)?;
+            }
+            Some(critic_norm) => {
+                // The critic's parameters come last in `params`; each side is clipped alone, so
+                // a large value gradient cannot shrink the actors' step (or the reverse).
+                let split = g.len() - self.critic.params().len();
+                let (actors, critic) = g.split_at_mut(split);
+                clip_global_norm(actors, self.hyper.max_grad_norm)?;
+                clip_global_norm(critic, critic_norm)?;
+            }
+        }
         self.adam.step(&params, &g, &lrs)
     }
 
@@ -437,7 +620,7 @@ impl Learner {
             }
             let all = Tensor::arange(0u32, b.n as u32, &self.dev)?;
             let (pb, lp_old) = Self::policy_batch(b, u, &all)?;
-            let (lp, _, _) = policy_terms(self.actor(u), &pb, self.gates)?;
+            let lp = policy_terms(self.actor(u), &pb, self.gates)?.logp;
             m = (m * (lp - lp_old)?.exp()?)?.detach();
         }
         Ok(())

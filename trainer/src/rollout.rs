@@ -2,6 +2,7 @@
 //! per group), each with its own seeded streams, so the data do not depend on the thread count.
 
 use crate::net::MASKED;
+use crate::ppo::{CriticInput, Hyper};
 use host_sim::model::FloatPolicy;
 use host_sim::policy::{Decision, Policy, SlotContext};
 use host_sim::rng::Rng;
@@ -62,9 +63,15 @@ pub struct Step {
 }
 
 /// The critic's global state: every UAV's (x/d, y/d, E/E_init), then every GT's six
-/// observation features (absolute positions), normalized as the observation is.
-pub fn global_state(views: &[LocalView], p: &Params) -> Vec<f32> {
+/// observation features (absolute positions): positions and queues normalized as the
+/// observation is, AoI per [`CriticInput`] (clipped as the observation, or ln(1 + Δ/Δ_th)
+/// unclipped).
+pub fn global_state(views: &[LocalView], p: &Params, input: CriticInput) -> Vec<f32> {
     let d = p.area_m;
+    let aoi = |a: f32, th: f32| match input {
+        CriticInput::ClippedAoi => clean(a / th, 0.0, AOI_CLIP),
+        CriticInput::LogAoi => clean((a / th).max(0.0).ln_1p(), 0.0, f32::MAX),
+    };
     let mut s = Vec::with_capacity(3 * views.len() + 6 * views[0].gts.len());
     for v in views {
         s.push(clean(v.x / d, 0.0, 1.0));
@@ -74,8 +81,8 @@ pub fn global_state(views: &[LocalView], p: &Params) -> Vec<f32> {
     for g in &views[0].gts {
         s.push(clean(g.x / d, 0.0, 1.0));
         s.push(clean(g.y / d, 0.0, 1.0));
-        s.push(clean(g.aoi_lp_s / p.aoi_th_lp_s, 0.0, AOI_CLIP));
-        s.push(clean(g.aoi_sp_s / p.aoi_th_sp_s, 0.0, AOI_CLIP));
+        s.push(aoi(g.aoi_lp_s, p.aoi_th_lp_s));
+        s.push(aoi(g.aoi_sp_s, p.aoi_th_sp_s));
         s.push(clean(f32::from(g.q_lp) / f32::from(p.q_max_lp), 0.0, 1.0));
         s.push(clean(f32::from(g.q_sp), 0.0, 1.0));
     }
@@ -115,6 +122,8 @@ pub struct RolloutPolicy<'a> {
     rnn: &'a mut [(Vec<f32>, Vec<f32>)],
     /// Sample (training) or take the argmax (evaluation).
     greedy: bool,
+    /// How the recorded global state encodes AoI.
+    critic_input: CriticInput,
     /// The record of the last `act`.
     pub last: Vec<AgentStep>,
     /// Global state of the last `act`.
@@ -123,11 +132,17 @@ pub struct RolloutPolicy<'a> {
 
 impl<'a> RolloutPolicy<'a> {
     /// Wraps the current weights and the UAVs' recurrent states.
-    pub fn new(snap: &'a Snapshot, rnn: &'a mut [(Vec<f32>, Vec<f32>)], greedy: bool) -> Self {
+    pub fn new(
+        snap: &'a Snapshot,
+        rnn: &'a mut [(Vec<f32>, Vec<f32>)],
+        greedy: bool,
+        critic_input: CriticInput,
+    ) -> Self {
         RolloutPolicy {
             snap,
             rnn,
             greedy,
+            critic_input,
             last: Vec::new(),
             last_state: Vec::new(),
         }
@@ -191,7 +206,7 @@ impl<'a> RolloutPolicy<'a> {
                 state: before,
             });
         }
-        self.last_state = global_state(ctx.views, ctx.params);
+        self.last_state = global_state(ctx.views, ctx.params, self.critic_input);
     }
 }
 
@@ -245,7 +260,7 @@ impl Policy for RolloutPolicy<'_> {
                 state: (Vec::new(), Vec::new()),
             });
         }
-        self.last_state = global_state(ctx.views, ctx.params);
+        self.last_state = global_state(ctx.views, ctx.params, self.critic_input);
     }
 }
 
@@ -284,7 +299,8 @@ impl Policy for SnapshotPolicy {
             let h = self.snap.policy.dims.hidden;
             self.rnn = vec![(vec![0.0; h], vec![0.0; h]); ctx.views.len()];
         }
-        RolloutPolicy::new(&self.snap, &mut self.rnn, self.greedy).act(ctx, rng, out);
+        RolloutPolicy::new(&self.snap, &mut self.rnn, self.greedy, CriticInput::ClippedAoi)
+            .act(ctx, rng, out);
     }
 }
 
@@ -304,6 +320,10 @@ pub struct EnvSlot {
     pub decisions: u64,
     /// Recurrent state per UAV (zeros at episode start; LSTM actors only).
     pub rnn: Vec<(Vec<f32>, Vec<f32>)>,
+    /// How the critic's state encodes AoI.
+    critic_input: CriticInput,
+    /// Whether reaching T is a truncation (bootstrapped) rather than a terminal state.
+    bootstrap_time_limit: bool,
 }
 
 /// A finished episode: its figures and mean rule reliance per UAV and head.
@@ -316,8 +336,14 @@ pub struct Finished {
 }
 
 impl EnvSlot {
-    /// Starts episode `episode` of `scenario` (seeded from the run seed).
-    pub fn new(scenario: &Scenario, run_seed: u64, episode: u64) -> Result<Self, String> {
+    /// Starts episode `episode` of `scenario` (seeded from the run seed), recording what the
+    /// protocol `hyper` asks for (critic input, time-limit bootstrap).
+    pub fn new(
+        scenario: &Scenario,
+        run_seed: u64,
+        episode: u64,
+        hyper: &Hyper,
+    ) -> Result<Self, String> {
         let env = Env::new(scenario, host_sim::rng::episode_seed(run_seed, episode))
             .map_err(|e| e.to_string())?;
         Ok(EnvSlot {
@@ -326,23 +352,28 @@ impl EnvSlot {
             reliance: vec![[0.0; 3]; scenario.num_uavs],
             decisions: 0,
             rnn: Vec::new(),
+            critic_input: hyper.critic_input,
+            bootstrap_time_limit: hyper.bootstrap_time_limit,
         })
     }
 
     /// Runs up to `steps` slots (fewer if the episode ends); returns the transitions and, if
-    /// the episode did not end, the bootstrap state.
+    /// the episode did not end (or ended at the time limit with `bootstrap_time_limit`), the
+    /// bootstrap state.
     pub fn collect(&mut self, snap: &Snapshot, steps: usize, run_seed: u64) -> Chunk {
         if self.rnn.is_empty() {
             let h = snap.policy.dims.hidden;
             self.rnn = vec![(vec![0.0; h], vec![0.0; h]); self.reliance.len()];
         }
-        let mut pol = RolloutPolicy::new(snap, &mut self.rnn, false);
+        let mut pol = RolloutPolicy::new(snap, &mut self.rnn, false, self.critic_input);
         let mut out = Vec::with_capacity(steps);
         for _ in 0..steps {
             if self.env.done() {
                 break;
             }
             let r = self.env.step(&mut pol, false);
+            // Reaching T ends the mission, not the task the stationary onboard policy solves.
+            let truncated = r.done && self.bootstrap_time_limit && r.t >= self.env.scenario().slots;
             for (u, a) in pol.last.iter().enumerate() {
                 for h in 0..3 {
                     self.reliance[u][h] += 1.0 - f64::from(a.zeta[h]);
@@ -353,7 +384,7 @@ impl EnvSlot {
                 agents: std::mem::take(&mut pol.last),
                 state: std::mem::take(&mut pol.last_state),
                 reward: r.reward as f32,
-                done: r.done,
+                done: r.done && !truncated,
             });
         }
         if self.env.done() {
@@ -368,11 +399,17 @@ impl EnvSlot {
                 .iter()
                 .map(|r| [r[0] / n, r[1] / n, r[2] / n])
                 .collect();
-            (out, None, Some(Finished { summary, reliance }))
+            let boot = out.last().is_some_and(|s| !s.done).then(|| self.state_now());
+            (out, boot, Some(Finished { summary, reliance }))
         } else {
-            let p = self.env.params().clone();
-            let s = global_state(self.env.current_views(), &p);
+            let s = self.state_now();
             (out, Some(s), None)
         }
+    }
+
+    /// The global state of the environment's current state (the bootstrap state).
+    fn state_now(&mut self) -> Vec<f32> {
+        let p = self.env.params().clone();
+        global_state(self.env.current_views(), &p, self.critic_input)
     }
 }

@@ -4,17 +4,17 @@
 
 use crate::compare::{agreement, rollout_views, Agreement};
 use crate::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
-use crate::ppo::{Hyper, Learner, ValueNorm};
+use crate::ppo::{Hyper, Learner, Profile, ValueNorm};
 use crate::quantize::quantize_policy;
 use crate::rollout::{state_dim, Chunk, EnvSlot, Finished, Snapshot, SnapshotPolicy};
 use candle_core::{Device, Tensor};
 use host_sim::model::FloatPolicy;
-use host_sim::policy::{F32Policy, Q8Policy};
+use host_sim::policy::{F32Policy, Policy, Q8Policy, RuleOnly};
 use host_sim::run::{run_episodes, RunSummary};
 use host_sim::scenario::Scenario;
 use onboard::blob::Method;
 use onboard::mlp::Dims;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -69,6 +69,14 @@ pub struct Manifest {
     pub envs: usize,
     /// Hidden width.
     pub hidden: usize,
+    /// Training profile (`paper` or `default`).
+    pub profile: Profile,
+    /// Every hyperparameter and protocol choice of the run.
+    pub hyper: Hyper,
+    /// κ of each exported actor [κ_sch, κ_tra, κ_int].
+    pub kappa: Vec<[f32; 3]>,
+    /// Which policy was exported, and why.
+    pub selection: Selection,
     /// Git revision of the code that trained it.
     pub git_revision: String,
     /// Wall time of training (all sessions), s.
@@ -77,10 +85,68 @@ pub struct Manifest {
     pub env_steps_per_s: f64,
     /// Greedy evaluation of the f32 path on held-out seeds.
     pub eval_f32: RunSummary,
+    /// Sampled (stochastic) evaluation of the f32 path on the same seeds: what PPO optimised.
+    pub eval_sampled: RunSummary,
+    /// Rule-Only (the argmax of the masked priors) on the same seeds, for comparison.
+    pub eval_rule_only: RunSummary,
     /// Greedy evaluation of the int8 path on the same seeds (none for LSTM-MAPPO).
     pub eval_int8: Option<RunSummary>,
     /// f32 vs int8 on rollout observations (none for LSTM-MAPPO).
     pub agreement: Option<Agreement>,
+}
+
+/// Which policy of the run was exported.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Selection {
+    /// `last` (the policy after the final update) or `best-validation` (the lowest mean greedy
+    /// objective P1 on the validation episodes among the checkpoints validated, the initial
+    /// policy included).
+    pub rule: String,
+    /// Training episodes behind the exported policy.
+    pub episode: u64,
+    /// Its mean greedy validation objective P1 (`None` when nothing was validated).
+    pub validation_objective: Option<f64>,
+    /// Rule-Only's mean objective P1 on the same validation episodes.
+    pub rule_only_validation_objective: Option<f64>,
+}
+
+/// One greedy validation during training (a row of `validation.csv`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ValidationRow {
+    /// Training episodes completed when the policy was validated.
+    pub episode: u64,
+    /// Mean greedy objective P1 over the validation episodes.
+    pub objective: f64,
+    /// Mean greedy return.
+    pub ret: f64,
+    /// Whether this policy became the best so far.
+    pub best: bool,
+}
+
+/// The validation episodes' seed stream of a run seed: apart from the training episodes
+/// (`episode_seed(seed, e)`) and the held-out evaluation ([`eval_seed`]).
+pub fn validation_seed(seed: u64) -> u64 {
+    host_sim::rng::mix(seed ^ 0x0A11_DA7E)
+}
+
+/// Mean greedy (objective, return) of a policy on the validation episodes.
+fn validate(snap: &Snapshot, cfg: &TrainConfig) -> Result<(f64, f64), String> {
+    let mut p: Box<dyn Policy> = if snap.lstm.is_some() {
+        Box::new(SnapshotPolicy::new("validation".into(), snap.clone(), true))
+    } else {
+        Box::new(F32Policy::new("validation".into(), snap.policy.clone()))
+    };
+    mean_objective(cfg, p.as_mut())
+}
+
+fn mean_objective(cfg: &TrainConfig, p: &mut dyn Policy) -> Result<(f64, f64), String> {
+    let n = cfg.hyper.validation_episodes.max(1);
+    let eps = run_episodes(&cfg.scenario, p, n, validation_seed(cfg.seed), None).map_err(err)?;
+    let k = eps.len().max(1) as f64;
+    Ok((
+        eps.iter().map(|e| e.objective).sum::<f64>() / k,
+        eps.iter().map(|e| e.ret).sum::<f64>() / k,
+    ))
 }
 
 fn err(e: impl std::fmt::Display) -> String {
@@ -105,7 +171,7 @@ fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Lea
         .iter()
         .enumerate()
         .map(|(i, a)| {
-            let v = ActorVars::from_float(a, fp.dims, dev)?;
+            let v = ActorVars::from_float(a, fp.dims, cfg.hyper.log_kappa, dev)?;
             if cfg.method == Method::LstmMappo {
                 v.with_lstm(&LstmWeights::init(fp.dims.hidden, cfg.seed, i as u64), dev)
             } else {
@@ -181,12 +247,13 @@ fn actor_vars(a: &ActorVars) -> Vec<(&'static str, &candle_core::Var)> {
 fn save_checkpoint(
     dir: &Path,
     l: &Learner,
-    rounds: u64,
-    updates: u64,
-    elapsed: f64,
+    progress: &Progress,
     fingerprint: &str,
 ) -> Result<(), String> {
     let mut t: HashMap<String, Tensor> = HashMap::new();
+    if let Some(b) = &progress.best {
+        save_best(&mut t, b)?;
+    }
     for (i, a) in l.actors.iter().enumerate() {
         for (n, v) in actor_vars(a) {
             t.insert(format!("actor{i}.{n}"), v.as_tensor().clone());
@@ -201,13 +268,13 @@ fn save_checkpoint(
         t.insert(format!("adam.v{i}"), v.clone());
     }
     let meta = [
-        rounds as f64,
-        updates as f64,
+        progress.rounds as f64,
+        progress.updates as f64,
         l.adam.t as f64,
         l.vnorm.mean,
         l.vnorm.mean_sq,
         l.vnorm.debias,
-        elapsed,
+        progress.elapsed,
     ];
     t.insert(
         "meta".into(),
@@ -223,12 +290,106 @@ fn save_checkpoint(
     std::fs::rename(&tmp, dir.join("checkpoint.safetensors")).map_err(err)
 }
 
-/// Restores a checkpoint into `l`; returns (rounds, updates, elapsed).
+/// Where a run stands: episode rounds and updates done, wall time so far, the best validated
+/// policy.
+#[derive(Debug, Clone, Default)]
+struct Progress {
+    rounds: u64,
+    updates: u64,
+    elapsed: f64,
+    best: Option<Best>,
+}
+
+/// The best validated policy so far.
+#[derive(Debug, Clone)]
+struct Best {
+    snap: Snapshot,
+    episode: u64,
+    objective: f64,
+}
+
+fn save_best(t: &mut HashMap<String, Tensor>, b: &Best) -> Result<(), String> {
+    let cpu = &Device::Cpu;
+    let vec = |v: &[f32]| Tensor::new(v, cpu).map_err(err);
+    for (i, a) in b.snap.policy.actors.iter().enumerate() {
+        for (n, v) in [
+            ("w1", &a.w1),
+            ("b1", &a.b1),
+            ("w2", &a.w2),
+            ("b2", &a.b2),
+            ("w3", &a.w3),
+            ("b3", &a.b3),
+        ] {
+            t.insert(format!("best.actor{i}.{n}"), vec(v)?);
+        }
+        t.insert(format!("best.actor{i}.kappa"), vec(&a.kappa)?);
+    }
+    for (i, c) in b.snap.lstm.iter().flatten().enumerate() {
+        for (n, v) in [("w_ih", &c.w_ih), ("w_hh", &c.w_hh), ("b", &c.b)] {
+            t.insert(format!("best.lstm{i}.{n}"), vec(v)?);
+        }
+    }
+    t.insert(
+        "best.meta".into(),
+        Tensor::new(&[b.episode as f64, b.objective], cpu).map_err(err)?,
+    );
+    Ok(())
+}
+
+/// The best policy stored in a checkpoint, shaped like `template` (the initial snapshot).
+fn load_best(
+    t: &HashMap<String, Tensor>,
+    template: &Snapshot,
+    path: &Path,
+) -> Result<Option<Best>, String> {
+    let Some(meta) = t.get("best.meta") else {
+        return Ok(None);
+    };
+    let bad = |k: &str| format!("{}: tensor {k} missing or of the wrong size", path.display());
+    let get = |k: String, len: usize| -> Result<Vec<f32>, String> {
+        t.get(&k)
+            .and_then(|x| x.to_vec1::<f32>().ok())
+            .filter(|v| v.len() == len)
+            .ok_or_else(|| bad(&k))
+    };
+    let meta: Vec<f64> = meta.to_vec1().map_err(err)?;
+    let [episode, objective] = meta[..] else {
+        return Err(bad("best.meta"));
+    };
+    let mut snap = template.clone();
+    for (i, a) in snap.policy.actors.iter_mut().enumerate() {
+        for (n, v) in [
+            ("w1", &mut a.w1),
+            ("b1", &mut a.b1),
+            ("w2", &mut a.w2),
+            ("b2", &mut a.b2),
+            ("w3", &mut a.w3),
+            ("b3", &mut a.b3),
+        ] {
+            *v = get(format!("best.actor{i}.{n}"), v.len())?;
+        }
+        let k = get(format!("best.actor{i}.kappa"), 3)?;
+        a.kappa = [k[0], k[1], k[2]];
+    }
+    for (i, c) in snap.lstm.iter_mut().flatten().enumerate() {
+        for (n, v) in [("w_ih", &mut c.w_ih), ("w_hh", &mut c.w_hh), ("b", &mut c.b)] {
+            *v = get(format!("best.lstm{i}.{n}"), v.len())?;
+        }
+    }
+    Ok(Some(Best {
+        snap,
+        episode: episode as u64,
+        objective,
+    }))
+}
+
+/// Restores a checkpoint into `l`; returns where the run stands.
 fn load_checkpoint(
     dir: &Path,
     l: &mut Learner,
+    template: &Snapshot,
     fingerprint: &str,
-) -> Result<Option<(u64, u64, f64)>, String> {
+) -> Result<Option<Progress>, String> {
     let path = dir.join("checkpoint.safetensors");
     if !path.exists() {
         return Ok(None);
@@ -262,13 +423,25 @@ fn load_checkpoint(
         l.adam.v[i] = get(&format!("adam.v{i}"))?;
     }
     let meta: Vec<f64> = get("meta")?.to_vec1().map_err(err)?;
-    l.adam.t = meta[2] as u64;
-    l.vnorm = ValueNorm {
-        mean: meta[3],
-        mean_sq: meta[4],
-        debias: meta[5],
+    let [rounds, updates, adam_t, mean, mean_sq, debias, elapsed] = meta[..] else {
+        return Err(format!(
+            "{}: tensor meta has {} entries, want 7",
+            path.display(),
+            meta.len()
+        ));
     };
-    Ok(Some((meta[0] as u64, meta[1] as u64, meta[6])))
+    l.adam.t = adam_t as u64;
+    l.vnorm = ValueNorm {
+        mean,
+        mean_sq,
+        debias,
+    };
+    Ok(Some(Progress {
+        rounds: rounds as u64,
+        updates: updates as u64,
+        elapsed,
+        best: load_best(&t, template, &path)?,
+    }))
 }
 
 fn metrics_header(n_uav: usize) -> String {
@@ -340,8 +513,15 @@ fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, Strin
         FloatPolicy::init(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
             .map_err(err)?;
     template.scenario = s.name.clone();
+    if cfg.method.uses_priors() {
+        let k0 = cfg.hyper.kappa0 as f32;
+        if !(k0.is_finite() && k0 > 0.0) {
+            return Err(format!("--kappa0 {}: must be a positive number", cfg.hyper.kappa0));
+        }
+        template.actors.iter_mut().for_each(|a| a.kappa = [k0; 3]);
+    }
     let learner = learner_from(&template, cfg, dev)?;
-    let fingerprint = format!(
+    let mut fingerprint = format!(
         "{}|{}|{}|{}|{}|{}|{}",
         s.name,
         cfg.method.name(),
@@ -351,7 +531,66 @@ fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, Strin
         cfg.envs,
         cfg.hidden
     );
+    // The paper profile keeps the fingerprint of the trainer before profiles existed.
+    if cfg.hyper != Hyper::paper() {
+        fingerprint.push('|');
+        fingerprint.push_str(&serde_json::to_string(&cfg.hyper).map_err(err)?);
+    }
     Ok((template, learner, fingerprint))
+}
+
+/// Keeps the rows of a CSV file (header `header`) whose first column, an episode count, passes
+/// `keep`; rewrites the file with them.
+fn restart_csv(path: &Path, header: &str, keep: impl Fn(u64) -> bool) -> Result<(), String> {
+    let mut text = String::from(header);
+    if let Ok(old) = std::fs::read_to_string(path) {
+        for line in old.lines().skip(1) {
+            if line
+                .split(',')
+                .next()
+                .and_then(|e| e.parse::<u64>().ok())
+                .is_some_and(&keep)
+            {
+                text.push_str(line);
+                text.push('\n');
+            }
+        }
+    }
+    std::fs::write(path, &text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn append(path: &Path, text: &str) -> Result<(), String> {
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    f.write_all(text.as_bytes())
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+const VALIDATION_HEADER: &str = "episode,objective,return,best\n";
+
+/// Validates `snap` after `episode` training episodes, appends the row to `validation.csv`
+/// and keeps it in `progress.best` if it is the best so far.
+fn validate_into(
+    cfg: &TrainConfig,
+    snap: &Snapshot,
+    episode: u64,
+    progress: &mut Progress,
+) -> Result<(), String> {
+    let (objective, ret) = validate(snap, cfg)?;
+    let best = progress.best.as_ref().is_none_or(|b| objective < b.objective);
+    if best {
+        progress.best = Some(Best {
+            snap: snap.clone(),
+            episode,
+            objective,
+        });
+    }
+    append(
+        &cfg.out.join("validation.csv"),
+        &format!("{episode},{objective},{ret},{}\n", u8::from(best)),
+    )
 }
 
 /// Runs (or resumes) a training run and writes every output into `cfg.out`.
@@ -361,35 +600,28 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
     std::fs::create_dir_all(&cfg.out).map_err(|e| format!("--out {}: {e}", cfg.out.display()))?;
     let dev = Device::Cpu;
     let (template, mut learner, fingerprint) = setup(cfg, &dev)?;
+    let initial = snapshot(&learner, &template)?;
     let envs = cfg.envs.max(1) as u64;
     let rounds_total = cfg.episodes.div_ceil(envs);
-    let (mut rounds_done, mut updates, mut elapsed_before) = (0u64, 0u64, 0.0f64);
-    let metrics_path = cfg.out.join("metrics.csv");
+    let mut progress = Progress::default();
     if cfg.resume {
-        if let Some((r, u, e)) = load_checkpoint(&cfg.out, &mut learner, &fingerprint)? {
-            (rounds_done, updates, elapsed_before) = (r, u, e);
+        if let Some(p) = load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)? {
+            progress = p;
         }
     }
-    // metrics.csv: keep exactly the rows of completed rounds.
-    let keep_below = rounds_done * envs;
-    let mut metrics = metrics_header(s.num_uavs);
-    if rounds_done > 0 {
-        if let Ok(old) = std::fs::read_to_string(&metrics_path) {
-            for line in old.lines().skip(1) {
-                if line
-                    .split(',')
-                    .next()
-                    .and_then(|e| e.parse::<u64>().ok())
-                    .is_some_and(|e| e < keep_below)
-                {
-                    metrics.push_str(line);
-                    metrics.push('\n');
-                }
-            }
-        }
+    // metrics.csv and validation.csv: keep exactly the rows of completed rounds.
+    let keep_below = progress.rounds * envs;
+    let metrics_path = cfg.out.join("metrics.csv");
+    restart_csv(&metrics_path, &metrics_header(s.num_uavs), |e| {
+        progress.rounds > 0 && e < keep_below
+    })?;
+    let select = cfg.hyper.select_best;
+    let every = cfg.hyper.validate_every.max(1);
+    if select {
+        restart_csv(&cfg.out.join("validation.csv"), VALIDATION_HEADER, |e| {
+            progress.rounds > 0 && e < keep_below
+        })?;
     }
-    std::fs::write(&metrics_path, &metrics)
-        .map_err(|e| format!("{}: {e}", metrics_path.display()))?;
     let bar = if cfg.progress {
         indicatif::ProgressBar::new(cfg.episodes)
     } else {
@@ -404,13 +636,20 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
     );
     bar.set_position(keep_below.min(cfg.episodes));
     let start = Instant::now();
+    let elapsed_before = progress.elapsed;
     let mut env_steps = 0u64;
     let mut policy = snapshot(&learner, &template)?;
-    for round in rounds_done..rounds_total {
+    let mut next_validation = keep_below.div_ceil(every) * every;
+    for round in progress.rounds..rounds_total {
+        let episodes_done = round * envs;
+        if select && episodes_done >= next_validation {
+            validate_into(cfg, &policy, episodes_done, &mut progress)?;
+            next_validation = (episodes_done / every + 1) * every;
+        }
         let mut slots: Vec<EnvSlot> = (0..envs)
             .map(|e| round * envs + e)
             .filter(|&ep| ep < cfg.episodes)
-            .map(|ep| EnvSlot::new(s, cfg.seed, ep))
+            .map(|ep| EnvSlot::new(s, cfg.seed, ep, &cfg.hyper))
             .collect::<Result<_, _>>()?;
         let mut finished: Vec<Finished> = Vec::new();
         let mut active: Vec<bool> = vec![true; slots.len()];
@@ -463,27 +702,28 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
                 .update(
                     &batch,
                     s.num_uavs,
-                    host_sim::rng::mix(cfg.seed ^ updates.wrapping_mul(0x9E37)),
+                    host_sim::rng::mix(cfg.seed ^ progress.updates.wrapping_mul(0x9E37)),
                 )
                 .map_err(err)?;
-            updates += 1;
+            progress.updates += 1;
             policy = snapshot(&learner, &template)?;
         }
         finished.sort_by_key(|f| f.summary.episode);
         let wall = elapsed_before + start.elapsed().as_secs_f64();
-        let mut f = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&metrics_path)
-            .map_err(err)?;
-        for fin in &finished {
-            f.write_all(metrics_row(fin, wall).as_bytes())
-                .map_err(err)?;
-        }
-        save_checkpoint(&cfg.out, &learner, round + 1, updates, wall, &fingerprint)?;
+        let rows: String = finished.iter().map(|f| metrics_row(f, wall)).collect();
+        append(&metrics_path, &rows)?;
+        progress.rounds = round + 1;
+        progress.elapsed = wall;
+        save_checkpoint(&cfg.out, &learner, &progress, &fingerprint)?;
         if let Some(last) = finished.last() {
             let sps = env_steps as f64 / start.elapsed().as_secs_f64().max(1e-9);
+            let best = progress
+                .best
+                .as_ref()
+                .map(|b| format!("  best P1 {:.0} @{}", b.objective, b.episode))
+                .unwrap_or_default();
             bar.set_message(format!(
-                "return {:.0}  AoI LP {:.1} s SP {:.2} s  {:.0} steps/s",
+                "return {:.0}  AoI LP {:.1} s SP {:.2} s  {:.0} steps/s{best}",
                 last.summary.ret, last.summary.aoi_lp, last.summary.aoi_sp, sps
             ));
         }
@@ -493,9 +733,46 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
         }
     }
     bar.finish();
+    let (policy, selection) = choose_export(cfg, policy, &mut progress)?;
     let training_time = elapsed_before + start.elapsed().as_secs_f64();
     let env_steps_per_s = (cfg.episodes * s.slots as u64) as f64 / training_time.max(1e-9);
-    export(cfg, &policy, training_time, env_steps_per_s)
+    export(cfg, &policy, selection, training_time, env_steps_per_s)
+}
+
+/// The policy to export after the last round (`last` the policy it left) and why: with
+/// `select_best`, the final policy is validated (the loop validates at the start of rounds) and
+/// the best validated one is exported; otherwise the last one.
+fn choose_export(
+    cfg: &TrainConfig,
+    last: Snapshot,
+    progress: &mut Progress,
+) -> Result<(Snapshot, Selection), String> {
+    let trained = progress.rounds * cfg.envs.max(1) as u64;
+    if !cfg.hyper.select_best {
+        return Ok((
+            last,
+            Selection {
+                rule: "last".into(),
+                episode: trained,
+                validation_objective: None,
+                rule_only_validation_objective: None,
+            },
+        ));
+    }
+    let path = cfg.out.join("validation.csv");
+    restart_csv(&path, VALIDATION_HEADER, |e| e < trained)?;
+    validate_into(cfg, &last, trained, progress)?;
+    let (rule, _) = mean_objective(cfg, &mut RuleOnly::default())?;
+    let b = progress.best.clone().ok_or("no policy was validated")?;
+    Ok((
+        b.snap,
+        Selection {
+            rule: "best-validation".into(),
+            episode: b.episode,
+            validation_objective: Some(b.objective),
+            rule_only_validation_objective: Some(rule),
+        },
+    ))
 }
 
 /// The held-out evaluation seed stream of a run seed, disjoint from the training episodes'
@@ -509,6 +786,7 @@ pub fn eval_seed(seed: u64) -> u64 {
 pub fn export(
     cfg: &TrainConfig,
     snap: &Snapshot,
+    selection: Selection,
     training_time_s: f64,
     env_steps_per_s: f64,
 ) -> Result<Manifest, String> {
@@ -516,6 +794,18 @@ pub fn export(
     let policy = &snap.policy;
     std::fs::write(cfg.out.join("policy.safetensors"), policy.to_safetensors()).map_err(err)?;
     let eval_seed = eval_seed(cfg.seed);
+    let mut sampled = SnapshotPolicy::new(format!("{}-sampled", cfg.method.name()), snap.clone(), false);
+    let eval_sampled = RunSummary::new(
+        "f32-sampled",
+        &s.name,
+        run_episodes(s, &mut sampled, cfg.eval_episodes, eval_seed, None).map_err(err)?,
+    );
+    let eval_rule_only = RunSummary::new(
+        "rule-only",
+        &s.name,
+        run_episodes(s, &mut RuleOnly::default(), cfg.eval_episodes, eval_seed, None)
+            .map_err(err)?,
+    );
     let (eval_f32, eval_int8, agreement_figures) = if let Some(cells) = &snap.lstm {
         // The recurrent cells go beside the feed-forward parts; onboard cannot fly them.
         let mut t: HashMap<String, Tensor> = HashMap::new();
@@ -577,10 +867,16 @@ pub fn export(
         steps_per_episode: s.slots,
         envs: cfg.envs,
         hidden: cfg.hidden,
+        profile: cfg.hyper.profile,
+        hyper: cfg.hyper,
+        kappa: policy.actors.iter().map(|a| a.kappa).collect(),
+        selection,
         git_revision: git_revision(),
         training_time_s,
         env_steps_per_s,
         eval_f32,
+        eval_sampled,
+        eval_rule_only,
         eval_int8,
         agreement: agreement_figures,
     };
@@ -589,10 +885,12 @@ pub fn export(
     Ok(manifest)
 }
 
-/// The policy of a run directory's checkpoint (for `trainer export`).
-pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<Snapshot, String> {
+/// The policy a run directory's checkpoint exports, and why (for `trainer export`).
+pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<(Snapshot, Selection), String> {
     let (template, mut learner, fingerprint) = setup(cfg, &Device::Cpu)?;
-    load_checkpoint(&cfg.out, &mut learner, &fingerprint)?
+    let initial = snapshot(&learner, &template)?;
+    let mut progress = load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)?
         .ok_or_else(|| format!("{}: no checkpoint", cfg.out.display()))?;
-    snapshot(&learner, &template)
+    let last = snapshot(&learner, &template)?;
+    choose_export(cfg, last, &mut progress)
 }

@@ -82,7 +82,7 @@ fn ratio_starts_at_one() {
             .iter()
             .zip(&cells)
             .map(|(a, cell)| {
-                let v = ActorVars::from_float(a, dims, &dev).unwrap();
+                let v = ActorVars::from_float(a, dims, c.hyper.log_kappa, &dev).unwrap();
                 if lstm {
                     v.with_lstm(cell, &dev).unwrap()
                 } else {
@@ -106,7 +106,7 @@ fn ratio_starts_at_one() {
             hyper: c.hyper,
             dev,
         };
-        let mut slot = EnvSlot::new(s, 1, 0).unwrap();
+        let mut slot = EnvSlot::new(s, 1, 0, &c.hyper).unwrap();
         let snap = Snapshot {
             policy: fp.clone(),
             lstm: lstm.then(|| cells.clone()),
