@@ -18,12 +18,13 @@ done
 printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-2}" -L 1 bash -c '
   sc=$0 seed=$1 out=runs/ma-head-net/$0/seed$1
   if [ -f "$out/manifest.json" ]; then echo "done: $out"; exit 0; fi
+  mkdir -p "$out"
   echo "training ma-head-net on $sc, seed $seed -> $out"
   target/release/trainer train --scenario "$sc" --method ma-head-net \
     --episodes "${EPISODES:-1000}" --steps "${STEPS:-1000}" --seed "$seed" \
-    --profile "${PROFILE:-default}" --threads 1 --out "$out" --resume --quiet > "$out.log" 2>&1 \
-    || { echo "FAILED: $out (see $out.log)"; exit 1; }
-  tail -1 "$out.log"'
+    --profile "${PROFILE:-default}" --threads 1 --out "$out" --resume --quiet > "$out/train.log" 2>&1 \
+    || { echo "FAILED: $out (see $out/train.log)"; exit 1; }
+  tail -1 "$out/train.log"'
 for sc in $SCENARIOS; do
   for seed in $(seq 1 "$SEEDS"); do
     run="runs/ma-head-net/$sc/seed$seed"
