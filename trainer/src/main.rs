@@ -73,7 +73,7 @@ struct TrainArgs {
     /// 0.05 on the fused policy, one global clip 0.5, critic on clipped AoI at lr 5e-5, T
     /// terminal, the last policy exported). Both apply alike to every method; ARCHITECTURE.md
     /// gives the reason for each departure.
-    #[arg(long, default_value = "default", value_parser = ["default", "paper"])]
+    #[arg(long, default_value = "default")]
     profile: String,
     /// Initial prior strength κ₀ of the methods with priors (ma-head-net, fixed-gate);
     /// default: the profile's (8 or 1).
@@ -356,8 +356,12 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
     if a.envs == 0 || a.threads == 0 {
         return Err(anyhow!("--envs and --threads must be at least 1"));
     }
-    let profile = trainer::ppo::Profile::from_name(&a.profile)
-        .ok_or_else(|| anyhow!("--profile: unknown profile `{}` (default, paper)", a.profile))?;
+    let profile = trainer::ppo::Profile::from_name(&a.profile).ok_or_else(|| {
+        anyhow!(
+            "--profile: unknown profile `{}` (default, paper)",
+            a.profile
+        )
+    })?;
     let mut hyper = trainer::ppo::Hyper::of(profile);
     if let Some(k) = a.kappa0 {
         if !(k.is_finite() && k > 0.0) {

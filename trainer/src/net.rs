@@ -105,7 +105,10 @@ impl ActorVars {
     /// step of the gate learning rate changes κ by the same factor at any scale).
     pub fn from_float(a: &FloatActor, dims: Dims, log_kappa: bool, dev: &Device) -> Result<Self> {
         let kappa: Vec<f32> = if log_kappa {
-            a.kappa.iter().map(|k| k.max(f32::MIN_POSITIVE).ln()).collect()
+            a.kappa
+                .iter()
+                .map(|k| k.max(f32::MIN_POSITIVE).ln())
+                .collect()
         } else {
             a.kappa.to_vec()
         };
@@ -195,24 +198,40 @@ impl ActorVars {
         vec![&self.wg, &self.bg, &self.kappa]
     }
 
-    /// Learned logits `[B, K+1+9+|𝓛|]` and gate logits `[B, 3]`. With an LSTM cell, `state`
-    /// is the recurrent state (h, c) before the step, each `[B, H]`; the cell sits between the
-    /// first hidden layer and the second.
+    /// Learned logits `[B, K+1+9+|𝓛|]` and gate logits `[B, 3]`. With an LSTM cell, the rows
+    /// are `B / chunk` chunks of `chunk` consecutive steps, `state` the recurrent state (h, c)
+    /// at each chunk's start (each `[B / chunk, H]`), and the cell, between the first hidden
+    /// layer and the second, runs through each chunk with the gradient flowing back through
+    /// its steps (truncated BPTT).
     pub fn forward(
         &self,
         obs: &Tensor,
         state: Option<(&Tensor, &Tensor)>,
+        chunk: usize,
     ) -> Result<(Tensor, Tensor)> {
         let mut h1 = linear(obs, &self.w1, &self.b1)?.relu()?;
         if let (Some(l), Some((h0, c0))) = (&self.lstm, state) {
             let n = self.dims.hidden;
-            let g = (linear(&h1, &l.w_ih, &l.b)? + h0.matmul(&l.w_hh.as_tensor().t()?)?)?;
-            let i = candle_nn::ops::sigmoid(&g.narrow(1, 0, n)?)?;
-            let f = candle_nn::ops::sigmoid(&g.narrow(1, n, n)?)?;
-            let gg = g.narrow(1, 2 * n, n)?.tanh()?;
-            let o = candle_nn::ops::sigmoid(&g.narrow(1, 3 * n, n)?)?;
-            let c1 = ((f * c0)? + (i * gg)?)?;
-            h1 = (o * c1.tanh()?)?;
+            let (rows, chunk) = (h1.dim(0)?, chunk.max(1));
+            let x = linear(&h1, &l.w_ih, &l.b)?.reshape((rows / chunk, chunk, 4 * n))?;
+            let w_hh = l.w_hh.as_tensor().t()?;
+            let (mut h, mut c) = (h0.clone(), c0.clone());
+            let mut outs = Vec::with_capacity(chunk);
+            for t in 0..chunk {
+                let g = (x.narrow(1, t, 1)?.squeeze(1)? + h.matmul(&w_hh)?)?;
+                let i = candle_nn::ops::sigmoid(&g.narrow(1, 0, n)?)?;
+                let f = candle_nn::ops::sigmoid(&g.narrow(1, n, n)?)?;
+                let gg = g.narrow(1, 2 * n, n)?.tanh()?;
+                let o = candle_nn::ops::sigmoid(&g.narrow(1, 3 * n, n)?)?;
+                c = ((f * &c)? + (i * gg)?)?;
+                h = (o * c.tanh()?)?;
+                outs.push(h.clone());
+            }
+            h1 = if chunk == 1 {
+                h
+            } else {
+                Tensor::stack(&outs, 1)?.reshape((rows, n))?
+            };
         }
         let h2 = linear(&h1, &self.w2, &self.b2)?.relu()?;
         Ok((
@@ -232,8 +251,12 @@ pub struct PolicyBatch {
     pub mask: Tensor,
     /// Chosen action per head `[B, 3]` (u32).
     pub actions: Tensor,
-    /// Recurrent state before the step, (h, c) each `[B, H]` (LSTM actors only).
+    /// Recurrent state at the start of each chunk, (h, c) each `[B / chunk, H]` (LSTM actors
+    /// only).
     pub state: Option<(Tensor, Tensor)>,
+    /// Rows per chunk: the recurrent cell runs through each chunk's rows in order from its
+    /// stored state (truncated BPTT); 1 for feed-forward actors.
+    pub chunk: usize,
 }
 
 /// How the gates behave.
@@ -266,7 +289,7 @@ fn masked_entropy(logits: &Tensor, mask: &Tensor) -> Result<Tensor> {
 /// The fused masked policy of `eq:logit_mixing` / `eq:hybrid_logits` on a minibatch.
 pub fn policy_terms(actor: &ActorVars, b: &PolicyBatch, gates: GateMode) -> Result<PolicyTerms> {
     let d = actor.dims;
-    let (z, gl) = actor.forward(&b.obs, b.state.as_ref().map(|(h, c)| (h, c)))?;
+    let (z, gl) = actor.forward(&b.obs, b.state.as_ref().map(|(h, c)| (h, c)), b.chunk)?;
     let zeta = match gates {
         GateMode::Learned => candle_nn::ops::sigmoid(&gl)?,
         GateMode::NoPriors => gl.ones_like()?,

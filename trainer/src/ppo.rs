@@ -3,15 +3,12 @@
 //! (`eq:value_loss`) with value normalization, advantage normalization, global gradient-norm
 //! clipping and Adam with a separate learning rate for gate heads and κ (`eq:total_loss`).
 
-use crate::net::{
-    clip_global_norm, policy_terms, ActorVars, Adam, Critic, GateMode, PolicyBatch,
-};
+use crate::net::{clip_global_norm, policy_terms, ActorVars, Adam, Critic, GateMode, PolicyBatch};
 use crate::rollout::Step;
 use candle_core::{DType, Device, Result, Tensor, Var};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
-
 
 /// A named training protocol (SPEC §6): `paper` is Table I exactly; `default` departs from it
 /// where a measured learning defect demands it (ARCHITECTURE.md, "Training profiles").
@@ -183,7 +180,11 @@ impl Hyper {
         let mut json = serde_json::to_value(base).map_err(|e| e.to_string())?;
         let obj = json.as_object_mut().ok_or("not an object")?;
         if k == "profile" || !obj.contains_key(k) {
-            let known: Vec<&str> = obj.keys().map(String::as_str).filter(|k| *k != "profile").collect();
+            let known: Vec<&str> = obj
+                .keys()
+                .map(String::as_str)
+                .filter(|k| *k != "profile")
+                .collect();
             return Err(format!("unknown key `{k}` (known: {})", known.join(", ")));
         }
         let value = serde_json::from_str(v).unwrap_or_else(|_| serde_json::Value::String(v.into()));
@@ -311,7 +312,8 @@ pub struct Learner {
     pub dev: Device,
 }
 
-/// One agent's rollout data as tensors (rows = transitions).
+/// One agent's rollout data as tensors: observation, prior, mask, actions and old log-prob per
+/// row, and the recurrent state (h, c) at the start of each unit (LSTM actors).
 pub type AgentTensors = (
     Tensor,
     Tensor,
@@ -321,12 +323,20 @@ pub type AgentTensors = (
     Option<(Tensor, Tensor)>,
 );
 
-/// Flattened rollout data of one update.
+/// Rollout data of one update. Rows are grouped in *units* of `chunk` consecutive transitions
+/// of one environment (`chunk` = 1 for feed-forward actors; the BPTT chunk length for recurrent
+/// ones, the last unit of an environment padded with rows of weight 0); minibatches are drawn
+/// over units.
 pub struct Batch {
-    /// Transitions.
+    /// Rows (transitions and padding), `units · chunk`.
     pub n: usize,
-    /// Per agent: observation, prior, mask, actions, old log-prob tensors, and the recurrent
-    /// state before each step (LSTM actors).
+    /// Units.
+    pub units: usize,
+    /// Rows per unit.
+    pub chunk: usize,
+    /// Weight of each row (1 transition, 0 padding) `[N]`; `None` when nothing is padded.
+    pub valid: Option<Tensor>,
+    /// Per agent: its tensors.
     pub agents: Vec<AgentTensors>,
     /// Global states `[N, S]`.
     pub states: Tensor,
@@ -334,6 +344,33 @@ pub struct Batch {
     pub adv: Tensor,
     /// Normalized value targets `[N]`.
     pub targets: Tensor,
+}
+
+impl Batch {
+    /// The rows of the units `units`.
+    fn rows(&self, units: &Tensor) -> Result<Tensor> {
+        if self.chunk == 1 {
+            return Ok(units.clone());
+        }
+        let u: Vec<u32> = units.to_vec1()?;
+        let c = self.chunk as u32;
+        let rows: Vec<u32> = u
+            .iter()
+            .flat_map(|&k| (0..c).map(move |t| k * c + t))
+            .collect();
+        Tensor::from_slice(&rows, rows.len(), units.device())
+    }
+
+    /// The mean of `x` `[B]` over the rows `rows`, padding excluded.
+    fn mean(&self, x: &Tensor, rows: &Tensor) -> Result<Tensor> {
+        match &self.valid {
+            None => x.mean_all(),
+            Some(w) => {
+                let w = w.index_select(rows, 0)?;
+                (x * &w)?.sum_all()? / f64::from(w.sum_all()?.to_scalar::<f32>()?.max(1.0))
+            }
+        }
+    }
 }
 
 impl Learner {
@@ -427,115 +464,178 @@ impl Learner {
             .iter()
             .map(|a| ((a - mean) / (std + 1e-8)) as f32)
             .collect();
-        let mut states: Vec<f32> = Vec::with_capacity(n * sdim);
+        let flat: Vec<&Step> = envs.iter().flat_map(|(s, _)| s).collect();
+        let recurrent = self.actors.iter().any(|a| a.lstm.is_some());
+        let chunk = if recurrent {
+            self.hyper.bptt_chunk.max(1)
+        } else {
+            1
+        };
+        // Row → transition (None = padding), and each unit's first transition.
+        let (mut order, mut starts): (Vec<Option<usize>>, Vec<usize>) = (Vec::new(), Vec::new());
+        let mut off = 0usize;
         for (steps, _) in envs {
-            for s in steps {
-                states.extend(&s.state);
+            for i in (0..steps.len()).step_by(chunk) {
+                starts.push(off + i);
+                order.extend((i..i + chunk).map(|t| (t < steps.len()).then_some(off + t)));
+            }
+            off += steps.len();
+        }
+        let rows = order.len();
+        let padded = order.iter().any(Option::is_none);
+        let pick = |f: &dyn Fn(usize) -> f32| -> Vec<f32> {
+            order.iter().map(|o| o.map_or(0.0, f)).collect()
+        };
+        let mut states: Vec<f32> = Vec::with_capacity(rows * sdim);
+        for o in &order {
+            match o {
+                Some(i) => states.extend(&flat[*i].state),
+                None => states.extend(std::iter::repeat_n(0.0, sdim)),
             }
         }
         let mut agents = Vec::new();
         for u in 0..n_uav {
+            let first = &flat[0].agents[u];
+            let (d, pw) = (first.obs.len(), first.prior.len());
             let (mut o, mut p, mut m): (Vec<f32>, Vec<f32>, Vec<f32>) =
                 (Vec::new(), Vec::new(), Vec::new());
             let (mut a, mut lp): (Vec<u32>, Vec<f32>) = (Vec::new(), Vec::new());
-            let (mut hs, mut cs): (Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new());
-            for (steps, _) in envs {
-                for s in steps {
-                    let x = &s.agents[u];
-                    o.extend(&x.obs);
-                    p.extend(&x.prior);
-                    m.extend(&x.mask);
-                    a.extend(x.actions);
-                    lp.push(x.logp);
-                    hs.extend(&x.state.0);
-                    cs.extend(&x.state.1);
+            for r in &order {
+                match r {
+                    Some(i) => {
+                        let x = &flat[*i].agents[u];
+                        o.extend(&x.obs);
+                        p.extend(&x.prior);
+                        m.extend(&x.mask);
+                        a.extend(x.actions);
+                        lp.push(x.logp);
+                    }
+                    None => {
+                        // Padding: every action allowed, so its (weight-0) terms stay finite.
+                        o.extend(std::iter::repeat_n(0.0, d));
+                        p.extend(std::iter::repeat_n(0.0, pw));
+                        m.extend(std::iter::repeat_n(0.0, pw));
+                        a.extend([0; 3]);
+                        lp.push(0.0);
+                    }
                 }
             }
-            let d = o.len() / n.max(1);
-            let pw = p.len() / n.max(1);
-            let state = if hs.is_empty() {
-                None
-            } else {
-                let h = hs.len() / n.max(1);
+            let state = if recurrent {
+                let (mut hs, mut cs): (Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new());
+                for &i in &starts {
+                    hs.extend(&flat[i].agents[u].state.0);
+                    cs.extend(&flat[i].agents[u].state.1);
+                }
+                let h = hs.len() / starts.len().max(1);
                 Some((
-                    Tensor::from_slice(&hs, (n, h), &dev)?,
-                    Tensor::from_slice(&cs, (n, h), &dev)?,
+                    Tensor::from_slice(&hs, (starts.len(), h), &dev)?,
+                    Tensor::from_slice(&cs, (starts.len(), h), &dev)?,
                 ))
+            } else {
+                None
             };
             agents.push((
-                Tensor::from_slice(&o, (n, d), &dev)?,
-                Tensor::from_slice(&p, (n, pw), &dev)?,
-                Tensor::from_slice(&m, (n, pw), &dev)?,
-                Tensor::from_slice(&a, (n, 3), &dev)?,
-                Tensor::from_slice(&lp, n, &dev)?,
+                Tensor::from_slice(&o, (rows, d), &dev)?,
+                Tensor::from_slice(&p, (rows, pw), &dev)?,
+                Tensor::from_slice(&m, (rows, pw), &dev)?,
+                Tensor::from_slice(&a, (rows, 3), &dev)?,
+                Tensor::from_slice(&lp, rows, &dev)?,
                 state,
             ));
         }
+        let valid: Vec<f32> = pick(&|_| 1.0);
         Ok(Batch {
-            n,
+            n: rows,
+            units: starts.len(),
+            chunk,
+            valid: if padded {
+                Some(Tensor::from_slice(&valid, rows, &dev)?)
+            } else {
+                None
+            },
             agents,
-            states: Tensor::from_slice(&states, (n, sdim), &dev)?,
-            adv: Tensor::from_slice(&adv_n, n, &dev)?,
-            targets: Tensor::from_slice(&targets, n, &dev)?,
+            states: Tensor::from_slice(&states, (rows, sdim), &dev)?,
+            adv: Tensor::from_slice(&pick(&|i| adv_n[i]), rows, &dev)?,
+            targets: Tensor::from_slice(&pick(&|i| targets[i]), rows, &dev)?,
         })
     }
 
-    fn policy_batch(b: &Batch, u: usize, idx: &Tensor) -> Result<(PolicyBatch, Tensor)> {
+    /// Agent `u`'s policy inputs on the units `units` (rows `rows`), and the old log-probs.
+    fn policy_batch(
+        b: &Batch,
+        u: usize,
+        units: &Tensor,
+        rows: &Tensor,
+    ) -> Result<(PolicyBatch, Tensor)> {
         let (o, p, m, a, lp, st) = &b.agents[u];
         let state = match st {
-            Some((h, c)) => Some((h.index_select(idx, 0)?, c.index_select(idx, 0)?)),
+            Some((h, c)) => Some((h.index_select(units, 0)?, c.index_select(units, 0)?)),
             None => None,
         };
         Ok((
             PolicyBatch {
-                obs: o.index_select(idx, 0)?,
-                prior: p.index_select(idx, 0)?,
-                mask: m.index_select(idx, 0)?,
-                actions: a.index_select(idx, 0)?,
+                obs: o.index_select(rows, 0)?,
+                prior: p.index_select(rows, 0)?,
+                mask: m.index_select(rows, 0)?,
+                actions: a.index_select(rows, 0)?,
                 state,
+                chunk: b.chunk,
             },
-            lp.index_select(idx, 0)?,
+            lp.index_select(rows, 0)?,
         ))
     }
 
-    /// The PPO ratios of agent `u` on the first `k` transitions of `b` (for the start-at-one
-    /// check).
+    /// The PPO ratios of agent `u` on the first `k` transitions of `b`, padding left out (for
+    /// the start-at-one check).
     pub fn ratios(&self, b: &Batch, u: usize, k: usize) -> Result<Vec<f32>> {
-        let idx = Tensor::arange(0u32, k.min(b.n) as u32, &self.dev)?;
-        let (pb, lp_old) = Self::policy_batch(b, u, &idx)?;
+        let units = Tensor::arange(0u32, k.div_ceil(b.chunk).min(b.units) as u32, &self.dev)?;
+        let rows = b.rows(&units)?;
+        let (pb, lp_old) = Self::policy_batch(b, u, &units, &rows)?;
         let lp = policy_terms(self.actor(u), &pb, self.gates)?.logp;
-        (lp - lp_old)?.exp()?.to_vec1()
+        let r: Vec<f32> = (lp - lp_old)?.exp()?.to_vec1()?;
+        let keep: Vec<f32> = match &b.valid {
+            Some(w) => w.index_select(&rows, 0)?.to_vec1()?,
+            None => vec![1.0; r.len()],
+        };
+        Ok(r.into_iter()
+            .zip(keep)
+            .filter(|(_, w)| *w > 0.0)
+            .map(|(r, _)| r)
+            .take(k)
+            .collect())
     }
 
     fn actor_loss(
         &self,
         b: &Batch,
         u: usize,
-        idx: &Tensor,
+        units: &Tensor,
         factor: Option<&Tensor>,
     ) -> Result<Tensor> {
-        let (pb, lp_old) = Self::policy_batch(b, u, idx)?;
+        let rows = b.rows(units)?;
+        let (pb, lp_old) = Self::policy_batch(b, u, units, &rows)?;
         let terms = policy_terms(self.actor(u), &pb, self.gates)?;
         let ent = match self.hyper.entropy_on {
             EntropyOn::Fused => terms.entropy_fused,
             EntropyOn::Learned => terms.entropy_learned,
         };
         let lp = terms.logp;
-        let mut adv = b.adv.index_select(idx, 0)?;
+        let mut adv = b.adv.index_select(&rows, 0)?;
         if let Some(m) = factor {
             // HAPPO: the factor M of the agents updated before multiplies the advantage,
             // outside the clip.
-            adv = (adv * m.index_select(idx, 0)?)?;
+            adv = (adv * m.index_select(&rows, 0)?)?;
         }
         let ratio = (lp - lp_old)?.exp()?;
         let clipped = ratio.clamp(1.0 - self.hyper.clip, 1.0 + self.hyper.clip)?;
         let surr = (ratio * &adv)?.minimum(&(clipped * &adv)?)?;
-        surr.mean_all()?.neg()? - (ent.mean_all()? * self.hyper.entropy)?
+        b.mean(&surr, &rows)?.neg()? - (b.mean(&ent, &rows)? * self.hyper.entropy)?
     }
 
-    fn value_loss(&self, b: &Batch, idx: &Tensor) -> Result<Tensor> {
-        let v = self.critic.forward(&b.states.index_select(idx, 0)?)?;
-        (v - b.targets.index_select(idx, 0)?)?.sqr()?.mean_all()
+    fn value_loss(&self, b: &Batch, units: &Tensor) -> Result<Tensor> {
+        let rows = b.rows(units)?;
+        let v = self.critic.forward(&b.states.index_select(&rows, 0)?)?;
+        b.mean(&(v - b.targets.index_select(&rows, 0)?)?.sqr()?, &rows)
     }
 
     fn apply(&mut self, loss: &Tensor) -> Result<()> {
@@ -566,14 +666,17 @@ impl Learner {
         self.adam.step(&params, &g, &lrs)
     }
 
-    fn minibatches(&self, n: usize, seed: u64) -> Vec<Tensor> {
+    /// Shuffled minibatches of units of `b` (`batch` transitions each, rounded down to whole
+    /// units).
+    fn minibatches(&self, b: &Batch, seed: u64) -> Vec<Tensor> {
+        let n = b.units;
         let mut idx: Vec<u32> = (0..n as u32).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for i in (1..n).rev() {
             let j = (rng.next_u64() % (i as u64 + 1)) as usize;
             idx.swap(i, j);
         }
-        idx.chunks(self.hyper.batch.max(1))
+        idx.chunks((self.hyper.batch / b.chunk).max(1))
             .filter_map(|c| Tensor::from_slice(c, c.len(), &Device::Cpu).ok())
             .collect()
     }
@@ -583,7 +686,7 @@ impl Learner {
         let h = self.hyper;
         if !self.sequential {
             for epoch in 0..h.epochs {
-                for idx in self.minibatches(b.n, host_sim::rng::mix(seed ^ epoch as u64)) {
+                for idx in self.minibatches(b, host_sim::rng::mix(seed ^ epoch as u64)) {
                     let mut loss = (self.value_loss(b, &idx)? * h.value)?;
                     // A shared actor learns from every agent's samples.
                     for u in 0..n_uav {
@@ -596,7 +699,7 @@ impl Learner {
         }
         // HAPPO: the critic first, then the agents one by one in a random order.
         for epoch in 0..h.epochs {
-            for idx in self.minibatches(b.n, host_sim::rng::mix(seed ^ epoch as u64)) {
+            for idx in self.minibatches(b, host_sim::rng::mix(seed ^ epoch as u64)) {
                 let loss = (self.value_loss(b, &idx)? * h.value)?;
                 self.apply(&loss)?;
             }
@@ -610,16 +713,15 @@ impl Learner {
         let mut m = Tensor::ones(b.n, DType::F32, &self.dev)?;
         for &u in &order {
             for epoch in 0..h.epochs {
-                for idx in self.minibatches(
-                    b.n,
-                    host_sim::rng::mix(seed ^ (epoch as u64) << 8 ^ u as u64),
-                ) {
+                for idx in
+                    self.minibatches(b, host_sim::rng::mix(seed ^ (epoch as u64) << 8 ^ u as u64))
+                {
                     let loss = self.actor_loss(b, u, &idx, Some(&m))?;
                     self.apply(&loss)?;
                 }
             }
-            let all = Tensor::arange(0u32, b.n as u32, &self.dev)?;
-            let (pb, lp_old) = Self::policy_batch(b, u, &all)?;
+            let all = Tensor::arange(0u32, b.units as u32, &self.dev)?;
+            let (pb, lp_old) = Self::policy_batch(b, u, &all, &b.rows(&all)?)?;
             let lp = policy_terms(self.actor(u), &pb, self.gates)?.logp;
             m = (m * (lp - lp_old)?.exp()?)?.detach();
         }

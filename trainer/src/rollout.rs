@@ -299,8 +299,13 @@ impl Policy for SnapshotPolicy {
             let h = self.snap.policy.dims.hidden;
             self.rnn = vec![(vec![0.0; h], vec![0.0; h]); ctx.views.len()];
         }
-        RolloutPolicy::new(&self.snap, &mut self.rnn, self.greedy, CriticInput::ClippedAoi)
-            .act(ctx, rng, out);
+        RolloutPolicy::new(
+            &self.snap,
+            &mut self.rnn,
+            self.greedy,
+            CriticInput::ClippedAoi,
+        )
+        .act(ctx, rng, out);
     }
 }
 
@@ -399,7 +404,10 @@ impl EnvSlot {
                 .iter()
                 .map(|r| [r[0] / n, r[1] / n, r[2] / n])
                 .collect();
-            let boot = out.last().is_some_and(|s| !s.done).then(|| self.state_now());
+            let boot = out
+                .last()
+                .is_some_and(|s| !s.done)
+                .then(|| self.state_now());
             (out, boot, Some(Finished { summary, reliance }))
         } else {
             let s = self.state_now();

@@ -123,6 +123,50 @@ pub struct ValidationRow {
     pub best: bool,
 }
 
+impl ValidationRow {
+    /// Reads `validation.csv` (header `episode,objective,return,best`) back into rows; a
+    /// malformed line is an error naming the file, the line and the field.
+    pub fn read_csv(path: &Path) -> Result<Vec<ValidationRow>, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut lines = text.lines();
+        if lines.next() != Some(VALIDATION_HEADER.trim_end()) {
+            return Err(format!("{}: not a validation.csv header", path.display()));
+        }
+        lines
+            .enumerate()
+            .map(|(i, line)| {
+                let bad = |f: &str| format!("{}: line {}: field `{f}`", path.display(), i + 2);
+                let mut it = line.split(',');
+                let mut next = |f: &str| it.next().ok_or_else(|| bad(f));
+                let row = ValidationRow {
+                    episode: next("episode")?.parse().map_err(|_| bad("episode"))?,
+                    objective: next("objective")?.parse().map_err(|_| bad("objective"))?,
+                    ret: next("return")?.parse().map_err(|_| bad("return"))?,
+                    best: match next("best")? {
+                        "1" => true,
+                        "0" => false,
+                        _ => return Err(bad("best")),
+                    },
+                };
+                if it.next().is_some() || !row.objective.is_finite() || !row.ret.is_finite() {
+                    return Err(bad("objective"));
+                }
+                Ok(row)
+            })
+            .collect()
+    }
+
+    fn to_csv_line(self) -> String {
+        format!(
+            "{},{},{},{}\n",
+            self.episode,
+            self.objective,
+            self.ret,
+            u8::from(self.best)
+        )
+    }
+}
+
 /// The validation episodes' seed stream of a run seed: apart from the training episodes
 /// (`episode_seed(seed, e)`) and the held-out evaluation ([`eval_seed`]).
 pub fn validation_seed(seed: u64) -> u64 {
@@ -345,7 +389,12 @@ fn load_best(
     let Some(meta) = t.get("best.meta") else {
         return Ok(None);
     };
-    let bad = |k: &str| format!("{}: tensor {k} missing or of the wrong size", path.display());
+    let bad = |k: &str| {
+        format!(
+            "{}: tensor {k} missing or of the wrong size",
+            path.display()
+        )
+    };
     let get = |k: String, len: usize| -> Result<Vec<f32>, String> {
         t.get(&k)
             .and_then(|x| x.to_vec1::<f32>().ok())
@@ -372,7 +421,11 @@ fn load_best(
         a.kappa = [k[0], k[1], k[2]];
     }
     for (i, c) in snap.lstm.iter_mut().flatten().enumerate() {
-        for (n, v) in [("w_ih", &mut c.w_ih), ("w_hh", &mut c.w_hh), ("b", &mut c.b)] {
+        for (n, v) in [
+            ("w_ih", &mut c.w_ih),
+            ("w_hh", &mut c.w_hh),
+            ("b", &mut c.b),
+        ] {
             *v = get(format!("best.lstm{i}.{n}"), v.len())?;
         }
     }
@@ -499,9 +552,9 @@ pub fn git_revision() -> String {
     }
 }
 
-/// The initial policy (also the shape template of every snapshot), its learner, and the run's
-/// fingerprint (what a checkpoint must match to be resumed).
-fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, String), String> {
+/// The freshly initialized policy of a run: orthogonal init ([`FloatPolicy::init`]) with every
+/// actor's κ at the profile's κ₀ for the methods with priors.
+pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy, String> {
     let s = &cfg.scenario;
     let dims = Dims {
         n_uav: s.num_uavs,
@@ -516,10 +569,21 @@ fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, Strin
     if cfg.method.uses_priors() {
         let k0 = cfg.hyper.kappa0 as f32;
         if !(k0.is_finite() && k0 > 0.0) {
-            return Err(format!("--kappa0 {}: must be a positive number", cfg.hyper.kappa0));
+            return Err(format!(
+                "--kappa0 {}: must be a positive number",
+                cfg.hyper.kappa0
+            ));
         }
         template.actors.iter_mut().for_each(|a| a.kappa = [k0; 3]);
     }
+    Ok(template)
+}
+
+/// The initial policy (also the shape template of every snapshot), its learner, and the run's
+/// fingerprint (what a checkpoint must match to be resumed).
+fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, String), String> {
+    let s = &cfg.scenario;
+    let template = initial_policy(cfg)?;
     let learner = learner_from(&template, cfg, dev)?;
     let mut fingerprint = format!(
         "{}|{}|{}|{}|{}|{}|{}",
@@ -579,7 +643,10 @@ fn validate_into(
     progress: &mut Progress,
 ) -> Result<(), String> {
     let (objective, ret) = validate(snap, cfg)?;
-    let best = progress.best.as_ref().is_none_or(|b| objective < b.objective);
+    let best = progress
+        .best
+        .as_ref()
+        .is_none_or(|b| objective < b.objective);
     if best {
         progress.best = Some(Best {
             snap: snap.clone(),
@@ -587,10 +654,13 @@ fn validate_into(
             objective,
         });
     }
-    append(
-        &cfg.out.join("validation.csv"),
-        &format!("{episode},{objective},{ret},{}\n", u8::from(best)),
-    )
+    let row = ValidationRow {
+        episode,
+        objective,
+        ret,
+        best,
+    };
+    append(&cfg.out.join("validation.csv"), &row.to_csv_line())
 }
 
 /// Runs (or resumes) a training run and writes every output into `cfg.out`.
@@ -794,7 +864,11 @@ pub fn export(
     let policy = &snap.policy;
     std::fs::write(cfg.out.join("policy.safetensors"), policy.to_safetensors()).map_err(err)?;
     let eval_seed = eval_seed(cfg.seed);
-    let mut sampled = SnapshotPolicy::new(format!("{}-sampled", cfg.method.name()), snap.clone(), false);
+    let mut sampled = SnapshotPolicy::new(
+        format!("{}-sampled", cfg.method.name()),
+        snap.clone(),
+        false,
+    );
     let eval_sampled = RunSummary::new(
         "f32-sampled",
         &s.name,
@@ -803,8 +877,14 @@ pub fn export(
     let eval_rule_only = RunSummary::new(
         "rule-only",
         &s.name,
-        run_episodes(s, &mut RuleOnly::default(), cfg.eval_episodes, eval_seed, None)
-            .map_err(err)?,
+        run_episodes(
+            s,
+            &mut RuleOnly::default(),
+            cfg.eval_episodes,
+            eval_seed,
+            None,
+        )
+        .map_err(err)?,
     );
     let (eval_f32, eval_int8, agreement_figures) = if let Some(cells) = &snap.lstm {
         // The recurrent cells go beside the feed-forward parts; onboard cannot fly them.

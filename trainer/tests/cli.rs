@@ -36,6 +36,10 @@ fn bad_flags_and_files() {
         "--job",
     );
     check_rejected(&["train", "--episodes", "0", "--out", o], "--episodes");
+    check_rejected(&["train", "--profile", "fast", "--out", o], "--profile");
+    check_rejected(&["train", "--kappa0", "0", "--out", o], "--kappa0");
+    check_rejected(&["train", "--hyper", "entropi=0", "--out", o], "entropi");
+    check_rejected(&["train", "--hyper", "epochs=many", "--out", o], "epochs");
     check_rejected(&["train", "--set", "K=0", "--out", o], "num_gts");
     check_rejected(
         &["train", "--scenario", "nowhere.toml", "--out", o],
@@ -111,4 +115,92 @@ fn experiment_emits_a_job_list_and_collects_what_exists() {
     assert!(said.contains("72 jobs without results"), "{said}");
     assert!(out.join("vs-area").join("results.csv").exists());
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// `--profile`, `--kappa0` and `--hyper` reach the run: the manifest records them, the default
+/// profile exports the best validated policy and writes validation.csv, the paper profile the
+/// last policy.
+#[test]
+fn profiles_through_the_binary() {
+    use trainer::train::ValidationRow;
+    let base = std::env::temp_dir().join(format!("trainer-cli-profile-{}", std::process::id()));
+    for (profile, extra) in [
+        (
+            "default",
+            vec!["--kappa0", "4", "--hyper", "validate_every=2"],
+        ),
+        ("paper", vec![]),
+    ] {
+        let dir = base.join(profile);
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut args = vec![
+            "train",
+            "--set",
+            "K=6",
+            "--steps",
+            "20",
+            "--episodes",
+            "4",
+            "--hidden",
+            "16",
+            "--eval-episodes",
+            "2",
+            "--threads",
+            "1",
+            "--quiet",
+            "--profile",
+            profile,
+            "--out",
+        ];
+        args.push(dir.to_str().unwrap());
+        args.extend(extra);
+        let out = Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap())
+                .unwrap();
+        assert_eq!(m["profile"], profile);
+        assert_eq!(m["hyper"]["profile"], profile);
+        assert_eq!(m["eval_f32"]["episodes"], 2);
+        assert_eq!(m["eval_sampled"]["episodes"], 2);
+        assert_eq!(m["eval_rule_only"]["episodes"], 2);
+        if profile == "paper" {
+            assert_eq!(m["selection"]["rule"], "last");
+            assert_eq!(m["hyper"]["kappa0"], 1.0);
+            assert!(!dir.join("validation.csv").exists());
+            continue;
+        }
+        assert_eq!(m["hyper"]["kappa0"], 4.0);
+        assert_eq!(m["hyper"]["validate_every"], 2);
+        assert_eq!(m["selection"]["rule"], "best-validation");
+        // Validated at 0, 2 and 4 episodes; the exported one is the best row.
+        let rows = ValidationRow::read_csv(&dir.join("validation.csv")).unwrap();
+        assert_eq!(
+            rows.iter().map(|r| r.episode).collect::<Vec<_>>(),
+            [0, 2, 4]
+        );
+        let best = rows
+            .iter()
+            .min_by(|a, b| a.objective.total_cmp(&b.objective))
+            .unwrap();
+        assert_eq!(m["selection"]["episode"], best.episode);
+        assert_eq!(m["selection"]["validation_objective"], best.objective);
+        assert!(rows
+            .iter()
+            .filter(|r| r.best)
+            .any(|r| r.episode == best.episode));
+        // A truncated copy is refused with the file and field named.
+        let text = std::fs::read_to_string(dir.join("validation.csv")).unwrap();
+        let cut = dir.join("cut.csv");
+        std::fs::write(&cut, &text[..text.len() - 4]).unwrap();
+        let e = ValidationRow::read_csv(&cut).unwrap_err();
+        assert!(e.contains("cut.csv") && e.contains("field"), "{e}");
+    }
 }

@@ -56,12 +56,25 @@ fn ratio_starts_at_one() {
     use trainer::ppo::{Learner, ValueNorm};
     use trainer::rollout::{state_dim, EnvSlot, Snapshot};
 
-    for (method, gates) in [
+    let cases = [
         (Method::MaHeadNet, GateMode::Learned),
+        (Method::FixedGate, GateMode::Learned),
         (Method::Mappo, GateMode::NoPriors),
+        (Method::Happo, GateMode::NoPriors),
         (Method::LstmMappo, GateMode::NoPriors),
-    ] {
-        let c = config(method, "ratio");
+    ];
+    for ((method, gates), hyper) in cases
+        .into_iter()
+        .flat_map(|c| [(c, Hyper::default()), (c, Hyper::paper())])
+    {
+        let c = TrainConfig {
+            hyper: Hyper {
+                buffer: 128,
+                batch: 64,
+                ..hyper
+            },
+            ..config(method, "ratio")
+        };
         let s = &c.scenario;
         let dims = Dims {
             n_uav: 2,
@@ -73,6 +86,8 @@ fn ratio_starts_at_one() {
         // Make the learned logits matter (the 0.01-gain init makes them tiny).
         for a in fp.actors.iter_mut() {
             a.w3.iter_mut().for_each(|w| *w *= 100.0);
+            // κ₀ of the profile (trained as ln κ in the default one).
+            a.kappa = [c.hyper.kappa0 as f32; 3];
         }
         let dev = Device::Cpu;
         let lstm = method == Method::LstmMappo;
@@ -107,14 +122,17 @@ fn ratio_starts_at_one() {
             dev,
         };
         let mut slot = EnvSlot::new(s, 1, 0, &c.hyper).unwrap();
+        // 95 steps: the LSTM's last BPTT chunk of 10 is padded.
         let snap = Snapshot {
             policy: fp.clone(),
             lstm: lstm.then(|| cells.clone()),
         };
-        let (steps, boot, _) = slot.collect(&snap, 100, 1);
+        let (steps, boot, _) = slot.collect(&snap, 95, 1);
         let b = l.prepare(&[(steps, boot)], 2).unwrap();
+        assert_eq!(b.valid.is_some(), lstm, "only the recurrent layout pads");
         for u in 0..2 {
-            let r = l.ratios(&b, u, 64).unwrap();
+            let r = l.ratios(&b, u, 95).unwrap();
+            assert_eq!(r.len(), 95, "every transition, no padding");
             let worst = r.iter().map(|x| (x - 1.0).abs()).fold(0.0f32, f32::max);
             assert!(
                 worst < 1e-5,
