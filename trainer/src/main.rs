@@ -209,7 +209,8 @@ struct ExperimentArgs {
     #[arg(long)]
     out: String,
     /// Smoke protocol: 4 training episodes of 30 steps, 2 evaluation episodes per seed.
-    /// Without it: the paper's protocol (1000 episodes of 1000 steps, 5 evaluation episodes).
+    /// Without it: the paper's protocol (1000 episodes of 1000 steps, 20 evaluation episodes),
+    /// trained with the default profile of `trainer train`.
     #[arg(long)]
     quick: bool,
     /// Seeds per method and point (1..=N).

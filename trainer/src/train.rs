@@ -52,6 +52,27 @@ pub struct TrainConfig {
     pub stop_after_rounds: Option<u64>,
 }
 
+/// The version of the training algorithm: bumped whenever a change alters what a run of the
+/// same configuration learns, so that results of different trainers are never mixed (the
+/// experiment jobs compare it, with the profile, through [`trainer_identity`]). 1: the
+/// trainer before profiles; 2: profiles, κ = exp(s), best-validation export, BPTT chunks.
+pub const TRAINER_VERSION: u32 = 2;
+
+/// `v<version>/<profile>`: what produced a run, from its manifest as JSON (a manifest without
+/// `trainer_version` is version 2 if it records a profile, which version 2 introduced, else 1).
+pub fn trainer_identity(manifest: &serde_json::Value) -> String {
+    let profile = manifest["profile"].as_str();
+    let version = manifest["trainer_version"]
+        .as_u64()
+        .unwrap_or(if profile.is_some() { 2 } else { 1 });
+    format!("v{version}/{}", profile.unwrap_or("paper"))
+}
+
+/// The identity of runs made now with `hyper`'s profile.
+pub fn current_identity(hyper: &Hyper) -> String {
+    format!("v{TRAINER_VERSION}/{}", hyper.profile.name())
+}
+
 /// What a finished run reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct Manifest {
@@ -69,6 +90,8 @@ pub struct Manifest {
     pub envs: usize,
     /// Hidden width.
     pub hidden: usize,
+    /// [`TRAINER_VERSION`] of the trainer that made it.
+    pub trainer_version: u32,
     /// Training profile (`paper` or `default`).
     pub profile: Profile,
     /// Every hyperparameter and protocol choice of the run.
@@ -947,6 +970,7 @@ pub fn export(
         steps_per_episode: s.slots,
         envs: cfg.envs,
         hidden: cfg.hidden,
+        trainer_version: TRAINER_VERSION,
         profile: cfg.hyper.profile,
         hyper: cfg.hyper,
         kappa: policy.actors.iter().map(|a| a.kappa).collect(),

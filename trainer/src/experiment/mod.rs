@@ -10,7 +10,8 @@
 
 pub mod collect;
 
-use crate::train::{eval_seed, train, TrainConfig};
+use crate::ppo::Hyper;
+use crate::train::{current_identity, eval_seed, train, trainer_identity, TrainConfig};
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
 use host_sim::scenario::Scenario;
@@ -274,11 +275,11 @@ pub struct Protocol {
 }
 
 impl Protocol {
-    /// The paper's protocol: 1000 episodes of 1000 steps; 5 evaluation episodes per seed.
+    /// The paper's protocol: 1000 episodes of 1000 steps; 20 evaluation episodes per seed.
     pub const FULL: Protocol = Protocol {
         episodes: 1000,
         steps: 1000,
-        eval_episodes: 5,
+        eval_episodes: 20,
     };
     /// A smoke run that exercises every code path in CI time.
     pub const QUICK: Protocol = Protocol {
@@ -360,6 +361,10 @@ pub struct JobResult {
     pub steps: usize,
     /// Training episodes (0 for a heuristic).
     pub train_episodes: u64,
+    /// The trainer that made a learned method's policy ([`crate::train::trainer_identity`]);
+    /// `None` for a heuristic (and in results older than the field).
+    #[serde(default)]
+    pub trainer: Option<String>,
     /// The evaluation episodes.
     pub episodes: Vec<EvalEpisode>,
 }
@@ -409,17 +414,21 @@ pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult, String> {
         seed: job.seed,
         steps: m["steps_per_episode"].as_u64().unwrap_or(0) as usize,
         train_episodes: m["episodes"].as_u64().unwrap_or(0),
+        trainer: Some(trainer_identity(&m)),
         episodes,
     })
 }
 
 impl Protocol {
     /// Whether `r` was produced under this protocol (episode length, training episodes and
-    /// evaluation episodes all agree).
+    /// evaluation episodes all agree) and, for a learned method, by this trainer (version and
+    /// profile).
     pub fn produced(&self, r: &JobResult, learned: bool) -> bool {
         r.steps == self.steps
             && r.train_episodes == if learned { self.episodes } else { 0 }
             && r.episodes.len() as u64 == self.eval_episodes
+            && (!learned
+                || r.trainer.as_deref() == Some(current_identity(&Hyper::default()).as_str()))
     }
 }
 
@@ -441,10 +450,12 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<(), String> {
             Ok(())
         } else {
             Err(format!(
-                "{}: made with another protocol ({} steps, {} training episodes); use another --out",
+                "{}: made with another protocol ({} steps, {} training episodes, {} evaluation episodes, trainer {}); use another --out",
                 done.display(),
                 r.steps,
-                r.train_episodes
+                r.train_episodes,
+                r.episodes.len(),
+                r.trainer.as_deref().unwrap_or("none")
             ))
         };
     }
@@ -464,7 +475,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<(), String> {
                     envs: 2,
                     threads: 1,
                     hidden: 128,
-                    hyper: crate::ppo::Hyper::default(),
+                    hyper: Hyper::default(),
                     progress: false,
                     eval_episodes: proto.eval_episodes,
                     stop_after_rounds: None,
@@ -490,16 +501,18 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<(), String> {
                 seed: job.seed,
                 steps: proto.steps,
                 train_episodes: 0,
+                trainer: None,
                 episodes: eps,
             }
         }
     };
     if !proto.produced(&result, job.method.is_learned()) {
         return Err(format!(
-            "{}: the training run in it has another protocol ({} steps, {} episodes); use another --out",
+            "{}: the training run in it has another protocol ({} steps, {} episodes, trainer {}); use another --out",
             job.id(),
             result.steps,
-            result.train_episodes
+            result.train_episodes,
+            result.trainer.as_deref().unwrap_or("none")
         ));
     }
     let text = serde_json::to_string_pretty(&result).map_err(|e| e.to_string())? + "\n";
@@ -678,6 +691,51 @@ mod tests {
     }
 
     #[test]
+    fn results_of_another_trainer_are_refused() {
+        let proto = Protocol::QUICK;
+        let mut r = JobResult {
+            job: "a/ma-head-net/seed1".into(),
+            method: "ma-head-net".into(),
+            seed: 1,
+            steps: proto.steps,
+            train_episodes: proto.episodes,
+            trainer: Some(current_identity(&Hyper::default())),
+            episodes: vec![
+                EvalEpisode {
+                    seed: 9,
+                    ret: -1.0,
+                    objective: 2.0,
+                    aoi_lp: 3.0,
+                    aoi_sp: 0.5,
+                    psr_lp: 1.0,
+                    psr_sp: 1.0,
+                };
+                proto.eval_episodes as usize
+            ],
+        };
+        assert!(proto.produced(&r, true));
+        for other in [
+            None,
+            Some("v1/paper".to_string()),
+            Some("v2/paper".to_string()),
+        ] {
+            r.trainer = other;
+            assert!(!proto.produced(&r, true), "{:?}", r.trainer);
+        }
+        // A heuristic has no trainer.
+        r.train_episodes = 0;
+        r.trainer = None;
+        assert!(proto.produced(&r, false));
+        // Manifests of the trainer before profiles are version 1.
+        let old = serde_json::json!({"method": "ma-head-net", "episodes": 1000});
+        assert_eq!(trainer_identity(&old), "v1/paper");
+        let new = serde_json::json!({"profile": "default"});
+        assert_eq!(trainer_identity(&new), "v2/default");
+        let v3 = serde_json::json!({"profile": "paper", "trainer_version": 3});
+        assert_eq!(trainer_identity(&v3), "v3/paper");
+    }
+
+    #[test]
     fn eval_json_round_trips_nan_as_null() {
         let r = JobResult {
             job: "a/b/seed1".into(),
@@ -685,6 +743,7 @@ mod tests {
             seed: 1,
             steps: 3,
             train_episodes: 0,
+            trainer: None,
             episodes: vec![EvalEpisode {
                 seed: 9,
                 ret: -1.0,
