@@ -1,16 +1,20 @@
 //! The quantized model blob and its zero-copy view; the int8 inference path.
 //!
-//! **API Boundary** — the blob format, version 1 (all integers little-endian):
+//! **API Boundary** — the blob format, version 2 (all integers little-endian):
 //!
 //! | offset | size | field |
 //! | --- | --- | --- |
 //! | 0 | 4 | magic `MHN8` |
-//! | 4 | 2 | format version = 1 |
+//! | 4 | 2 | format version = 2 |
 //! | 6 | 2 | header length `hl` |
 //! | 8 | hl | [`Header`], postcard-encoded |
 //! | 8 + hl | 4 | payload length `pl` |
-//! | 12 + hl | 4 | CRC-32 (IEEE) of the payload |
-//! | 16 + hl | pl | payload: `n_actors` actor sections |
+//! | 12 + hl | pl | payload: `n_actors` actor sections |
+//! | 12 + hl + pl | 4 | CRC-32 (IEEE) of every byte before it (prefix, header, payload) |
+//!
+//! The CRC is checked first, before any field is decoded, so a corrupted header (a checkpoint
+//! interval, a dimension, a method) can never yield a model. Version 1 (CRC over the payload
+//! only) is refused with a "re-export" message.
 //!
 //! Actor section (D = observation length, H = hidden width, O = head outputs):
 //!
@@ -41,7 +45,9 @@ use serde::{Deserialize, Serialize};
 /// Magic bytes of a blob.
 pub const MAGIC: [u8; 4] = *b"MHN8";
 /// Blob format version.
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
+/// Bytes of the trailing CRC.
+pub const CRC_LEN: usize = 4;
 /// Bytes before the header.
 pub const PREFIX_LEN: usize = 8;
 /// Bytes of the actor prelude (s_in, z_in, z_1, z_2, κ).
@@ -148,7 +154,7 @@ pub enum BlobError {
     BadDims,
     /// The payload length differs from the one the dimensions imply, or trailing bytes.
     BadLength,
-    /// The payload CRC does not match.
+    /// The CRC over the blob does not match.
     BadCrc,
     /// A zero point, shift, multiplier or scale is out of range.
     BadQuantParams,
@@ -159,6 +165,11 @@ impl core::fmt::Display for BlobError {
         match self {
             BlobError::Truncated => f.write_str("blob is truncated"),
             BlobError::BadMagic => f.write_str("not a model blob (bad magic)"),
+            BlobError::UnsupportedVersion(v) if *v < FORMAT_VERSION => write!(
+                f,
+                "blob format version {v} is older than this runtime's {FORMAT_VERSION}: \
+                 re-export the model (`trainer export`, or `trainer quantize`)"
+            ),
             BlobError::UnsupportedVersion(v) => write!(f, "unsupported blob version {v}"),
             BlobError::BadHeader => f.write_str("blob header does not decode"),
             BlobError::ObsLayoutMismatch(v) => {
@@ -171,7 +182,7 @@ impl core::fmt::Display for BlobError {
                 f.write_str("blob dimensions exceed onboard capacity or are inconsistent")
             }
             BlobError::BadLength => f.write_str("blob length does not match its dimensions"),
-            BlobError::BadCrc => f.write_str("blob payload CRC mismatch"),
+            BlobError::BadCrc => f.write_str("blob CRC mismatch (the file is corrupted)"),
             BlobError::BadQuantParams => f.write_str("blob quantization parameters out of range"),
         }
     }
@@ -288,8 +299,18 @@ impl<'a> QModel<'a> {
         if version != FORMAT_VERSION {
             return Err(BlobError::UnsupportedVersion(version));
         }
+        // The CRC covers every byte before it: check it before decoding anything else.
+        let body_end = bytes
+            .len()
+            .checked_sub(CRC_LEN)
+            .filter(|&e| e >= PREFIX_LEN)
+            .ok_or(BlobError::Truncated)?;
+        let (covered, stored) = bytes.split_at(body_end);
+        if crc32(covered) != rd_u32(stored, 0) {
+            return Err(BlobError::BadCrc);
+        }
         let hl = usize::from(u16::from_le_bytes([prefix[6], prefix[7]]));
-        let header_bytes = bytes
+        let header_bytes = covered
             .get(PREFIX_LEN..PREFIX_LEN + hl)
             .ok_or(BlobError::Truncated)?;
         let (header, rest): (Header, &[u8]) =
@@ -316,25 +337,21 @@ impl<'a> QModel<'a> {
         }
         let layout = ActorLayout::new(&dims).ok_or(BlobError::BadDims)?;
         let start = PREFIX_LEN + hl;
-        let lens = bytes.get(start..start + 8).ok_or(BlobError::Truncated)?;
+        let lens = covered.get(start..start + 4).ok_or(BlobError::Truncated)?;
         let pl = rd_u32(lens, 0) as usize;
-        let crc = rd_u32(lens, 4);
         let want = layout.len.checked_mul(n_actors).ok_or(BlobError::BadDims)?;
         if pl != want {
             return Err(BlobError::BadLength);
         }
-        let body = start + 8;
+        let body = start + 4;
         let end = body.checked_add(pl).ok_or(BlobError::BadLength)?;
-        if bytes.len() < end {
+        if covered.len() < end {
             return Err(BlobError::Truncated);
         }
-        if bytes.len() != end {
+        if covered.len() != end {
             return Err(BlobError::BadLength);
         }
-        let payload = &bytes[body..end];
-        if crc32(payload) != crc {
-            return Err(BlobError::BadCrc);
-        }
+        let payload = &covered[body..end];
         let m = QModel {
             header,
             layout,

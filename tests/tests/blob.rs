@@ -12,10 +12,10 @@ fn corrupt_blobs_are_typed_errors() {
     for n in 0..blob.len() {
         assert!(QModel::new(&blob[..n]).is_err(), "truncated to {n}");
     }
-    // Trailing bytes.
+    // Trailing bytes: the CRC is read from the end, so they break it.
     let mut long = blob.clone();
     long.push(0);
-    assert_eq!(QModel::new(&long).unwrap_err(), BlobError::BadLength);
+    assert_eq!(QModel::new(&long).unwrap_err(), BlobError::BadCrc);
     // Magic, version.
     let mut b = blob.clone();
     b[0] ^= 1;
@@ -26,24 +26,38 @@ fn corrupt_blobs_are_typed_errors() {
         QModel::new(&b).unwrap_err(),
         BlobError::UnsupportedVersion(9)
     );
-    // Any flipped bit of the payload is caught by the CRC.
-    let payload_start = blob.len() - QModel::new(&blob).unwrap().actor_len();
-    let mut rng = XorShift(77);
-    for _ in 0..500 {
-        let mut b = blob.clone();
-        let i = payload_start + (rng.next_u64() as usize) % (blob.len() - payload_start);
-        b[i] ^= 1 << (rng.next_u64() % 8);
-        assert_eq!(QModel::new(&b).unwrap_err(), BlobError::BadCrc);
-    }
-    // Every single-byte change of the prefix and header is rejected or, if it still parses,
-    // yields a model (never a panic).
-    for i in 0..payload_start {
-        for v in [0u8, 1, 0x7F, 0x80, 0xFF] {
+    // Every single-byte change of the prefix, header and payload length (all 255 other
+    // values at every offset) is refused: the CRC covers them (5 of 300 header mutations
+    // were accepted by format version 1).
+    let header_end = 8 + usize::from(u16::from_le_bytes([blob[6], blob[7]])) + 4;
+    for i in 0..header_end {
+        for v in 0..=255u8 {
+            if v == blob[i] {
+                continue;
+            }
             let mut b = blob.clone();
             b[i] = v;
-            let _ = QModel::new(&b);
+            assert!(QModel::new(&b).is_err(), "byte {i} = {v:#04x} accepted");
         }
     }
+    // Sampled bit flips of the payload and of the CRC itself.
+    let mut rng = XorShift(77);
+    for _ in 0..2000 {
+        let mut b = blob.clone();
+        let i = header_end + (rng.next_u64() as usize) % (blob.len() - header_end);
+        b[i] ^= 1 << (rng.next_u64() % 8);
+        assert_eq!(QModel::new(&b).unwrap_err(), BlobError::BadCrc, "byte {i}");
+    }
+    // A version-1 blob (CRC over the payload only, before it) is refused with a re-export
+    // message.
+    let payload = &blob[header_end..blob.len() - 4];
+    let mut v1 = blob[..header_end].to_vec();
+    v1[4..6].copy_from_slice(&1u16.to_le_bytes());
+    v1.extend(onboard::blob::crc32(payload).to_le_bytes());
+    v1.extend(payload);
+    let e = QModel::new(&v1).unwrap_err();
+    assert_eq!(e, BlobError::UnsupportedVersion(1));
+    assert!(e.to_string().contains("re-export"), "{e}");
     // Random garbage.
     for n in [0usize, 3, 8, 16, 64, 1000] {
         let g: Vec<u8> = (0..n).map(|_| rng.next_u64() as u8).collect();

@@ -430,9 +430,10 @@ fn real_main() -> Result<()> {
         }
         Command::Export(a) => {
             let cfg = train_config(&a)?;
-            let (p, sel) =
+            let (p, sel, elapsed) =
                 trainer::train::policy_from_checkpoint(&cfg).map_err(|e| anyhow!("export: {e}"))?;
-            let m = trainer::train::export(&cfg, &p, sel, f64::NAN, f64::NAN)
+            let steps = (cfg.episodes * cfg.scenario.slots as u64) as f64;
+            let m = trainer::train::export(&cfg, &p, sel, elapsed, steps / elapsed.max(1e-9))
                 .map_err(|e| anyhow!("export: {e}"))?;
             println!("{}", summary_line("exported", &m));
         }

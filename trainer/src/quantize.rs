@@ -344,8 +344,9 @@ impl QuantPolicy {
         out.extend((header.len() as u16).to_le_bytes());
         out.extend(&header);
         out.extend((payload.len() as u32).to_le_bytes());
-        out.extend(crc32(&payload).to_le_bytes());
         out.extend(payload);
+        let crc = crc32(&out);
+        out.extend(crc.to_le_bytes());
         out
     }
 }

@@ -989,12 +989,15 @@ pub fn export(
     Ok(manifest)
 }
 
-/// The policy a run directory's checkpoint exports, and why (for `trainer export`).
-pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<(Snapshot, Selection), String> {
+/// The policy a run directory's checkpoint exports, why, and the run's training time in
+/// seconds (for `trainer export`).
+pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<(Snapshot, Selection, f64), String> {
     let (template, mut learner, fingerprint) = setup(cfg, &Device::Cpu)?;
     let initial = snapshot(&learner, &template)?;
     let mut progress = load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)?
         .ok_or_else(|| format!("{}: no checkpoint", cfg.out.display()))?;
     let last = snapshot(&learner, &template)?;
-    choose_export(cfg, last, &mut progress)
+    let elapsed = progress.elapsed;
+    let (snap, selection) = choose_export(cfg, last, &mut progress)?;
+    Ok((snap, selection, elapsed))
 }
