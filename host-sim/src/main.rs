@@ -71,7 +71,7 @@ struct RunArgs {
     trace: Option<String>,
     /// Add each UAV's decision internals (observation, masks, priors, logits, gates) to the
     /// trace; needs --trace.
-    #[arg(long, requires = "trace")]
+    #[arg(long)]
     trace_decisions: bool,
 }
 
@@ -135,13 +135,17 @@ fn real_main() -> Result<()> {
         Command::Run(a) => {
             let s = load_scenario(&a.common)?;
             let mut policy = by_name(&a.policy).map_err(|e| anyhow!("--policy: {e}"))?;
+            if a.trace_decisions && a.trace.is_none() {
+                return Err(anyhow!("--trace-decisions: needs --trace FILE"));
+            }
             let mut trace = match &a.trace {
                 Some(path) => {
                     let f =
                         std::fs::File::create(path).with_context(|| format!("--trace {path}"))?;
                     Some(
                         TraceWriter::new(Box::new(std::io::BufWriter::new(f)), &s)
-                            .with_context(|| format!("--trace {path}"))?,
+                            .with_context(|| format!("--trace {path}"))?
+                            .with_decisions(a.trace_decisions),
                     )
                 }
                 None => None,

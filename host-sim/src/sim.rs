@@ -603,6 +603,18 @@ impl Env {
 
         // 5. Mini-slot service.
         let delivered = self.serve_minislots(slot_start);
+        // The trace's SINR is the one the service used: slot-start positions (before step 6).
+        let sinr_db: Vec<Option<f64>> = if details {
+            (0..n_uav)
+                .map(|u| {
+                    self.service[u]
+                        .sched
+                        .map(|k| linear_to_db(self.realized_sinr(u, k)))
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
 
         // 6. Motion and energy.
         let mut uav_slots = Vec::new();
@@ -641,7 +653,7 @@ impl Env {
                     speed,
                     gt: s.sched,
                     interval: s.interval as u16,
-                    sinr_db: None,
+                    sinr_db: sinr_db[u],
                     lp_bits: s.lp_bits,
                     sp_served: s.sp_served.clone(),
                     decided: decided[u],
@@ -649,14 +661,6 @@ impl Env {
                 });
             }
         }
-        if details {
-            for u in 0..n_uav {
-                if let Some(k) = self.service[u].sched {
-                    uav_slots[u].sinr_db = Some(linear_to_db(self.realized_sinr(u, k)));
-                }
-            }
-        }
-
         // 7. Reward and objective at slot end.
         let sc = &self.sc;
         let now = t as f64 * tau;

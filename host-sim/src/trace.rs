@@ -69,6 +69,23 @@ struct HeadsLine<'a, T> {
     int: &'a [T],
 }
 
+/// Fused logits with masked entries as `null` (SPEC §5): a reader tells masked from allowed
+/// without the masks.
+#[derive(Serialize)]
+struct FusedLine<'a> {
+    sch: Vec<Option<f32>>,
+    tra: Vec<Option<f32>>,
+    int: &'a [f32],
+}
+
+fn unmasked(values: &[f32], mask: &[bool]) -> Vec<Option<f32>> {
+    values
+        .iter()
+        .zip(mask)
+        .map(|(&v, &ok)| ok.then_some(v))
+        .collect()
+}
+
 #[derive(Serialize)]
 struct GatesLine {
     sch: f32,
@@ -97,7 +114,7 @@ struct DecisionLine<'a> {
     priors: HeadsLine<'a, f32>,
     learned: Option<HeadsLine<'a, f32>>,
     gates: Option<GatesLine>,
-    fused: HeadsLine<'a, f32>,
+    fused: FusedLine<'a>,
     chosen: ChosenLine,
 }
 
@@ -122,7 +139,11 @@ impl<'a> DecisionLine<'a> {
                 tra: g[1],
                 int: g[2],
             }),
-            fused: heads(&d.fused),
+            fused: FusedLine {
+                sch: unmasked(&d.fused.sch, &d.masks_sch),
+                tra: unmasked(&d.fused.tra, &d.masks_tra),
+                int: &d.fused.int,
+            },
             chosen: ChosenLine {
                 sch: d.chosen[0],
                 tra: d.chosen[1],
