@@ -204,3 +204,43 @@ fn profiles_through_the_binary() {
         assert!(e.contains("cut.csv") && e.contains("field"), "{e}");
     }
 }
+
+/// Two processes on one experiment job: the one that finds a live holder's lock leaves the job
+/// to it and says so; once the holder is gone, its lock is taken over and the job runs.
+#[test]
+fn a_locked_job_is_left_to_its_holder() {
+    let out = std::env::temp_dir().join(format!("trainer-cli-lock-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let id = "paper-k40-a1000/mappo/seed1";
+    let dir = out.join("jobs").join(id);
+    std::fs::create_dir_all(&dir).unwrap();
+    // The holder: a live process of this host.
+    let mut holder = Command::new("sleep").arg("60").spawn().unwrap();
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
+    std::fs::write(
+        dir.join("job.lock"),
+        format!("{} {}", host.trim(), holder.id()),
+    )
+    .unwrap();
+    let o = out.to_str().unwrap();
+    let args = ["experiment", "vs-area", "--quick", "--job", id, "--out", o];
+    check_rejected(&args, "being run by");
+    assert!(!dir.join("eval.json").exists(), "the held job was not run");
+    // `--collect` does not read it either.
+    let c = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["experiment", "vs-area", "--quick", "--collect", "--out", o])
+        .output()
+        .unwrap();
+    assert!(c.status.success());
+    holder.kill().unwrap();
+    holder.wait().unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(args)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(err.contains("taking over the lock"), "{err}");
+    assert!(dir.join("eval.json").exists() && !dir.join("job.lock").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}

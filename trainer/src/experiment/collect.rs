@@ -45,9 +45,13 @@ fn fmt(v: f64) -> String {
     }
 }
 
-/// A job's result: `eval.json`, or for a finished training run its manifest.
+/// A job's result: `eval.json`, or for a finished training run its manifest; nothing while a
+/// live process holds the job's lock (it is being written).
 pub fn load_result(job: &Job, out: &Path) -> Option<JobResult> {
     let dir = job.dir(out);
+    if super::lock::holder(&dir).is_some() {
+        return None;
+    }
     if let Ok(t) = std::fs::read_to_string(dir.join("eval.json")) {
         return serde_json::from_str(&t).ok();
     }

@@ -9,6 +9,7 @@
 //! [`collect`] turns the job results into CSV, PNG and the claim figures.
 
 pub mod collect;
+pub mod lock;
 
 use crate::ppo::Hyper;
 use crate::train::{current_identity, eval_seed, train, trainer_identity, TrainConfig};
@@ -460,6 +461,16 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<(), String> {
         };
     }
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let _lock = match lock::acquire(&dir)? {
+        lock::Acquire::Taken(l) => l,
+        lock::Acquire::Held(by) => {
+            return Err(format!("{}: being run by `{by}`; left to it", job.id()));
+        }
+    };
+    // Another process may have finished it while we waited for nothing: look again.
+    if done.exists() {
+        return Ok(());
+    }
     let scenario = job.point.scenario(Some(proto.steps))?;
     let result = match job.method {
         MethodId::Learned(method) => {
