@@ -12,5 +12,7 @@ cargo build --release -q -p trainer
 T=target/release/trainer
 OUT="${OUT:-results/experiments}"
 jobs=(); [ -n "${JOBS:-}" ] && jobs=(--jobs "$JOBS")
+# Seed 1 of every headline job first (each figure gets all its methods soonest), then seeds 2-3.
+"$T" experiment reward-convergence --seeds 1 --out "$OUT" "${jobs[@]}" || true
 "$T" experiment reward-convergence --seeds 3 --out "$OUT" "${jobs[@]}"
 "$T" experiment all --out "$OUT" "${jobs[@]}"

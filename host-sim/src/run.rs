@@ -5,11 +5,36 @@ use crate::rng::episode_seed;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::{Env, EpisodeTotals};
 use crate::trace::TraceWriter;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::io;
 
+/// Reading back the JSON this workspace writes: serde_json writes a non-finite `f64` (a PSR
+/// with nothing generated, an interval of one episode) as `null`; these read `null` as NaN, and
+/// anything but a number or `null` is an error naming the field.
+pub mod nullable {
+    use serde::{Deserialize, Deserializer};
+
+    /// An `f64`.
+    pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    /// A (mean, half-width) pair.
+    pub fn pair<'de, D: Deserializer<'de>>(d: D) -> Result<(f64, f64), D::Error> {
+        let (a, b) = <(Option<f64>, Option<f64>)>::deserialize(d)?;
+        Ok((a.unwrap_or(f64::NAN), b.unwrap_or(f64::NAN)))
+    }
+
+    /// Three `f64`s (one per head).
+    pub fn triple<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+        let v = <[Option<f64>; 3]>::deserialize(d)?;
+        Ok(v.map(|x| x.unwrap_or(f64::NAN)))
+    }
+}
+
 /// The figures of one episode.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EpisodeSummary {
     /// Episode index within the run, from 0.
     pub episode: u64,
@@ -19,16 +44,22 @@ pub struct EpisodeSummary {
     pub slots: usize,
     /// Σ r_t.
     #[serde(rename = "return")]
+    #[serde(deserialize_with = "nullable::f64")]
     pub ret: f64,
     /// Mean LP AoI over slots and LP-generating GTs, s.
+    #[serde(deserialize_with = "nullable::f64")]
     pub aoi_lp: f64,
     /// Mean SP AoI over slots and SP-generating GTs, s.
+    #[serde(deserialize_with = "nullable::f64")]
     pub aoi_sp: f64,
     /// Objective P1 (mean over slots of Σ_k normalized AoI).
+    #[serde(deserialize_with = "nullable::f64")]
     pub objective: f64,
     /// LP packet success ratio (delivered / generated).
+    #[serde(deserialize_with = "nullable::f64")]
     pub psr_lp: f64,
     /// SP packet success ratio.
+    #[serde(deserialize_with = "nullable::f64")]
     pub psr_sp: f64,
     /// Σ over slots of UAV pairs closer than d_safe.
     pub collisions: u64,
@@ -184,7 +215,8 @@ pub fn mean_ci95(xs: impl IntoIterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Mean ± 95 % interval of every figure over a run's episodes.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RunSummary {
     /// Policy name.
     pub policy: String,
@@ -193,17 +225,23 @@ pub struct RunSummary {
     /// Number of episodes.
     pub episodes: usize,
     /// (mean, 95 % half-width) of LP AoI, s.
+    #[serde(deserialize_with = "nullable::pair")]
     pub aoi_lp: (f64, f64),
     /// SP AoI, s.
+    #[serde(deserialize_with = "nullable::pair")]
     pub aoi_sp: (f64, f64),
     /// Objective P1.
+    #[serde(deserialize_with = "nullable::pair")]
     pub objective: (f64, f64),
     /// LP PSR.
+    #[serde(deserialize_with = "nullable::pair")]
     pub psr_lp: (f64, f64),
     /// SP PSR.
+    #[serde(deserialize_with = "nullable::pair")]
     pub psr_sp: (f64, f64),
     /// Return.
     #[serde(rename = "return")]
+    #[serde(deserialize_with = "nullable::pair")]
     pub ret: (f64, f64),
     /// Total collisions over the run.
     pub collisions: u64,

@@ -2,23 +2,28 @@
 
 use host_sim::model::FloatPolicy;
 use host_sim::policy::by_name;
+use host_sim::run::nullable;
 use host_sim::scenario::Scenario;
 use host_sim::sim::Env;
 use onboard::blob::QModel;
 use onboard::decide::{decide, Selection};
 use onboard::LocalView;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Agreement of the two paths over a set of views.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Agreement {
     /// Decisions compared.
     pub decisions: u64,
     /// Share of equal greedy choices per head (sch, tra, int).
+    #[serde(deserialize_with = "nullable::triple")]
     pub argmax_agreement: [f64; 3],
     /// Largest |fused logit difference| over allowed actions, per head.
+    #[serde(deserialize_with = "nullable::triple")]
     pub max_abs_logit_error: [f64; 3],
     /// Mean |fused logit difference| over allowed actions, per head.
+    #[serde(deserialize_with = "nullable::triple")]
     pub mean_abs_logit_error: [f64; 3],
 }
 

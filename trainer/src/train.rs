@@ -73,8 +73,9 @@ pub fn current_identity(hyper: &Hyper) -> String {
     format!("v{TRAINER_VERSION}/{}", hyper.profile.name())
 }
 
-/// What a finished run reports.
-#[derive(Debug, Clone, Serialize)]
+/// What a finished run reports (`manifest.json`, read back by [`Manifest::read`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Manifest {
     /// Scenario, every field.
     pub scenario: Scenario,
@@ -103,8 +104,10 @@ pub struct Manifest {
     /// Git revision of the code that trained it.
     pub git_revision: String,
     /// Wall time of training (all sessions), s.
+    #[serde(deserialize_with = "host_sim::run::nullable::f64")]
     pub training_time_s: f64,
     /// Environment steps per second of wall time.
+    #[serde(deserialize_with = "host_sim::run::nullable::f64")]
     pub env_steps_per_s: f64,
     /// Greedy evaluation of the f32 path on held-out seeds.
     pub eval_f32: RunSummary,
@@ -116,6 +119,15 @@ pub struct Manifest {
     pub eval_int8: Option<RunSummary>,
     /// f32 vs int8 on rollout observations (none for LSTM-MAPPO).
     pub agreement: Option<Agreement>,
+}
+
+impl Manifest {
+    /// Reads a `manifest.json` back; a missing, renamed or mistyped field is an error naming
+    /// the file and the field.
+    pub fn read(path: &Path) -> Result<Manifest, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
 }
 
 /// Which policy of the run was exported.
@@ -520,35 +532,154 @@ fn load_checkpoint(
     }))
 }
 
-fn metrics_header(n_uav: usize) -> String {
-    let mut h = String::from("episode,return,aoi_lp,aoi_sp,objective,psr_lp,psr_sp");
-    for u in 0..n_uav {
-        for head in ["sch", "tra", "int"] {
-            h.push_str(&format!(",reliance_u{u}_{head}"));
-        }
-    }
-    h.push_str(",collisions,boundary,energy_violation,wall_s\n");
-    h
+/// One row of `metrics.csv`: one training episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricsRow {
+    /// Global episode index.
+    pub episode: u64,
+    /// Σ r_t.
+    pub ret: f64,
+    /// Mean LP AoI, s.
+    pub aoi_lp: f64,
+    /// Mean SP AoI, s.
+    pub aoi_sp: f64,
+    /// Objective P1.
+    pub objective: f64,
+    /// LP PSR (NaN when no LP was generated).
+    pub psr_lp: f64,
+    /// SP PSR.
+    pub psr_sp: f64,
+    /// Mean rule reliance 1 − ζ per UAV and head (sch, tra, int).
+    pub reliance: Vec<[f64; 3]>,
+    /// Collisions.
+    pub collisions: u64,
+    /// Boundary violations.
+    pub boundary: u64,
+    /// Whether the episode ended on energy.
+    pub energy_violation: bool,
+    /// Wall time of the run when the episode's round ended, s.
+    pub wall_s: f64,
 }
 
-fn metrics_row(f: &Finished, wall: f64) -> String {
-    let s = &f.summary;
-    let mut r = format!(
-        "{},{},{},{},{},{},{}",
-        s.episode, s.ret, s.aoi_lp, s.aoi_sp, s.objective, s.psr_lp, s.psr_sp
-    );
-    for u in &f.reliance {
-        for v in u {
-            r.push_str(&format!(",{v}"));
+const METRICS_FIELDS: [&str; 7] = [
+    "episode",
+    "return",
+    "aoi_lp",
+    "aoi_sp",
+    "objective",
+    "psr_lp",
+    "psr_sp",
+];
+const METRICS_TAIL: [&str; 4] = ["collisions", "boundary", "energy_violation", "wall_s"];
+const HEADS: [&str; 3] = ["sch", "tra", "int"];
+
+impl MetricsRow {
+    /// The CSV header for `n_uav` UAVs (with its newline).
+    pub fn header(n_uav: usize) -> String {
+        let mut h: Vec<String> = METRICS_FIELDS.iter().map(|s| s.to_string()).collect();
+        for u in 0..n_uav {
+            h.extend(HEADS.map(|head| format!("reliance_u{u}_{head}")));
+        }
+        h.extend(METRICS_TAIL.iter().map(|s| s.to_string()));
+        h.join(",") + "\n"
+    }
+
+    fn from_finished(f: &Finished, wall_s: f64) -> Self {
+        let s = &f.summary;
+        MetricsRow {
+            episode: s.episode,
+            ret: s.ret,
+            aoi_lp: s.aoi_lp,
+            aoi_sp: s.aoi_sp,
+            objective: s.objective,
+            psr_lp: s.psr_lp,
+            psr_sp: s.psr_sp,
+            reliance: f.reliance.clone(),
+            collisions: s.collisions,
+            boundary: s.boundary,
+            energy_violation: s.energy_violation,
+            wall_s,
         }
     }
-    r.push_str(&format!(
-        ",{},{},{},{wall:.3}\n",
-        s.collisions,
-        s.boundary,
-        u8::from(s.energy_violation)
-    ));
-    r
+
+    /// The row as a CSV line (with its newline).
+    pub fn to_csv_line(&self) -> String {
+        let mut r = format!(
+            "{},{},{},{},{},{},{}",
+            self.episode,
+            self.ret,
+            self.aoi_lp,
+            self.aoi_sp,
+            self.objective,
+            self.psr_lp,
+            self.psr_sp
+        );
+        for u in &self.reliance {
+            for v in u {
+                r.push_str(&format!(",{v}"));
+            }
+        }
+        r.push_str(&format!(
+            ",{},{},{},{:.3}\n",
+            self.collisions,
+            self.boundary,
+            u8::from(self.energy_violation),
+            self.wall_s
+        ));
+        r
+    }
+
+    /// Reads `metrics.csv` back: the header must be the one [`MetricsRow::header`] writes for
+    /// some number of UAVs, and every row must parse; otherwise an error names the file, the
+    /// line and the field.
+    pub fn read_csv(path: &Path) -> Result<Vec<MetricsRow>, String> {
+        let at = |line: usize, f: &str| format!("{}: line {line}: field `{f}`", path.display());
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut lines = text.lines();
+        let head = lines.next().unwrap_or_default();
+        let cols = head.split(',').count();
+        let n_uav = cols.saturating_sub(METRICS_FIELDS.len() + METRICS_TAIL.len()) / 3;
+        if format!("{head}\n") != Self::header(n_uav) {
+            return Err(format!("{}: not a metrics.csv header", path.display()));
+        }
+        let names: Vec<&str> = head.split(',').collect();
+        lines
+            .enumerate()
+            .map(|(i, line)| {
+                let vals: Vec<&str> = line.split(',').collect();
+                if vals.len() != cols {
+                    return Err(at(i + 2, names.get(vals.len()).unwrap_or(&"(extra)")));
+                }
+                let num = |c: usize| -> Result<f64, String> {
+                    vals[c].parse::<f64>().map_err(|_| at(i + 2, names[c]))
+                };
+                let int = |c: usize| -> Result<u64, String> {
+                    vals[c].parse::<u64>().map_err(|_| at(i + 2, names[c]))
+                };
+                let r = 7 + 3 * n_uav;
+                Ok(MetricsRow {
+                    episode: int(0)?,
+                    ret: num(1)?,
+                    aoi_lp: num(2)?,
+                    aoi_sp: num(3)?,
+                    objective: num(4)?,
+                    psr_lp: num(5)?,
+                    psr_sp: num(6)?,
+                    reliance: (0..n_uav)
+                        .map(|u| Ok([num(7 + 3 * u)?, num(8 + 3 * u)?, num(9 + 3 * u)?]))
+                        .collect::<Result<_, String>>()?,
+                    collisions: int(r)?,
+                    boundary: int(r + 1)?,
+                    energy_violation: match vals[r + 2] {
+                        "0" => false,
+                        "1" => true,
+                        _ => return Err(at(i + 2, names[r + 2])),
+                    },
+                    wall_s: num(r + 3)?,
+                })
+            })
+            .collect()
+    }
 }
 
 /// The git revision of the working tree, `unknown` outside a checkout.
@@ -705,7 +836,7 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
     // metrics.csv and validation.csv: keep exactly the rows of completed rounds.
     let keep_below = progress.rounds * envs;
     let metrics_path = cfg.out.join("metrics.csv");
-    restart_csv(&metrics_path, &metrics_header(s.num_uavs), |e| {
+    restart_csv(&metrics_path, &MetricsRow::header(s.num_uavs), |e| {
         progress.rounds > 0 && e < keep_below
     })?;
     let select = cfg.hyper.select_best;
@@ -803,7 +934,10 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
         }
         finished.sort_by_key(|f| f.summary.episode);
         let wall = elapsed_before + start.elapsed().as_secs_f64();
-        let rows: String = finished.iter().map(|f| metrics_row(f, wall)).collect();
+        let rows: String = finished
+            .iter()
+            .map(|f| MetricsRow::from_finished(f, wall).to_csv_line())
+            .collect();
         append(&metrics_path, &rows)?;
         progress.rounds = round + 1;
         progress.elapsed = wall;

@@ -178,6 +178,7 @@ fn profiles_through_the_binary() {
             continue;
         }
         assert_eq!(m["hyper"]["kappa0"], 4.0);
+        readers_refuse_damaged_copies(&dir);
         assert_eq!(m["hyper"]["validate_every"], 2);
         assert_eq!(m["selection"]["rule"], "best-validation");
         // Validated at 0, 2 and 4 episodes; the exported one is the best row.
@@ -243,4 +244,59 @@ fn a_locked_job_is_left_to_its_holder() {
     assert!(err.contains("taking over the lock"), "{err}");
     assert!(dir.join("eval.json").exists() && !dir.join("job.lock").exists());
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Every file a run writes is read back through its typed reader, and a truncated or
+/// field-renamed copy is refused with the file and the field named.
+fn readers_refuse_damaged_copies(dir: &std::path::Path) {
+    use trainer::train::{Manifest, MetricsRow};
+    let m = Manifest::read(&dir.join("manifest.json")).unwrap();
+    assert_eq!(m.episodes, 4);
+    assert_eq!(m.eval_f32.per_episode.len(), 2);
+    let rows = MetricsRow::read_csv(&dir.join("metrics.csv")).unwrap();
+    assert_eq!(rows.len(), 4);
+    assert_eq!(rows[3].episode, 3);
+    assert_eq!(rows[0].reliance.len(), 2);
+    // A row written again is the same bytes.
+    let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let again: String = std::iter::once(MetricsRow::header(2))
+        .chain(rows.iter().map(MetricsRow::to_csv_line))
+        .collect();
+    assert_eq!(again, text);
+    let bad = dir.join("bad");
+    let damaged = |name: &str, text: &str| {
+        std::fs::write(&bad, text).unwrap();
+        match name {
+            "manifest" => Manifest::read(&bad).map(|_| ()),
+            _ => MetricsRow::read_csv(&bad).map(|_| ()),
+        }
+        .unwrap_err()
+    };
+    let manifest = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+    for (copy, field) in [
+        (manifest[..manifest.len() / 2].to_string(), "EOF"),
+        (
+            manifest.replacen("\"eval_f32\"", "\"eval_f64\"", 1),
+            "eval_f64",
+        ),
+        (
+            manifest.replacen("\"episodes\": 4", "\"episodes\": \"four\"", 1),
+            "four",
+        ),
+    ] {
+        let e = damaged("manifest", &copy);
+        assert!(e.contains("bad") && e.contains(field), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+    let cut = &text[..text.len() - 10];
+    let last_field = damaged("metrics", cut);
+    assert!(
+        last_field.contains("bad") && last_field.contains("line 5"),
+        "{last_field}"
+    );
+    let renamed = damaged("metrics", &text.replacen("aoi_sp", "aoi_sp_s", 1));
+    assert!(renamed.contains("header"), "{renamed}");
+    let nan = damaged("metrics", &text.replacen(",0,0,0,", ",x,0,0,", 1));
+    assert!(nan.contains("field `collisions`"), "{nan}");
+    std::fs::remove_file(&bad).unwrap();
 }

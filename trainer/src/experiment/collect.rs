@@ -3,6 +3,7 @@
 
 use super::{eval_from_manifest, Experiment, Job, JobResult, MethodId, Point, Protocol};
 use crate::plot::{render, Chart, Series};
+use crate::train::MetricsRow;
 use host_sim::run::mean_ci95;
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -58,53 +59,68 @@ pub fn load_result(job: &Job, out: &Path) -> Option<JobResult> {
     eval_from_manifest(&dir.join("manifest.json"), job).ok()
 }
 
-/// A training run's `metrics.csv`: header and numeric rows.
+/// A finished training run's `metrics.csv`, read through [`MetricsRow`].
 pub struct Metrics {
-    header: Vec<String>,
-    rows: Vec<Vec<f64>>,
+    rows: Vec<MetricsRow>,
 }
 
 impl Metrics {
     /// Reads `metrics.csv` of a finished learned job (None if absent, empty, or the run is
-    /// still in progress: a partial curve would misstate the final level).
+    /// still in progress: a partial curve would misstate the final level). A corrupted file is
+    /// reported on one line naming it and the field, and left out.
     pub fn load(job: &Job, out: &Path) -> Option<Metrics> {
         let dir = job.dir(out);
-        if !dir.join("manifest.json").exists() {
+        if !dir.join("manifest.json").exists() || super::lock::holder(&dir).is_some() {
             return None;
         }
-        let text = std::fs::read_to_string(dir.join("metrics.csv")).ok()?;
-        let mut lines = text.lines();
-        let header: Vec<String> = lines.next()?.split(',').map(String::from).collect();
-        let rows: Vec<Vec<f64>> = lines
-            .map(|l| {
-                l.split(',')
-                    .map(|x| x.parse().unwrap_or(f64::NAN))
-                    .collect()
-            })
-            .collect();
-        (!rows.is_empty()).then_some(Metrics { header, rows })
+        let path = dir.join("metrics.csv");
+        if !path.exists() {
+            return None;
+        }
+        match MetricsRow::read_csv(&path) {
+            Ok(rows) => (!rows.is_empty()).then_some(Metrics { rows }),
+            Err(e) => {
+                eprintln!("{e} (left out)");
+                None
+            }
+        }
     }
 
-    /// A column by name.
+    /// A column by its `metrics.csv` name.
     pub fn col(&self, name: &str) -> Option<Vec<f64>> {
-        let i = self.header.iter().position(|h| h == name)?;
-        Some(
-            self.rows
-                .iter()
-                .map(|r| r.get(i).copied().unwrap_or(f64::NAN))
-                .collect(),
-        )
+        let pick: Box<dyn Fn(&MetricsRow) -> f64> = match name {
+            "return" => Box::new(|r| r.ret),
+            "aoi_lp" => Box::new(|r| r.aoi_lp),
+            "aoi_sp" => Box::new(|r| r.aoi_sp),
+            "objective" => Box::new(|r| r.objective),
+            "psr_lp" => Box::new(|r| r.psr_lp),
+            "psr_sp" => Box::new(|r| r.psr_sp),
+            _ => {
+                let (u, h) = name.strip_prefix("reliance_u")?.split_once('_')?;
+                let u: usize = u.parse().ok()?;
+                let h = ["sch", "tra", "int"].iter().position(|x| *x == h)?;
+                if u >= self.uavs() {
+                    return None;
+                }
+                Box::new(move |r| r.reliance[u][h])
+            }
+        };
+        Some(self.rows.iter().map(pick).collect())
     }
 
     /// Number of UAVs with reliance columns.
     pub fn uavs(&self) -> usize {
-        (0..)
-            .take_while(|u| {
-                self.header
-                    .iter()
-                    .any(|h| h == &format!("reliance_u{u}_sch"))
-            })
-            .count()
+        self.rows.first().map_or(0, |r| r.reliance.len())
+    }
+
+    /// Number of episodes.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Whether there are no episodes.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
     }
 }
 

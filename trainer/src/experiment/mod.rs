@@ -12,7 +12,7 @@ pub mod collect;
 pub mod lock;
 
 use crate::ppo::Hyper;
-use crate::train::{current_identity, eval_seed, train, trainer_identity, TrainConfig};
+use crate::train::{current_identity, eval_seed, train, trainer_identity, Manifest, TrainConfig};
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
 use host_sim::scenario::Scenario;
@@ -386,37 +386,37 @@ mod nan_as_null {
     }
 }
 
-fn num(v: &serde_json::Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
-}
-
-/// The result of a finished training run, from its `manifest.json` (greedy f32 evaluation).
+/// The result of a finished training run, from its `manifest.json` (greedy f32 evaluation),
+/// read through [`Manifest`]. A manifest of another trainer is not read further: its result
+/// carries that trainer's identity and no episodes, so [`Protocol::produced`] refuses it.
 pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let m: serde_json::Value =
+    let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let episodes = m["eval_f32"]["per_episode"]
-        .as_array()
-        .ok_or_else(|| format!("{}: no eval_f32.per_episode", path.display()))?
-        .iter()
-        .map(|e| EvalEpisode {
-            seed: e["seed"].as_u64().unwrap_or(0),
-            ret: num(&e["return"]),
-            objective: num(&e["objective"]),
-            aoi_lp: num(&e["aoi_lp"]),
-            aoi_sp: num(&e["aoi_sp"]),
-            psr_lp: num(&e["psr_lp"]),
-            psr_sp: num(&e["psr_sp"]),
-        })
-        .collect();
-    Ok(JobResult {
+    let trainer = trainer_identity(&v);
+    let base = JobResult {
         job: job.id(),
         method: job.method.name().into(),
         seed: job.seed,
-        steps: m["steps_per_episode"].as_u64().unwrap_or(0) as usize,
-        train_episodes: m["episodes"].as_u64().unwrap_or(0),
-        trainer: Some(trainer_identity(&m)),
-        episodes,
+        steps: 0,
+        train_episodes: 0,
+        trainer: Some(trainer.clone()),
+        episodes: Vec::new(),
+    };
+    if trainer != current_identity(&Hyper::default()) {
+        return Ok(base);
+    }
+    let m: Manifest = serde_json::from_value(v).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(JobResult {
+        steps: m.steps_per_episode,
+        train_episodes: m.episodes,
+        episodes: m
+            .eval_f32
+            .per_episode
+            .iter()
+            .map(EvalEpisode::from)
+            .collect(),
+        ..base
     })
 }
 
