@@ -125,8 +125,13 @@ impl Manifest {
     /// Reads a `manifest.json` back; a missing, renamed or mistyped field is an error naming
     /// the file and the field.
     pub fn read(path: &Path) -> Result<Manifest, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+        let text = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Parses the bytes of a `manifest.json`.
+    pub fn parse(bytes: &[u8]) -> Result<Manifest, String> {
+        serde_json::from_slice(bytes).map_err(|e| e.to_string())
     }
 }
 
@@ -436,7 +441,7 @@ fn load_best(
             .filter(|v| v.len() == len)
             .ok_or_else(|| bad(&k))
     };
-    let meta: Vec<f64> = meta.to_vec1().map_err(err)?;
+    let meta: Vec<f64> = meta.to_vec1().map_err(|_| bad("best.meta"))?;
     let [episode, objective] = meta[..] else {
         return Err(bad("best.meta"));
     };
@@ -484,12 +489,28 @@ fn load_checkpoint(
     }
     let t = candle_core::safetensors::load(&path, &l.dev)
         .map_err(|e| format!("{}: {e}", path.display()))?;
+    let at = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     let get = |k: &str| {
         t.get(k)
             .cloned()
             .ok_or_else(|| format!("{}: tensor {k} missing", path.display()))
     };
-    let fp: Vec<u8> = get("fingerprint")?.to_vec1().map_err(err)?;
+    // A tensor that must have the shape and dtype of `like`.
+    let shaped = |k: &str, like: &Tensor| {
+        let x = get(k)?;
+        if x.dims() != like.dims() || x.dtype() != like.dtype() {
+            return Err(format!(
+                "{}: tensor {k} is {:?} {:?}, want {:?} {:?}",
+                path.display(),
+                x.dtype(),
+                x.dims(),
+                like.dtype(),
+                like.dims()
+            ));
+        }
+        Ok(x)
+    };
+    let fp: Vec<u8> = get("fingerprint")?.to_vec1().map_err(|e| at(&e))?;
     if fp != fingerprint.as_bytes() {
         return Err(format!(
             "{}: checkpoint of a different run ({}), not resuming",
@@ -499,18 +520,21 @@ fn load_checkpoint(
     }
     for (i, a) in l.actors.iter().enumerate() {
         for (n, v) in actor_vars(a) {
-            v.set(&get(&format!("actor{i}.{n}"))?).map_err(err)?;
+            v.set(&shaped(&format!("actor{i}.{n}"), v.as_tensor())?)
+                .map_err(|e| at(&e))?;
         }
     }
     for (i, (w, b)) in l.critic.layers.iter().enumerate() {
-        w.set(&get(&format!("critic{i}.w"))?).map_err(err)?;
-        b.set(&get(&format!("critic{i}.b"))?).map_err(err)?;
+        w.set(&shaped(&format!("critic{i}.w"), w.as_tensor())?)
+            .map_err(|e| at(&e))?;
+        b.set(&shaped(&format!("critic{i}.b"), b.as_tensor())?)
+            .map_err(|e| at(&e))?;
     }
     for i in 0..l.adam.m.len() {
-        l.adam.m[i] = get(&format!("adam.m{i}"))?;
-        l.adam.v[i] = get(&format!("adam.v{i}"))?;
+        l.adam.m[i] = shaped(&format!("adam.m{i}"), &l.adam.m[i])?;
+        l.adam.v[i] = shaped(&format!("adam.v{i}"), &l.adam.v[i])?;
     }
-    let meta: Vec<f64> = get("meta")?.to_vec1().map_err(err)?;
+    let meta: Vec<f64> = get("meta")?.to_vec1().map_err(|e| at(&e))?;
     let [rounds, updates, adam_t, mean, mean_sq, debias, elapsed] = meta[..] else {
         return Err(format!(
             "{}: tensor meta has {} entries, want 7",
@@ -1121,6 +1145,14 @@ pub fn export(
     let text = serde_json::to_string_pretty(&manifest).map_err(err)?;
     std::fs::write(cfg.out.join("manifest.json"), text + "\n").map_err(err)?;
     Ok(manifest)
+}
+
+/// Episode rounds done according to a run directory's checkpoint (`None` without one); a
+/// checkpoint of another run or a damaged one is an error naming the file.
+pub fn checkpoint_rounds(cfg: &TrainConfig) -> Result<Option<u64>, String> {
+    let (template, mut learner, fingerprint) = setup(cfg, &Device::Cpu)?;
+    let initial = snapshot(&learner, &template)?;
+    Ok(load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)?.map(|p| p.rounds))
 }
 
 /// The policy a run directory's checkpoint exports, why, and the run's training time in
