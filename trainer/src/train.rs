@@ -326,6 +326,19 @@ fn actor_vars(a: &ActorVars) -> Vec<(&'static str, &candle_core::Var)> {
     v
 }
 
+/// The named counters of a checkpoint.
+fn checkpoint_counters(l: &Learner, p: &Progress) -> [(&'static str, f64); 7] {
+    [
+        ("rounds", p.rounds as f64),
+        ("updates", p.updates as f64),
+        ("adam_steps", l.adam.t as f64),
+        ("vnorm_mean", l.vnorm.mean),
+        ("vnorm_mean_sq", l.vnorm.mean_sq),
+        ("vnorm_debias", l.vnorm.debias),
+        ("elapsed_s", p.elapsed),
+    ]
+}
+
 /// Checkpoint: every variable, the Adam moments, and the counters, in one safetensors file
 /// written to a temporary name and renamed (a crash mid-write leaves the previous one intact).
 fn save_checkpoint(
@@ -351,19 +364,13 @@ fn save_checkpoint(
         t.insert(format!("adam.m{i}"), m.clone());
         t.insert(format!("adam.v{i}"), v.clone());
     }
-    let meta = [
-        progress.rounds as f64,
-        progress.updates as f64,
-        l.adam.t as f64,
-        l.vnorm.mean,
-        l.vnorm.mean_sq,
-        l.vnorm.debias,
-        progress.elapsed,
-    ];
-    t.insert(
-        "meta".into(),
-        Tensor::new(&meta, &Device::Cpu).map_err(err)?,
-    );
+    // Counters, one named scalar each (f64; every count is far below 2^53).
+    for (name, v) in checkpoint_counters(l, progress) {
+        t.insert(
+            format!("meta.{name}"),
+            Tensor::new(&[v], &Device::Cpu).map_err(err)?,
+        );
+    }
     let fp: Vec<u8> = fingerprint.bytes().collect();
     t.insert(
         "fingerprint".into(),
@@ -534,7 +541,23 @@ fn load_checkpoint(
         l.adam.m[i] = shaped(&format!("adam.m{i}"), &l.adam.m[i])?;
         l.adam.v[i] = shaped(&format!("adam.v{i}"), &l.adam.v[i])?;
     }
-    let meta: Vec<f64> = get("meta")?.to_vec1().map_err(|e| at(&e))?;
+    let meta: Vec<f64> = if t.contains_key("meta") {
+        // Checkpoints before named counters: one positional tensor in the same order.
+        get("meta")?.to_vec1().map_err(|e| at(&e))?
+    } else {
+        checkpoint_counters(l, &Progress::default())
+            .iter()
+            .map(|(name, _)| {
+                let k = format!("meta.{name}");
+                get(&k)?
+                    .to_vec1::<f64>()
+                    .ok()
+                    .filter(|v| v.len() == 1)
+                    .map(|v| v[0])
+                    .ok_or_else(|| format!("{}: tensor {k} is not one f64", path.display()))
+            })
+            .collect::<Result<_, String>>()?
+    };
     let [rounds, updates, adam_t, mean, mean_sq, debias, elapsed] = meta[..] else {
         return Err(format!(
             "{}: tensor meta has {} entries, want 7",
