@@ -45,8 +45,8 @@ struct TrainArgs {
     /// Run seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output directory: metrics.csv, checkpoint.safetensors, policy.safetensors, policy.q8,
-    /// manifest.json.
+    /// Output directory: metrics.csv, validation.csv, checkpoint.safetensors,
+    /// policy.safetensors, policy.q8, manifest.json.
     #[arg(long)]
     out: String,
     /// Continue from the checkpoint in --out (no completed episode is lost).
