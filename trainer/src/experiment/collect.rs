@@ -53,10 +53,19 @@ pub fn load_result(job: &Job, out: &Path) -> Option<JobResult> {
     if super::lock::holder(&dir).is_some() {
         return None;
     }
-    if let Ok(t) = std::fs::read_to_string(dir.join("eval.json")) {
-        return serde_json::from_str(&t).ok();
+    let path = dir.join("eval.json");
+    if let Ok(t) = std::fs::read_to_string(&path) {
+        return serde_json::from_str(&t)
+            .map_err(|e| eprintln!("{}: {e} (left out)", path.display()))
+            .ok();
     }
-    eval_from_manifest(&dir.join("manifest.json"), job).ok()
+    let manifest = dir.join("manifest.json");
+    if !manifest.exists() {
+        return None;
+    }
+    eval_from_manifest(&manifest, job)
+        .map_err(|e| eprintln!("{e} (left out)"))
+        .ok()
 }
 
 /// A finished training run's `metrics.csv`, read through [`MetricsRow`].

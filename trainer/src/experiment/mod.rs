@@ -315,6 +315,7 @@ impl Job {
 
 /// The figures of one greedy evaluation episode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EvalEpisode {
     /// Seed of the episode.
     pub seed: u64,
@@ -351,6 +352,7 @@ impl From<&host_sim::run::EpisodeSummary> for EvalEpisode {
 
 /// `eval.json`: a finished job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JobResult {
     /// Job id.
     pub job: String,
