@@ -1,0 +1,405 @@
+//! The training run: parallel rollouts through `onboard`, PPO updates, `metrics.csv`,
+//! crash-safe checkpoints with `--resume`, and the final export (safetensors, int8 blob,
+//! manifest with evaluation figures).
+
+use crate::compare::{agreement, rollout_views, Agreement};
+use crate::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
+use crate::ppo::{Hyper, Learner, Profile, ValueNorm};
+use crate::quantize::quantize_policy;
+use crate::rollout::{state_dim, Chunk, EnvSlot, Finished, Snapshot, SnapshotPolicy};
+use candle_core::{Device, Tensor};
+use host_sim::model::FloatPolicy;
+use host_sim::policy::{F32Policy, Policy, Q8Policy, RuleOnly};
+use host_sim::run::{run_episodes, RunSummary};
+use host_sim::scenario::Scenario;
+use onboard::blob::Method;
+use onboard::mlp::Dims;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+mod checkpoint;
+mod export;
+mod files;
+mod select;
+
+use checkpoint::{load_checkpoint, save_checkpoint, Progress};
+pub use export::{eval_seed, export};
+use files::{append, restart_csv, VALIDATION_HEADER};
+pub use files::{Manifest, MetricsRow, Selection, ValidationRow};
+pub use select::validation_seed;
+use select::{choose_export, validate_into};
+
+/// Everything a training run depends on.
+#[derive(Debug, Clone)]
+pub struct TrainConfig {
+    /// Scenario (its `slots` is the episode length).
+    pub scenario: Scenario,
+    /// Method.
+    pub method: Method,
+    /// Episodes in total (over all environments).
+    pub episodes: u64,
+    /// Run seed.
+    pub seed: u64,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Continue from the last checkpoint in `out`.
+    pub resume: bool,
+    /// Environments stepped in parallel (part of the algorithm: results depend on it).
+    pub envs: usize,
+    /// Threads for the environments (results do not depend on it).
+    pub threads: usize,
+    /// Hidden width.
+    pub hidden: usize,
+    /// PPO hyperparameters.
+    pub hyper: Hyper,
+    /// Show a progress bar.
+    pub progress: bool,
+    /// Evaluation episodes at the end (held-out seeds).
+    pub eval_episodes: u64,
+    /// Stop after this many episode rounds without exporting, as if interrupted (tests of
+    /// `--resume`).
+    pub stop_after_rounds: Option<u64>,
+}
+
+/// The version of the training algorithm: bumped whenever a change alters what a run of the
+/// same configuration learns, so that results of different trainers are never mixed (the
+/// experiment jobs compare it, with the profile, through [`trainer_identity`]). 1: the
+/// trainer before profiles; 2: profiles, κ = exp(s), best-validation export, BPTT chunks.
+pub const TRAINER_VERSION: u32 = 2;
+
+/// `v<version>/<profile>`: what produced a run, from its manifest as JSON (a manifest without
+/// `trainer_version` is version 2 if it records a profile, which version 2 introduced, else 1).
+pub fn trainer_identity(manifest: &serde_json::Value) -> String {
+    let profile = manifest["profile"].as_str();
+    let version = manifest["trainer_version"]
+        .as_u64()
+        .unwrap_or(if profile.is_some() { 2 } else { 1 });
+    format!("v{version}/{}", profile.unwrap_or("paper"))
+}
+
+/// The identity of runs made now with `hyper`'s profile.
+pub fn current_identity(hyper: &Hyper) -> String {
+    format!("v{TRAINER_VERSION}/{}", hyper.profile.name())
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// The gate behaviour, trained groups and update style of a method.
+fn method_setup(m: Method) -> (GateMode, bool, bool, bool) {
+    match m {
+        Method::MaHeadNet => (GateMode::Learned, true, true, false),
+        Method::FixedGate => (GateMode::Learned, false, true, false),
+        Method::Mappo => (GateMode::NoPriors, false, false, false),
+        Method::Happo => (GateMode::NoPriors, false, false, true),
+        Method::LstmMappo => (GateMode::NoPriors, false, false, false),
+    }
+}
+
+fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Learner, String> {
+    let (gates, train_gates, train_kappa, sequential) = method_setup(cfg.method);
+    let actors = fp
+        .actors
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            let v = ActorVars::from_float(a, fp.dims, cfg.hyper.log_kappa, dev)?;
+            if cfg.method == Method::LstmMappo {
+                v.with_lstm(&LstmWeights::init(fp.dims.hidden, cfg.seed, i as u64), dev)
+            } else {
+                Ok(v)
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(err)?;
+    let sdim = state_dim(cfg.scenario.num_uavs, cfg.scenario.num_gts);
+    let critic = Critic::init(sdim, cfg.hidden, cfg.seed, dev).map_err(err)?;
+    let mut l = Learner {
+        actors,
+        critic,
+        adam: Adam {
+            m: Vec::new(),
+            v: Vec::new(),
+            t: 0,
+        },
+        vnorm: ValueNorm::default(),
+        gates,
+        train_gates,
+        train_kappa,
+        sequential,
+        hyper: cfg.hyper,
+        dev: dev.clone(),
+    };
+    let (p, _) = l.params();
+    l.adam = Adam::new(&p).map_err(err)?;
+    Ok(l)
+}
+
+fn snapshot(l: &Learner, template: &FloatPolicy) -> Result<Snapshot, String> {
+    let mut fp = template.clone();
+    fp.actors = l
+        .actors
+        .iter()
+        .map(|a| a.to_float())
+        .collect::<Result<_, _>>()
+        .map_err(err)?;
+    let cells: Vec<LstmWeights> = l
+        .actors
+        .iter()
+        .filter_map(|a| a.lstm_weights().transpose())
+        .collect::<Result<_, _>>()
+        .map_err(err)?;
+    Ok(Snapshot {
+        policy: fp,
+        lstm: (!cells.is_empty()).then_some(cells),
+    })
+}
+
+/// The git revision of the working tree, `unknown` outside a checkout.
+pub fn git_revision() -> String {
+    let run = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match run(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(rev) => {
+            let dirty = run(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty {
+                format!("{rev}-dirty")
+            } else {
+                rev
+            }
+        }
+        None => "unknown".into(),
+    }
+}
+
+/// The freshly initialized policy of a run: orthogonal init ([`FloatPolicy::init`]) with every
+/// actor's κ at the profile's κ₀ for the methods with priors.
+pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy, String> {
+    let s = &cfg.scenario;
+    let dims = Dims {
+        n_uav: s.num_uavs,
+        n_gt: s.num_gts,
+        n_int: s.intervals.len(),
+        hidden: cfg.hidden,
+    };
+    let mut template =
+        FloatPolicy::init(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
+            .map_err(err)?;
+    template.scenario = s.name.clone();
+    if cfg.method.uses_priors() {
+        let k0 = cfg.hyper.kappa0 as f32;
+        if !(k0.is_finite() && k0 > 0.0) {
+            return Err(format!(
+                "--kappa0 {}: must be a positive number",
+                cfg.hyper.kappa0
+            ));
+        }
+        template.actors.iter_mut().for_each(|a| a.kappa = [k0; 3]);
+    }
+    Ok(template)
+}
+
+/// The initial policy (also the shape template of every snapshot), its learner, and the run's
+/// fingerprint (what a checkpoint must match to be resumed).
+fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, String), String> {
+    let s = &cfg.scenario;
+    let template = initial_policy(cfg)?;
+    let learner = learner_from(&template, cfg, dev)?;
+    let mut fingerprint = format!(
+        "{}|{}|{}|{}|{}|{}|{}",
+        s.name,
+        cfg.method.name(),
+        cfg.seed,
+        cfg.episodes,
+        s.slots,
+        cfg.envs,
+        cfg.hidden
+    );
+    // The paper profile keeps the fingerprint of the trainer before profiles existed.
+    if cfg.hyper != Hyper::paper() {
+        fingerprint.push('|');
+        fingerprint.push_str(&serde_json::to_string(&cfg.hyper).map_err(err)?);
+    }
+    Ok((template, learner, fingerprint))
+}
+
+/// Runs (or resumes) a training run and writes every output into `cfg.out`.
+pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
+    let s = &cfg.scenario;
+    s.validate().map_err(err)?;
+    std::fs::create_dir_all(&cfg.out).map_err(|e| format!("--out {}: {e}", cfg.out.display()))?;
+    let dev = Device::Cpu;
+    let (template, mut learner, fingerprint) = setup(cfg, &dev)?;
+    let initial = snapshot(&learner, &template)?;
+    let envs = cfg.envs.max(1) as u64;
+    let rounds_total = cfg.episodes.div_ceil(envs);
+    let mut progress = Progress::default();
+    if cfg.resume {
+        if let Some(p) = load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)? {
+            progress = p;
+        }
+    }
+    // metrics.csv and validation.csv: keep exactly the rows of completed rounds.
+    let keep_below = progress.rounds * envs;
+    let metrics_path = cfg.out.join("metrics.csv");
+    restart_csv(&metrics_path, &MetricsRow::header(s.num_uavs), |e| {
+        progress.rounds > 0 && e < keep_below
+    })?;
+    let select = cfg.hyper.select_best;
+    let every = cfg.hyper.validate_every.max(1);
+    if select {
+        restart_csv(&cfg.out.join("validation.csv"), VALIDATION_HEADER, |e| {
+            progress.rounds > 0 && e < keep_below
+        })?;
+    }
+    let bar = if cfg.progress {
+        indicatif::ProgressBar::new(cfg.episodes)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} episodes  {msg}",
+        )
+        .map_err(err)?
+        .progress_chars("=> "),
+    );
+    bar.set_position(keep_below.min(cfg.episodes));
+    let start = Instant::now();
+    let elapsed_before = progress.elapsed;
+    let mut env_steps = 0u64;
+    let mut policy = snapshot(&learner, &template)?;
+    let mut next_validation = keep_below.div_ceil(every) * every;
+    for round in progress.rounds..rounds_total {
+        let episodes_done = round * envs;
+        if select && episodes_done >= next_validation {
+            validate_into(cfg, &policy, episodes_done, &mut progress)?;
+            next_validation = (episodes_done / every + 1) * every;
+        }
+        let mut slots: Vec<EnvSlot> = (0..envs)
+            .map(|e| round * envs + e)
+            .filter(|&ep| ep < cfg.episodes)
+            .map(|ep| EnvSlot::new(s, cfg.seed, ep, &cfg.hyper))
+            .collect::<Result<_, _>>()?;
+        let mut finished: Vec<Finished> = Vec::new();
+        let mut active: Vec<bool> = vec![true; slots.len()];
+        while active.iter().any(|&a| a) {
+            let per_env = (cfg.hyper.buffer / slots.len()).max(1);
+            let threads = cfg.threads.clamp(1, slots.len());
+            let chunk = slots.len().div_ceil(threads);
+            let results: Vec<Chunk> = std::thread::scope(|sc| {
+                let pol = &policy;
+                let handles: Vec<_> = slots
+                    .chunks_mut(chunk)
+                    .zip(active.chunks(chunk))
+                    .map(|(group, act)| {
+                        sc.spawn(move || {
+                            group
+                                .iter_mut()
+                                .zip(act)
+                                .map(|(e, &a)| {
+                                    if a {
+                                        e.collect(pol, per_env, cfg.seed)
+                                    } else {
+                                        (Vec::new(), None, None)
+                                    }
+                                })
+                                .collect::<Vec<_>>()
+                        })
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .flat_map(|h| h.join().expect("rollout thread"))
+                    .collect()
+            });
+            let mut data = Vec::new();
+            for (i, (steps, boot, fin)) in results.into_iter().enumerate() {
+                env_steps += steps.len() as u64;
+                if let Some(f) = fin {
+                    active[i] = false;
+                    finished.push(f);
+                }
+                if !steps.is_empty() {
+                    data.push((steps, boot));
+                }
+            }
+            if data.is_empty() {
+                break;
+            }
+            let batch = learner.prepare(&data, s.num_uavs).map_err(err)?;
+            learner
+                .update(
+                    &batch,
+                    s.num_uavs,
+                    host_sim::rng::mix(cfg.seed ^ progress.updates.wrapping_mul(0x9E37)),
+                )
+                .map_err(err)?;
+            progress.updates += 1;
+            policy = snapshot(&learner, &template)?;
+        }
+        finished.sort_by_key(|f| f.summary.episode);
+        let wall = elapsed_before + start.elapsed().as_secs_f64();
+        let rows: String = finished
+            .iter()
+            .map(|f| MetricsRow::from_finished(f, wall).to_csv_line())
+            .collect();
+        append(&metrics_path, &rows)?;
+        progress.rounds = round + 1;
+        progress.elapsed = wall;
+        save_checkpoint(&cfg.out, &learner, &progress, &fingerprint)?;
+        if let Some(last) = finished.last() {
+            let sps = env_steps as f64 / start.elapsed().as_secs_f64().max(1e-9);
+            let best = progress
+                .best
+                .as_ref()
+                .map(|b| format!("  best P1 {:.0} @{}", b.objective, b.episode))
+                .unwrap_or_default();
+            bar.set_message(format!(
+                "return {:.0}  AoI LP {:.1} s SP {:.2} s  {:.0} steps/s{best}",
+                last.summary.ret, last.summary.aoi_lp, last.summary.aoi_sp, sps
+            ));
+        }
+        bar.inc(finished.len() as u64);
+        if cfg.stop_after_rounds.is_some_and(|n| round + 1 >= n) {
+            return Err(format!("stopped after {} rounds (as asked)", round + 1));
+        }
+    }
+    bar.finish();
+    let (policy, selection) = choose_export(cfg, policy, &mut progress)?;
+    let training_time = elapsed_before + start.elapsed().as_secs_f64();
+    let env_steps_per_s = (cfg.episodes * s.slots as u64) as f64 / training_time.max(1e-9);
+    export(cfg, &policy, selection, training_time, env_steps_per_s)
+}
+
+/// Episode rounds done according to a run directory's checkpoint (`None` without one); a
+/// checkpoint of another run or a damaged one is an error naming the file.
+pub fn checkpoint_rounds(cfg: &TrainConfig) -> Result<Option<u64>, String> {
+    let (template, mut learner, fingerprint) = setup(cfg, &Device::Cpu)?;
+    let initial = snapshot(&learner, &template)?;
+    Ok(load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)?.map(|p| p.rounds))
+}
+
+/// The policy a run directory's checkpoint exports, why, and the run's training time in
+/// seconds (for `trainer export`).
+pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<(Snapshot, Selection, f64), String> {
+    let (template, mut learner, fingerprint) = setup(cfg, &Device::Cpu)?;
+    let initial = snapshot(&learner, &template)?;
+    let mut progress = load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)?
+        .ok_or_else(|| format!("{}: no checkpoint", cfg.out.display()))?;
+    let last = snapshot(&learner, &template)?;
+    let elapsed = progress.elapsed;
+    let (snap, selection) = choose_export(cfg, last, &mut progress)?;
+    Ok((snap, selection, elapsed))
+}

@@ -1,0 +1,96 @@
+//! Greedy validation during training and the choice of the exported policy (the best validated
+//! one in the default profile, the last one in the paper profile).
+
+use super::checkpoint::Best;
+use super::*;
+
+/// The validation episodes' seed stream of a run seed: apart from the training episodes
+/// (`episode_seed(seed, e)`) and the held-out evaluation ([`eval_seed`]).
+pub fn validation_seed(seed: u64) -> u64 {
+    host_sim::rng::mix(seed ^ 0x0A11_DA7E)
+}
+
+/// Mean greedy (objective, return) of a policy on the validation episodes.
+pub(super) fn validate(snap: &Snapshot, cfg: &TrainConfig) -> Result<(f64, f64), String> {
+    let mut p: Box<dyn Policy> = if snap.lstm.is_some() {
+        Box::new(SnapshotPolicy::new("validation".into(), snap.clone(), true))
+    } else {
+        Box::new(F32Policy::new("validation".into(), snap.policy.clone()))
+    };
+    mean_objective(cfg, p.as_mut())
+}
+
+pub(super) fn mean_objective(cfg: &TrainConfig, p: &mut dyn Policy) -> Result<(f64, f64), String> {
+    let n = cfg.hyper.validation_episodes.max(1);
+    let eps = run_episodes(&cfg.scenario, p, n, validation_seed(cfg.seed), None).map_err(err)?;
+    let k = eps.len().max(1) as f64;
+    Ok((
+        eps.iter().map(|e| e.objective).sum::<f64>() / k,
+        eps.iter().map(|e| e.ret).sum::<f64>() / k,
+    ))
+}
+
+/// Validates `snap` after `episode` training episodes, appends the row to `validation.csv`
+/// and keeps it in `progress.best` if it is the best so far.
+pub(super) fn validate_into(
+    cfg: &TrainConfig,
+    snap: &Snapshot,
+    episode: u64,
+    progress: &mut Progress,
+) -> Result<(), String> {
+    let (objective, ret) = validate(snap, cfg)?;
+    let best = progress
+        .best
+        .as_ref()
+        .is_none_or(|b| objective < b.objective);
+    if best {
+        progress.best = Some(Best {
+            snap: snap.clone(),
+            episode,
+            objective,
+        });
+    }
+    let row = ValidationRow {
+        episode,
+        objective,
+        ret,
+        best,
+    };
+    append(&cfg.out.join("validation.csv"), &row.to_csv_line())
+}
+
+/// The policy to export after the last round (`last` the policy it left) and why: with
+/// `select_best`, the final policy is validated (the loop validates at the start of rounds) and
+/// the best validated one is exported; otherwise the last one.
+pub(super) fn choose_export(
+    cfg: &TrainConfig,
+    last: Snapshot,
+    progress: &mut Progress,
+) -> Result<(Snapshot, Selection), String> {
+    let trained = progress.rounds * cfg.envs.max(1) as u64;
+    if !cfg.hyper.select_best {
+        return Ok((
+            last,
+            Selection {
+                rule: "last".into(),
+                episode: trained,
+                validation_objective: None,
+                rule_only_validation_objective: None,
+            },
+        ));
+    }
+    let path = cfg.out.join("validation.csv");
+    restart_csv(&path, VALIDATION_HEADER, |e| e < trained)?;
+    validate_into(cfg, &last, trained, progress)?;
+    let (rule, _) = mean_objective(cfg, &mut RuleOnly::default())?;
+    let b = progress.best.clone().ok_or("no policy was validated")?;
+    Ok((
+        b.snap,
+        Selection {
+            rule: "best-validation".into(),
+            episode: b.episode,
+            validation_objective: Some(b.objective),
+            rule_only_validation_objective: Some(rule),
+        },
+    ))
+}
