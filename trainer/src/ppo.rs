@@ -189,7 +189,56 @@ impl Hyper {
         }
         let value = serde_json::from_str(v).unwrap_or_else(|_| serde_json::Value::String(v.into()));
         obj.insert(k.to_string(), value);
-        serde_json::from_value(json).map_err(|e| format!("`{k}`: {e}"))
+        let h: Hyper = serde_json::from_value(json).map_err(|e| format!("`{k}`: {e}"))?;
+        h.check()?;
+        Ok(h)
+    }
+
+    /// Checks that every value is usable: learning rates, clips and κ₀ positive and finite,
+    /// γ and λ in [0, 1], coefficients non-negative, counts at least 1. The error names the
+    /// field.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        let positive = [
+            ("lr", self.lr),
+            ("gate_lr", self.gate_lr),
+            ("critic_lr", self.critic_lr),
+            ("clip", self.clip),
+            ("max_grad_norm", self.max_grad_norm),
+            ("kappa0", self.kappa0),
+            (
+                "critic_max_grad_norm",
+                self.critic_max_grad_norm.unwrap_or(1.0),
+            ),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("`{k}` = {v}: must be a positive number"));
+            }
+        }
+        for (k, v) in [("gamma", self.gamma), ("lambda", self.lambda)] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("`{k}` = {v}: must be in [0, 1]"));
+            }
+        }
+        for (k, v) in [("entropy", self.entropy), ("value", self.value)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("`{k}` = {v}: must be a non-negative number"));
+            }
+        }
+        let counts = [
+            ("epochs", self.epochs as u64),
+            ("batch", self.batch as u64),
+            ("buffer", self.buffer as u64),
+            ("validate_every", self.validate_every),
+            ("validation_episodes", self.validation_episodes),
+            ("bptt_chunk", self.bptt_chunk as u64),
+        ];
+        for (k, v) in counts {
+            if v == 0 {
+                return Err(format!("`{k}` must be at least 1"));
+            }
+        }
+        Ok(())
     }
 
     /// The values of a profile.

@@ -40,6 +40,12 @@ fn bad_flags_and_files() {
     check_rejected(&["train", "--kappa0", "0", "--out", o], "--kappa0");
     check_rejected(&["train", "--hyper", "entropi=0", "--out", o], "entropi");
     check_rejected(&["train", "--hyper", "epochs=many", "--out", o], "epochs");
+    check_rejected(&["train", "--hyper", "gamma=2", "--out", o], "gamma");
+    check_rejected(&["train", "--hyper", "batch=0", "--out", o], "batch");
+    check_rejected(
+        &["train", "--hyper", "critic_lr=-1", "--out", o],
+        "critic_lr",
+    );
     check_rejected(&["train", "--set", "K=0", "--out", o], "num_gts");
     check_rejected(
         &["train", "--scenario", "nowhere.toml", "--out", o],

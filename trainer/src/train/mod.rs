@@ -238,6 +238,9 @@ fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, Strin
 pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
     let s = &cfg.scenario;
     s.validate().map_err(err)?;
+    cfg.hyper
+        .check()
+        .map_err(|e| format!("hyperparameters: {e}"))?;
     std::fs::create_dir_all(&cfg.out).map_err(|e| format!("--out {}: {e}", cfg.out.display()))?;
     let dev = Device::Cpu;
     let (template, mut learner, fingerprint) = setup(cfg, &dev)?;
