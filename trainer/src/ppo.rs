@@ -215,6 +215,9 @@ impl Hyper {
                 return Err(format!("`{k}` = {v}: must be a positive number"));
             }
         }
+        if !(self.kappa0 as f32).is_finite() {
+            return Err(format!("`kappa0` = {}: beyond the f32 range", self.kappa0));
+        }
         for (k, v) in [("gamma", self.gamma), ("lambda", self.lambda)] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(format!("`{k}` = {v}: must be in [0, 1]"));

@@ -3,7 +3,7 @@
 
 use super::{eval_from_manifest, Experiment, Job, JobResult, MethodId, Point, Protocol};
 use crate::plot::{render, Chart, Series};
-use crate::train::MetricsRow;
+use crate::train::{MetricsRow, HEADS};
 use host_sim::run::mean_ci95;
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -107,7 +107,7 @@ impl Metrics {
             _ => {
                 let (u, h) = name.strip_prefix("reliance_u")?.split_once('_')?;
                 let u: usize = u.parse().ok()?;
-                let h = ["sch", "tra", "int"].iter().position(|x| *x == h)?;
+                let h = HEADS.iter().position(|x| *x == h)?;
                 if u >= self.uavs() {
                     return None;
                 }
@@ -628,7 +628,7 @@ fn reliance(
         }
         // (uav label, head label, per-run curves)
         let mut groups: Vec<(String, String, Vec<Vec<f64>>)> = Vec::new();
-        let heads = ["sch", "tra", "int"];
+        let heads = HEADS;
         let mean: Vec<Vec<f64>> = runs
             .iter()
             .map(|r| {

@@ -177,7 +177,8 @@ pub(super) const METRICS_FIELDS: [&str; 7] = [
     "psr_sp",
 ];
 pub(super) const METRICS_TAIL: [&str; 4] = ["collisions", "boundary", "energy_violation", "wall_s"];
-pub(super) const HEADS: [&str; 3] = ["sch", "tra", "int"];
+/// The three heads, in the order of every per-head column and array.
+pub const HEADS: [&str; 3] = ["sch", "tra", "int"];
 
 impl MetricsRow {
     /// The CSV header for `n_uav` UAVs (with its newline).

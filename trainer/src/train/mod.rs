@@ -28,7 +28,7 @@ mod select;
 use checkpoint::{load_checkpoint, save_checkpoint, Progress};
 pub use export::{eval_seed, export};
 use files::{append, restart_csv, VALIDATION_HEADER};
-pub use files::{Manifest, MetricsRow, Selection, ValidationRow};
+pub use files::{Manifest, MetricsRow, Selection, ValidationRow, HEADS};
 pub use select::validation_seed;
 use select::{choose_export, validate_into};
 
@@ -197,14 +197,11 @@ pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy, String> {
         FloatPolicy::init(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
             .map_err(err)?;
     template.scenario = s.name.clone();
+    cfg.hyper
+        .check()
+        .map_err(|e| format!("hyperparameters: {e}"))?;
     if cfg.method.uses_priors() {
         let k0 = cfg.hyper.kappa0 as f32;
-        if !(k0.is_finite() && k0 > 0.0) {
-            return Err(format!(
-                "--kappa0 {}: must be a positive number",
-                cfg.hyper.kappa0
-            ));
-        }
         template.actors.iter_mut().for_each(|a| a.kappa = [k0; 3]);
     }
     Ok(template)
