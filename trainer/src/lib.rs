@@ -4,6 +4,7 @@
 //! observation, masks, priors and fusion).
 //!
 //! Modules: [`rollout`] (rollouts through `onboard::decide`, parallel environments),
+//! [`fast`] (the rollouts' f32 networks, input-major, bit-identical to onboard's),
 //! [`net`] (the gradient side in candle: actors, critic, Adam), [`ppo`] (GAE, MAPPO and HAPPO
 //! updates), [`train`] (the run: metrics, checkpoints, resume, export), [`quantize`]
 //! (calibration, per-channel int8, the `.q8` writer), [`golden`] (the independent integer model
@@ -13,6 +14,7 @@
 
 pub mod compare;
 pub mod experiment;
+pub mod fast;
 pub mod golden;
 pub mod net;
 pub mod plot;

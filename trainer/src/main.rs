@@ -55,7 +55,8 @@ struct TrainArgs {
     /// Environments stepped in parallel (each episode round runs this many episodes).
     #[arg(long, default_value_t = 2)]
     envs: usize,
-    /// Threads for the environments; results do not depend on it.
+    /// Threads for the environments and for each tensor operation of the update; results do
+    /// not depend on it.
     #[arg(long, default_value_t = 2)]
     threads: usize,
     /// Hidden width of actor and critic.
@@ -420,8 +421,28 @@ fn summary_line(what: &str, m: &trainer::train::Manifest) -> String {
     line
 }
 
+/// Threads candle may spread one tensor operation over: the job's own thread budget. The
+/// trainer already runs an environment group per thread and an experiment job per worker, so
+/// more per-op threads only contend with those (a 10-episode K = 20 run with the other core
+/// busy: 1.33× the wall time with candle's default of one per core). Results do not depend on
+/// it (matrix products split over output tiles, never over the summed dimension). Set
+/// before any thread exists; `RAYON_NUM_THREADS` or `CANDLE_NUM_THREADS` given by the user win.
+fn limit_op_threads(n: usize) {
+    let given = ["RAYON_NUM_THREADS", "CANDLE_NUM_THREADS"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some());
+    if !given {
+        std::env::set_var("RAYON_NUM_THREADS", n.max(1).to_string());
+    }
+}
+
 fn real_main() -> Result<()> {
-    match Cli::parse().command {
+    let cli = Cli::parse();
+    limit_op_threads(match &cli.command {
+        Command::Train(a) => a.threads,
+        _ => 1,
+    });
+    match cli.command {
         Command::Experiment(a) => experiment(&a)?,
         Command::Train(a) => {
             let cfg = train_config(&a)?;

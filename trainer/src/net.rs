@@ -88,15 +88,22 @@ impl LstmWeights {
         onboard::mlp::dense_f32(&self.w_ih, &self.b, x, &mut g, false);
         let mut r = vec![0.0f32; 4 * n];
         onboard::mlp::dense_f32(&self.w_hh, &vec![0.0; 4 * n], h, &mut r, false);
-        let sig = |v: f32| 1.0 / (1.0 + (-v).exp());
-        for k in 0..n {
-            let i = sig(g[k] + r[k]);
-            let f = sig(g[n + k] + r[n + k]);
-            let gg = (g[2 * n + k] + r[2 * n + k]).tanh();
-            let o = sig(g[3 * n + k] + r[3 * n + k]);
-            c[k] = f * c[k] + i * gg;
-            h[k] = o * c[k].tanh();
-        }
+        lstm_gates(&g, &r, h, c);
+    }
+}
+
+/// The cell update from the input part `g = W_ih·x + b` and the recurrent part `r = W_hh·h`
+/// (gates i, f, g, o in blocks of H): c ← f·c + i·g, h ← o·tanh(c).
+pub fn lstm_gates(g: &[f32], r: &[f32], h: &mut [f32], c: &mut [f32]) {
+    let n = h.len();
+    let sig = |v: f32| 1.0 / (1.0 + (-v).exp());
+    for k in 0..n {
+        let i = sig(g[k] + r[k]);
+        let f = sig(g[n + k] + r[n + k]);
+        let gg = (g[2 * n + k] + r[2 * n + k]).tanh();
+        let o = sig(g[3 * n + k] + r[3 * n + k]);
+        c[k] = f * c[k] + i * gg;
+        h[k] = o * c[k].tanh();
     }
 }
 
@@ -268,26 +275,41 @@ pub enum GateMode {
     NoPriors,
 }
 
+/// Which entropy [`policy_terms`] computes (candle evaluates eagerly, so an entropy nobody
+/// reads would still cost its forward ops).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Entropy {
+    /// None: log-probabilities only.
+    None,
+    /// Of the fused masked policy.
+    Fused,
+    /// Of softmax(z^learn) under the same masks (the fused one for methods without priors).
+    Learned,
+}
+
 /// What the PPO losses need of a policy on a minibatch.
 pub struct PolicyTerms {
     /// log π(a | o) of the chosen joint action, summed over the three heads `[B]`.
     pub logp: Tensor,
-    /// Mean over the heads of the fused masked policy's entropy `[B]`.
-    pub entropy_fused: Tensor,
-    /// Mean over the heads of the entropy of softmax(z^learn) under the same masks `[B]`.
-    pub entropy_learned: Tensor,
+    /// Mean over the heads of the entropy asked for `[B]` (`None` for [`Entropy::None`]).
+    pub entropy: Option<Tensor>,
     /// Gates ζ `[B, 3]`.
     pub zeta: Tensor,
 }
 
-/// Entropy of the masked softmax of `logits` (`mask` additive) per row.
-fn masked_entropy(logits: &Tensor, mask: &Tensor) -> Result<Tensor> {
-    let lsm = candle_nn::ops::log_softmax(&(logits + mask)?, D::Minus1)?;
-    (lsm.exp()? * &lsm)?.sum(1)?.neg()
+/// Entropy of a row-wise log-softmax.
+fn entropy_of(lsm: &Tensor) -> Result<Tensor> {
+    (lsm.exp()? * lsm)?.sum(1)?.neg()
 }
 
-/// The fused masked policy of `eq:logit_mixing` / `eq:hybrid_logits` on a minibatch.
-pub fn policy_terms(actor: &ActorVars, b: &PolicyBatch, gates: GateMode) -> Result<PolicyTerms> {
+/// The fused masked policy of `eq:logit_mixing` / `eq:hybrid_logits` on a minibatch, with the
+/// entropy `which` asks for.
+pub fn policy_terms(
+    actor: &ActorVars,
+    b: &PolicyBatch,
+    gates: GateMode,
+    which: Entropy,
+) -> Result<PolicyTerms> {
     let d = actor.dims;
     let (z, gl) = actor.forward(&b.obs, b.state.as_ref().map(|(h, c)| (h, c)), b.chunk)?;
     let zeta = match gates {
@@ -305,7 +327,6 @@ pub fn policy_terms(actor: &ActorVars, b: &PolicyBatch, gates: GateMode) -> Resu
     ];
     let mut logp: Option<Tensor> = None;
     let mut ent: Option<Tensor> = None;
-    let mut ent_learned: Option<Tensor> = None;
     let add = |acc: Option<Tensor>, x: Tensor| -> Result<Tensor> {
         match acc {
             Some(t) => t + x,
@@ -329,21 +350,22 @@ pub fn policy_terms(actor: &ActorVars, b: &PolicyBatch, gates: GateMode) -> Resu
         let lsm = candle_nn::ops::log_softmax(&(fused + &mh)?, D::Minus1)?;
         let a = b.actions.narrow(1, i, 1)?.contiguous()?;
         let lp = lsm.gather(&a, 1)?.squeeze(1)?;
-        let h = (lsm.exp()? * &lsm)?.sum(1)?.neg()?;
-        let hl = if kappa.is_some() {
-            masked_entropy(&zh, &mh)?
-        } else {
-            h.clone()
+        let h = match which {
+            Entropy::None => None,
+            Entropy::Learned if kappa.is_some() => Some(entropy_of(&candle_nn::ops::log_softmax(
+                &(&zh + &mh)?,
+                D::Minus1,
+            )?)?),
+            Entropy::Fused | Entropy::Learned => Some(entropy_of(&lsm)?),
         };
         logp = Some(add(logp, lp)?);
-        ent = Some(add(ent, h)?);
-        ent_learned = Some(add(ent_learned, hl)?);
+        if let Some(h) = h {
+            ent = Some(add(ent, h)?);
+        }
     }
-    let third = |t: Option<Tensor>| t.expect("three heads").affine(1.0 / 3.0, 0.0);
     Ok(PolicyTerms {
         logp: logp.expect("three heads"),
-        entropy_fused: third(ent)?,
-        entropy_learned: third(ent_learned)?,
+        entropy: ent.map(|e| e.affine(1.0 / 3.0, 0.0)).transpose()?,
         zeta,
     })
 }

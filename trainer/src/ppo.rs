@@ -3,7 +3,9 @@
 //! (`eq:value_loss`) with value normalization, advantage normalization, global gradient-norm
 //! clipping and Adam with a separate learning rate for gate heads and κ (`eq:total_loss`).
 
-use crate::net::{clip_global_norm, policy_terms, ActorVars, Adam, Critic, GateMode, PolicyBatch};
+use crate::net::{
+    clip_global_norm, policy_terms, ActorVars, Adam, Critic, Entropy, GateMode, PolicyBatch,
+};
 use crate::rollout::Step;
 use candle_core::{DType, Device, Result, Tensor, Var};
 use rand_chacha::ChaCha8Rng;
@@ -643,7 +645,7 @@ impl Learner {
         let units = Tensor::arange(0u32, k.div_ceil(b.chunk).min(b.units) as u32, &self.dev)?;
         let rows = b.rows(&units)?;
         let (pb, lp_old) = Self::policy_batch(b, u, &units, &rows)?;
-        let lp = policy_terms(self.actor(u), &pb, self.gates)?.logp;
+        let lp = policy_terms(self.actor(u), &pb, self.gates, Entropy::None)?.logp;
         let r: Vec<f32> = (lp - lp_old)?.exp()?.to_vec1()?;
         let keep: Vec<f32> = match &b.valid {
             Some(w) => w.index_select(&rows, 0)?.to_vec1()?,
@@ -666,11 +668,12 @@ impl Learner {
     ) -> Result<Tensor> {
         let rows = b.rows(units)?;
         let (pb, lp_old) = Self::policy_batch(b, u, units, &rows)?;
-        let terms = policy_terms(self.actor(u), &pb, self.gates)?;
-        let ent = match self.hyper.entropy_on {
-            EntropyOn::Fused => terms.entropy_fused,
-            EntropyOn::Learned => terms.entropy_learned,
+        let which = match self.hyper.entropy_on {
+            EntropyOn::Fused => Entropy::Fused,
+            EntropyOn::Learned => Entropy::Learned,
         };
+        let terms = policy_terms(self.actor(u), &pb, self.gates, which)?;
+        let ent = terms.entropy.expect("an entropy was asked for");
         let lp = terms.logp;
         let mut adv = b.adv.index_select(&rows, 0)?;
         if let Some(m) = factor {
@@ -774,7 +777,7 @@ impl Learner {
             }
             let all = Tensor::arange(0u32, b.units as u32, &self.dev)?;
             let (pb, lp_old) = Self::policy_batch(b, u, &all, &b.rows(&all)?)?;
-            let lp = policy_terms(self.actor(u), &pb, self.gates)?.logp;
+            let lp = policy_terms(self.actor(u), &pb, self.gates, Entropy::None)?.logp;
             m = (m * (lp - lp_old)?.exp()?)?.detach();
         }
         Ok(())

@@ -1,6 +1,7 @@
 //! Rollouts through `onboard`'s f32 path: several environments step in parallel (one thread
 //! per group), each with its own seeded streams, so the data do not depend on the thread count.
 
+use crate::fast::Acting;
 use crate::net::MASKED;
 use crate::ppo::{CriticInput, Hyper};
 use host_sim::model::FloatPolicy;
@@ -10,6 +11,7 @@ use host_sim::run::EpisodeSummary;
 use host_sim::scenario::Scenario;
 use host_sim::sim::Env;
 use onboard::decide::{decide, Selection};
+use onboard::mlp::Network;
 use onboard::obs::{clean, observe, AOI_CLIP};
 use onboard::{LocalView, Params};
 
@@ -117,7 +119,7 @@ fn log_prob(logits: &[f32], allowed: impl Fn(usize) -> bool, a: usize) -> f64 {
 /// LSTM actor, from the same masked heads after its recurrent cell) and records what the
 /// gradient side needs.
 pub struct RolloutPolicy<'a> {
-    snap: &'a Snapshot,
+    net: &'a Acting,
     /// Recurrent state per UAV (LSTM actors).
     rnn: &'a mut [(Vec<f32>, Vec<f32>)],
     /// Sample (training) or take the argmax (evaluation).
@@ -133,13 +135,13 @@ pub struct RolloutPolicy<'a> {
 impl<'a> RolloutPolicy<'a> {
     /// Wraps the current weights and the UAVs' recurrent states.
     pub fn new(
-        snap: &'a Snapshot,
+        net: &'a Acting,
         rnn: &'a mut [(Vec<f32>, Vec<f32>)],
         greedy: bool,
         critic_input: CriticInput,
     ) -> Self {
         RolloutPolicy {
-            snap,
+            net,
             rnn,
             greedy,
             critic_input,
@@ -149,15 +151,14 @@ impl<'a> RolloutPolicy<'a> {
     }
 
     fn act_lstm(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
-        let policy = &self.snap.policy;
-        let Some(cells) = &self.snap.lstm else { return };
-        let dims = policy.dims;
-        let h = dims.hidden;
+        let Some(cells) = &self.net.lstm else { return };
         let greedy = self.greedy;
         for (u, d) in out.iter_mut().enumerate() {
             let view = &ctx.views[u];
-            let ai = if policy.actors.len() > u { u } else { 0 };
-            let (a, cell) = (&policy.actors[ai], &cells[ai]);
+            let ai = if self.net.actors.len() > u { u } else { 0 };
+            let (a, cell) = (&self.net.actors[ai], &cells[ai]);
+            let dims = a.dims();
+            let h = dims.hidden;
             let mut obs = vec![0.0f32; onboard::MAX_OBS];
             let n = observe(view, ctx.params, dims.n_uav, &mut obs);
             obs.truncate(n);
@@ -165,12 +166,12 @@ impl<'a> RolloutPolicy<'a> {
             let (hs, cs) = &mut self.rnn[u];
             let before = (hs.clone(), cs.clone());
             let mut x1 = vec![0.0f32; h];
-            onboard::mlp::dense_f32(&a.w1, &a.b1, &obs, &mut x1, true);
+            a.layers[0].apply(&obs, &mut x1, true);
             cell.step(&x1, hs, cs);
             let mut x2 = vec![0.0f32; h];
-            onboard::mlp::dense_f32(&a.w2, &a.b2, hs, &mut x2, true);
+            a.layers[1].apply(hs, &mut x2, true);
             let mut z = vec![0.0f32; dims.out()];
-            onboard::mlp::dense_f32(&a.w3, &a.b3, &x2, &mut z, false);
+            a.layers[2].apply(&x2, &mut z, false);
             let sch = &z[..dims.n_sch()];
             let tra = &z[dims.tra_offset()..dims.int_offset()];
             let int = &z[dims.int_offset()..dims.gate_offset()];
@@ -217,20 +218,19 @@ impl Policy for RolloutPolicy<'_> {
 
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
         self.last.clear();
-        if self.snap.lstm.is_some() {
+        if self.net.lstm.is_some() {
             return self.act_lstm(ctx, rng, out);
         }
-        let policy = &self.snap.policy;
-        let dims = policy.dims;
         for (u, d) in out.iter_mut().enumerate() {
             let view = &ctx.views[u];
-            let actor = policy.actor(u);
+            let actor = self.net.actor(u);
+            let dims = actor.dims();
             let sel = if self.greedy {
                 Selection::Greedy
             } else {
                 Selection::Sample(&mut *rng)
             };
-            let Ok(o) = decide(&actor, view, ctx.params, sel) else {
+            let Ok(o) = decide(actor, view, ctx.params, sel) else {
                 continue;
             };
             *d = o.decision;
@@ -267,7 +267,8 @@ impl Policy for RolloutPolicy<'_> {
 /// A [`Snapshot`] as a host-sim policy (greedy or sampled), owning its recurrent state; used to
 /// evaluate policies the onboard runtime cannot fly (LSTM-MAPPO).
 pub struct SnapshotPolicy {
-    snap: Snapshot,
+    net: Acting,
+    hidden: usize,
     rnn: Vec<(Vec<f32>, Vec<f32>)>,
     greedy: bool,
     name: String,
@@ -275,9 +276,10 @@ pub struct SnapshotPolicy {
 
 impl SnapshotPolicy {
     /// Wraps a snapshot.
-    pub fn new(name: String, snap: Snapshot, greedy: bool) -> Self {
+    pub fn new(name: String, snap: &Snapshot, greedy: bool) -> Self {
         SnapshotPolicy {
-            snap,
+            net: Acting::new(snap),
+            hidden: snap.policy.dims.hidden,
             rnn: Vec::new(),
             greedy,
             name,
@@ -296,11 +298,11 @@ impl Policy for SnapshotPolicy {
 
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
         if self.rnn.is_empty() {
-            let h = self.snap.policy.dims.hidden;
+            let h = self.hidden;
             self.rnn = vec![(vec![0.0; h], vec![0.0; h]); ctx.views.len()];
         }
         RolloutPolicy::new(
-            &self.snap,
+            &self.net,
             &mut self.rnn,
             self.greedy,
             CriticInput::ClippedAoi,
@@ -365,12 +367,12 @@ impl EnvSlot {
     /// Runs up to `steps` slots (fewer if the episode ends); returns the transitions and, if
     /// the episode did not end (or ended at the time limit with `bootstrap_time_limit`), the
     /// bootstrap state.
-    pub fn collect(&mut self, snap: &Snapshot, steps: usize, run_seed: u64) -> Chunk {
+    pub fn collect(&mut self, net: &Acting, steps: usize, run_seed: u64) -> Chunk {
         if self.rnn.is_empty() {
-            let h = snap.policy.dims.hidden;
+            let h = net.actor(0).dims().hidden;
             self.rnn = vec![(vec![0.0; h], vec![0.0; h]); self.reliance.len()];
         }
-        let mut pol = RolloutPolicy::new(snap, &mut self.rnn, false, self.critic_input);
+        let mut pol = RolloutPolicy::new(net, &mut self.rnn, false, self.critic_input);
         let mut out = Vec::with_capacity(steps);
         for _ in 0..steps {
             if self.env.done() {

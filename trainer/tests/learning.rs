@@ -209,7 +209,7 @@ fn the_time_limit_is_a_truncation_in_the_default_profile() {
     let snap = Snapshot::mlp(p);
     for (hyper, bootstrapped) in [(Hyper::default(), true), (Hyper::paper(), false)] {
         let mut slot = EnvSlot::new(&s, 1, 0, &hyper).unwrap();
-        let (steps, boot, fin) = slot.collect(&snap, 100, 1);
+        let (steps, boot, fin) = slot.collect(&trainer::fast::Acting::new(&snap), 100, 1);
         assert_eq!(steps.len(), 30);
         assert!(fin.is_some(), "the episode ended");
         assert!(steps[..29].iter().all(|x| !x.done));

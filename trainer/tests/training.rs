@@ -127,7 +127,7 @@ fn ratio_starts_at_one() {
             policy: fp.clone(),
             lstm: lstm.then(|| cells.clone()),
         };
-        let (steps, boot, _) = slot.collect(&snap, 95, 1);
+        let (steps, boot, _) = slot.collect(&trainer::fast::Acting::new(&snap), 95, 1);
         let b = l.prepare(&[(steps, boot)], 2).unwrap();
         assert_eq!(b.valid.is_some(), lstm, "only the recurrent layout pads");
         for u in 0..2 {

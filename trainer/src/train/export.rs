@@ -22,11 +22,7 @@ pub fn export(
     let policy = &snap.policy;
     std::fs::write(cfg.out.join("policy.safetensors"), policy.to_safetensors()).map_err(err)?;
     let eval_seed = eval_seed(cfg.seed);
-    let mut sampled = SnapshotPolicy::new(
-        format!("{}-sampled", cfg.method.name()),
-        snap.clone(),
-        false,
-    );
+    let mut sampled = SnapshotPolicy::new(format!("{}-sampled", cfg.method.name()), snap, false);
     let eval_sampled = RunSummary::new(
         "f32-sampled",
         &s.name,
@@ -63,7 +59,7 @@ pub fn export(
             );
         }
         candle_core::safetensors::save(&t, cfg.out.join("policy.lstm.safetensors")).map_err(err)?;
-        let mut p = SnapshotPolicy::new(cfg.method.name().into(), snap.clone(), true);
+        let mut p = SnapshotPolicy::new(cfg.method.name().into(), snap, true);
         let eval = RunSummary::new(
             "f32",
             &s.name,

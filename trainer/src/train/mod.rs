@@ -3,6 +3,7 @@
 //! manifest with evaluation figures).
 
 use crate::compare::{agreement, rollout_views, Agreement};
+use crate::fast::Acting;
 use crate::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
 use crate::ppo::{Hyper, Learner, Profile, ValueNorm};
 use crate::quantize::quantize_policy;
@@ -298,8 +299,9 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
             let per_env = (cfg.hyper.buffer / slots.len()).max(1);
             let threads = cfg.threads.clamp(1, slots.len());
             let chunk = slots.len().div_ceil(threads);
+            let acting = Acting::new(&policy);
             let results: Vec<Chunk> = std::thread::scope(|sc| {
-                let pol = &policy;
+                let pol = &acting;
                 let handles: Vec<_> = slots
                     .chunks_mut(chunk)
                     .zip(active.chunks(chunk))

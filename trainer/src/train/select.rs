@@ -12,12 +12,9 @@ pub fn validation_seed(seed: u64) -> u64 {
 
 /// Mean greedy (objective, return) of a policy on the validation episodes.
 pub(super) fn validate(snap: &Snapshot, cfg: &TrainConfig) -> Result<(f64, f64), String> {
-    let mut p: Box<dyn Policy> = if snap.lstm.is_some() {
-        Box::new(SnapshotPolicy::new("validation".into(), snap.clone(), true))
-    } else {
-        Box::new(F32Policy::new("validation".into(), snap.policy.clone()))
-    };
-    mean_objective(cfg, p.as_mut())
+    // Greedy decisions of the input-major copy are the onboard f32 path's bit for bit.
+    let mut p = SnapshotPolicy::new("validation".into(), snap, true);
+    mean_objective(cfg, &mut p)
 }
 
 pub(super) fn mean_objective(cfg: &TrainConfig, p: &mut dyn Policy) -> Result<(f64, f64), String> {

@@ -1,0 +1,225 @@
+//! The rollout side's f32 networks, laid out for the host's vector unit and bit-identical to
+//! `onboard`'s reference path.
+//!
+//! `onboard::mlp::dense_f32` keeps weights row-major `[out][in]` and sums each row in one
+//! dependency chain: the reference the int8 path and the firmware are checked against, and
+//! slow on a host (one addition's latency per weight). Here the same weights are stored
+//! input-major `[in][out]` and every output advances together: `acc[o] += w[o][j]·x[j]` for
+//! `j = 0, 1, …` — for each output the same additions in the same order, starting from the
+//! bias, so every result is the reference's bit for bit (Rust never fuses a multiply and an
+//! add), while the loop over `o` runs in vector lanes. Built once per update from the
+//! snapshot the learner hands the rollouts.
+
+use crate::net::LstmWeights;
+use crate::rollout::Snapshot;
+use onboard::mlp::{Dims, Network};
+use onboard::{MAX_HIDDEN, MAX_OUT};
+
+/// A dense layer `out = b + W·x`, W stored input-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dense {
+    /// `W^T`, `[in][out]`.
+    cols: Vec<f32>,
+    /// Bias `[out]`.
+    bias: Vec<f32>,
+}
+
+impl Dense {
+    /// From row-major `w` `[out][in]` (as onboard and the safetensors files keep it) and `b`.
+    pub fn from_rows(w: &[f32], b: &[f32]) -> Self {
+        let n_out = b.len();
+        let n_in = w.len().checked_div(n_out).unwrap_or(0);
+        let mut cols = vec![0.0; n_in * n_out];
+        for (o, row) in w.chunks_exact(n_in.max(1)).take(n_out).enumerate() {
+            for (j, &v) in row.iter().enumerate() {
+                cols[j * n_out + o] = v;
+            }
+        }
+        Dense {
+            cols,
+            bias: b.to_vec(),
+        }
+    }
+
+    /// Outputs.
+    pub fn n_out(&self) -> usize {
+        self.bias.len()
+    }
+
+    /// `out[..n_out] = b + W·x` (ReLU if asked, NaN → 0 as in onboard); bit-identical to
+    /// `onboard::mlp::dense_f32` on the row-major weights for an input of the layer's width
+    /// (the only input the actors give it). An `out` shorter than the layer computes nothing.
+    pub fn apply(&self, x: &[f32], out: &mut [f32], relu: bool) {
+        let n = self.bias.len();
+        let Some(out) = out.get_mut(..n) else {
+            return;
+        };
+        out.copy_from_slice(&self.bias);
+        for (col, &xj) in self.cols.chunks_exact(n.max(1)).zip(x) {
+            for (o, &w) in out.iter_mut().zip(col) {
+                *o += w * xj;
+            }
+        }
+        if relu {
+            for o in out {
+                if !(*o > 0.0) {
+                    *o = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// One actor of a [`Snapshot`] (trunk and head layer), an `onboard` [`Network`] that computes
+/// what `onboard::mlp::F32Actor` computes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actor {
+    dims: Dims,
+    /// Layers 1, 2 and the head layer.
+    pub layers: [Dense; 3],
+    kappa: [f32; 3],
+    uses_priors: bool,
+}
+
+impl Network for Actor {
+    fn dims(&self) -> Dims {
+        self.dims
+    }
+    fn kappa(&self) -> [f32; 3] {
+        self.kappa
+    }
+    fn uses_priors(&self) -> bool {
+        self.uses_priors
+    }
+    fn forward(&self, obs: &[f32], out: &mut [f32; MAX_OUT]) {
+        // As onboard::mlp::F32Actor::forward, widths capped as there.
+        let h = self.dims.hidden.min(MAX_HIDDEN);
+        let d = self.dims.obs().min(obs.len());
+        let (mut h1, mut h2) = ([0.0f32; MAX_HIDDEN], [0.0f32; MAX_HIDDEN]);
+        self.layers[0].apply(&obs[..d], &mut h1[..h], true);
+        self.layers[1].apply(&h1[..h], &mut h2[..h], true);
+        self.layers[2].apply(&h2[..h], out, false);
+    }
+}
+
+/// An LSTM cell, as [`LstmWeights::step`] computes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lstm {
+    ih: Dense,
+    hh: Dense,
+}
+
+impl Lstm {
+    /// From the rollout weights.
+    pub fn new(w: &LstmWeights) -> Self {
+        Lstm {
+            ih: Dense::from_rows(&w.w_ih, &w.b),
+            hh: Dense::from_rows(&w.w_hh, &vec![0.0; w.b.len()]),
+        }
+    }
+
+    /// One step: updates `h` and `c` in place from input `x` (bit-identical to
+    /// [`LstmWeights::step`]).
+    pub fn step(&self, x: &[f32], h: &mut [f32], c: &mut [f32]) {
+        let n = h.len();
+        let mut g = vec![0.0f32; 4 * n];
+        self.ih.apply(x, &mut g, false);
+        let mut r = vec![0.0f32; 4 * n];
+        self.hh.apply(h, &mut r, false);
+        crate::net::lstm_gates(&g, &r, h, c);
+    }
+}
+
+/// The networks a rollout acts with, built from a [`Snapshot`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Acting {
+    /// One per trained actor (one shared actor under parameter sharing).
+    pub actors: Vec<Actor>,
+    /// LSTM cells, one per actor (LSTM-MAPPO only).
+    pub lstm: Option<Vec<Lstm>>,
+}
+
+impl Acting {
+    /// The snapshot's actors, input-major.
+    pub fn new(snap: &Snapshot) -> Self {
+        let p = &snap.policy;
+        let actors = p
+            .actors
+            .iter()
+            .map(|a| Actor {
+                dims: p.dims,
+                layers: [
+                    Dense::from_rows(&a.w1, &a.b1),
+                    Dense::from_rows(&a.w2, &a.b2),
+                    Dense::from_rows(&a.w3, &a.b3),
+                ],
+                kappa: a.kappa,
+                uses_priors: p.method.uses_priors(),
+            })
+            .collect();
+        let lstm = snap
+            .lstm
+            .as_ref()
+            .map(|cells| cells.iter().map(Lstm::new).collect());
+        Acting { actors, lstm }
+    }
+
+    /// The actor UAV `uav` flies (the shared one if there is only one).
+    pub fn actor(&self, uav: usize) -> &Actor {
+        &self.actors[if self.actors.len() > uav { uav } else { 0 }]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use host_sim::rng::Rng;
+    use rand_core::RngCore;
+
+    fn values(rng: &mut Rng, n: usize) -> Vec<f32> {
+        // Wide exponents and signs, so that any change of summation order shows.
+        (0..n)
+            .map(|_| {
+                let u = rng.next_u32();
+                let m = (u >> 8) as f32 / (1u32 << 24) as f32 - 0.5;
+                m * 2f32.powi((u & 31) as i32 - 16)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn dense_is_the_reference_bit_for_bit() {
+        let mut rng = host_sim::rng::stream(7, 0, host_sim::rng::Purpose::Policy);
+        for &(n_out, n_in) in &[(1, 1), (3, 7), (128, 150), (41, 128), (512, 128)] {
+            let w = values(&mut rng, n_out * n_in);
+            let b = values(&mut rng, n_out);
+            let x = values(&mut rng, n_in);
+            let layer = Dense::from_rows(&w, &b);
+            for relu in [false, true] {
+                let (mut want, mut got) = (vec![0.0; n_out], vec![0.0; n_out]);
+                onboard::mlp::dense_f32(&w, &b, &x, &mut want, relu);
+                layer.apply(&x, &mut got, relu);
+                let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&want), "{n_out}×{n_in} relu {relu}");
+            }
+        }
+    }
+
+    #[test]
+    fn dense_by_hand() {
+        // W = [[1, 2], [-3, 0.5], [0, -1]], b = (0.5, 1, -2), x = (2, -4).
+        let layer = Dense::from_rows(&[1.0, 2.0, -3.0, 0.5, 0.0, -1.0], &[0.5, 1.0, -2.0]);
+        let mut out = [9.0; 4];
+        layer.apply(&[2.0, -4.0], &mut out, false);
+        assert_eq!(
+            out,
+            [0.5 + 2.0 - 8.0, 1.0 - 6.0 - 2.0, -2.0 + 0.0 + 4.0, 9.0]
+        );
+        layer.apply(&[2.0, -4.0], &mut out, true);
+        assert_eq!(out, [0.0, 0.0, 2.0, 9.0]);
+        // Too short an output: nothing written.
+        let mut short = [7.0; 2];
+        layer.apply(&[2.0, -4.0], &mut short, false);
+        assert_eq!(short, [7.0; 2]);
+    }
+}
