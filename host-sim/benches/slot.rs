@@ -1,5 +1,6 @@
-//! Simulator speed: slots per second with a heuristic policy (issue #2 target: ≤ 20 µs per
-//! slot at K = 40, U = 2).
+//! Simulator speed: one steady-state slot with each rule-based policy (targets at K = 40,
+//! U = 2: ≤ 10 µs for every heuristic, ≤ 20 µs for rule-only), and WI-Lyap at other sizes.
+//! `cargo bench -p host-sim --bench slot`.
 #![allow(missing_docs)] // criterion_group! generates undocumented items.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -11,8 +12,16 @@ use std::hint::black_box;
 fn slots(c: &mut Criterion) {
     let mut group = c.benchmark_group("slot");
     group.throughput(Throughput::Elements(1));
+    let all = [
+        "wi-lyap",
+        "aoi-sto-lite",
+        "aoi-hungarian",
+        "rule-only",
+        "random",
+    ];
     for (k, u) in [(20, 2), (40, 2), (20, 4), (40, 4)] {
-        for policy in ["wi-lyap", "aoi-sto-lite"] {
+        let policies: &[&str] = if (k, u) == (40, 2) { &all } else { &all[..1] };
+        for &policy in policies {
             let mut s = Scenario::builtin(&format!("paper-k{k}-a1000")).unwrap();
             s.num_uavs = u;
             // Never end: the benchmark measures steady-state slots.

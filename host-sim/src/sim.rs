@@ -22,7 +22,7 @@ use crate::rng::{below, stream, uniform, Purpose, Rng};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::traffic::{poisson, GtType, Mmpp};
 use onboard::channel::{horizontal_distance, linear_to_db, Channel};
-use onboard::mask::{self, Masks};
+use onboard::mask::{self, Masks, Transmitter, Transmitter::Own};
 use onboard::moves::{DIRECTIONS, HOVER};
 use onboard::view::{GtStatus, Neighbor};
 use onboard::LocalView;
@@ -230,6 +230,10 @@ pub struct Env {
     decisions: Vec<Decision>,
     arrivals: Vec<Arrival>,
     gain: Vec<f64>,
+    /// Received power of each UAV at each GT as the onboard side computes it (f32, `[U·K]`).
+    power: Vec<f32>,
+    /// Covered GT indices of each UAV this slot (ascending).
+    covered: Vec<Vec<usize>>,
     service: Vec<Service>,
     sp_pending: Vec<bool>,
     sp_key: Vec<f64>,
@@ -340,6 +344,8 @@ impl Env {
             decisions: vec![Decision::default(); u],
             arrivals: Vec::new(),
             gain: vec![0.0; u * k],
+            power: Vec::with_capacity(u * k),
+            covered: vec![Vec::with_capacity(k); u],
             service: vec![Service::default(); u],
             sp_pending: vec![false; k],
             sp_key: vec![0.0; k],
@@ -448,6 +454,46 @@ impl Env {
         }
     }
 
+    /// Every UAV's masks, as `mask::compute` of its view gives them, with each UAV–GT received
+    /// power computed once: a neighbour in a view is another UAV at the position that UAV's
+    /// own view holds (same f32 values), so its power at a GT is the one already in the table.
+    /// A view whose neighbour positions differ from the owners' computes its own.
+    fn compute_masks(&mut self) {
+        let k_total = self.gts.len();
+        self.power.clear();
+        for v in &self.views {
+            self.power
+                .extend((0..k_total).map(|k| mask::received_power(v, &self.params, Own, k)));
+        }
+        self.masks.clear();
+        for (u, v) in self.views.iter().enumerate() {
+            let shared = v.neighbors.iter().all(|n| {
+                self.views.get(usize::from(n.id)).is_some_and(|o| {
+                    o.x.to_bits() == n.x.to_bits() && o.y.to_bits() == n.y.to_bits()
+                })
+            });
+            let m = if shared {
+                let power = &self.power;
+                mask::compute_with_powers(v, &self.params, |tx, k| {
+                    let j = match tx {
+                        Own => u,
+                        Transmitter::Neighbor(i) => v.neighbors.get(i).map_or(u, |n| n.id.into()),
+                    };
+                    power[j * k_total + k]
+                })
+            } else {
+                mask::compute(v, &self.params)
+            };
+            self.masks.push(m);
+        }
+        // Covered GTs by index, for the checkpoints of the slot.
+        self.covered.resize_with(self.views.len(), Vec::new);
+        for (ids, m) in self.covered.iter_mut().zip(&self.masks) {
+            ids.clear();
+            ids.extend((0..k_total).filter(|&k| m.covered(k)));
+        }
+    }
+
     /// Draws the slot's MMPP switches and arrivals (sorted by mini-slot, then GT).
     fn draw_traffic(&mut self) -> [u32; 2] {
         let tau = self.sc.tau_s;
@@ -524,10 +570,7 @@ impl Env {
 
         // 2–3. Views and masks.
         self.build_views(slot_start);
-        self.masks.clear();
-        for v in &self.views {
-            self.masks.push(mask::compute(v, &self.params));
-        }
+        self.compute_masks();
 
         // 4. Decisions.
         for d in self.decisions.iter_mut() {
@@ -848,10 +891,9 @@ impl Env {
                 let end = (l + interval).min(l_total);
                 let mut sp_len = 0usize;
                 if pending_count > 0 {
-                    let covered = &self.masks[u].sch()[..self.gts.len()];
-                    let choice = onboard::checkpoint::choose_sp(
+                    let choice = onboard::checkpoint::choose_sp_among(
                         Some(sched),
-                        covered,
+                        &self.covered[u],
                         &self.sp_pending,
                         &self.sp_key,
                         &self.sp_in_flight,

@@ -1,15 +1,47 @@
 //! Invariants of the system model over long seeded runs (issue #2, "Tests and measures").
 
 use host_sim::energy::total_power_w;
-use host_sim::policy::{by_name, POLICY_NAMES};
+use host_sim::policy::{by_name, Decision, DecisionDetails, Policy, SlotContext, POLICY_NAMES};
+use host_sim::rng::Rng;
 use host_sim::scenario::Scenario;
 use host_sim::sim::Env;
 use host_sim::traffic::GtType;
 
+/// A policy that checks the masks the simulator hands it (computed from one shared power table)
+/// against `onboard::mask::compute` of each view, then lets `inner` decide.
+struct MasksChecked {
+    inner: Box<dyn Policy>,
+}
+
+impl Policy for MasksChecked {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
+        for (u, v) in ctx.views.iter().enumerate() {
+            assert_eq!(
+                ctx.masks[u],
+                onboard::mask::compute(v, ctx.params),
+                "UAV {u} at t = {}",
+                ctx.t
+            );
+        }
+        self.inner.act(ctx, rng, out);
+    }
+    fn record_details(&mut self, on: bool) {
+        self.inner.record_details(on);
+    }
+    fn details(&self, u: usize) -> Option<&DecisionDetails> {
+        self.inner.details(u)
+    }
+}
+
 /// Runs `slots` slots of `scenario` with `policy` and checks every invariant on every slot.
 fn check_invariants(scenario: &Scenario, policy: &str, seed: u64) {
     let mut env = Env::new(scenario, seed).unwrap();
-    let mut pol = by_name(policy).unwrap();
+    let mut pol: Box<dyn Policy> = Box::new(MasksChecked {
+        inner: by_name(policy).unwrap(),
+    });
     let tau = scenario.tau_s;
     let k = scenario.num_gts;
     let mut prev_aoi: Vec<(Option<f64>, Option<f64>)> = vec![(Some(0.0), Some(0.0)); k];
@@ -120,6 +152,11 @@ fn invariants_hold_in_a_crowded_swarm() {
     s.set("rho_oh=0.1").unwrap();
     for p in POLICY_NAMES {
         check_invariants(&s, p, 5);
+    }
+    // Neighbours only within 150 m: views see different subsets of the swarm.
+    s.neighbor_radius_m = Some(150.0);
+    for p in ["wi-lyap", "rule-only"] {
+        check_invariants(&s, p, 6);
     }
 }
 

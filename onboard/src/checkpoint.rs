@@ -27,17 +27,59 @@ pub fn choose_sp<A: PartialOrd + Copy>(
             return Some(k);
         }
     }
-    let mut best: Option<usize> = None;
-    for k in 0..n {
-        if covered[k] && pending[k] && !taken[k] {
-            // Strictly larger replaces: the lower index wins ties (and NaN never wins).
+    most_urgent(0..n, |k| covered[k], pending, aoi_sp, taken)
+}
+
+/// [`choose_sp`] for a UAV whose covered GTs are listed by index, ascending (what a caller
+/// that checks many checkpoints per slot against the same coverage set saves: a scan of all
+/// K GTs per checkpoint). Same result as [`choose_sp`] with the matching `covered` slice of
+/// length K; indices past the shortest slice are ignored.
+pub fn choose_sp_among<A: PartialOrd + Copy>(
+    scheduled: Option<usize>,
+    covered: &[usize],
+    pending: &[bool],
+    aoi_sp: &[A],
+    taken: &[bool],
+) -> Option<usize> {
+    let n = pending.len().min(aoi_sp.len()).min(taken.len());
+    if let Some(k) = scheduled {
+        if k < n && pending[k] && !taken[k] {
+            return Some(k);
+        }
+    }
+    most_urgent(
+        covered.iter().copied().filter(|&k| k < n),
+        |_| true,
+        pending,
+        aoi_sp,
+        taken,
+    )
+}
+
+/// The GT among `candidates` (ascending; out-of-range indices skipped) with `covered`, a pending
+/// SP not taken, and the largest SP AoI; strictly larger replaces, so the lower index wins ties
+/// (and NaN never wins).
+#[inline]
+fn most_urgent<A: PartialOrd + Copy>(
+    candidates: impl Iterator<Item = usize>,
+    covered: impl Fn(usize) -> bool,
+    pending: &[bool],
+    aoi_sp: &[A],
+    taken: &[bool],
+) -> Option<usize> {
+    let mut best: Option<(usize, A)> = None;
+    for k in candidates {
+        let (Some(&p), Some(&t), Some(&a)) = (pending.get(k), taken.get(k), aoi_sp.get(k)) else {
+            continue;
+        };
+        if covered(k) && p && !t {
             match best {
-                Some(b) if !(aoi_sp[k] > aoi_sp[b]) => {}
-                _ => best = Some(k),
+                Some((_, b)) if !(a > b) => {}
+                _ => best = Some((k, a)),
             }
         }
     }
-    best
+    best.map(|(k, _)| k)
 }
 
 #[cfg(test)]
@@ -53,6 +95,11 @@ mod tests {
     ) {
         let covered = [true, true, false, true];
         assert_eq!(choose_sp(scheduled, &covered, &pending, &aoi, &taken), want);
+        let ids = [0, 1, 3];
+        assert_eq!(
+            choose_sp_among(scheduled, &ids, &pending, &aoi, &taken),
+            want
+        );
     }
 
     #[test]

@@ -313,10 +313,21 @@ pub fn decide<N: Network, R: RngCore>(
 /// The `rule-only` baseline: argmax of the masked rule priors (κ = 1 for every head).
 pub fn decide_rule_only(view: &LocalView, params: &Params) -> (Decision, Priors, Masks) {
     let masks = mask::compute(view, params);
+    let (decision, priors) = rule_only_with_masks(view, params, &masks);
+    (decision, priors, masks)
+}
+
+/// [`decide_rule_only`] with the view's masks already computed (`mask::compute(view, params)`;
+/// a host that has them saves computing them twice).
+pub fn rule_only_with_masks(
+    view: &LocalView,
+    params: &Params,
+    masks: &Masks,
+) -> (Decision, Priors) {
     let priors = prior::compute(view, params, [1.0; 3]);
     let gt = argmax_allowed(priors.sch(), Some(masks.sch())).unwrap_or(masks.no_gt());
     let mv = argmax_allowed(priors.tra(), Some(masks.tra())).unwrap_or(HOVER);
     let n_int = priors.int().len();
     let interval = argmax_allowed(priors.int(), None).unwrap_or(n_int.saturating_sub(1));
-    (Decision { gt, mv, interval }, priors, masks)
+    (Decision { gt, mv, interval }, priors)
 }

@@ -59,8 +59,35 @@ impl Masks {
     }
 }
 
+/// A transmitter whose power a GT receives, as the UAV's view names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Transmitter {
+    /// The UAV itself.
+    Own,
+    /// Neighbour `i` of the view (`view.neighbors[i]`).
+    Neighbor(usize),
+}
+
+/// Power GT `k` receives from `tx`, W, from the positions in the view (0 for an index out of
+/// range): the terms [`coverage_sinr`] adds up.
+#[inline]
+pub fn received_power(view: &LocalView, p: &Params, tx: Transmitter, k: usize) -> f32 {
+    let Some(gt) = view.gts.get(k) else {
+        return 0.0;
+    };
+    let (x, y) = match tx {
+        Transmitter::Own => (view.x, view.y),
+        Transmitter::Neighbor(i) => match view.neighbors.get(i) {
+            Some(n) => (n.x, n.y),
+            None => return 0.0,
+        },
+    };
+    p.channel.received_w(horizontal_distance(x, y, gt.x, gt.y))
+}
+
 /// Worst-case coverage SINR of GT `k` for the UAV of `view` (linear): own received power over
-/// noise plus the power of every neighbour. Returns 0 for `k` out of range.
+/// noise plus the power of every neighbour (summed in neighbour order). Returns 0 for `k` out
+/// of range.
 pub fn coverage_sinr(view: &LocalView, p: &Params, k: usize) -> f32 {
     let Some(gt) = view.gts.get(k) else {
         return 0.0;
@@ -74,8 +101,19 @@ pub fn coverage_sinr(view: &LocalView, p: &Params, k: usize) -> f32 {
     ch.sinr(signal, interference)
 }
 
+/// Whether GT `k` is covered: [`coverage_sinr`] ≥ γ_th (NaN compares false: a corrupt view
+/// covers nothing).
+#[inline]
+pub fn covered(view: &LocalView, p: &Params, k: usize) -> bool {
+    coverage_sinr(view, p, k) >= p.gamma_th
+}
+
 /// Whether a move keeps the UAV inside [0, d_area]² and at least d_safe from every neighbour's
 /// current position (`eq:action_masking`).
+///
+/// Kept out of line: inlined into the nine-move loop of the masks it costs ~2.5 KB of flash
+/// on Cortex-M4 for about 1 % fewer instructions per mask.
+#[inline(never)]
 pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
     let (nx, ny) = next_position(view.x, view.y, action, p.v_max_mps, p.tau_s);
     let inside = nx >= 0.0 && nx <= p.area_m && ny >= 0.0 && ny <= p.area_m;
@@ -92,12 +130,35 @@ pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
 ///   when no GT is covered, so exactly one of the two kinds is ever available.
 /// - Trajectory: `eq:action_masking`; if every move is masked, hover is forced.
 pub fn compute(view: &LocalView, p: &Params) -> Masks {
+    build(view, p, |k| covered(view, p, k))
+}
+
+/// [`compute`] with the received powers supplied: `power(tx, k)` must equal
+/// [`received_power`]`(view, p, tx, k)` bit for bit. A host holding every UAV's view can then
+/// compute each UAV–GT power once per slot instead of once per view that sees the UAV.
+pub fn compute_with_powers(
+    view: &LocalView,
+    p: &Params,
+    power: impl Fn(Transmitter, usize) -> f32,
+) -> Masks {
+    build(view, p, |k| {
+        // The sums of coverage_sinr, in its order.
+        let mut interference = 0.0f32;
+        for i in 0..view.neighbors.len() {
+            interference += power(Transmitter::Neighbor(i), k);
+        }
+        p.channel.sinr(power(Transmitter::Own, k), interference) >= p.gamma_th
+    })
+}
+
+/// Both masks, with GT coverage decided by `covered`.
+#[inline]
+fn build(view: &LocalView, p: &Params, covered: impl Fn(usize) -> bool) -> Masks {
     let k_total = view.num_gts();
     let mut sch = [false; MAX_GT + 1];
     let mut num_covered = 0;
     for k in 0..k_total {
-        // NaN compares false: a corrupt view covers nothing.
-        if coverage_sinr(view, p, k) >= p.gamma_th {
+        if covered(k) {
             if let Some(s) = sch.get_mut(k) {
                 *s = true;
                 num_covered += 1;

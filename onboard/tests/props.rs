@@ -5,6 +5,7 @@ mod common;
 use common::params;
 
 use onboard::decide::{argmax_allowed, decide, decide_rule_only, sample_allowed, Selection};
+use onboard::mask::{compute_with_powers, received_power};
 use onboard::mlp::{Dims, F32Actor};
 use onboard::obs::{observe, AOI_CLIP};
 use onboard::view::{GtStatus, Neighbor};
@@ -113,8 +114,52 @@ impl Net {
     }
 }
 
+/// A view where every GT is within a few hundred metres of the UAV and of its neighbours, so
+/// that coverage is decided by the neighbours' interference as often as by the own signal.
+fn crowded_view() -> impl Strategy<Value = LocalView> {
+    let pos = || 0.0f32..300.0;
+    (
+        pos(),
+        pos(),
+        prop::collection::vec((pos(), pos()), 0..4),
+        prop::collection::vec((pos(), pos()), 1..40),
+    )
+        .prop_map(|(x, y, nbs, gts)| {
+            let mut v = LocalView::new(0, x, y, 1e5);
+            for (i, (nx, ny)) in nbs.into_iter().enumerate() {
+                let _ = v.neighbors.push(Neighbor {
+                    id: i as u8 + 1,
+                    x: nx,
+                    y: ny,
+                });
+            }
+            for (gx, gy) in gts {
+                let _ = v.gts.push(GtStatus {
+                    x: gx,
+                    y: gy,
+                    aoi_lp_s: 1.0,
+                    aoi_sp_s: 1.0,
+                    q_lp: 1,
+                    q_sp: 0,
+                });
+            }
+            v
+        })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(400))]
+
+    /// Masks from supplied received powers (what the simulator does with one power table for
+    /// all UAVs) are the masks, for any view and for crowded ones where interference decides.
+    #[test]
+    fn masks_from_supplied_powers_are_the_masks(view in any_view(), crowded in crowded_view()) {
+        let p = params();
+        for v in [&view, &crowded] {
+            let supplied = compute_with_powers(v, &p, |tx, k| received_power(v, &p, tx, k));
+            prop_assert_eq!(supplied, onboard::mask::compute(v, &p));
+        }
+    }
 
     #[test]
     fn decisions_respect_masks_on_any_view(view in any_view(), seed in any::<u32>(), rng_seed in any::<u64>()) {
@@ -206,4 +251,46 @@ fn all_masked_heads_fall_back() {
     // Nothing covered: only "no GT".
     assert_eq!(m.sch(), &[false, true]);
     assert_eq!(d.gt, 1);
+}
+
+/// The three cases of coverage: covered; own signal strong enough over the noise but drowned
+/// by a neighbour; too weak over the noise alone — in the masks, computed either way.
+#[test]
+fn coverage_cases_by_hand() {
+    let p = params();
+    let mut v = LocalView::new(0, 0.0, 0.0, 1e5);
+    let _ = v.neighbors.push(Neighbor {
+        id: 1,
+        x: 300.0,
+        y: 0.0,
+    });
+    for (x, y) in [(0.0, 0.0), (250.0, 0.0), (3000.0, 3000.0)] {
+        let _ = v.gts.push(GtStatus {
+            x,
+            y,
+            aoi_lp_s: 1.0,
+            aoi_sp_s: 1.0,
+            q_lp: 1,
+            q_sp: 0,
+        });
+    }
+    let ch = &p.channel;
+    let snr = |k: usize| {
+        let g = &v.gts[k];
+        ch.sinr(ch.received_w(g.x.hypot(g.y)), 0.0)
+    };
+    let sinr = |k| onboard::mask::coverage_sinr(&v, &p, k);
+    assert!(sinr(0) >= p.gamma_th);
+    // Strong enough over the noise alone; the neighbour's power is what uncovers it.
+    assert!(snr(1) >= p.gamma_th && sinr(1) < p.gamma_th);
+    assert!(snr(2) < p.gamma_th);
+    let m = onboard::mask::compute(&v, &p);
+    assert_eq!(
+        (0..3).map(|k| m.covered(k)).collect::<Vec<_>>(),
+        [true, false, false]
+    );
+    assert_eq!(
+        compute_with_powers(&v, &p, |tx, k| received_power(&v, &p, tx, k)),
+        m
+    );
 }

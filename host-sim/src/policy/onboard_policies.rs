@@ -9,7 +9,7 @@ use super::{Decision, DecisionDetails, Heads, Policy, SlotContext};
 use crate::model::FloatPolicy;
 use crate::rng::Rng;
 use onboard::blob::QModel;
-use onboard::decide::{decide, decide_rule_only, Outcome, Selection};
+use onboard::decide::{decide, rule_only_with_masks, Outcome, Selection};
 use onboard::mlp::Network;
 use onboard::obs::observe;
 
@@ -88,7 +88,9 @@ impl Policy for RuleOnly {
     fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {
         self.last.clear();
         for (u, d) in out.iter_mut().enumerate() {
-            let (dec, priors, masks) = decide_rule_only(&ctx.views[u], ctx.params);
+            // The slot's masks are mask::compute of these views (SlotContext::masks).
+            let masks = &ctx.masks[u];
+            let (dec, priors) = rule_only_with_masks(&ctx.views[u], ctx.params, masks);
             *d = dec;
             if self.record {
                 self.last.push(DecisionDetails {
