@@ -462,52 +462,6 @@ impl Default for QTrace {
     }
 }
 
-/// acc[o] += Σ_i w[o][i] · x[i] for the rows of `w` (row-major, `x.len()` columns), four rows
-/// at a time so that each activation load serves four multiply-accumulates (`ldrsb` + `smlabb`
-/// per MAC on Cortex-M4). Rows past `acc.len()` are ignored; no index can go out of bounds.
-#[inline]
-fn matvec_i8(w: &[u8], x: &[i8], acc: &mut [i32]) {
-    let n = x.len().max(1);
-    let mut rows = w.chunks_exact(n);
-    let mut accs = acc.chunks_exact_mut(2);
-    for a in accs.by_ref() {
-        let (Some(r0), Some(r1)) = (rows.next(), rows.next()) else {
-            return;
-        };
-        let (mut s0, mut s1) = (0i32, 0i32);
-        let (xc, wc0, wc1) = (x.chunks_exact(4), r0.chunks_exact(4), r1.chunks_exact(4));
-        let (xt, t0, t1) = (xc.remainder(), wc0.remainder(), wc1.remainder());
-        for ((xq, q0), q1) in xc.zip(wc0).zip(wc1) {
-            if let (Ok(xq), Ok(q0), Ok(q1)) = (
-                <[i8; 4]>::try_from(xq),
-                <[u8; 4]>::try_from(q0),
-                <[u8; 4]>::try_from(q1),
-            ) {
-                for k in 0..4 {
-                    let xi = i32::from(xq[k]);
-                    s0 = s0.wrapping_add(i32::from(q0[k] as i8) * xi);
-                    s1 = s1.wrapping_add(i32::from(q1[k] as i8) * xi);
-                }
-            }
-        }
-        for ((&xi, &a0), &a1) in xt.iter().zip(t0).zip(t1) {
-            let xi = i32::from(xi);
-            s0 = s0.wrapping_add(i32::from(a0 as i8) * xi);
-            s1 = s1.wrapping_add(i32::from(a1 as i8) * xi);
-        }
-        for (d, s) in a.iter_mut().zip([s0, s1]) {
-            *d = d.wrapping_add(s);
-        }
-    }
-    for (d, row) in accs.into_remainder().iter_mut().zip(rows) {
-        let mut s = 0i32;
-        for (&xi, &wi) in x.iter().zip(row) {
-            s = s.wrapping_add(i32::from(wi as i8) * i32::from(xi));
-        }
-        *d = d.wrapping_add(s);
-    }
-}
-
 #[inline]
 fn le_i32(b: &[u8]) -> i32 {
     let mut w = [0u8; 4];
@@ -529,7 +483,7 @@ fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32) {
     for (a, bias) in acc.iter_mut().zip(b.chunks_exact(4)) {
         *a = le_i32(bias);
     }
-    matvec_i8(w, x, acc);
+    crate::kernel::matvec_i8(w, x, acc);
     for (((o, &a), m), sh) in out
         .iter_mut()
         .zip(acc.iter())
@@ -581,7 +535,7 @@ impl QActor<'_> {
         for (a, b) in acc.iter_mut().zip(b3.chunks_exact(4)) {
             *a = le_i32(b);
         }
-        matvec_i8(w3, &t.h2[..h], acc);
+        crate::kernel::matvec_i8(w3, &t.h2[..h], acc);
         for ((logit, &a), dq) in out.iter_mut().zip(acc.iter()).zip(deq.chunks_exact(4)) {
             *logit = a as f32 * f32::from_le_bytes([dq[0], dq[1], dq[2], dq[3]]);
         }

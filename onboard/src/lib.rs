@@ -9,7 +9,8 @@
 //! Guarantees (see ARCHITECTURE.md, "Architecture Invariants"):
 //! - `#![no_std]`, no `alloc`: every buffer has a capacity fixed in [`config`].
 //! - no `unsafe`, no panicking path: capacities are checked once when a [`view::LocalView`]
-//!   is built; afterwards every function is total.
+//!   is built; afterwards every function is total. (The optional `dsp` feature adds the
+//!   `onboard-dsp` kernel crate, whose inline assembly is the project's one `unsafe`.)
 //! - no clock and no RNG of its own: time is in the view, randomness comes from the caller.
 //!
 //! Layers, bottom up: [`real`] (the float abstraction, `libm` underneath), [`channel`]
@@ -18,6 +19,7 @@
 //! GT assignment of the scheduling prior), [`checkpoint`] (which SP to serve at a checkpoint),
 //! [`obs`] (the normalized observation), [`prior`] (rule priors), [`mlp`] (the gated MLP, f32),
 //! [`quant`] and [`blob`] (fixed-point arithmetic, the quantized model and the int8 path),
+//! [`kernel`] (the int8 matrix–vector kernel: portable reference, DSP with `dsp`),
 //! [`mod@decide`] (fusion, masking, selection).
 #![no_std]
 #![deny(missing_docs)]
@@ -29,6 +31,7 @@ pub mod channel;
 pub mod checkpoint;
 pub mod config;
 pub mod decide;
+pub mod kernel;
 pub mod mask;
 pub mod mlp;
 pub mod moves;

@@ -1,0 +1,134 @@
+//! The int8 matrix–vector kernel of the quantized layers (`crate::blob`), apart from the model
+//! format it serves: `acc[o] += Σ_i w[o][i] · x[i]`, sums modulo 2³².
+//!
+//! [`matvec_i8_reference`] is the portable kernel, the reference every other one is checked
+//! against. With the `dsp` feature (ARMv7E-M targets: Cortex-M4/M7) [`matvec_i8`] runs four
+//! rows at a time through `onboard_dsp::dot4` (SXTB16 + SMLAD, two multiply-accumulates per
+//! instruction; the `unsafe` stays in that crate). Both give the same bits: integer addition
+//! modulo 2³² does not depend on the order of the terms (the firmware check runs the golden
+//! vectors with each kernel).
+
+/// The layer kernel the crate is built with (see the module docs).
+#[inline]
+pub fn matvec_i8(w: &[u8], x: &[i8], acc: &mut [i32]) {
+    #[cfg(feature = "dsp")]
+    matvec_i8_dsp(w, x, acc);
+    #[cfg(not(feature = "dsp"))]
+    matvec_i8_reference(w, x, acc);
+}
+
+/// Four rows at a time through the DSP kernel; the rows left over (fewer than four, or all
+/// that follow a short weight slice) through the reference, which thus decides every edge case.
+#[cfg(any(feature = "dsp", test))]
+#[inline]
+fn matvec_i8_dsp(w: &[u8], x: &[i8], acc: &mut [i32]) {
+    let n = x.len().max(1);
+    let groups = (acc.len() / 4).min(w.len() / n / 4);
+    let (Some((acc_body, acc_rest)), Some((w_body, w_rest))) = (
+        acc.split_at_mut_checked(4 * groups),
+        w.split_at_checked(4 * groups * n),
+    ) else {
+        return matvec_i8_reference(w, x, acc);
+    };
+    for (a, rows) in acc_body.chunks_exact_mut(4).zip(w_body.chunks_exact(4 * n)) {
+        for (d, s) in a.iter_mut().zip(onboard_dsp::dot4(rows, n, x)) {
+            *d = d.wrapping_add(s);
+        }
+    }
+    matvec_i8_reference(w_rest, x, acc_rest);
+}
+
+/// `acc[o] += Σ_i w[o][i] · x[i]` for the rows of `w` (row-major, `x.len()` columns), two rows
+/// at a time so that each activation load serves two multiply-accumulates (`ldrsb` + `smlabb`
+/// per MAC on Cortex-M4). Rows past `acc.len()` are ignored; no index can go out of bounds.
+#[inline]
+pub fn matvec_i8_reference(w: &[u8], x: &[i8], acc: &mut [i32]) {
+    let n = x.len().max(1);
+    let mut rows = w.chunks_exact(n);
+    let mut accs = acc.chunks_exact_mut(2);
+    for a in accs.by_ref() {
+        let (Some(r0), Some(r1)) = (rows.next(), rows.next()) else {
+            return;
+        };
+        let (mut s0, mut s1) = (0i32, 0i32);
+        let (xc, wc0, wc1) = (x.chunks_exact(4), r0.chunks_exact(4), r1.chunks_exact(4));
+        let (xt, t0, t1) = (xc.remainder(), wc0.remainder(), wc1.remainder());
+        for ((xq, q0), q1) in xc.zip(wc0).zip(wc1) {
+            if let (Ok(xq), Ok(q0), Ok(q1)) = (
+                <[i8; 4]>::try_from(xq),
+                <[u8; 4]>::try_from(q0),
+                <[u8; 4]>::try_from(q1),
+            ) {
+                for k in 0..4 {
+                    let xi = i32::from(xq[k]);
+                    s0 = s0.wrapping_add(i32::from(q0[k] as i8) * xi);
+                    s1 = s1.wrapping_add(i32::from(q1[k] as i8) * xi);
+                }
+            }
+        }
+        for ((&xi, &a0), &a1) in xt.iter().zip(t0).zip(t1) {
+            let xi = i32::from(xi);
+            s0 = s0.wrapping_add(i32::from(a0 as i8) * xi);
+            s1 = s1.wrapping_add(i32::from(a1 as i8) * xi);
+        }
+        for (d, s) in a.iter_mut().zip([s0, s1]) {
+            *d = d.wrapping_add(s);
+        }
+    }
+    for (d, row) in accs.into_remainder().iter_mut().zip(rows) {
+        let mut s = 0i32;
+        for (&xi, &wi) in x.iter().zip(row) {
+            s = s.wrapping_add(i32::from(wi as i8) * i32::from(xi));
+        }
+        *d = d.wrapping_add(s);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::vec::Vec;
+
+    /// The four-row grouping (with `onboard_dsp`'s portable loop on this host; the firmware
+    /// check runs the ARM one) against the reference, on every shape class the layers meet and
+    /// on short weight slices: same accumulators bit for bit.
+    #[test]
+    fn grouped_kernel_is_the_reference() {
+        let mut state = 0x9E37_79B9u32;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state
+        };
+        for &(rows, cols) in &[
+            (1, 1),
+            (3, 5),
+            (4, 4),
+            (61, 128),
+            (128, 245),
+            (128, 128),
+            (9, 3),
+        ] {
+            let w: Vec<u8> = (0..rows * cols).map(|_| next() as u8).collect();
+            let x: Vec<i8> = (0..cols).map(|_| next() as i8).collect();
+            let bias: Vec<i32> = (0..rows).map(|_| next() as i32).collect();
+            for cut in [w.len(), w.len().saturating_sub(cols + 1), w.len() / 2] {
+                let (mut want, mut got) = (bias.clone(), bias.clone());
+                matvec_i8_reference(&w[..cut], &x, &mut want);
+                matvec_i8_dsp(&w[..cut], &x, &mut got);
+                assert_eq!(got, want, "{rows}×{cols}, {cut} weight bytes");
+            }
+        }
+    }
+
+    #[test]
+    fn reference_by_hand() {
+        // W = [[1, -2], [127, -128], [3, 4]] as bytes, x = (5, -1), acc starts at (10, 0, -1).
+        let w = [1u8, (-2i8) as u8, 127, 128, 3, 4];
+        let mut acc = [10, 0, -1];
+        matvec_i8_reference(&w, &[5, -1], &mut acc);
+        assert_eq!(acc, [10 + 5 + 2, 635 + 128, -1 + 15 - 4]);
+    }
+}
