@@ -4,6 +4,7 @@
 //! +x. The table holds unit vectors; a velocity is `V_max` times an entry.
 
 use crate::config::N_MOVES;
+use crate::real::Real;
 use core::f32::consts::FRAC_1_SQRT_2;
 
 /// Index of the hover action.
@@ -33,10 +34,18 @@ pub fn speed(action: usize, v_max: f32) -> f32 {
     }
 }
 
-/// Position after one slot of action `action` (`eq:trajectory`: q(t+1) = q(t) + v τ).
-/// Out-of-range indices hover.
+/// Position after one slot of action `action` at `speed` (`eq:trajectory`:
+/// q(t+1) = q(t) + v τ, v = speed · direction), in f32 (onboard) or f64 (the simulator's
+/// physics): one definition for both. Out-of-range indices hover.
+#[inline]
+pub fn trajectory<F: Real>(x: F, y: F, action: usize, speed: F, tau_s: F) -> (F, F) {
+    let d = DIRECTIONS.get(action).copied().unwrap_or([0.0, 0.0]);
+    let (dx, dy) = (F::from_f64(f64::from(d[0])), F::from_f64(f64::from(d[1])));
+    (x + dx * speed * tau_s, y + dy * speed * tau_s)
+}
+
+/// [`trajectory`] onboard: f32, at v_max (hover has no direction, so it stays).
 #[inline]
 pub fn next_position(x: f32, y: f32, action: usize, v_max: f32, tau_s: f32) -> (f32, f32) {
-    let d = DIRECTIONS.get(action).copied().unwrap_or([0.0, 0.0]);
-    (x + d[0] * v_max * tau_s, y + d[1] * v_max * tau_s)
+    trajectory(x, y, action, v_max, tau_s)
 }

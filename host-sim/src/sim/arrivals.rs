@@ -1,0 +1,43 @@
+//! Step 1 of SPEC §3: the MMPP states switch and the slot's arrivals are drawn, each with the
+//! mini-slot it arrives in.
+
+use super::state::Arrival;
+use super::Env;
+use crate::rng::{below, uniform};
+use crate::traffic::poisson;
+
+impl Env {
+    /// Draws the slot's MMPP switches and arrivals (sorted by mini-slot, then GT).
+    pub(super) fn draw_traffic(&mut self) -> [u32; 2] {
+        let tau = self.sc.tau_s;
+        self.arrivals.clear();
+        for g in &mut self.gts {
+            if uniform(&mut self.rng_mmpp) < g.mmpp.switch_probability(g.high, tau) {
+                g.high = !g.high;
+            }
+        }
+        let l = self.minislots as u32;
+        for (i, g) in self.gts.iter().enumerate() {
+            let n = poisson(&mut self.rng_arrivals, g.mmpp.rate(g.high) * tau);
+            for _ in 0..n {
+                let minislot = below(&mut self.rng_arrivals, l);
+                let lp = uniform(&mut self.rng_arrivals) < g.mmpp.p_lp;
+                let (lo, hi) = if lp {
+                    (self.sc.lp_bits_min, self.sc.lp_bits_max)
+                } else {
+                    (self.sc.sp_bits_min, self.sc.sp_bits_max)
+                };
+                let bits = lo + (hi - lo) * uniform(&mut self.rng_arrivals);
+                self.arrivals.push(Arrival {
+                    minislot,
+                    gt: i as u32,
+                    lp,
+                    bits,
+                });
+            }
+        }
+        self.arrivals.sort_by_key(|a| (a.minislot, a.gt));
+        let lps = self.arrivals.iter().filter(|a| a.lp).count() as u32;
+        [lps, self.arrivals.len() as u32 - lps]
+    }
+}

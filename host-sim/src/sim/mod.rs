@@ -1,0 +1,312 @@
+//! The network simulator: one slot in the order of SPEC §3.
+//!
+//! 1. MMPP states switch; the slot's arrivals are drawn with their mini-slots.
+//! 2. Every UAV's local view is built from the state at slot start.
+//! 3. `onboard` computes the masks from each view (the one definition the UAV itself uses).
+//! 4. The policy decides; masked decisions are replaced by the safe action and counted; two
+//!    UAVs on one GT: the higher coverage SINR keeps it.
+//! 5. Mini-slots: checkpoints every L_int mini-slots, one SP per checkpoint, LP segments coded
+//!    separately (`eq:tau_required`, `eq:SentBits`, `eq:HPSP_AoI`, `eq:LTS_AoI`).
+//! 6. UAVs move (`eq:trajectory`) and spend energy (`eq:energy_update`).
+//! 7. Reward (paper Section IV-A-4) and the objective term of P1.
+//! 8. The episode ends at T or when a UAV's energy falls below E_min.
+//!
+//! AoI is kept as the generation time g* of the last delivered packet of each class: at any
+//! time T the AoI is T − g*, which is exactly the recursion of `eq:HPSP_AoI` and `eq:LTS_AoI`
+//! (reset to T_end − g on delivery, + τ_mini per mini-slot otherwise).
+//!
+//! Files, one step each: `arrivals` (1), `views` (2–3), `decisions` (4), `service` (5),
+//! `motion` (6), `reward` (7); [`report`] holds what a slot and an episode report, `state`
+//! what persists between slots. This file holds the environment and the slot's order.
+
+mod arrivals;
+mod decisions;
+mod motion;
+pub mod report;
+mod reward;
+mod service;
+mod state;
+mod views;
+
+pub use motion::energy_update;
+pub use report::{EpisodeTotals, GtSlot, SlotReport, UavSlot};
+
+use crate::fbl::q_inv;
+use crate::policy::{Decision, Policy};
+use crate::rng::{below, stream, uniform, Purpose, Rng};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::traffic::GtType;
+use onboard::channel::{linear_to_db, Channel};
+use onboard::mask::Masks;
+use onboard::LocalView;
+use state::{Arrival, Gt, Service, Uav};
+use std::collections::VecDeque;
+
+/// The simulated network of one episode.
+pub struct Env {
+    sc: Scenario,
+    params: onboard::Params,
+    ch: Channel<f64>,
+    q_inv_eps: f64,
+    minislots: usize,
+    gts: Vec<Gt>,
+    uavs: Vec<Uav>,
+    t: usize,
+    done: bool,
+    rng_mmpp: Rng,
+    rng_arrivals: Rng,
+    rng_decoding: Rng,
+    rng_policy: Rng,
+    totals: EpisodeTotals,
+    // Scratch, reused every slot.
+    views: Vec<LocalView>,
+    masks: Vec<Masks>,
+    decisions: Vec<Decision>,
+    arrivals: Vec<Arrival>,
+    gain: Vec<f64>,
+    /// Received power of each UAV at each GT as the onboard side computes it (f32, `[U·K]`).
+    power: Vec<f32>,
+    /// Covered GT indices of each UAV this slot (ascending).
+    covered: Vec<Vec<usize>>,
+    service: Vec<Service>,
+    sp_pending: Vec<bool>,
+    sp_key: Vec<f64>,
+    sp_in_flight: Vec<bool>,
+}
+
+/// GT positions and types of a scenario: uniform in the area from `layout_seed`; types by
+/// share, rounded (K = 20 → 14/4/2), shuffled over the GT indices.
+pub fn layout(sc: &Scenario) -> Vec<(f64, f64, GtType)> {
+    let k = sc.num_gts;
+    let mut rng = stream(sc.layout_seed, 0, Purpose::Layout);
+    let people = ((sc.type_shares[0] * k as f64).round() as usize).min(k);
+    let responders = ((sc.type_shares[1] * k as f64).round() as usize).min(k - people);
+    let mut kinds: Vec<GtType> = (0..k)
+        .map(|i| {
+            if i < people {
+                GtType::People
+            } else if i < people + responders {
+                GtType::Responder
+            } else {
+                GtType::Sensor
+            }
+        })
+        .collect();
+    for i in (1..k).rev() {
+        let j = below(&mut rng, (i + 1) as u32) as usize;
+        kinds.swap(i, j);
+    }
+    kinds
+        .into_iter()
+        .map(|kind| {
+            let x = uniform(&mut rng) * sc.area_m;
+            let y = uniform(&mut rng) * sc.area_m;
+            (x, y, kind)
+        })
+        .collect()
+}
+
+/// UAV start positions: on a circle of radius d/4 around the centre, UAV u at angle 2πu/U.
+pub fn start_positions(sc: &Scenario) -> Vec<(f64, f64)> {
+    let c = sc.area_m / 2.0;
+    let r = sc.area_m / 4.0;
+    (0..sc.num_uavs)
+        .map(|u| {
+            let a = 2.0 * std::f64::consts::PI * u as f64 / sc.num_uavs as f64;
+            (c + r * a.cos(), c + r * a.sin())
+        })
+        .collect()
+}
+
+impl Env {
+    /// A new episode of `scenario` with traffic, decoding and policy randomness from `seed`.
+    pub fn new(scenario: &Scenario, seed: u64) -> Result<Env, ScenarioError> {
+        scenario.validate()?;
+        let sc = scenario.clone();
+        let mut rng_mmpp = stream(seed, 0, Purpose::Mmpp);
+        let gts: Vec<Gt> = layout(&sc)
+            .into_iter()
+            .map(|(x, y, kind)| {
+                let mmpp = sc.mmpp(kind);
+                let high = uniform(&mut rng_mmpp) < mmpp.stationary_high();
+                let lp_tracked = mmpp.p_lp > 0.0 && mmpp.mean_rate() > 0.0;
+                let sp_tracked = mmpp.p_lp < 1.0 && mmpp.mean_rate() > 0.0;
+                Gt {
+                    x,
+                    y,
+                    kind,
+                    mmpp,
+                    high,
+                    lp: VecDeque::with_capacity(usize::from(sc.q_max_lp)),
+                    lp_sent_bits: 0.0,
+                    sp: None,
+                    g_lp: 0.0,
+                    g_sp: 0.0,
+                    lp_tracked,
+                    sp_tracked,
+                }
+            })
+            .collect();
+        let uavs = start_positions(&sc)
+            .into_iter()
+            .map(|(x, y)| Uav {
+                x,
+                y,
+                energy_j: sc.e_init_j,
+            })
+            .collect();
+        let params = sc.onboard_params();
+        let k = sc.num_gts;
+        let u = sc.num_uavs;
+        Ok(Env {
+            ch: sc.channel::<f64>(),
+            q_inv_eps: q_inv(sc.eps_target),
+            minislots: sc.minislots(),
+            gts,
+            uavs,
+            t: 0,
+            done: false,
+            rng_mmpp,
+            rng_arrivals: stream(seed, 0, Purpose::Arrivals),
+            rng_decoding: stream(seed, 0, Purpose::Decoding),
+            rng_policy: stream(seed, 0, Purpose::Policy),
+            totals: EpisodeTotals::default(),
+            views: (0..u)
+                .map(|i| LocalView::new(i as u8, 0.0, 0.0, 0.0))
+                .collect(),
+            masks: Vec::with_capacity(u),
+            decisions: vec![Decision::default(); u],
+            arrivals: Vec::new(),
+            gain: vec![0.0; u * k],
+            power: Vec::with_capacity(u * k),
+            covered: vec![Vec::with_capacity(k); u],
+            service: vec![Service::default(); u],
+            sp_pending: vec![false; k],
+            sp_key: vec![0.0; k],
+            sp_in_flight: vec![false; k],
+            params,
+            sc,
+        })
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.sc
+    }
+
+    /// The onboard constants.
+    pub fn params(&self) -> &onboard::Params {
+        &self.params
+    }
+
+    /// Slots simulated so far.
+    pub fn t(&self) -> usize {
+        self.t
+    }
+
+    /// Whether the episode is over.
+    pub fn done(&self) -> bool {
+        self.done
+    }
+
+    /// Totals so far.
+    pub fn totals(&self) -> &EpisodeTotals {
+        &self.totals
+    }
+
+    /// Current UAV positions and energies (x, y, E).
+    pub fn uav_states(&self) -> Vec<(f64, f64, f64)> {
+        self.uavs.iter().map(|u| (u.x, u.y, u.energy_j)).collect()
+    }
+
+    /// GT positions and types.
+    pub fn gt_layout(&self) -> Vec<(f64, f64, GtType)> {
+        self.gts.iter().map(|g| (g.x, g.y, g.kind)).collect()
+    }
+
+    /// The local views of the last simulated slot (state at that slot's start).
+    pub fn views(&self) -> &[LocalView] {
+        &self.views
+    }
+
+    /// The local views of the current state (what the next slot's policy will see, before that
+    /// slot's arrivals), e.g. to bootstrap a value estimate after the last simulated slot.
+    pub fn current_views(&mut self) -> &[LocalView] {
+        let now = self.t as f64 * self.sc.tau_s;
+        self.build_views(now);
+        &self.views
+    }
+
+    /// LP and SP AoI of a GT at time `now` (`None` where the class is untracked).
+    fn aoi(g: &Gt, now: f64) -> (Option<f64>, Option<f64>) {
+        (
+            g.lp_tracked.then_some(now - g.g_lp),
+            g.sp_tracked.then_some(now - g.g_sp),
+        )
+    }
+
+    /// Simulates one slot with `policy`, in the order of the module docs. With `details`, the
+    /// report carries per-UAV and per-GT records (for traces); without, those vectors stay
+    /// empty and the slot allocates nothing.
+    pub fn step(&mut self, policy: &mut dyn Policy, details: bool) -> SlotReport {
+        let t = self.t + 1;
+        let slot_start = (t - 1) as f64 * self.sc.tau_s;
+        // 1. Traffic.
+        let generated = self.draw_traffic();
+        // 2–3. Views and masks.
+        self.build_views(slot_start);
+        self.compute_masks();
+        // 4. Decisions, masks enforced, conflicts resolved.
+        let decided = self.decide(policy, t, details);
+        let mask_violations = self.enforce_masks();
+        self.resolve_conflicts();
+        self.start_service();
+        // 5. Mini-slot service.
+        let delivered = self.serve_minislots(slot_start);
+        // The trace's SINR is the one the service used: slot-start positions (before step 6).
+        let sinr_db: Vec<Option<f64>> = if details {
+            (0..self.uavs.len())
+                .map(|u| {
+                    self.service[u]
+                        .sched
+                        .map(|k| linear_to_db(self.realized_sinr(u, k)))
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        // 6. Motion and energy.
+        let (uav_slots, boundary) = self.move_and_spend(details, &decided, &sinr_db);
+        // 7. Reward and objective at slot end.
+        let score = self.score(t, delivered, boundary, details);
+        // 8. Termination.
+        self.t = t;
+        self.done = t >= self.sc.slots || score.energy_out;
+        let tot = &mut self.totals;
+        tot.slots = t;
+        tot.ret += score.reward;
+        tot.objective_sum += score.objective;
+        tot.delivered[0] += u64::from(delivered[0]);
+        tot.delivered[1] += u64::from(delivered[1]);
+        tot.generated[0] += u64::from(generated[0]);
+        tot.generated[1] += u64::from(generated[1]);
+        tot.collisions += u64::from(score.collision_pairs / 2);
+        tot.boundary += u64::from(boundary);
+        tot.energy_violation |= score.energy_violation;
+        tot.mask_violations += u64::from(mask_violations);
+        SlotReport {
+            t,
+            reward: score.reward,
+            objective: score.objective,
+            delivered,
+            generated,
+            collision_pairs: score.collision_pairs,
+            boundary,
+            energy_violation: score.energy_violation,
+            mask_violations,
+            done: self.done,
+            uavs: uav_slots,
+            gts: score.gts,
+        }
+    }
+}

@@ -1,0 +1,81 @@
+//! The simulator's state between slots: GTs with their buffers and AoI bookkeeping, UAVs,
+//! and the per-slot scratch of arrivals and mini-slot service.
+
+use crate::traffic::{GtType, Mmpp};
+use std::collections::VecDeque;
+
+/// Positions may leave the area by this much through rounding (f32 mask, f64 motion); the
+/// simulator clamps such residue. Anything larger is a boundary violation.
+pub(super) const BOUNDARY_TOLERANCE_M: f64 = 1e-3;
+
+#[derive(Debug, Clone)]
+pub(super) struct Lp {
+    pub(super) g: f64,
+    pub(super) bits: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Sp {
+    pub(super) g: f64,
+    pub(super) bits: f64,
+}
+
+/// One GT: fixed position and type, MMPP state, buffers and AoI bookkeeping.
+#[derive(Debug, Clone)]
+pub(super) struct Gt {
+    pub(super) x: f64,
+    pub(super) y: f64,
+    pub(super) kind: GtType,
+    pub(super) mmpp: Mmpp,
+    pub(super) high: bool,
+    pub(super) lp: VecDeque<Lp>,
+    /// B^sent: decoded bits of the head LP so far.
+    pub(super) lp_sent_bits: f64,
+    pub(super) sp: Option<Sp>,
+    /// Generation time of the last delivered LP / SP (g* = 0 at start).
+    pub(super) g_lp: f64,
+    pub(super) g_sp: f64,
+    pub(super) lp_tracked: bool,
+    pub(super) sp_tracked: bool,
+}
+
+/// One UAV.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Uav {
+    pub(super) x: f64,
+    pub(super) y: f64,
+    pub(super) energy_j: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Arrival {
+    pub(super) minislot: u32,
+    pub(super) gt: u32,
+    pub(super) lp: bool,
+    pub(super) bits: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Flight {
+    pub(super) gt: usize,
+    pub(super) end: usize,
+    pub(super) sp: Sp,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Segment {
+    pub(super) end: usize,
+    pub(super) bits: f64,
+}
+
+/// Per-UAV mini-slot service state within one slot.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Service {
+    pub(super) sched: Option<usize>,
+    pub(super) interval: usize,
+    pub(super) next_cp: usize,
+    pub(super) flight: Option<Flight>,
+    pub(super) seg: Option<Segment>,
+    pub(super) lp_bits: f64,
+    pub(super) sp_served: Vec<usize>,
+}

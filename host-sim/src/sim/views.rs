@@ -1,0 +1,92 @@
+//! Steps 2–3 of SPEC §3: every UAV's local view from the state at slot start, and its masks
+//! as `onboard` computes them.
+
+use super::Env;
+use onboard::channel::horizontal_distance;
+use onboard::mask::{self, Transmitter, Transmitter::Own};
+use onboard::view::{GtStatus, Neighbor};
+
+impl Env {
+    /// Fills `self.views` from the state at slot start (time `now`).
+    pub(super) fn build_views(&mut self, now: f64) {
+        let radius = self.sc.neighbor_radius_m.unwrap_or(f64::INFINITY);
+        for (u, view) in self.views.iter_mut().enumerate() {
+            let me = self.uavs[u];
+            view.id = u as u8;
+            view.x = me.x as f32;
+            view.y = me.y as f32;
+            view.energy_j = me.energy_j as f32;
+            view.neighbors.clear();
+            for (j, other) in self.uavs.iter().enumerate() {
+                if j != u && horizontal_distance(me.x, me.y, other.x, other.y) <= radius {
+                    // Capacity U − 1 ≤ MAX_UAV − 1 is checked by Scenario::validate.
+                    let _ = view.neighbors.push(Neighbor {
+                        id: j as u8,
+                        x: other.x as f32,
+                        y: other.y as f32,
+                    });
+                }
+            }
+            view.gts.clear();
+            for g in &self.gts {
+                let status = GtStatus {
+                    x: g.x as f32,
+                    y: g.y as f32,
+                    aoi_lp_s: if g.lp_tracked {
+                        (now - g.g_lp) as f32
+                    } else {
+                        0.0
+                    },
+                    aoi_sp_s: if g.sp_tracked {
+                        (now - g.g_sp) as f32
+                    } else {
+                        0.0
+                    },
+                    q_lp: g.lp.len() as u16,
+                    q_sp: u16::from(g.sp.is_some()),
+                };
+                let _ = view.gts.push(status);
+            }
+        }
+    }
+
+    /// Every UAV's masks, as `mask::compute` of its view gives them, with each UAV–GT received
+    /// power computed once: a neighbour in a view is another UAV at the position that UAV's
+    /// own view holds (same f32 values), so its power at a GT is the one already in the table.
+    /// A view whose neighbour positions differ from the owners' computes its own.
+    pub(super) fn compute_masks(&mut self) {
+        let k_total = self.gts.len();
+        self.power.clear();
+        for v in &self.views {
+            self.power
+                .extend((0..k_total).map(|k| mask::received_power(v, &self.params, Own, k)));
+        }
+        self.masks.clear();
+        for (u, v) in self.views.iter().enumerate() {
+            let shared = v.neighbors.iter().all(|n| {
+                self.views.get(usize::from(n.id)).is_some_and(|o| {
+                    o.x.to_bits() == n.x.to_bits() && o.y.to_bits() == n.y.to_bits()
+                })
+            });
+            let m = if shared {
+                let power = &self.power;
+                mask::compute_with_powers(v, &self.params, |tx, k| {
+                    let j = match tx {
+                        Own => u,
+                        Transmitter::Neighbor(i) => v.neighbors.get(i).map_or(u, |n| n.id.into()),
+                    };
+                    power[j * k_total + k]
+                })
+            } else {
+                mask::compute(v, &self.params)
+            };
+            self.masks.push(m);
+        }
+        // Covered GTs by index, for the checkpoints of the slot.
+        self.covered.resize_with(self.views.len(), Vec::new);
+        for (ids, m) in self.covered.iter_mut().zip(&self.masks) {
+            ids.clear();
+            ids.extend((0..k_total).filter(|&k| m.covered(k)));
+        }
+    }
+}
