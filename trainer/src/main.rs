@@ -27,12 +27,8 @@ struct Cli {
 
 #[derive(clap::Args)]
 struct TrainArgs {
-    /// Scenario (built-in name or TOML file).
-    #[arg(long, default_value = "paper-k20-a1000")]
-    scenario: String,
-    /// Override a scenario field (repeatable), as in host-sim.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
     /// Method: ma-head-net, mappo, fixed-gate, happo, lstm-mappo.
     #[arg(long, default_value = "ma-head-net")]
     method: String,
@@ -99,12 +95,8 @@ enum Command {
     Export(TrainArgs),
     /// Write a freshly initialized float policy (orthogonal init) as safetensors.
     Init {
-        /// Scenario (built-in name or TOML file) whose K, U and 𝓛^int fix the shape.
-        #[arg(long, default_value = "paper-k20-a1000")]
-        scenario: String,
-        /// Override a scenario field (repeatable), as in host-sim.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
+        #[command(flatten)]
+        scenario: ScenarioArgs,
         /// Method: ma-head-net, mappo, fixed-gate, happo.
         #[arg(long, default_value = "ma-head-net")]
         method: String,
@@ -126,12 +118,8 @@ enum Command {
         /// The float policy (.safetensors).
         #[arg(long)]
         model: String,
-        /// Scenario of the calibration rollouts.
-        #[arg(long, default_value = "paper-k20-a1000")]
-        scenario: String,
-        /// Override a scenario field (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
+        #[command(flatten)]
+        scenario: ScenarioArgs,
         /// Calibration episodes.
         #[arg(long, default_value_t = 4)]
         episodes: u64,
@@ -150,12 +138,8 @@ enum Command {
         /// The int8 blob (.q8).
         #[arg(long)]
         model: String,
-        /// Scenario of the rollouts that provide views.
-        #[arg(long, default_value = "paper-k20-a1000")]
-        scenario: String,
-        /// Override a scenario field (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
+        #[command(flatten)]
+        scenario: ScenarioArgs,
         /// Number of vectors.
         #[arg(long, default_value_t = 64)]
         count: usize,
@@ -175,12 +159,8 @@ enum Command {
         /// Its int8 blob (.q8).
         #[arg(long)]
         q8: String,
-        /// Scenario of the rollouts.
-        #[arg(long, default_value = "paper-k20-a1000")]
-        scenario: String,
-        /// Override a scenario field (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
+        #[command(flatten)]
+        scenario: ScenarioArgs,
         /// Policy that flies the rollouts (any host-sim policy name).
         #[arg(long, default_value = "wi-lyap")]
         rollout_policy: String,
@@ -318,13 +298,27 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
     Ok(())
 }
 
-fn scenario(name: &str, set: &[String]) -> Result<Scenario> {
-    let mut s = Scenario::load(name)?;
-    for kv in set {
-        s.set(kv).map_err(|e| anyhow!("--set {kv}: {e}"))?;
+/// The scenario flags every subcommand shares.
+#[derive(clap::Args, Debug, Clone)]
+struct ScenarioArgs {
+    /// Scenario: a built-in name (`host-sim scenarios`) or a TOML file.
+    #[arg(long, default_value = "paper-k20-a1000")]
+    scenario: String,
+    /// Override a scenario field (repeatable), as in host-sim.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+impl ScenarioArgs {
+    /// The scenario with the overrides applied, validated (errors name the flag).
+    fn load(&self) -> Result<Scenario> {
+        let mut s = Scenario::load(&self.scenario)?;
+        for kv in &self.set {
+            s.set(kv).map_err(|e| anyhow!("--set {kv}: {e}"))?;
+        }
+        s.validate()?;
+        Ok(s)
     }
-    s.validate()?;
-    Ok(s)
 }
 
 fn read(path: &str) -> Result<Vec<u8>> {
@@ -340,7 +334,7 @@ fn float_policy(path: &str) -> Result<FloatPolicy> {
 }
 
 fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
-    let mut s = scenario(&a.scenario, &a.set)?;
+    let mut s = a.scenario.load()?;
     if let Some(t) = a.steps {
         s.set(&format!("slots={t}"))
             .map_err(|e| anyhow!("--steps: {e}"))?;
@@ -460,14 +454,13 @@ fn real_main() -> Result<()> {
         }
         Command::Init {
             scenario: sc,
-            set,
             method,
             hidden,
             shared,
             seed,
             out,
         } => {
-            let s = scenario(&sc, &set)?;
+            let s = sc.load()?;
             let m = Method::from_name(&method).ok_or_else(|| {
                 anyhow!(
                     "--method: unknown method `{method}` (ma-head-net, mappo, fixed-gate, happo, lstm-mappo)"
@@ -499,13 +492,12 @@ fn real_main() -> Result<()> {
         Command::Quantize {
             model,
             scenario: sc,
-            set,
             episodes,
             slots,
             seed,
             out,
         } => {
-            let s = scenario(&sc, &set)?;
+            let s = sc.load()?;
             let fp = float_policy(&model)?;
             let q = quantize_policy(&fp, &s, episodes, slots, seed)
                 .map_err(|e| anyhow!("--model {model}: {e}"))?;
@@ -518,12 +510,11 @@ fn real_main() -> Result<()> {
         Command::Golden {
             model,
             scenario: sc,
-            set,
             count,
             seed,
             out,
         } => {
-            let s = scenario(&sc, &set)?;
+            let s = sc.load()?;
             let bytes = read(&model)?;
             let q = QModel::new(&bytes).map_err(|e| anyhow!("model file {model}: {e}"))?;
             let params = s.onboard_params();
@@ -547,13 +538,12 @@ fn real_main() -> Result<()> {
             model,
             q8,
             scenario: sc,
-            set,
             rollout_policy,
             episodes,
             slots,
             seed,
         } => {
-            let s = scenario(&sc, &set)?;
+            let s = sc.load()?;
             let fp = float_policy(&model)?;
             let bytes = read(&q8)?;
             let q = QModel::new(&bytes).map_err(|e| anyhow!("model file {q8}: {e}"))?;
