@@ -493,6 +493,16 @@ impl Scenario {
         }
     }
 
+    /// The shape of an actor for this scenario (U, K, |𝓛^int|) with hidden width `hidden`.
+    pub fn dims(&self, hidden: usize) -> onboard::mlp::Dims {
+        onboard::mlp::Dims {
+            n_uav: self.num_uavs,
+            n_gt: self.num_gts,
+            n_int: self.intervals.len(),
+            hidden,
+        }
+    }
+
     /// The onboard constants derived from this scenario. Call after [`Scenario::validate`].
     pub fn onboard_params(&self) -> onboard::Params {
         let mut intervals = heapless::Vec::new();

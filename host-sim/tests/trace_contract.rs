@@ -6,7 +6,6 @@ use host_sim::model::FloatPolicy;
 use host_sim::scenario::Scenario;
 use onboard::blob::Method;
 use onboard::channel::{horizontal_distance, linear_to_db};
-use onboard::mlp::Dims;
 use serde_json::Value;
 use std::process::Command;
 
@@ -40,12 +39,7 @@ fn the_trace_reports_what_the_service_used() {
     // A fresh f32 model (its learned logits are small, so it follows the priors and schedules).
     let mut s = Scenario::builtin("paper-k20-a1500").unwrap();
     s.set("T=150").unwrap();
-    let dims = Dims {
-        n_uav: s.num_uavs,
-        n_gt: s.num_gts,
-        n_int: s.intervals.len(),
-        hidden: 32,
-    };
+    let dims = s.dims(32);
     let model = dir.join("fresh.safetensors");
     let p = FloatPolicy::init(dims, Method::MaHeadNet, s.intervals.clone(), 2, 4).unwrap();
     std::fs::write(&model, p.to_safetensors()).unwrap();

@@ -4,7 +4,6 @@
 use host_sim::model::FloatPolicy;
 use host_sim::scenario::Scenario;
 use onboard::blob::Method;
-use onboard::mlp::Dims;
 use trainer::quantize::{quantize_policy, QuantPolicy};
 
 /// A scenario by built-in name with overrides.
@@ -25,12 +24,7 @@ pub fn model(
     shared: bool,
     seed: u64,
 ) -> (FloatPolicy, QuantPolicy, Vec<u8>) {
-    let dims = Dims {
-        n_uav: s.num_uavs,
-        n_gt: s.num_gts,
-        n_int: s.intervals.len(),
-        hidden,
-    };
+    let dims = s.dims(hidden);
     let n_actors = if shared { 1 } else { s.num_uavs };
     let mut fp =
         FloatPolicy::init(dims, method, s.intervals.clone(), n_actors, seed).expect("init");

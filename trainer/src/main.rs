@@ -471,12 +471,7 @@ fn real_main() -> Result<()> {
                     "--method: lstm-mappo has a recurrent actor; train it with `trainer train`"
                 ));
             }
-            let dims = Dims {
-                n_uav: s.num_uavs,
-                n_gt: s.num_gts,
-                n_int: s.intervals.len(),
-                hidden,
-            };
+            let dims = s.dims(hidden);
             let n_actors = if shared { 1 } else { s.num_uavs };
             let mut p = FloatPolicy::init(dims, m, s.intervals.clone(), n_actors, seed)
                 .map_err(|e| anyhow!("--hidden: {e}"))?;

@@ -14,7 +14,6 @@ use host_sim::policy::{F32Policy, Policy, Q8Policy, RuleOnly};
 use host_sim::run::{run_episodes, RunSummary};
 use host_sim::scenario::Scenario;
 use onboard::blob::Method;
-use onboard::mlp::Dims;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::io::Write;
@@ -188,12 +187,7 @@ pub fn git_revision() -> String {
 /// actor's κ at the profile's κ₀ for the methods with priors.
 pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy, String> {
     let s = &cfg.scenario;
-    let dims = Dims {
-        n_uav: s.num_uavs,
-        n_gt: s.num_gts,
-        n_int: s.intervals.len(),
-        hidden: cfg.hidden,
-    };
+    let dims = s.dims(cfg.hidden);
     let mut template =
         FloatPolicy::init(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
             .map_err(err)?;
