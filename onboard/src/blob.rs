@@ -263,10 +263,13 @@ impl ActorLayout {
 
 /// A validated blob.
 #[derive(Debug, Clone, Copy)]
-pub struct QModel<'a> {
+pub struct QModel<B: AsRef<[u8]>> {
     header: Header,
     layout: ActorLayout,
-    payload: &'a [u8],
+    /// The whole blob (borrowed, as the firmware's flash image, or owned, as a host's file).
+    bytes: B,
+    /// Where the payload lies in `bytes`: `payload.0..payload.1`.
+    payload: (usize, usize),
 }
 
 #[inline]
@@ -288,118 +291,23 @@ fn rd_f32(b: &[u8], at: usize) -> f32 {
     f32::from_bits(rd_u32(b, at))
 }
 
-impl<'a> QModel<'a> {
-    /// Validates `bytes` as a blob. After `Ok`, inference cannot fail.
-    pub fn new(bytes: &'a [u8]) -> Result<QModel<'a>, BlobError> {
-        let prefix = bytes.get(..PREFIX_LEN).ok_or(BlobError::Truncated)?;
-        if prefix[..4] != MAGIC {
-            return Err(BlobError::BadMagic);
-        }
-        let version = u16::from_le_bytes([prefix[4], prefix[5]]);
-        if version != FORMAT_VERSION {
-            return Err(BlobError::UnsupportedVersion(version));
-        }
-        // The CRC covers every byte before it: check it before decoding anything else.
-        let body_end = bytes
-            .len()
-            .checked_sub(CRC_LEN)
-            .filter(|&e| e >= PREFIX_LEN)
-            .ok_or(BlobError::Truncated)?;
-        let (covered, stored) = bytes.split_at(body_end);
-        if crc32(covered) != rd_u32(stored, 0) {
-            return Err(BlobError::BadCrc);
-        }
-        let hl = usize::from(u16::from_le_bytes([prefix[6], prefix[7]]));
-        let header_bytes = covered
-            .get(PREFIX_LEN..PREFIX_LEN + hl)
-            .ok_or(BlobError::Truncated)?;
-        let (header, rest): (Header, &[u8]) =
-            postcard::take_from_bytes(header_bytes).map_err(|_| BlobError::BadHeader)?;
-        if !rest.is_empty() {
-            return Err(BlobError::BadHeader);
-        }
-        if header.method == Method::LstmMappo {
-            return Err(BlobError::BadHeader);
-        }
-        if header.obs_layout != OBS_LAYOUT_VERSION {
-            return Err(BlobError::ObsLayoutMismatch(header.obs_layout));
-        }
-        let dims = header.dims();
-        check_dims(&dims).map_err(|_| BlobError::BadDims)?;
-        let n_int = usize::from(header.n_int);
-        let iv = &header.intervals[..n_int];
-        if iv.first() == Some(&0) || !iv.iter().zip(iv.iter().skip(1)).all(|(a, b)| a < b) {
-            return Err(BlobError::BadDims);
-        }
-        let n_actors = usize::from(header.n_actors);
-        if n_actors == 0 || n_actors > MAX_UAV {
-            return Err(BlobError::BadDims);
-        }
-        let layout = ActorLayout::new(&dims).ok_or(BlobError::BadDims)?;
-        let start = PREFIX_LEN + hl;
-        let lens = covered.get(start..start + 4).ok_or(BlobError::Truncated)?;
-        let pl = rd_u32(lens, 0) as usize;
-        let want = layout.len.checked_mul(n_actors).ok_or(BlobError::BadDims)?;
-        if pl != want {
-            return Err(BlobError::BadLength);
-        }
-        let body = start + 4;
-        let end = body.checked_add(pl).ok_or(BlobError::BadLength)?;
-        if covered.len() < end {
-            return Err(BlobError::Truncated);
-        }
-        if covered.len() != end {
-            return Err(BlobError::BadLength);
-        }
-        let payload = &covered[body..end];
-        let m = QModel {
-            header,
-            layout,
-            payload,
-        };
-        for a in 0..n_actors {
-            m.check_actor(a)?;
-        }
-        Ok(m)
+impl<B: AsRef<[u8]>> QModel<B> {
+    /// Validates `bytes` as a blob, keeping them (a `&[u8]` borrows, a `Vec<u8>` is owned, as
+    /// smoltcp's packet views). After `Ok`, inference cannot fail.
+    pub fn new(storage: B) -> Result<QModel<B>, BlobError> {
+        let payload = validate(storage.as_ref())?;
+        Ok(QModel {
+            header: payload.0,
+            layout: payload.1,
+            bytes: storage,
+            payload: payload.2,
+        })
     }
 
-    fn check_actor(&self, a: usize) -> Result<(), BlobError> {
-        let s = self.section(a);
-        let d = self.header.dims();
-        let zp_ok = |z: i32| (-128..=127).contains(&z);
-        let s_in = rd_f32(s, 0);
-        if !(s_in.is_finite() && s_in > 0.0 && (1.0 / s_in).is_finite()) {
-            return Err(BlobError::BadQuantParams);
-        }
-        for i in 0..3 {
-            if !zp_ok(rd_i32(s, 4 + 4 * i)) {
-                return Err(BlobError::BadQuantParams);
-            }
-            if !rd_f32(s, 16 + 4 * i).is_finite() {
-                return Err(BlobError::BadQuantParams);
-            }
-        }
-        for base in [self.layout.b1, self.layout.b2] {
-            for c in 0..d.hidden {
-                let m = rd_i32(s, base + 4 * (d.hidden + c));
-                let sh = rd_i32(s, base + 4 * (2 * d.hidden + c));
-                if m < 0 || !(-31..=30).contains(&sh) {
-                    return Err(BlobError::BadQuantParams);
-                }
-            }
-        }
-        for c in 0..d.out() {
-            if !rd_f32(s, self.layout.b3 + 4 * (d.out() + c)).is_finite() {
-                return Err(BlobError::BadQuantParams);
-            }
-        }
-        Ok(())
-    }
-
-    fn section(&self, a: usize) -> &'a [u8] {
-        let len = self.layout.len;
-        let a = a.min(usize::from(self.header.n_actors).saturating_sub(1));
-        self.payload.get(a * len..(a + 1) * len).unwrap_or(&[])
+    fn section(&self, a: usize) -> &[u8] {
+        let (start, end) = self.payload;
+        let payload = self.bytes.as_ref().get(start..end).unwrap_or(&[]);
+        section(&self.header, &self.layout, payload, a)
     }
 
     /// The header.
@@ -414,7 +322,7 @@ impl<'a> QModel<'a> {
 
     /// The actor that flies UAV `uav`: section `uav` when there is one per UAV, else the
     /// shared section 0 (also for an out-of-range `uav`).
-    pub fn actor(&self, uav: usize) -> QActor<'a> {
+    pub fn actor(&self, uav: usize) -> QActor<'_> {
         let a = if usize::from(self.header.n_actors) > uav {
             uav
         } else {
@@ -427,6 +335,117 @@ impl<'a> QModel<'a> {
             s: self.section(a),
         }
     }
+}
+
+/// Everything [`QModel::new`] checks, once for every storage type: the header, the layout and
+/// where the payload lies.
+fn validate(bytes: &[u8]) -> Result<(Header, ActorLayout, (usize, usize)), BlobError> {
+    let prefix = bytes.get(..PREFIX_LEN).ok_or(BlobError::Truncated)?;
+    if prefix[..4] != MAGIC {
+        return Err(BlobError::BadMagic);
+    }
+    let version = u16::from_le_bytes([prefix[4], prefix[5]]);
+    if version != FORMAT_VERSION {
+        return Err(BlobError::UnsupportedVersion(version));
+    }
+    // The CRC covers every byte before it: check it before decoding anything else.
+    let body_end = bytes
+        .len()
+        .checked_sub(CRC_LEN)
+        .filter(|&e| e >= PREFIX_LEN)
+        .ok_or(BlobError::Truncated)?;
+    let (covered, stored) = bytes.split_at(body_end);
+    if crc32(covered) != rd_u32(stored, 0) {
+        return Err(BlobError::BadCrc);
+    }
+    let hl = usize::from(u16::from_le_bytes([prefix[6], prefix[7]]));
+    let header_bytes = covered
+        .get(PREFIX_LEN..PREFIX_LEN + hl)
+        .ok_or(BlobError::Truncated)?;
+    let (header, rest): (Header, &[u8]) =
+        postcard::take_from_bytes(header_bytes).map_err(|_| BlobError::BadHeader)?;
+    if !rest.is_empty() {
+        return Err(BlobError::BadHeader);
+    }
+    if header.method == Method::LstmMappo {
+        return Err(BlobError::BadHeader);
+    }
+    if header.obs_layout != OBS_LAYOUT_VERSION {
+        return Err(BlobError::ObsLayoutMismatch(header.obs_layout));
+    }
+    let dims = header.dims();
+    check_dims(&dims).map_err(|_| BlobError::BadDims)?;
+    let n_int = usize::from(header.n_int);
+    let iv = &header.intervals[..n_int];
+    if iv.first() == Some(&0) || !iv.iter().zip(iv.iter().skip(1)).all(|(a, b)| a < b) {
+        return Err(BlobError::BadDims);
+    }
+    let n_actors = usize::from(header.n_actors);
+    if n_actors == 0 || n_actors > MAX_UAV {
+        return Err(BlobError::BadDims);
+    }
+    let layout = ActorLayout::new(&dims).ok_or(BlobError::BadDims)?;
+    let start = PREFIX_LEN + hl;
+    let lens = covered.get(start..start + 4).ok_or(BlobError::Truncated)?;
+    let pl = rd_u32(lens, 0) as usize;
+    let want = layout.len.checked_mul(n_actors).ok_or(BlobError::BadDims)?;
+    if pl != want {
+        return Err(BlobError::BadLength);
+    }
+    let body = start + 4;
+    let end = body.checked_add(pl).ok_or(BlobError::BadLength)?;
+    if covered.len() < end {
+        return Err(BlobError::Truncated);
+    }
+    if covered.len() != end {
+        return Err(BlobError::BadLength);
+    }
+    let payload = covered.get(body..end).unwrap_or(&[]);
+    for a in 0..n_actors {
+        check_actor(&header, &layout, section(&header, &layout, payload, a))?;
+    }
+    Ok((header, layout, (body, end)))
+}
+
+/// Section `a` of the payload (the last one for an out-of-range `a`).
+fn section<'p>(header: &Header, layout: &ActorLayout, payload: &'p [u8], a: usize) -> &'p [u8] {
+    let len = layout.len;
+    let a = a.min(usize::from(header.n_actors).saturating_sub(1));
+    payload.get(a * len..(a + 1) * len).unwrap_or(&[])
+}
+
+/// The quantization parameters of one actor section `s`: zero points in range, scales finite
+/// and positive, multipliers non-negative, shifts in [−31, 30].
+fn check_actor(header: &Header, layout: &ActorLayout, s: &[u8]) -> Result<(), BlobError> {
+    let d = header.dims();
+    let zp_ok = |z: i32| (-128..=127).contains(&z);
+    let s_in = rd_f32(s, 0);
+    if !(s_in.is_finite() && s_in > 0.0 && (1.0 / s_in).is_finite()) {
+        return Err(BlobError::BadQuantParams);
+    }
+    for i in 0..3 {
+        if !zp_ok(rd_i32(s, 4 + 4 * i)) {
+            return Err(BlobError::BadQuantParams);
+        }
+        if !rd_f32(s, 16 + 4 * i).is_finite() {
+            return Err(BlobError::BadQuantParams);
+        }
+    }
+    for base in [layout.b1, layout.b2] {
+        for c in 0..d.hidden {
+            let m = rd_i32(s, base + 4 * (d.hidden + c));
+            let sh = rd_i32(s, base + 4 * (2 * d.hidden + c));
+            if m < 0 || !(-31..=30).contains(&sh) {
+                return Err(BlobError::BadQuantParams);
+            }
+        }
+    }
+    for c in 0..d.out() {
+        if !rd_f32(s, layout.b3 + 4 * (d.out() + c)).is_finite() {
+            return Err(BlobError::BadQuantParams);
+        }
+    }
+    Ok(())
 }
 
 /// One validated int8 actor.

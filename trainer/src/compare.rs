@@ -54,7 +54,7 @@ pub fn rollout_views(
 /// Compares the f32 and int8 paths of a policy on `views` (greedy, fused logits).
 pub fn agreement(
     fp: &FloatPolicy,
-    q: &QModel<'_>,
+    q: &QModel<impl AsRef<[u8]>>,
     params: &onboard::Params,
     views: &[LocalView],
 ) -> Agreement {

@@ -551,7 +551,7 @@ fn real_main() -> Result<()> {
     Ok(())
 }
 
-fn actor_dims(q: &QModel<'_>) -> Dims {
+fn actor_dims(q: &QModel<impl AsRef<[u8]>>) -> Dims {
     q.header().dims()
 }
 

@@ -128,16 +128,14 @@ impl Policy for RuleOnly {
 /// The int8 onboard path over a `.q8` blob.
 pub struct Q8Policy {
     name: String,
-    model: QModel<'static>,
+    model: QModel<Vec<u8>>,
     last: Vec<DecisionDetails>,
     record: bool,
 }
 
 impl Q8Policy {
-    /// Validates `bytes` as a blob. The bytes live as long as the process, as the blob does in
-    /// firmware (`include_bytes!`).
+    /// Validates `bytes` as a blob and keeps them (the view owns its storage).
     pub fn new(name: String, bytes: Vec<u8>) -> Result<Self, String> {
-        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
         let model = QModel::new(bytes).map_err(|e| e.to_string())?;
         Ok(Q8Policy {
             name,
@@ -148,7 +146,7 @@ impl Q8Policy {
     }
 
     /// The validated blob.
-    pub fn model(&self) -> &QModel<'static> {
+    pub fn model(&self) -> &QModel<Vec<u8>> {
         &self.model
     }
 }
@@ -159,7 +157,7 @@ impl Policy for Q8Policy {
     }
 
     fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {
-        let model = self.model;
+        let model = &self.model;
         act_greedy(ctx, out, &mut self.last, self.record, |u| model.actor(u));
     }
 
