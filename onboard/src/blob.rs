@@ -51,7 +51,7 @@ pub const CRC_LEN: usize = 4;
 /// Bytes before the header.
 pub const PREFIX_LEN: usize = 8;
 /// Bytes of the actor prelude (s_in, z_in, z_1, z_2, κ).
-pub const PRELUDE_LEN: usize = 4 * 7;
+pub const PRELUDE_LEN: usize = prelude::KAPPA + 3 * 4;
 
 /// Which method produced the weights.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -219,21 +219,47 @@ pub fn crc32(bytes: &[u8]) -> u32 {
     !crc
 }
 
-/// Byte offsets of the parts of one actor section, relative to the section start.
+/// Byte offsets of the actor prelude's fields (the table in the module docs); the reader and
+/// the exporter (`trainer::quantize`) both place them through these names.
+pub mod prelude {
+    /// Input scale s_in (f32).
+    pub const S_IN: usize = 0;
+    /// Input zero point z_in (i32).
+    pub const Z_IN: usize = 4;
+    /// Zero point of the first hidden layer (i32).
+    pub const Z1: usize = 8;
+    /// Zero point of the second hidden layer (i32).
+    pub const Z2: usize = 12;
+    /// κ_sch, κ_tra, κ_int (3 × f32).
+    pub const KAPPA: usize = 16;
+}
+
+/// Byte offsets of the parts of one actor section, relative to the section start (after the
+/// prelude of [`prelude`]): each field's range is `field..next field`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ActorLayout {
     /// W1 (i8, H·D).
     pub w1: usize,
-    /// b1, M1, shift1 (i32, H each).
+    /// b1 (i32, H).
     pub b1: usize,
-    /// W2.
+    /// M1 (i32, H).
+    pub m1: usize,
+    /// shift1 (i32, H).
+    pub sh1: usize,
+    /// W2 (i8, H·H).
     pub w2: usize,
-    /// b2, M2, shift2.
+    /// b2 (i32, H).
     pub b2: usize,
+    /// M2 (i32, H).
+    pub m2: usize,
+    /// shift2 (i32, H).
+    pub sh2: usize,
     /// W3 (i8, O·H).
     pub w3: usize,
-    /// b3 (i32, O), deq3 (f32, O).
+    /// b3 (i32, O).
     pub b3: usize,
+    /// deq3 (f32, O).
+    pub deq3: usize,
     /// Total bytes of the section.
     pub len: usize,
 }
@@ -242,20 +268,31 @@ impl ActorLayout {
     /// The layout for `dims`, `None` on arithmetic overflow.
     pub fn new(d: &Dims) -> Option<ActorLayout> {
         let (n_in, h, o) = (d.obs(), d.hidden, d.out());
+        let i32s = |n: usize| n.checked_mul(4);
         let w1 = PRELUDE_LEN;
         let b1 = w1.checked_add(h.checked_mul(n_in)?)?;
-        let w2 = b1.checked_add(h.checked_mul(12)?)?;
+        let m1 = b1.checked_add(i32s(h)?)?;
+        let sh1 = m1.checked_add(i32s(h)?)?;
+        let w2 = sh1.checked_add(i32s(h)?)?;
         let b2 = w2.checked_add(h.checked_mul(h)?)?;
-        let w3 = b2.checked_add(h.checked_mul(12)?)?;
+        let m2 = b2.checked_add(i32s(h)?)?;
+        let sh2 = m2.checked_add(i32s(h)?)?;
+        let w3 = sh2.checked_add(i32s(h)?)?;
         let b3 = w3.checked_add(o.checked_mul(h)?)?;
-        let len = b3.checked_add(o.checked_mul(8)?)?;
+        let deq3 = b3.checked_add(i32s(o)?)?;
+        let len = deq3.checked_add(i32s(o)?)?;
         Some(ActorLayout {
             w1,
             b1,
+            m1,
+            sh1,
             w2,
             b2,
+            m2,
+            sh2,
             w3,
             b3,
+            deq3,
             len,
         })
     }
@@ -419,29 +456,29 @@ fn section<'p>(header: &Header, layout: &ActorLayout, payload: &'p [u8], a: usiz
 fn check_actor(header: &Header, layout: &ActorLayout, s: &[u8]) -> Result<(), BlobError> {
     let d = header.dims();
     let zp_ok = |z: i32| (-128..=127).contains(&z);
-    let s_in = rd_f32(s, 0);
+    let s_in = rd_f32(s, prelude::S_IN);
     if !(s_in.is_finite() && s_in > 0.0 && (1.0 / s_in).is_finite()) {
         return Err(BlobError::BadQuantParams);
     }
     for i in 0..3 {
-        if !zp_ok(rd_i32(s, 4 + 4 * i)) {
+        if !zp_ok(rd_i32(s, prelude::Z_IN + 4 * i)) {
             return Err(BlobError::BadQuantParams);
         }
-        if !rd_f32(s, 16 + 4 * i).is_finite() {
+        if !rd_f32(s, prelude::KAPPA + 4 * i).is_finite() {
             return Err(BlobError::BadQuantParams);
         }
     }
-    for base in [layout.b1, layout.b2] {
+    for (m_at, sh_at) in [(layout.m1, layout.sh1), (layout.m2, layout.sh2)] {
         for c in 0..d.hidden {
-            let m = rd_i32(s, base + 4 * (d.hidden + c));
-            let sh = rd_i32(s, base + 4 * (2 * d.hidden + c));
+            let m = rd_i32(s, m_at + 4 * c);
+            let sh = rd_i32(s, sh_at + 4 * c);
             if m < 0 || !(-31..=30).contains(&sh) {
                 return Err(BlobError::BadQuantParams);
             }
         }
     }
     for c in 0..d.out() {
-        if !rd_f32(s, layout.b3 + 4 * (d.out() + c)).is_finite() {
+        if !rd_f32(s, layout.deq3 + 4 * c).is_finite() {
             return Err(BlobError::BadQuantParams);
         }
     }
@@ -526,8 +563,12 @@ impl QActor<'_> {
             d.out().min(MAX_OUT),
         );
         let s = self.s;
-        let inv = 1.0 / rd_f32(s, 0);
-        let (z_in, z1, z2) = (rd_i32(s, 4), rd_i32(s, 8), rd_i32(s, 12));
+        let inv = 1.0 / rd_f32(s, prelude::S_IN);
+        let (z_in, z1, z2) = (
+            rd_i32(s, prelude::Z_IN),
+            rd_i32(s, prelude::Z1),
+            rd_i32(s, prelude::Z2),
+        );
         for (q, &x) in t.x[..n_in].iter_mut().zip(obs) {
             *q = quantize(x, inv, z_in);
         }
@@ -548,8 +589,8 @@ impl QActor<'_> {
             z2,
         );
         let w3 = part(l.w3, l.b3);
-        let b3 = part(l.b3, l.b3 + 4 * o);
-        let deq = part(l.b3 + 4 * o, l.len);
+        let b3 = part(l.b3, l.deq3);
+        let deq = part(l.deq3, l.len);
         let acc = &mut t.acc3[..o];
         for (a, b) in acc.iter_mut().zip(b3.chunks_exact(4)) {
             *a = le_i32(b);
@@ -562,7 +603,12 @@ impl QActor<'_> {
 
     /// κ of this actor.
     pub fn kappa_values(&self) -> [f32; 3] {
-        [rd_f32(self.s, 16), rd_f32(self.s, 20), rd_f32(self.s, 24)]
+        let k = prelude::KAPPA;
+        [
+            rd_f32(self.s, k),
+            rd_f32(self.s, k + 4),
+            rd_f32(self.s, k + 8),
+        ]
     }
 }
 

@@ -13,7 +13,7 @@ use host_sim::policy::{F32Policy, Policy, SlotContext};
 use host_sim::rng::Rng;
 use host_sim::scenario::Scenario;
 use host_sim::sim::Env;
-use onboard::blob::{crc32, Header, Method, FORMAT_VERSION, MAGIC};
+use onboard::blob::{crc32, prelude, ActorLayout, Header, Method, FORMAT_VERSION, MAGIC};
 use onboard::mlp::{dense_f32, Dims};
 use onboard::obs::{observe, OBS_LAYOUT_VERSION};
 
@@ -320,23 +320,33 @@ impl QuantPolicy {
     /// Serializes to the blob format of `onboard::blob`.
     pub fn to_blob(&self) -> Vec<u8> {
         let header = postcard::to_allocvec(&self.header()).expect("header serializes");
-        let mut payload = Vec::new();
-        let i32s =
-            |out: &mut Vec<u8>, v: &[i32]| v.iter().for_each(|x| out.extend(x.to_le_bytes()));
-        let i8s = |out: &mut Vec<u8>, v: &[i8]| out.extend(v.iter().map(|&x| x as u8));
+        // Every field goes where the reader's names say: `blob::prelude` and `ActorLayout`.
+        let layout = ActorLayout::new(&self.dims).expect("dimensions fit the layout");
+        let mut payload = Vec::with_capacity(layout.len * self.actors.len());
         for a in &self.actors {
-            payload.extend(a.s_in.to_le_bytes());
-            i32s(&mut payload, &[a.z_in, a.z1, a.z2]);
-            a.kappa.iter().for_each(|k| payload.extend(k.to_le_bytes()));
-            for l in [&a.l1, &a.l2] {
-                i8s(&mut payload, &l.w);
-                i32s(&mut payload, &l.b);
-                i32s(&mut payload, &l.m);
-                i32s(&mut payload, &l.shift);
-            }
-            i8s(&mut payload, &a.w3);
-            i32s(&mut payload, &a.b3);
-            a.deq3.iter().for_each(|k| payload.extend(k.to_le_bytes()));
+            let mut sec = vec![0u8; layout.len];
+            let mut put =
+                |at: usize, bytes: Vec<u8>| sec[at..at + bytes.len()].copy_from_slice(&bytes);
+            let i32s = |v: &[i32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+            let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+            let i8s = |v: &[i8]| v.iter().map(|&x| x as u8).collect::<Vec<u8>>();
+            put(prelude::S_IN, f32s(&[a.s_in]));
+            put(prelude::Z_IN, i32s(&[a.z_in]));
+            put(prelude::Z1, i32s(&[a.z1]));
+            put(prelude::Z2, i32s(&[a.z2]));
+            put(prelude::KAPPA, f32s(&a.kappa));
+            put(layout.w1, i8s(&a.l1.w));
+            put(layout.b1, i32s(&a.l1.b));
+            put(layout.m1, i32s(&a.l1.m));
+            put(layout.sh1, i32s(&a.l1.shift));
+            put(layout.w2, i8s(&a.l2.w));
+            put(layout.b2, i32s(&a.l2.b));
+            put(layout.m2, i32s(&a.l2.m));
+            put(layout.sh2, i32s(&a.l2.shift));
+            put(layout.w3, i8s(&a.w3));
+            put(layout.b3, i32s(&a.b3));
+            put(layout.deq3, f32s(&a.deq3));
+            payload.extend(sec);
         }
         let mut out = Vec::with_capacity(16 + header.len() + payload.len());
         out.extend(MAGIC);
