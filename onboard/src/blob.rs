@@ -193,6 +193,12 @@ impl core::error::Error for BlobError {}
 /// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320). Written by hand: none of the
 /// project's crates provide it, and it is a dozen lines with a table built at compile time.
 pub fn crc32(bytes: &[u8]) -> u32 {
+    !crc32_update(!0, bytes)
+}
+
+/// One step of [`crc32`] over data arriving in pieces: start from `!0`, feed every piece, and
+/// invert the end state (`crc32(ab) == !crc32_update(crc32_update(!0, a), b)`).
+pub fn crc32_update(state: u32, bytes: &[u8]) -> u32 {
     const TABLE: [u32; 256] = {
         let mut t = [0u32; 256];
         let mut i = 0;
@@ -212,11 +218,11 @@ pub fn crc32(bytes: &[u8]) -> u32 {
         }
         t
     };
-    let mut crc = !0u32;
+    let mut crc = state;
     for &b in bytes {
         crc = TABLE[((crc ^ u32::from(b)) & 0xFF) as usize] ^ (crc >> 8);
     }
-    !crc
+    crc
 }
 
 /// Byte offsets of the actor prelude's fields (the table in the module docs); the reader and

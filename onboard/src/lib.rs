@@ -20,6 +20,7 @@
 //! [`obs`] (the normalized observation), [`prior`] (rule priors), [`mlp`] (the gated MLP, f32),
 //! [`quant`] and [`blob`] (fixed-point arithmetic, the quantized model and the int8 path),
 //! [`kernel`] (the int8 matrix–vector kernel: portable reference, DSP with `dsp`),
+//! [`golden`] (the `GLD1` golden-vector codec shared by the host writer and the firmware),
 //! [`mod@decide`] (fusion, masking, selection).
 #![no_std]
 #![deny(missing_docs)]
@@ -31,6 +32,7 @@ pub mod channel;
 pub mod checkpoint;
 pub mod config;
 pub mod decide;
+pub mod golden;
 pub mod kernel;
 pub mod mask;
 pub mod mlp;

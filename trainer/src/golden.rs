@@ -5,25 +5,11 @@
 //! products and explicit rounding, so that agreement with `onboard::blob::QActor` bit for bit
 //! is evidence for both.
 //!
-//! Golden vector file (`GLD1`, little-endian), read by the firmware test program:
-//!
-//! ```text
-//! magic "GLD1" | version u16 = 1 | count u16
-//! params: 17 × f32 (area, v_max, tau, d_safe, neighbor_radius, a_s, b_s, xi_los, xi_nlos,
-//!         carrier, height_diff, tx_power_w, noise_w, gamma_th, aoi_th_lp, aoi_th_sp, e_init)
-//!         q_max_lp u16, q_max_sp u16, minislots u16, n_int u16, intervals 8 × u16
-//! count × vector:
-//!   id u8, n_neighbors u8, n_gt u16, x f32, y f32, energy f32,
-//!   n_neighbors × (id u32, x f32, y f32),
-//!   n_gt × (x f32, y f32, aoi_lp f32, aoi_sp f32, q_lp u16, q_sp u16),
-//!   expected: gt u16, mv u16, interval u16, reserved u16, digest u32
-//! ```
-//!
-//! The digest is the CRC-32 of the quantized input, both hidden layers (as bytes) and the head
-//! accumulators (i32 LE) of the int8 forward pass.
+//! Golden vector files (`GLD1`, read by the firmware test program) are written with
+//! `onboard::golden`, the one codec both sides use; its module docs give the format.
 
 use crate::quantize::QuantActor;
-use onboard::blob::{crc32, QActor, QTrace};
+use onboard::blob::{QActor, QTrace};
 use onboard::mlp::Dims;
 use onboard::{LocalView, Params};
 
@@ -130,12 +116,7 @@ pub fn forward(q: &QuantActor, dims: &Dims, obs: &[f32]) -> GoldenOut {
 
 /// The digest of an int8 forward pass (see the module docs).
 pub fn digest(x: &[i8], h1: &[i8], h2: &[i8], acc3: &[i32]) -> u32 {
-    let mut bytes: Vec<u8> = Vec::new();
-    bytes.extend(x.iter().map(|&v| v as u8));
-    bytes.extend(h1.iter().map(|&v| v as u8));
-    bytes.extend(h2.iter().map(|&v| v as u8));
-    acc3.iter().for_each(|a| bytes.extend(a.to_le_bytes()));
-    crc32(&bytes)
+    onboard::golden::digest(x, h1, h2, acc3)
 }
 
 /// The digest of `onboard`'s own int8 pass.
@@ -143,82 +124,18 @@ pub fn onboard_digest(actor: &QActor<'_>, dims: &Dims, obs: &[f32]) -> u32 {
     let mut t = QTrace::default();
     let mut out = [0.0f32; onboard::MAX_OUT];
     actor.forward_traced(obs, &mut t, &mut out);
-    digest(
-        &t.x[..dims.obs()],
-        &t.h1[..dims.hidden],
-        &t.h2[..dims.hidden],
-        &t.acc3[..dims.out()],
-    )
-}
-
-fn put_f32(out: &mut Vec<u8>, v: f32) {
-    out.extend(v.to_le_bytes());
-}
-
-fn put_u16(out: &mut Vec<u8>, v: u16) {
-    out.extend(v.to_le_bytes());
+    onboard::golden::trace_digest(&t, dims)
 }
 
 /// Serializes params and vectors with their expected decision and digest into a `GLD1` file.
 pub fn write_vectors(p: &Params, vectors: &[(LocalView, onboard::Decision, u32)]) -> Vec<u8> {
+    use onboard::golden::{write_header, write_params, write_vector};
     let mut out = Vec::new();
-    out.extend(b"GLD1");
-    put_u16(&mut out, 1);
-    put_u16(&mut out, vectors.len() as u16);
-    let c = &p.channel;
-    for v in [
-        p.area_m,
-        p.v_max_mps,
-        p.tau_s,
-        p.d_safe_m,
-        p.neighbor_radius_m,
-        c.a_s,
-        c.b_s,
-        c.xi_los_db,
-        c.xi_nlos_db,
-        c.carrier_hz,
-        c.height_diff_m,
-        c.tx_power_w,
-        c.noise_w,
-        p.gamma_th,
-        p.aoi_th_lp_s,
-        p.aoi_th_sp_s,
-        p.e_init_j,
-    ] {
-        put_f32(&mut out, v);
-    }
-    put_u16(&mut out, p.q_max_lp);
-    put_u16(&mut out, p.q_max_sp);
-    put_u16(&mut out, p.minislots);
-    put_u16(&mut out, p.intervals.len() as u16);
-    for i in 0..onboard::MAX_INTERVALS {
-        put_u16(&mut out, p.intervals.get(i).copied().unwrap_or(0));
-    }
+    let mut sink = |b: &[u8]| out.extend_from_slice(b);
+    write_header(vectors.len() as u16, &mut sink);
+    write_params(p, &mut sink);
     for (view, d, dig) in vectors {
-        out.push(view.id);
-        out.push(view.neighbors.len() as u8);
-        put_u16(&mut out, view.gts.len() as u16);
-        put_f32(&mut out, view.x);
-        put_f32(&mut out, view.y);
-        put_f32(&mut out, view.energy_j);
-        for n in &view.neighbors {
-            out.extend(u32::from(n.id).to_le_bytes());
-            put_f32(&mut out, n.x);
-            put_f32(&mut out, n.y);
-        }
-        for g in &view.gts {
-            put_f32(&mut out, g.x);
-            put_f32(&mut out, g.y);
-            put_f32(&mut out, g.aoi_lp_s);
-            put_f32(&mut out, g.aoi_sp_s);
-            put_u16(&mut out, g.q_lp);
-            put_u16(&mut out, g.q_sp);
-        }
-        put_u16(&mut out, d.gt as u16);
-        put_u16(&mut out, d.mv as u16);
-        put_u16(&mut out, d.interval as u16);
-        put_u16(&mut out, 0);
-        out.extend(dig.to_le_bytes());
+        write_vector(view, d, *dig, &mut sink);
     }
     out
 }

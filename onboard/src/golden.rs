@@ -1,0 +1,357 @@
+//! The `GLD1` golden-vector format: one codec for its writer (`trainer golden`, on the host)
+//! and its reader (the test firmware), so the two cannot drift apart. Little-endian:
+//!
+//! ```text
+//! magic "GLD1" | version u16 = 1 | count u16
+//! params: 17 × f32 (area, v_max, tau, d_safe, neighbor_radius, a_s, b_s, xi_los, xi_nlos,
+//!         carrier, height_diff, tx_power_w, noise_w, gamma_th, aoi_th_lp, aoi_th_sp, e_init)
+//!         q_max_lp u16, q_max_sp u16, minislots u16, n_int u16, intervals 8 × u16
+//! count × vector:
+//!   id u8, n_neighbors u8, n_gt u16, x f32, y f32, energy f32,
+//!   n_neighbors × (id u32, x f32, y f32),
+//!   n_gt × (x f32, y f32, aoi_lp f32, aoi_sp f32, q_lp u16, q_sp u16),
+//!   expected: gt u16, mv u16, interval u16, reserved u16, digest u32
+//! ```
+//!
+//! The digest ([`digest`]) is the CRC-32 of the quantized input, both hidden layers (as bytes)
+//! and the head accumulators (i32 LE) of the int8 forward pass. The writer emits into any byte
+//! sink (no allocation); the reader never panics: a short or inconsistent file reads as `None`.
+
+use crate::blob::{crc32_update, QTrace};
+use crate::channel::Channel;
+use crate::config::MAX_INTERVALS;
+use crate::decide::Decision;
+use crate::mlp::Dims;
+use crate::params::Params;
+use crate::view::{GtStatus, LocalView, Neighbor};
+
+/// File magic.
+pub const MAGIC: [u8; 4] = *b"GLD1";
+/// Format version.
+pub const VERSION: u16 = 1;
+
+/// The CRC-32 of the int8 intermediates (see the module docs).
+pub fn digest(x: &[i8], h1: &[i8], h2: &[i8], acc3: &[i32]) -> u32 {
+    let mut crc = !0u32;
+    for part in [x, h1, h2] {
+        for &v in part {
+            crc = crc32_update(crc, &[v as u8]);
+        }
+    }
+    for &a in acc3 {
+        crc = crc32_update(crc, &a.to_le_bytes());
+    }
+    !crc
+}
+
+/// [`digest`] of a traced int8 forward pass of an actor of shape `d`.
+pub fn trace_digest(t: &QTrace, d: &Dims) -> u32 {
+    let take = |n: usize, len: usize| n.min(len);
+    digest(
+        t.x.get(..take(d.obs(), t.x.len())).unwrap_or(&[]),
+        t.h1.get(..take(d.hidden, t.h1.len())).unwrap_or(&[]),
+        t.h2.get(..take(d.hidden, t.h2.len())).unwrap_or(&[]),
+        t.acc3.get(..take(d.out(), t.acc3.len())).unwrap_or(&[]),
+    )
+}
+
+/// The file header: magic, version, vector count.
+pub fn write_header(count: u16, out: &mut impl FnMut(&[u8])) {
+    out(&MAGIC);
+    out(&VERSION.to_le_bytes());
+    out(&count.to_le_bytes());
+}
+
+/// The onboard parameters the vectors were made with.
+pub fn write_params(p: &Params, out: &mut impl FnMut(&[u8])) {
+    let c = &p.channel;
+    for v in [
+        p.area_m,
+        p.v_max_mps,
+        p.tau_s,
+        p.d_safe_m,
+        p.neighbor_radius_m,
+        c.a_s,
+        c.b_s,
+        c.xi_los_db,
+        c.xi_nlos_db,
+        c.carrier_hz,
+        c.height_diff_m,
+        c.tx_power_w,
+        c.noise_w,
+        p.gamma_th,
+        p.aoi_th_lp_s,
+        p.aoi_th_sp_s,
+        p.e_init_j,
+    ] {
+        out(&v.to_le_bytes());
+    }
+    for v in [
+        p.q_max_lp,
+        p.q_max_sp,
+        p.minislots,
+        p.intervals.len() as u16,
+    ] {
+        out(&v.to_le_bytes());
+    }
+    for i in 0..MAX_INTERVALS {
+        out(&p.intervals.get(i).copied().unwrap_or(0).to_le_bytes());
+    }
+}
+
+/// One vector: the view, then the expected decision and digest.
+pub fn write_vector(view: &LocalView, d: &Decision, digest: u32, out: &mut impl FnMut(&[u8])) {
+    out(&[view.id, view.neighbors.len() as u8]);
+    out(&(view.gts.len() as u16).to_le_bytes());
+    for v in [view.x, view.y, view.energy_j] {
+        out(&v.to_le_bytes());
+    }
+    for n in &view.neighbors {
+        out(&u32::from(n.id).to_le_bytes());
+        out(&n.x.to_le_bytes());
+        out(&n.y.to_le_bytes());
+    }
+    for g in &view.gts {
+        for v in [g.x, g.y, g.aoi_lp_s, g.aoi_sp_s] {
+            out(&v.to_le_bytes());
+        }
+        out(&g.q_lp.to_le_bytes());
+        out(&g.q_sp.to_le_bytes());
+    }
+    for v in [d.gt as u16, d.mv as u16, d.interval as u16, 0] {
+        out(&v.to_le_bytes());
+    }
+    out(&digest.to_le_bytes());
+}
+
+/// What a vector expects: the decision and the digest of the int8 intermediates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Expected {
+    /// The greedy decision.
+    pub decision: Decision,
+    /// [`digest`] of the int8 forward pass.
+    pub digest: u32,
+}
+
+/// Reads a `GLD1` file front to back.
+pub struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    /// Starts at the beginning of `bytes`.
+    pub fn new(bytes: &'a [u8]) -> Self {
+        Reader { b: bytes, at: 0 }
+    }
+
+    fn bytes<const N: usize>(&mut self) -> Option<[u8; N]> {
+        let s = self.b.get(self.at..self.at.checked_add(N)?)?;
+        self.at += N;
+        let mut a = [0u8; N];
+        a.copy_from_slice(s);
+        Some(a)
+    }
+    fn u8(&mut self) -> Option<u8> {
+        self.bytes::<1>().map(|b| b[0])
+    }
+    fn u16(&mut self) -> Option<u16> {
+        self.bytes::<2>().map(u16::from_le_bytes)
+    }
+    fn u32(&mut self) -> Option<u32> {
+        self.bytes::<4>().map(u32::from_le_bytes)
+    }
+    fn f32(&mut self) -> Option<f32> {
+        self.bytes::<4>().map(f32::from_le_bytes)
+    }
+
+    /// The header: the vector count, `None` for another magic or version.
+    pub fn header(&mut self) -> Option<u16> {
+        if self.bytes::<4>()? != MAGIC || self.u16()? != VERSION {
+            return None;
+        }
+        self.u16()
+    }
+
+    /// The parameters.
+    pub fn params(&mut self) -> Option<Params> {
+        let mut f = [0.0f32; 17];
+        for v in f.iter_mut() {
+            *v = self.f32()?;
+        }
+        let (q_max_lp, q_max_sp, minislots, n_int) =
+            (self.u16()?, self.u16()?, self.u16()?, self.u16()?);
+        let mut intervals = heapless::Vec::new();
+        for i in 0..MAX_INTERVALS as u16 {
+            let v = self.u16()?;
+            if i < n_int {
+                intervals.push(v).ok()?;
+            }
+        }
+        Some(Params {
+            area_m: f[0],
+            v_max_mps: f[1],
+            tau_s: f[2],
+            d_safe_m: f[3],
+            neighbor_radius_m: f[4],
+            channel: Channel {
+                a_s: f[5],
+                b_s: f[6],
+                xi_los_db: f[7],
+                xi_nlos_db: f[8],
+                carrier_hz: f[9],
+                height_diff_m: f[10],
+                tx_power_w: f[11],
+                noise_w: f[12],
+            },
+            gamma_th: f[13],
+            aoi_th_lp_s: f[14],
+            aoi_th_sp_s: f[15],
+            e_init_j: f[16],
+            q_max_lp,
+            q_max_sp,
+            intervals,
+            minislots,
+        })
+    }
+
+    /// The next vector's view into `v` (reused, so the caller keeps one `LocalView`), then its
+    /// expectation.
+    pub fn vector(&mut self, v: &mut LocalView) -> Option<Expected> {
+        v.id = self.u8()?;
+        let n_nb = self.u8()?;
+        let n_gt = self.u16()?;
+        v.x = self.f32()?;
+        v.y = self.f32()?;
+        v.energy_j = self.f32()?;
+        v.neighbors.clear();
+        v.gts.clear();
+        for _ in 0..n_nb {
+            let id = self.u32()? as u8;
+            let (x, y) = (self.f32()?, self.f32()?);
+            v.neighbors.push(Neighbor { id, x, y }).ok()?;
+        }
+        for _ in 0..n_gt {
+            let g = GtStatus {
+                x: self.f32()?,
+                y: self.f32()?,
+                aoi_lp_s: self.f32()?,
+                aoi_sp_s: self.f32()?,
+                q_lp: self.u16()?,
+                q_sp: self.u16()?,
+            };
+            v.gts.push(g).ok()?;
+        }
+        let (gt, mv, interval, _) = (self.u16()?, self.u16()?, self.u16()?, self.u16()?);
+        Some(Expected {
+            decision: Decision {
+                gt: usize::from(gt),
+                mv: usize::from(mv),
+                interval: usize::from(interval),
+            },
+            digest: self.u32()?,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::vec::Vec;
+
+    fn params() -> Params {
+        let mut intervals = heapless::Vec::new();
+        for l in [1u16, 2, 5, 10] {
+            intervals.push(l).unwrap();
+        }
+        Params {
+            area_m: 1000.0,
+            v_max_mps: 20.0,
+            tau_s: 1.0,
+            d_safe_m: 20.0,
+            neighbor_radius_m: f32::INFINITY,
+            channel: Channel::paper(),
+            gamma_th: 3.16,
+            aoi_th_lp_s: 20.0,
+            aoi_th_sp_s: 1.0,
+            e_init_j: 1e5,
+            q_max_lp: 20,
+            q_max_sp: 1,
+            intervals,
+            minislots: 200,
+        }
+    }
+
+    #[test]
+    fn written_files_read_back() {
+        let p = params();
+        let mut v = LocalView::new(1, 12.5, -3.0, 9e4);
+        v.neighbors
+            .push(Neighbor {
+                id: 0,
+                x: 7.0,
+                y: 8.0,
+            })
+            .unwrap();
+        for k in 0..3 {
+            let g = GtStatus {
+                x: k as f32,
+                y: 2.0 * k as f32,
+                aoi_lp_s: 4.5,
+                aoi_sp_s: 0.25,
+                q_lp: k,
+                q_sp: 1,
+            };
+            v.gts.push(g).unwrap();
+        }
+        let d = Decision {
+            gt: 2,
+            mv: 5,
+            interval: 3,
+        };
+        let mut file = Vec::new();
+        let mut sink = |b: &[u8]| file.extend_from_slice(b);
+        write_header(2, &mut sink);
+        write_params(&p, &mut sink);
+        write_vector(&v, &d, 0xDEAD_BEEF, &mut sink);
+        write_vector(&v, &d, 7, &mut sink);
+        let mut r = Reader::new(&file);
+        assert_eq!(r.header(), Some(2));
+        assert_eq!(r.params(), Some(p));
+        let mut back = LocalView::new(0, 0.0, 0.0, 0.0);
+        let e = r.vector(&mut back).unwrap();
+        assert_eq!(back, v);
+        assert_eq!(
+            e,
+            Expected {
+                decision: d,
+                digest: 0xDEAD_BEEF
+            }
+        );
+        assert_eq!(r.vector(&mut back).unwrap().digest, 7);
+        assert_eq!(r.vector(&mut back), None);
+        // A truncated file or another magic reads as nothing, never a panic.
+        for n in 0..file.len() {
+            let mut r = Reader::new(&file[..n]);
+            let ok = r.header().is_some()
+                && r.params().is_some()
+                && r.vector(&mut back).is_some()
+                && r.vector(&mut back).is_some();
+            assert!(!ok, "{n} bytes read as a whole file");
+        }
+        file[0] = b'X';
+        assert_eq!(Reader::new(&file).header(), None);
+    }
+
+    #[test]
+    fn digest_is_the_crc_of_the_concatenation() {
+        let (x, h1, h2, acc) = ([1i8, -2, 3], [-128i8, 127], [0i8], [-1i32, 65_536]);
+        let mut bytes = Vec::new();
+        bytes.extend(x.iter().chain(&h1).chain(&h2).map(|&v| v as u8));
+        acc.iter().for_each(|a| bytes.extend(a.to_le_bytes()));
+        assert_eq!(digest(&x, &h1, &h2, &acc), crate::blob::crc32(&bytes));
+        // The standard check value of CRC-32/ISO-HDLC.
+        assert_eq!(crate::blob::crc32(b"123456789"), 0xCBF4_3926);
+    }
+}
