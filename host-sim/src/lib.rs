@@ -10,7 +10,9 @@
 //! Modules: [`scenario`] (parameters, TOML, built-ins), [`traffic`] (MMPP, Poisson),
 //! [`fbl`] (`eq:rate`, `eq:tau_required`), [`energy`] (propulsion, `eq:energy_update`),
 //! [`rng`] (seeded streams), [`sim`] (one slot), [`policy`] (the interface and the
-//! heuristics), [`run`] (episodes and summaries), [`trace`] (JSON Lines).
+//! heuristics), [`model`] (the float policy file the f32 path flies, and its initialization),
+//! [`summary`] (the figures of an episode), [`run`] (episodes, run summaries, the table),
+//! [`trace`] (JSON Lines).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -22,5 +24,6 @@ pub mod rng;
 pub mod run;
 pub mod scenario;
 pub mod sim;
+pub mod summary;
 pub mod trace;
 pub mod traffic;

@@ -4,9 +4,9 @@
 //! line. Version 1; key names exactly as SPEC §5 writes them.
 
 use crate::policy::DecisionDetails;
-use crate::run::EpisodeSummary;
 use crate::scenario::Scenario;
 use crate::sim::{layout, start_positions, SlotReport};
+use crate::summary::EpisodeSummary;
 use serde::Serialize;
 use std::io::{self, Write};
 
