@@ -5,7 +5,9 @@
 //!   rollouts of the float policy itself (min/max, widened to contain 0), asymmetric with zero
 //!   point; hidden ReLU outputs use `[0, max]` with zero point −128.
 //! - Weights, per output channel, symmetric: s_w = max|w|/127.
-//! - Biases: round(b/(s_x s_w)) − z_x Σ_i w_q (zero-point term folded in).
+//! - Biases: first corrected for the weights' rounding error on the calibration states (the
+//!   mean of (W − Ŵ)x, Nagel et al. 2019), then round(b/(s_x s_w)) − z_x Σ_i w_q (zero-point
+//!   term folded in).
 //! - Requantization: M = s_x s_w / s_y as a Q31 multiplier and a power-of-two shift.
 
 use host_sim::model::FloatPolicy;
@@ -171,18 +173,65 @@ fn layer(
     }
 }
 
-/// Quantizes one float actor with the given ranges.
-pub fn quantize_actor(p: &FloatPolicy, a: usize, r: &Ranges) -> QuantActor {
+/// Bias correction of a layer's weight rounding (as in Nagel et al., 2019, "Data-Free
+/// Quantization", here with calibration data): b_o + mean over the calibration inputs x of Σ_i (W − Ŵ)_oi x_i, Ŵ the
+/// dequantized per-channel int8 weights, so that the layer's output is unbiased on the states
+/// the policy meets. Measured on the shipped models, the weights' rounding is what moves
+/// greedy decisions (far more than the activations'), and this removes most of it.
+fn corrected_bias(w: &[f32], b: &[f32], cols: usize, xs: &[Vec<f32>]) -> Vec<f32> {
+    let (wq, s) = symmetric_per_channel(w, b.len(), cols);
+    if xs.is_empty() {
+        return b.to_vec();
+    }
+    let mut mean = vec![0.0f64; cols];
+    for x in xs {
+        for (m, &v) in mean.iter_mut().zip(x) {
+            *m += f64::from(v);
+        }
+    }
+    let n = xs.len() as f64;
+    b.iter()
+        .enumerate()
+        .map(|(o, &bo)| {
+            let err: f64 = (0..cols)
+                .map(|c| {
+                    let k = o * cols + c;
+                    (f64::from(w[k]) - f64::from(wq[k]) * s[o]) * mean[c] / n
+                })
+                .sum();
+            (f64::from(bo) + err) as f32
+        })
+        .collect()
+}
+
+/// Quantizes one float actor with the given ranges; `data` (the calibration observations)
+/// gives the layer inputs for the bias correction.
+pub fn quantize_actor(p: &FloatPolicy, a: usize, r: &Ranges, data: &[Vec<f32>]) -> QuantActor {
     let d = p.dims;
     let act = &p.actors[a];
     let (h, n_in, o) = (d.hidden, d.obs(), d.out());
     let (s_in, z_in) = asymmetric(r.input.0, r.input.1);
     let (s1, z1) = asymmetric(0.0, r.h1_max);
     let (s2, z2) = asymmetric(0.0, r.h2_max);
-    let l1 = layer(&act.w1, &act.b1, h, n_in, s_in, z_in, s1);
-    let l2 = layer(&act.w2, &act.b2, h, h, s1, z1, s2);
+    // The f32 inputs of each layer on the calibration states.
+    let run = |w: &[f32], b: &[f32], xs: &[Vec<f32>]| -> Vec<Vec<f32>> {
+        xs.iter()
+            .map(|x| {
+                let mut y = vec![0.0f32; h];
+                dense_f32(w, b, x, &mut y, true);
+                y
+            })
+            .collect()
+    };
+    let h1s = run(&act.w1, &act.b1, data);
+    let h2s = run(&act.w2, &act.b2, &h1s);
+    let b1 = corrected_bias(&act.w1, &act.b1, n_in, data);
+    let b2 = corrected_bias(&act.w2, &act.b2, h, &h1s);
+    let b3f = corrected_bias(&act.w3, &act.b3, h, &h2s);
+    let l1 = layer(&act.w1, &b1, h, n_in, s_in, z_in, s1);
+    let l2 = layer(&act.w2, &b2, h, h, s1, z1, s2);
     let (w3, sw3) = symmetric_per_channel(&act.w3, o, h);
-    let b3 = fold_bias(&act.b3, &w3, h, f64::from(s2), &sw3, z2);
+    let b3 = fold_bias(&b3f, &w3, h, f64::from(s2), &sw3, z2);
     let deq3 = sw3.iter().map(|&s| (f64::from(s2) * s) as f32).collect();
     QuantActor {
         s_in,
@@ -287,7 +336,7 @@ pub fn quantize_policy(
             } else {
                 obs[a].clone()
             };
-            quantize_actor(p, a, &ranges(p, a, &data))
+            quantize_actor(p, a, &ranges(p, a, &data), &data)
         })
         .collect();
     Ok(QuantPolicy {
@@ -364,6 +413,18 @@ impl QuantPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bias_correction_by_hand() {
+        // One row (1, 0.3): scale 1/127, 0.3 rounds to 38/127, an error of 0.3 − 38/127. The
+        // inputs (0, 1) and (0, 3) have mean (0, 2), so the bias 0.5 gains 2 (0.3 − 38/127).
+        let b = corrected_bias(&[1.0, 0.3], &[0.5], 2, &[vec![0.0, 1.0], vec![0.0, 3.0]]);
+        let want = 0.5 + 2.0 * (0.3f64 - 38.0 / 127.0);
+        assert!((f64::from(b[0]) - want).abs() < 1e-7, "{} vs {want}", b[0]);
+        // Without data nothing moves; weights that quantize exactly need no correction.
+        assert_eq!(corrected_bias(&[1.0, 0.3], &[0.5], 2, &[]), vec![0.5]);
+        assert_eq!(corrected_bias(&[1.0, -1.0], &[0.5], 2, &[vec![4.0, 9.0]]), vec![0.5]);
+    }
 
     #[test]
     fn multiplier_hand_values() {
