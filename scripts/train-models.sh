@@ -6,6 +6,8 @@
 # metrics, validation) go to results/training/ma-head-net/<scenario>/seed<s>/.
 # Resumable: rerun it after an interruption and every run continues from its last checkpoint;
 # finished runs (manifest.json present) are skipped. PROFILE=paper trains the Table I protocol.
+# EXPORT=1 re-exports every finished run from its checkpoint instead (after a change of the
+# quantizer or the evaluation: same policy, new policy.q8 and manifest), then copies as above.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q -p trainer
@@ -17,6 +19,13 @@ for seed in $(seq 1 "$SEEDS"); do
 done
 printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-2}" -L 1 bash -c '
   sc=$0 seed=$1 out=runs/ma-head-net/$0/seed$1
+  if [ -n "${EXPORT:-}" ]; then
+    target/release/trainer export --scenario "$sc" --method ma-head-net \
+      --episodes "${EPISODES:-1000}" --steps "${STEPS:-1000}" --seed "$seed" \
+      --profile "${PROFILE:-default}" --threads 1 --out "$out" > "$out/export.log" 2>&1 \
+      || { echo "FAILED: $out (see $out/export.log)"; exit 1; }
+    tail -1 "$out/export.log"; exit 0
+  fi
   if [ -f "$out/manifest.json" ]; then echo "done: $out"; exit 0; fi
   mkdir -p "$out"
   echo "training ma-head-net on $sc, seed $seed -> $out"
