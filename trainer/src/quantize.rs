@@ -423,7 +423,10 @@ mod tests {
         assert!((f64::from(b[0]) - want).abs() < 1e-7, "{} vs {want}", b[0]);
         // Without data nothing moves; weights that quantize exactly need no correction.
         assert_eq!(corrected_bias(&[1.0, 0.3], &[0.5], 2, &[]), vec![0.5]);
-        assert_eq!(corrected_bias(&[1.0, -1.0], &[0.5], 2, &[vec![4.0, 9.0]]), vec![0.5]);
+        assert_eq!(
+            corrected_bias(&[1.0, -1.0], &[0.5], 2, &[vec![4.0, 9.0]]),
+            vec![0.5]
+        );
     }
 
     #[test]
