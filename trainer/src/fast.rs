@@ -41,11 +41,6 @@ impl Dense {
         }
     }
 
-    /// Outputs.
-    pub fn n_out(&self) -> usize {
-        self.bias.len()
-    }
-
     /// `out[..n_out] = b + W·x` (ReLU if asked, NaN → 0 as in onboard); bit-identical to
     /// `onboard::mlp::dense_f32` on the row-major weights for an input of the layer's width
     /// (the only input the actors give it). An `out` shorter than the layer computes nothing.
