@@ -10,7 +10,7 @@
 //! Modules: [`scenario`] (parameters, TOML, built-ins), [`traffic`] (MMPP, Poisson),
 //! [`fbl`] (`eq:rate`, `eq:tau_required`), [`energy`] (propulsion, `eq:energy_update`),
 //! [`rng`] (seeded streams), [`sim`] (one slot), [`policy`] (the interface and the
-//! heuristics), [`model`] (the float policy file the f32 path flies, and its initialization),
+//! heuristics), [`model`] (the float policy file the f32 path flies),
 //! [`summary`] (the figures of an episode), [`run`] (episodes, run summaries, the table),
 //! [`trace`] (JSON Lines).
 #![deny(missing_docs)]

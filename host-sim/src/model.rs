@@ -16,7 +16,6 @@
 //! `method`, `obs_layout`, `n_uav`, `n_gt`, `hidden`, `intervals` (comma-separated mini-slots),
 //! `n_actors`, `scenario`. Python reads it with `safetensors.numpy.load_file` alone.
 
-use crate::rng::{stream, uniform, Purpose};
 use onboard::blob::Method;
 use onboard::mlp::{check_dims, Dims, F32Actor};
 use onboard::obs::OBS_LAYOUT_VERSION;
@@ -74,49 +73,6 @@ fn err(msg: impl Into<String>) -> ModelError {
     ModelError(msg.into())
 }
 
-/// A standard normal draw (Box–Muller on the init stream).
-fn gaussian(rng: &mut crate::rng::Rng) -> f64 {
-    let u1 = uniform(rng).max(f64::MIN_POSITIVE);
-    let u2 = uniform(rng);
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-}
-
-/// An orthogonal [rows × cols] matrix scaled by `gain` (rows orthonormal when rows ≤ cols,
-/// columns otherwise): Gram–Schmidt on a Gaussian matrix, the MAPPO reference's init.
-pub fn orthogonal(rows: usize, cols: usize, gain: f64, rng: &mut crate::rng::Rng) -> Vec<f32> {
-    let (n, m) = if rows <= cols {
-        (rows, cols)
-    } else {
-        (cols, rows)
-    };
-    // n orthonormal vectors of length m.
-    let mut q: Vec<Vec<f64>> = Vec::with_capacity(n);
-    while q.len() < n {
-        let mut v: Vec<f64> = (0..m).map(|_| gaussian(rng)).collect();
-        for _ in 0..2 {
-            for u in &q {
-                let d: f64 = v.iter().zip(u).map(|(a, b)| a * b).sum();
-                for (a, b) in v.iter_mut().zip(u) {
-                    *a -= d * b;
-                }
-            }
-        }
-        let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
-        if norm > 1e-8 {
-            v.iter_mut().for_each(|a| *a /= norm);
-            q.push(v);
-        }
-    }
-    let mut out = vec![0.0f32; rows * cols];
-    for r in 0..rows {
-        for c in 0..cols {
-            let x = if rows <= cols { q[r][c] } else { q[c][r] };
-            out[r * cols + c] = (gain * x) as f32;
-        }
-    }
-    out
-}
-
 /// Rewrites a safetensors file with its JSON header keys sorted (the crate writes metadata in
 /// hash-map order, which differs between runs), so that equal policies give equal bytes.
 fn canonical_header(bytes: &[u8]) -> Vec<u8> {
@@ -135,52 +91,6 @@ fn canonical_header(bytes: &[u8]) -> Vec<u8> {
 }
 
 impl FloatPolicy {
-    /// Freshly initialized actors: orthogonal weights (gain √2 for the hidden layers, 0.01 for
-    /// the policy and gate heads), zero biases (so every gate starts at ζ = ½), κ = 1. The
-    /// Fixed-Gate ablation gets zero gate weights, so its gates stay at ζ = ½.
-    pub fn init(
-        dims: Dims,
-        method: Method,
-        intervals: Vec<u16>,
-        n_actors: usize,
-        seed: u64,
-    ) -> Result<Self, ModelError> {
-        check_dims(&dims).map_err(|e| err(e.to_string()))?;
-        if intervals.len() != dims.n_int {
-            return Err(err("interval set size differs from dims.n_int"));
-        }
-        let (d, h, o) = (dims.obs(), dims.hidden, dims.out());
-        let actors = (0..n_actors.max(1))
-            .map(|a| {
-                let mut rng = stream(seed, a as u64, Purpose::Policy);
-                let w1 = orthogonal(h, d, std::f64::consts::SQRT_2, &mut rng);
-                let w2 = orthogonal(h, h, std::f64::consts::SQRT_2, &mut rng);
-                let mut w3 = orthogonal(o, h, 0.01, &mut rng);
-                if method == Method::FixedGate {
-                    w3[dims.gate_offset() * h..]
-                        .iter_mut()
-                        .for_each(|w| *w = 0.0);
-                }
-                FloatActor {
-                    w1,
-                    b1: vec![0.0; h],
-                    w2,
-                    b2: vec![0.0; h],
-                    w3,
-                    b3: vec![0.0; o],
-                    kappa: [1.0; 3],
-                }
-            })
-            .collect();
-        Ok(FloatPolicy {
-            dims,
-            method,
-            intervals,
-            scenario: String::new(),
-            actors,
-        })
-    }
-
     /// The f32 network of the actor that flies UAV `uav` (shared actor 0 if there is one).
     pub fn actor(&self, uav: usize) -> F32Actor<'_> {
         let a = &self.actors[if self.actors.len() > uav { uav } else { 0 }];
@@ -373,33 +283,37 @@ mod tests {
         }
     }
 
-    #[test]
-    fn orthogonal_rows_are_orthonormal() {
-        let mut rng = stream(1, 0, Purpose::Policy);
-        let w = orthogonal(6, 10, 1.0, &mut rng);
-        for i in 0..6 {
-            for j in 0..6 {
-                let d: f32 = (0..10).map(|c| w[i * 10 + c] * w[j * 10 + c]).sum();
-                assert!((d - if i == j { 1.0 } else { 0.0 }).abs() < 1e-5);
-            }
-        }
-        let tall = orthogonal(10, 4, 2.0, &mut rng);
-        for i in 0..4 {
-            let d: f32 = (0..10).map(|r| tall[r * 4 + i] * tall[r * 4 + i]).sum();
-            assert!((d - 4.0).abs() < 1e-4);
+    /// A policy with distinct, deterministic values in every tensor.
+    fn patterned(d: Dims, n_actors: usize) -> FloatPolicy {
+        let v = |n: usize, a: usize, k: usize| -> Vec<f32> {
+            (0..n)
+                .map(|i| ((i * 31 + a * 7 + k * 3) % 23) as f32 * 0.01 - 0.1)
+                .collect()
+        };
+        let (i, h, o) = (d.obs(), d.hidden, d.out());
+        let actors = (0..n_actors)
+            .map(|a| FloatActor {
+                w1: v(h * i, a, 1),
+                b1: v(h, a, 2),
+                w2: v(h * h, a, 3),
+                b2: v(h, a, 4),
+                w3: v(o * h, a, 5),
+                b3: v(o, a, 6),
+                kappa: [1.0; 3],
+            })
+            .collect();
+        FloatPolicy {
+            dims: d,
+            method: Method::MaHeadNet,
+            intervals: vec![1, 2, 5, 10, 20, 50, 100, 200],
+            scenario: String::new(),
+            actors,
         }
     }
 
     #[test]
     fn safetensors_round_trip_and_rejections() {
-        let mut p = FloatPolicy::init(
-            dims(),
-            Method::MaHeadNet,
-            vec![1, 2, 5, 10, 20, 50, 100, 200],
-            2,
-            9,
-        )
-        .unwrap();
+        let mut p = patterned(dims(), 2);
         p.scenario = "paper-k20-a1000".into();
         p.actors[1].kappa = [0.5, 2.0, 3.0];
         let bytes = p.to_safetensors();
@@ -410,21 +324,5 @@ mod tests {
         }
         assert!(FloatPolicy::from_safetensors(&bytes[..bytes.len() - 4]).is_err());
         assert!(FloatPolicy::from_safetensors(b"nonsense").is_err());
-    }
-
-    #[test]
-    fn fixed_gate_init_has_constant_gates() {
-        let p = FloatPolicy::init(
-            dims(),
-            Method::FixedGate,
-            vec![1, 2, 5, 10, 20, 50, 100, 200],
-            1,
-            3,
-        )
-        .unwrap();
-        let h = dims().hidden;
-        assert!(p.actors[0].w3[dims().gate_offset() * h..]
-            .iter()
-            .all(|&w| w == 0.0));
     }
 }

@@ -2,9 +2,7 @@
 //! is the SINR the service used (slot-start positions), `--trace-decisions` writes a decision
 //! object per UAV per slot, and masked `fused` entries are null (SPEC §5).
 
-use host_sim::model::FloatPolicy;
 use host_sim::scenario::Scenario;
-use onboard::blob::Method;
 use onboard::channel::{horizontal_distance, linear_to_db};
 use serde_json::Value;
 use std::process::Command;
@@ -36,13 +34,11 @@ fn f(v: &Value) -> f64 {
 fn the_trace_reports_what_the_service_used() {
     let dir = std::env::temp_dir().join(format!("host-sim-trace-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    // A fresh f32 model (its learned logits are small, so it follows the priors and schedules).
+    // The shipped f32 model of the scenario.
     let mut s = Scenario::builtin("paper-k20-a1500").unwrap();
     s.set("T=150").unwrap();
-    let dims = s.dims(32);
-    let model = dir.join("fresh.safetensors");
-    let p = FloatPolicy::init(dims, Method::MaHeadNet, s.intervals.clone(), 2, 4).unwrap();
-    std::fs::write(&model, p.to_safetensors()).unwrap();
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../models/paper-k20-a1500/ma-head-net/policy.safetensors");
     let ch = s.channel::<f64>();
     let mut checked_links = 0;
     for policy in [

@@ -17,7 +17,7 @@
 
 use crate::config::{GT_FEATURES, NEIGHBOR_FEATURES, OWN_FEATURES};
 use crate::params::Params;
-use crate::view::LocalView;
+use crate::view::{GtStatus, LocalView};
 
 /// Version of the observation layout; the model blob records the version it was trained on.
 pub const OBS_LAYOUT_VERSION: u16 = 1;
@@ -50,9 +50,9 @@ pub fn clean(x: f32, lo: f32, hi: f32) -> f32 {
 pub fn observe(view: &LocalView, p: &Params, n_uav: usize, out: &mut [f32]) -> usize {
     let d = p.area_m;
     let mut w = Writer { out, n: 0 };
-    w.push(clean(view.x / d, 0.0, 1.0));
-    w.push(clean(view.y / d, 0.0, 1.0));
-    w.push(clean(view.energy_j / p.e_init_j, 0.0, 1.0));
+    for v in own_features(view, p) {
+        w.push(v);
+    }
     let slots = n_uav.saturating_sub(1);
     let mut neighbors = view.neighbors.iter();
     for _ in 0..slots {
@@ -68,14 +68,37 @@ pub fn observe(view: &LocalView, p: &Params, n_uav: usize, out: &mut [f32]) -> u
         }
     }
     for g in &view.gts {
-        w.push(clean((g.x - view.x) / d, -1.0, 1.0));
-        w.push(clean((g.y - view.y) / d, -1.0, 1.0));
-        w.push(clean(g.aoi_lp_s / p.aoi_th_lp_s, 0.0, AOI_CLIP));
-        w.push(clean(g.aoi_sp_s / p.aoi_th_sp_s, 0.0, AOI_CLIP));
-        w.push(clean(f32::from(g.q_lp) / f32::from(p.q_max_lp), 0.0, 1.0));
-        w.push(clean(f32::from(g.q_sp), 0.0, 1.0));
+        for v in gt_features(g, p, view.x, view.y) {
+            w.push(v);
+        }
     }
     w.n
+}
+
+/// The own-status entries 0–2: x/d, y/d, E/E_init, each clamped to [0, 1].
+#[inline]
+pub fn own_features(view: &LocalView, p: &Params) -> [f32; OWN_FEATURES] {
+    [
+        clean(view.x / p.area_m, 0.0, 1.0),
+        clean(view.y / p.area_m, 0.0, 1.0),
+        clean(view.energy_j / p.e_init_j, 0.0, 1.0),
+    ]
+}
+
+/// The six entries of GT `g` seen from (`x0`, `y0`): (x_k − x0)/d, (y_k − y0)/d,
+/// Δ^LP_k/Δ^LP_th, Δ^SP_k/Δ^SP_th, Q^LP_k/Q_max, Q^SP_k, clamped as the layout table says.
+/// The critic's global state uses it from the origin (absolute positions).
+#[inline]
+pub fn gt_features(g: &GtStatus, p: &Params, x0: f32, y0: f32) -> [f32; GT_FEATURES] {
+    let d = p.area_m;
+    [
+        clean((g.x - x0) / d, -1.0, 1.0),
+        clean((g.y - y0) / d, -1.0, 1.0),
+        clean(g.aoi_lp_s / p.aoi_th_lp_s, 0.0, AOI_CLIP),
+        clean(g.aoi_sp_s / p.aoi_th_sp_s, 0.0, AOI_CLIP),
+        clean(f32::from(g.q_lp) / f32::from(p.q_max_lp), 0.0, 1.0),
+        clean(f32::from(g.q_sp), 0.0, 1.0),
+    ]
 }
 
 struct Writer<'a> {

@@ -26,8 +26,8 @@ pub fn model(
 ) -> (FloatPolicy, QuantPolicy, Vec<u8>) {
     let dims = s.dims(hidden);
     let n_actors = if shared { 1 } else { s.num_uavs };
-    let mut fp =
-        FloatPolicy::init(dims, method, s.intervals.clone(), n_actors, seed).expect("init");
+    let mut fp = trainer::init::float_policy(dims, method, s.intervals.clone(), n_actors, seed)
+        .expect("init");
     // Give the learned logits and κ a realistic spread instead of the 0.01-gain init, so the
     // comparisons exercise the whole head layer.
     for (i, a) in fp.actors.iter_mut().enumerate() {

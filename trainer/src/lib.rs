@@ -5,7 +5,7 @@
 //!
 //! Modules: [`rollout`] (rollouts through `onboard::decide`, parallel environments),
 //! [`fast`] (the rollouts' f32 networks, input-major, bit-identical to onboard's),
-//! [`net`] (the gradient side in candle: actors, critic, Adam), [`ppo`] (GAE, MAPPO and HAPPO
+//! [`init`] (orthogonal initialisation), [`net`] (the gradient side in candle: actors, critic, Adam), [`ppo`] (GAE, MAPPO and HAPPO
 //! updates), [`train`] (the run: metrics, checkpoints, resume, export), [`quantize`]
 //! (calibration, per-channel int8, the `.q8` writer), [`golden`] (the independent integer model
 //! and firmware golden vectors), [`compare`] (f32 vs int8 agreement), [`experiment`] (the
@@ -16,6 +16,7 @@ pub mod compare;
 pub mod experiment;
 pub mod fast;
 pub mod golden;
+pub mod init;
 pub mod net;
 pub mod plot;
 pub mod ppo;

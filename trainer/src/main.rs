@@ -473,7 +473,7 @@ fn real_main() -> Result<()> {
             }
             let dims = s.dims(hidden);
             let n_actors = if shared { 1 } else { s.num_uavs };
-            let mut p = FloatPolicy::init(dims, m, s.intervals.clone(), n_actors, seed)
+            let mut p = trainer::init::float_policy(dims, m, s.intervals.clone(), n_actors, seed)
                 .map_err(|e| anyhow!("--hidden: {e}"))?;
             p.scenario = s.name.clone();
             write(&out, &p.to_safetensors())?;

@@ -5,8 +5,9 @@
 //! layers, the same fusion ζ z + (1 − ζ) κ B with B the unit-strength priors (κ = 1) recorded
 //! during the rollout — so the PPO ratio starts at 1 (see the `ratio_starts_at_one` test).
 
+use crate::init::orthogonal;
 use candle_core::{DType, Device, Result, Tensor, Var, D};
-use host_sim::model::{orthogonal, FloatActor};
+use host_sim::model::FloatActor;
 use onboard::mlp::Dims;
 
 /// Additive mask of disallowed actions (their probability underflows to exactly 0).

@@ -12,7 +12,7 @@ use host_sim::scenario::Scenario;
 use host_sim::sim::Env;
 use onboard::decide::{decide, Selection};
 use onboard::mlp::Network;
-use onboard::obs::{clean, observe, AOI_CLIP};
+use onboard::obs::{clean, gt_features, observe, own_features};
 use onboard::{LocalView, Params};
 
 /// One agent's part of a transition.
@@ -64,29 +64,24 @@ pub struct Step {
     pub done: bool,
 }
 
-/// The critic's global state: every UAV's (x/d, y/d, E/E_init), then every GT's six
-/// observation features (absolute positions): positions and queues normalized as the
-/// observation is, AoI per [`CriticInput`] (clipped as the observation, or ln(1 + Δ/Δ_th)
-/// unclipped).
+/// The critic's global state: every UAV's own-status features, then every GT's six
+/// observation features from the origin (absolute positions; GTs lie inside the area, so the
+/// observation's [−1, 1] clamp is the [0, 1] of an absolute position), both from
+/// [`onboard::obs`]; the two AoI entries per [`CriticInput`] (clipped as the observation, or
+/// ln(1 + Δ/Δ_th) unclipped).
 pub fn global_state(views: &[LocalView], p: &Params, input: CriticInput) -> Vec<f32> {
-    let d = p.area_m;
-    let aoi = |a: f32, th: f32| match input {
-        CriticInput::ClippedAoi => clean(a / th, 0.0, AOI_CLIP),
-        CriticInput::LogAoi => clean((a / th).max(0.0).ln_1p(), 0.0, f32::MAX),
-    };
-    let mut s = Vec::with_capacity(3 * views.len() + 6 * views[0].gts.len());
+    let mut s = Vec::with_capacity(state_dim(views.len(), views[0].gts.len()));
     for v in views {
-        s.push(clean(v.x / d, 0.0, 1.0));
-        s.push(clean(v.y / d, 0.0, 1.0));
-        s.push(clean(v.energy_j / p.e_init_j, 0.0, 1.0));
+        s.extend(own_features(v, p));
     }
     for g in &views[0].gts {
-        s.push(clean(g.x / d, 0.0, 1.0));
-        s.push(clean(g.y / d, 0.0, 1.0));
-        s.push(aoi(g.aoi_lp_s, p.aoi_th_lp_s));
-        s.push(aoi(g.aoi_sp_s, p.aoi_th_sp_s));
-        s.push(clean(f32::from(g.q_lp) / f32::from(p.q_max_lp), 0.0, 1.0));
-        s.push(clean(f32::from(g.q_sp), 0.0, 1.0));
+        let mut f = gt_features(g, p, 0.0, 0.0);
+        if input == CriticInput::LogAoi {
+            let log = |a: f32, th: f32| clean((a / th).max(0.0).ln_1p(), 0.0, f32::MAX);
+            f[2] = log(g.aoi_lp_s, p.aoi_th_lp_s);
+            f[3] = log(g.aoi_sp_s, p.aoi_th_sp_s);
+        }
+        s.extend(f);
     }
     s
 }
@@ -421,5 +416,48 @@ impl EnvSlot {
     fn state_now(&mut self) -> Vec<f32> {
         let p = self.env.params().clone();
         global_state(self.env.current_views(), &p, self.critic_input)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use onboard::view::GtStatus;
+
+    #[test]
+    fn global_state_is_the_own_and_absolute_gt_features() {
+        let s = Scenario::builtin("paper-k20-a1000").unwrap();
+        let p = s.onboard_params();
+        // d = 1000 m, E_init, Δ_th from the scenario.
+        let (th_lp, th_sp) = (p.aoi_th_lp_s, p.aoi_th_sp_s);
+        let mut a = LocalView::new(0, 250.0, 500.0, p.e_init_j / 2.0);
+        let b = LocalView::new(1, 1000.0, 0.0, p.e_init_j);
+        let g = GtStatus {
+            x: 100.0,
+            y: 900.0,
+            aoi_lp_s: 3.0 * th_lp,
+            aoi_sp_s: 20.0 * th_sp,
+            q_lp: p.q_max_lp / 2,
+            q_sp: 1,
+        };
+        a.gts.push(g).unwrap();
+        let views = [a, b];
+        let clipped = global_state(&views, &p, CriticInput::ClippedAoi);
+        let want = [
+            0.25, 0.5, 0.5, 1.0, 0.0, 1.0, // UAVs
+            0.1, 0.9, 3.0, 10.0, 0.5, 1.0, // the GT, AoI clipped at 10 thresholds
+        ];
+        assert_eq!(clipped.len(), state_dim(2, 1));
+        for (i, (x, w)) in clipped.iter().zip(want).enumerate() {
+            assert!((x - w).abs() < 1e-6, "entry {i}: {x} vs {w}");
+        }
+        let log = global_state(&views, &p, CriticInput::LogAoi);
+        assert!((log[8] - 4f32.ln()).abs() < 1e-6);
+        assert!(
+            (log[9] - 21f32.ln()).abs() < 1e-5,
+            "not clipped: {}",
+            log[9]
+        );
+        assert_eq!(log[..8], clipped[..8]);
     }
 }

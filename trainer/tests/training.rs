@@ -50,7 +50,6 @@ fn outputs(c: &TrainConfig) -> (String, u32) {
 #[test]
 fn ratio_starts_at_one() {
     use candle_core::Device;
-    use host_sim::model::FloatPolicy;
     use onboard::mlp::Dims;
     use trainer::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
     use trainer::ppo::{Learner, ValueNorm};
@@ -82,7 +81,7 @@ fn ratio_starts_at_one() {
             n_int: 8,
             hidden: 32,
         };
-        let mut fp = FloatPolicy::init(dims, method, s.intervals.clone(), 2, 5).unwrap();
+        let mut fp = trainer::init::float_policy(dims, method, s.intervals.clone(), 2, 5).unwrap();
         // Make the learned logits matter (the 0.01-gain init makes them tiny).
         for a in fp.actors.iter_mut() {
             a.w3.iter_mut().for_each(|w| *w *= 100.0);

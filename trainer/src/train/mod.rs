@@ -183,13 +183,13 @@ pub fn git_revision() -> String {
     }
 }
 
-/// The freshly initialized policy of a run: orthogonal init ([`FloatPolicy::init`]) with every
+/// The freshly initialized policy of a run: orthogonal init ([`crate::init::float_policy`]) with every
 /// actor's κ at the profile's κ₀ for the methods with priors.
 pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy, String> {
     let s = &cfg.scenario;
     let dims = s.dims(cfg.hidden);
     let mut template =
-        FloatPolicy::init(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
+        crate::init::float_policy(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
             .map_err(err)?;
     template.scenario = s.name.clone();
     cfg.hyper

@@ -1,0 +1,155 @@
+//! Training initialisation: orthogonal weights (the MAPPO reference's init) for the actors,
+//! the critic and the LSTM cells, drawn from the `Policy` stream of the run's seed.
+
+use host_sim::model::{FloatActor, FloatPolicy, ModelError};
+use host_sim::rng::{stream, uniform, Purpose, Rng};
+use onboard::blob::Method;
+use onboard::mlp::{check_dims, Dims};
+
+/// A standard normal draw (Box–Muller on the init stream).
+fn gaussian(rng: &mut Rng) -> f64 {
+    let u1 = uniform(rng).max(f64::MIN_POSITIVE);
+    let u2 = uniform(rng);
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// An orthogonal [rows × cols] matrix scaled by `gain` (rows orthonormal when rows ≤ cols,
+/// columns otherwise): Gram–Schmidt on a Gaussian matrix, the MAPPO reference's init.
+pub fn orthogonal(rows: usize, cols: usize, gain: f64, rng: &mut Rng) -> Vec<f32> {
+    let (n, m) = if rows <= cols {
+        (rows, cols)
+    } else {
+        (cols, rows)
+    };
+    // n orthonormal vectors of length m.
+    let mut q: Vec<Vec<f64>> = Vec::with_capacity(n);
+    while q.len() < n {
+        let mut v: Vec<f64> = (0..m).map(|_| gaussian(rng)).collect();
+        for _ in 0..2 {
+            for u in &q {
+                let d: f64 = v.iter().zip(u).map(|(a, b)| a * b).sum();
+                for (a, b) in v.iter_mut().zip(u) {
+                    *a -= d * b;
+                }
+            }
+        }
+        let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        if norm > 1e-8 {
+            v.iter_mut().for_each(|a| *a /= norm);
+            q.push(v);
+        }
+    }
+    let mut out = vec![0.0f32; rows * cols];
+    for r in 0..rows {
+        for c in 0..cols {
+            let x = if rows <= cols { q[r][c] } else { q[c][r] };
+            out[r * cols + c] = (gain * x) as f32;
+        }
+    }
+    out
+}
+
+/// Freshly initialized actors: orthogonal weights (gain √2 for the hidden layers, 0.01 for
+/// the policy and gate heads), zero biases (so every gate starts at ζ = ½), κ = 1; actor `a`
+/// draws from stream `a` of `seed`. The Fixed-Gate ablation gets zero gate weights, so its
+/// gates stay at ζ = ½. The scenario name is left empty for the caller.
+pub fn float_policy(
+    dims: Dims,
+    method: Method,
+    intervals: Vec<u16>,
+    n_actors: usize,
+    seed: u64,
+) -> Result<FloatPolicy, ModelError> {
+    check_dims(&dims).map_err(|e| ModelError(e.to_string()))?;
+    if intervals.len() != dims.n_int {
+        return Err(ModelError(
+            "interval set size differs from dims.n_int".into(),
+        ));
+    }
+    let (d, h, o) = (dims.obs(), dims.hidden, dims.out());
+    let actors = (0..n_actors.max(1))
+        .map(|a| {
+            let mut rng = stream(seed, a as u64, Purpose::Policy);
+            let w1 = orthogonal(h, d, std::f64::consts::SQRT_2, &mut rng);
+            let w2 = orthogonal(h, h, std::f64::consts::SQRT_2, &mut rng);
+            let mut w3 = orthogonal(o, h, 0.01, &mut rng);
+            if method == Method::FixedGate {
+                w3[dims.gate_offset() * h..]
+                    .iter_mut()
+                    .for_each(|w| *w = 0.0);
+            }
+            FloatActor {
+                w1,
+                b1: vec![0.0; h],
+                w2,
+                b2: vec![0.0; h],
+                w3,
+                b3: vec![0.0; o],
+                kappa: [1.0; 3],
+            }
+        })
+        .collect();
+    Ok(FloatPolicy {
+        dims,
+        method,
+        intervals,
+        scenario: String::new(),
+        actors,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dims() -> Dims {
+        Dims {
+            n_uav: 2,
+            n_gt: 5,
+            n_int: 8,
+            hidden: 16,
+        }
+    }
+
+    #[test]
+    fn orthogonal_rows_are_orthonormal() {
+        let mut rng = stream(1, 0, Purpose::Policy);
+        let w = orthogonal(6, 10, 1.0, &mut rng);
+        for i in 0..6 {
+            for j in 0..6 {
+                let d: f32 = (0..10).map(|c| w[i * 10 + c] * w[j * 10 + c]).sum();
+                assert!((d - if i == j { 1.0 } else { 0.0 }).abs() < 1e-5);
+            }
+        }
+        let tall = orthogonal(10, 4, 2.0, &mut rng);
+        for i in 0..4 {
+            let d: f32 = (0..10).map(|r| tall[r * 4 + i] * tall[r * 4 + i]).sum();
+            assert!((d - 4.0).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn fixed_gate_init_has_constant_gates() {
+        let p = float_policy(
+            dims(),
+            Method::FixedGate,
+            vec![1, 2, 5, 10, 20, 50, 100, 200],
+            1,
+            3,
+        )
+        .unwrap();
+        let h = dims().hidden;
+        assert!(p.actors[0].w3[dims().gate_offset() * h..]
+            .iter()
+            .all(|&w| w == 0.0));
+        assert!(p.actors[0].w3[..dims().gate_offset() * h]
+            .iter()
+            .any(|&w| w != 0.0));
+    }
+
+    #[test]
+    fn a_wrong_interval_set_is_refused() {
+        let e = float_policy(dims(), Method::MaHeadNet, vec![1, 2], 2, 1).unwrap_err();
+        assert!(e.0.contains("interval"), "{e}");
+    }
+}
