@@ -35,14 +35,13 @@ pub fn rollout_views(
     episodes: u64,
     slots: usize,
     seed: u64,
-) -> Result<Vec<LocalView>, String> {
+) -> crate::error::Result<Vec<LocalView>> {
     let mut s = scenario.clone();
     s.slots = slots.clamp(1, s.slots);
-    let mut pol = by_name(policy)?;
+    let mut pol = by_name(policy).map_err(crate::error::Error::Config)?;
     let mut out = Vec::new();
     for e in 0..episodes {
-        let mut env =
-            Env::new(&s, host_sim::rng::episode_seed(seed, e)).map_err(|e| e.to_string())?;
+        let mut env = Env::new(&s, host_sim::rng::episode_seed(seed, e))?;
         while !env.done() {
             env.step(pol.as_mut(), false);
             out.extend(env.views().iter().cloned());

@@ -3,7 +3,7 @@
 //! Depends on `host-sim` (the environment) and `onboard` (the single definition of
 //! observation, masks, priors and fusion).
 //!
-//! Modules: [`rollout`] (rollouts through `onboard::decide`, parallel environments),
+//! Modules: [`error`] (the one error type), [`rollout`] (rollouts through `onboard::decide`, parallel environments),
 //! [`fast`] (the rollouts' f32 networks, input-major, bit-identical to onboard's),
 //! [`init`] (orthogonal initialisation), [`net`] (the gradient side in candle: actors, critic, Adam), [`ppo`] (GAE, MAPPO and HAPPO
 //! updates), [`train`] (the run: metrics, checkpoints, resume, export), [`quantize`]
@@ -13,6 +13,7 @@
 #![deny(missing_docs)]
 
 pub mod compare;
+pub mod error;
 pub mod experiment;
 pub mod fast;
 pub mod golden;

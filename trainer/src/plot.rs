@@ -109,9 +109,10 @@ fn legend_corner(chart: &Chart, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> S
 }
 
 /// Draws `chart` as a `width` × `height` PNG at `path`.
-pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> Result<(), String> {
+pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::error::Result<()> {
     register();
-    let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let e =
+        |e: &dyn std::fmt::Display| crate::error::Error::Plot(format!("{}: {e}", path.display()));
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let all = || chart.series.iter().flat_map(|s| s.points.iter());

@@ -177,21 +177,29 @@ impl Hyper {
     /// `base` with one field set from `KEY=VALUE` (the field names of the manifest's `hyper`;
     /// the value is read as JSON, else as a string). The profile name stays `base`'s: an
     /// overridden run is told apart by its `hyper` values and its checkpoint fingerprint.
-    pub fn with_override(base: &Hyper, kv: &str) -> std::result::Result<Hyper, String> {
-        let (k, v) = kv.split_once('=').ok_or("expected KEY=VALUE")?;
-        let mut json = serde_json::to_value(base).map_err(|e| e.to_string())?;
-        let obj = json.as_object_mut().ok_or("not an object")?;
+    pub fn with_override(base: &Hyper, kv: &str) -> crate::error::Result<Hyper> {
+        let config = |m: String| crate::error::Error::Config(m);
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| config("expected KEY=VALUE".into()))?;
+        let mut json = serde_json::to_value(base)?;
+        let obj = json
+            .as_object_mut()
+            .ok_or_else(|| config("not an object".into()))?;
         if k == "profile" || !obj.contains_key(k) {
             let known: Vec<&str> = obj
                 .keys()
                 .map(String::as_str)
                 .filter(|k| *k != "profile")
                 .collect();
-            return Err(format!("unknown key `{k}` (known: {})", known.join(", ")));
+            return Err(config(format!(
+                "unknown key `{k}` (known: {})",
+                known.join(", ")
+            )));
         }
         let value = serde_json::from_str(v).unwrap_or_else(|_| serde_json::Value::String(v.into()));
         obj.insert(k.to_string(), value);
-        let h: Hyper = serde_json::from_value(json).map_err(|e| format!("`{k}`: {e}"))?;
+        let h: Hyper = serde_json::from_value(json).map_err(|e| config(format!("`{k}`: {e}")))?;
         h.check()?;
         Ok(h)
     }
@@ -199,7 +207,7 @@ impl Hyper {
     /// Checks that every value is usable: learning rates, clips and κ₀ positive and finite,
     /// γ and λ in [0, 1], coefficients non-negative, counts at least 1. The error names the
     /// field.
-    pub fn check(&self) -> std::result::Result<(), String> {
+    pub fn check(&self) -> crate::error::Result<()> {
         let positive = [
             ("lr", self.lr),
             ("gate_lr", self.gate_lr),
@@ -214,20 +222,29 @@ impl Hyper {
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("`{k}` = {v}: must be a positive number"));
+                return Err(crate::error::Error::Config(format!(
+                    "`{k}` = {v}: must be a positive number"
+                )));
             }
         }
         if !(self.kappa0 as f32).is_finite() {
-            return Err(format!("`kappa0` = {}: beyond the f32 range", self.kappa0));
+            return Err(crate::error::Error::Config(format!(
+                "`kappa0` = {}: beyond the f32 range",
+                self.kappa0
+            )));
         }
         for (k, v) in [("gamma", self.gamma), ("lambda", self.lambda)] {
             if !(0.0..=1.0).contains(&v) {
-                return Err(format!("`{k}` = {v}: must be in [0, 1]"));
+                return Err(crate::error::Error::Config(format!(
+                    "`{k}` = {v}: must be in [0, 1]"
+                )));
             }
         }
         for (k, v) in [("entropy", self.entropy), ("value", self.value)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("`{k}` = {v}: must be a non-negative number"));
+                return Err(crate::error::Error::Config(format!(
+                    "`{k}` = {v}: must be a non-negative number"
+                )));
             }
         }
         let counts = [
@@ -240,7 +257,9 @@ impl Hyper {
         ];
         for (k, v) in counts {
             if v == 0 {
-                return Err(format!("`{k}` must be at least 1"));
+                return Err(crate::error::Error::Config(format!(
+                    "`{k}` must be at least 1"
+                )));
             }
         }
         Ok(())

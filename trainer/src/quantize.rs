@@ -276,7 +276,7 @@ pub fn rollout_observations(
     episodes: u64,
     slots: usize,
     seed: u64,
-) -> Result<Vec<Vec<Vec<f32>>>, String> {
+) -> crate::error::Result<Vec<Vec<Vec<f32>>>> {
     let mut s = scenario.clone();
     s.slots = slots.min(s.slots).max(1);
     let mut rec = Recorder {
@@ -284,10 +284,11 @@ pub fn rollout_observations(
         n_uav: p.dims.n_uav,
         obs: vec![Vec::new(); s.num_uavs],
     };
-    rec.inner.check_scenario(&s)?;
+    rec.inner
+        .check_scenario(&s)
+        .map_err(crate::error::Error::Config)?;
     for e in 0..episodes {
-        let mut env =
-            Env::new(&s, host_sim::rng::episode_seed(seed, e)).map_err(|e| e.to_string())?;
+        let mut env = Env::new(&s, host_sim::rng::episode_seed(seed, e))?;
         while !env.done() {
             env.step(&mut rec, false);
         }
@@ -327,7 +328,7 @@ pub fn quantize_policy(
     episodes: u64,
     slots: usize,
     seed: u64,
-) -> Result<QuantPolicy, String> {
+) -> crate::error::Result<QuantPolicy> {
     let obs = rollout_observations(p, scenario, episodes, slots, seed)?;
     let actors = (0..p.actors.len())
         .map(|a| {

@@ -345,9 +345,8 @@ impl EnvSlot {
         run_seed: u64,
         episode: u64,
         hyper: &Hyper,
-    ) -> Result<Self, String> {
-        let env = Env::new(scenario, host_sim::rng::episode_seed(run_seed, episode))
-            .map_err(|e| e.to_string())?;
+    ) -> crate::error::Result<Self> {
+        let env = Env::new(scenario, host_sim::rng::episode_seed(run_seed, episode))?;
         Ok(EnvSlot {
             env,
             episode,

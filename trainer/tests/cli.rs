@@ -207,7 +207,7 @@ fn profiles_through_the_binary() {
         let text = std::fs::read_to_string(dir.join("validation.csv")).unwrap();
         let cut = dir.join("cut.csv");
         std::fs::write(&cut, &text[..text.len() - 4]).unwrap();
-        let e = ValidationRow::read_csv(&cut).unwrap_err();
+        let e = ValidationRow::read_csv(&cut).unwrap_err().to_string();
         assert!(e.contains("cut.csv") && e.contains("field"), "{e}");
     }
 }
@@ -277,6 +277,7 @@ fn readers_refuse_damaged_copies(dir: &std::path::Path) {
             _ => MetricsRow::read_csv(&bad).map(|_| ()),
         }
         .unwrap_err()
+        .to_string()
     };
     let manifest = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
     for (copy, field) in [

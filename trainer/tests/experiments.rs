@@ -162,7 +162,10 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
     assert!(c.missing.iter().all(|m| m.ends_with("(another protocol)")));
     assert_eq!(c.missing.len(), Experiment::VsArea.jobs(seeds).len());
     let wrong = run_jobs(&jobs[..1], Protocol::FULL, &out, 1, false);
-    assert!(wrong[0].1.contains("another protocol"), "{wrong:?}");
+    assert!(
+        wrong[0].1.to_string().contains("another protocol"),
+        "{wrong:?}"
+    );
 
     let (txt, slurm) = emit_jobs("all", &jobs, &out, true, seeds).unwrap();
     assert_eq!(read(&txt).lines().count(), jobs.len());

@@ -92,7 +92,7 @@ fn damaged_files_never_panic_a_reader() {
         std::fs::write(&bad, mutate(&mut rng, &metrics)).unwrap();
         let m = MetricsRow::read_csv(&bad);
         if let Err(e) = &m {
-            assert!(e.contains("bad.csv"), "{e}");
+            assert!(e.to_string().contains("bad.csv"), "{e}");
         }
         std::fs::write(&bad, mutate(&mut rng, &validation)).unwrap();
         let v = ValidationRow::read_csv(&bad);
@@ -115,7 +115,7 @@ fn damaged_files_never_panic_a_reader() {
         }) {
             Ok(_) => accepted += 1,
             Err(e) => {
-                assert!(e.contains("checkpoint"), "{e}");
+                assert!(e.to_string().contains("checkpoint"), "{e}");
                 refused += 1;
             }
         }

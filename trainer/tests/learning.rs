@@ -230,6 +230,7 @@ fn profiles_and_overrides() {
     assert_eq!(h.entropy_on, trainer::ppo::EntropyOn::Fused);
     assert!(Hyper::with_override(&h, "entropi=0")
         .unwrap_err()
+        .to_string()
         .contains("unknown key"));
     assert!(Hyper::with_override(&h, "profile=paper").is_err());
     assert!(Hyper::with_override(&h, "epochs=-1").is_err());

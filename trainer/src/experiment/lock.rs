@@ -4,6 +4,7 @@
 //! job alone; a lock whose holder is gone (same host, no such process) is taken over with a
 //! message. `--collect` treats a job with a live lock as not done (it is being written).
 
+use crate::error::{At, Error, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -67,7 +68,7 @@ pub fn holder(dir: &Path) -> Option<String> {
 
 /// Locks the job directory `dir` (which must exist), taking over a stale lock with a message
 /// on stderr.
-pub fn acquire(dir: &Path) -> Result<Acquire, String> {
+pub fn acquire(dir: &Path) -> Result<Acquire> {
     let path = dir.join(LOCK_FILE);
     for _ in 0..2 {
         match std::fs::OpenOptions::new()
@@ -76,8 +77,7 @@ pub fn acquire(dir: &Path) -> Result<Acquire, String> {
             .open(&path)
         {
             Ok(mut f) => {
-                f.write_all(me().as_bytes())
-                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                f.write_all(me().as_bytes()).at(&path)?;
                 return Ok(Acquire::Taken(JobLock { path }));
             }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
@@ -90,12 +90,15 @@ pub fn acquire(dir: &Path) -> Result<Acquire, String> {
                     "{}: taking over the lock of `{h}`, which is no longer running",
                     path.display()
                 );
-                std::fs::remove_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+                std::fs::remove_file(&path).at(&path)?;
             }
-            Err(e) => return Err(format!("{}: {e}", path.display())),
+            Err(err) => return Err(Error::Io { path, err }),
         }
     }
-    Err(format!("{}: could not take the lock", path.display()))
+    Err(Error::Job(format!(
+        "{}: could not take the lock",
+        path.display()
+    )))
 }
 
 #[cfg(test)]

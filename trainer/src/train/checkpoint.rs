@@ -43,7 +43,7 @@ pub(super) fn save_checkpoint(
     l: &Learner,
     progress: &Progress,
     fingerprint: &str,
-) -> Result<(), String> {
+) -> Result<()> {
     let mut t: HashMap<String, Tensor> = HashMap::new();
     if let Some(b) = &progress.best {
         save_best(&mut t, b)?;
@@ -63,19 +63,17 @@ pub(super) fn save_checkpoint(
     }
     // Counters, one named scalar each (f64; every count is far below 2^53).
     for (name, v) in checkpoint_counters(l, progress) {
-        t.insert(
-            format!("meta.{name}"),
-            Tensor::new(&[v], &Device::Cpu).map_err(err)?,
-        );
+        t.insert(format!("meta.{name}"), Tensor::new(&[v], &Device::Cpu)?);
     }
     let fp: Vec<u8> = fingerprint.bytes().collect();
     t.insert(
         "fingerprint".into(),
-        Tensor::new(fp.as_slice(), &Device::Cpu).map_err(err)?,
+        Tensor::new(fp.as_slice(), &Device::Cpu)?,
     );
     let tmp = dir.join("checkpoint.tmp.safetensors");
-    candle_core::safetensors::save(&t, &tmp).map_err(err)?;
-    std::fs::rename(&tmp, dir.join("checkpoint.safetensors")).map_err(err)
+    candle_core::safetensors::save(&t, &tmp)?;
+    let path = dir.join("checkpoint.safetensors");
+    std::fs::rename(&tmp, &path).at(&path)
 }
 
 /// Where a run stands: episode rounds and updates done, wall time so far, the best validated
@@ -96,9 +94,9 @@ pub(super) struct Best {
     pub(super) objective: f64,
 }
 
-pub(super) fn save_best(t: &mut HashMap<String, Tensor>, b: &Best) -> Result<(), String> {
+pub(super) fn save_best(t: &mut HashMap<String, Tensor>, b: &Best) -> Result<()> {
     let cpu = &Device::Cpu;
-    let vec = |v: &[f32]| Tensor::new(v, cpu).map_err(err);
+    let vec = |v: &[f32]| Tensor::new(v, cpu);
     for (i, a) in b.snap.policy.actors.iter().enumerate() {
         for (n, v) in [
             ("w1", &a.w1),
@@ -119,7 +117,7 @@ pub(super) fn save_best(t: &mut HashMap<String, Tensor>, b: &Best) -> Result<(),
     }
     t.insert(
         "best.meta".into(),
-        Tensor::new(&[b.episode as f64, b.objective], cpu).map_err(err)?,
+        Tensor::new(&[b.episode as f64, b.objective], cpu)?,
     );
     Ok(())
 }
@@ -129,17 +127,12 @@ pub(super) fn load_best(
     t: &HashMap<String, Tensor>,
     template: &Snapshot,
     path: &Path,
-) -> Result<Option<Best>, String> {
+) -> Result<Option<Best>> {
     let Some(meta) = t.get("best.meta") else {
         return Ok(None);
     };
-    let bad = |k: &str| {
-        format!(
-            "{}: tensor {k} missing or of the wrong size",
-            path.display()
-        )
-    };
-    let get = |k: String, len: usize| -> Result<Vec<f32>, String> {
+    let bad = |k: &str| Error::parse(path, format!("tensor {k} missing or of the wrong size"));
+    let get = |k: String, len: usize| -> Result<Vec<f32>> {
         t.get(&k)
             .and_then(|x| x.to_vec1::<f32>().ok())
             .filter(|v| v.len() == len)
@@ -186,40 +179,43 @@ pub(super) fn load_checkpoint(
     l: &mut Learner,
     template: &Snapshot,
     fingerprint: &str,
-) -> Result<Option<Progress>, String> {
+) -> Result<Option<Progress>> {
     let path = dir.join("checkpoint.safetensors");
     if !path.exists() {
         return Ok(None);
     }
-    let t = candle_core::safetensors::load(&path, &l.dev)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    let at = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let at = |e: &dyn std::fmt::Display| Error::parse(&path, e);
+    let t = candle_core::safetensors::load(&path, &l.dev).map_err(|e| at(&e))?;
     let get = |k: &str| {
         t.get(k)
             .cloned()
-            .ok_or_else(|| format!("{}: tensor {k} missing", path.display()))
+            .ok_or_else(|| Error::parse(&path, format!("tensor {k} missing")))
     };
     // A tensor that must have the shape and dtype of `like`.
     let shaped = |k: &str, like: &Tensor| {
         let x = get(k)?;
         if x.dims() != like.dims() || x.dtype() != like.dtype() {
-            return Err(format!(
-                "{}: tensor {k} is {:?} {:?}, want {:?} {:?}",
-                path.display(),
-                x.dtype(),
-                x.dims(),
-                like.dtype(),
-                like.dims()
+            return Err(Error::parse(
+                &path,
+                format!(
+                    "tensor {k} is {:?} {:?}, want {:?} {:?}",
+                    x.dtype(),
+                    x.dims(),
+                    like.dtype(),
+                    like.dims()
+                ),
             ));
         }
         Ok(x)
     };
     let fp: Vec<u8> = get("fingerprint")?.to_vec1().map_err(|e| at(&e))?;
     if fp != fingerprint.as_bytes() {
-        return Err(format!(
-            "{}: checkpoint of a different run ({}), not resuming",
-            path.display(),
-            String::from_utf8_lossy(&fp)
+        return Err(Error::parse(
+            &path,
+            format!(
+                "checkpoint of a different run ({}), not resuming",
+                String::from_utf8_lossy(&fp)
+            ),
         ));
     }
     for (i, a) in l.actors.iter().enumerate() {
@@ -251,15 +247,14 @@ pub(super) fn load_checkpoint(
                     .ok()
                     .filter(|v| v.len() == 1)
                     .map(|v| v[0])
-                    .ok_or_else(|| format!("{}: tensor {k} is not one f64", path.display()))
+                    .ok_or_else(|| Error::parse(&path, format!("tensor {k} is not one f64")))
             })
-            .collect::<Result<_, String>>()?
+            .collect::<Result<_>>()?
     };
     let [rounds, updates, adam_t, mean, mean_sq, debias, elapsed] = meta[..] else {
-        return Err(format!(
-            "{}: tensor meta has {} entries, want 7",
-            path.display(),
-            meta.len()
+        return Err(Error::parse(
+            &path,
+            format!("tensor meta has {} entries, want 7", meta.len()),
         ));
     };
     l.adam.t = adam_t as u64;

@@ -17,16 +17,17 @@ pub fn export(
     selection: Selection,
     training_time_s: f64,
     env_steps_per_s: f64,
-) -> Result<Manifest, String> {
+) -> Result<Manifest> {
     let s = &cfg.scenario;
     let policy = &snap.policy;
-    std::fs::write(cfg.out.join("policy.safetensors"), policy.to_safetensors()).map_err(err)?;
+    let policy_path = cfg.out.join("policy.safetensors");
+    std::fs::write(&policy_path, policy.to_safetensors()).at(&policy_path)?;
     let eval_seed = eval_seed(cfg.seed);
     let mut sampled = SnapshotPolicy::new(format!("{}-sampled", cfg.method.name()), snap, false);
     let eval_sampled = RunSummary::new(
         "f32-sampled",
         &s.name,
-        run_episodes(s, &mut sampled, cfg.eval_episodes, eval_seed, None).map_err(err)?,
+        run_episodes(s, &mut sampled, cfg.eval_episodes, eval_seed, None)?,
     );
     let eval_rule_only = RunSummary::new(
         "rule-only",
@@ -37,8 +38,7 @@ pub fn export(
             cfg.eval_episodes,
             eval_seed,
             None,
-        )
-        .map_err(err)?,
+        )?,
     );
     let (eval_f32, eval_int8, agreement_figures) = if let Some(cells) = &snap.lstm {
         // The recurrent cells go beside the feed-forward parts; onboard cannot fly them.
@@ -47,49 +47,51 @@ pub fn export(
         for (i, c) in cells.iter().enumerate() {
             t.insert(
                 format!("actor{i}.lstm.w_ih"),
-                Tensor::from_slice(&c.w_ih, (4 * h, h), &Device::Cpu).map_err(err)?,
+                Tensor::from_slice(&c.w_ih, (4 * h, h), &Device::Cpu)?,
             );
             t.insert(
                 format!("actor{i}.lstm.w_hh"),
-                Tensor::from_slice(&c.w_hh, (4 * h, h), &Device::Cpu).map_err(err)?,
+                Tensor::from_slice(&c.w_hh, (4 * h, h), &Device::Cpu)?,
             );
             t.insert(
                 format!("actor{i}.lstm.b"),
-                Tensor::from_slice(&c.b, 4 * h, &Device::Cpu).map_err(err)?,
+                Tensor::from_slice(&c.b, 4 * h, &Device::Cpu)?,
             );
         }
-        candle_core::safetensors::save(&t, cfg.out.join("policy.lstm.safetensors")).map_err(err)?;
+        candle_core::safetensors::save(&t, cfg.out.join("policy.lstm.safetensors"))?;
         let mut p = SnapshotPolicy::new(cfg.method.name().into(), snap, true);
         let eval = RunSummary::new(
             "f32",
             &s.name,
-            run_episodes(s, &mut p, cfg.eval_episodes, eval_seed, None).map_err(err)?,
+            run_episodes(s, &mut p, cfg.eval_episodes, eval_seed, None)?,
         );
         (eval, None, None)
     } else {
-        let q = quantize_policy(policy, s, 4, 250, cfg.seed ^ 0xCA11).map_err(err)?;
+        let q = quantize_policy(policy, s, 4, 250, cfg.seed ^ 0xCA11)?;
         let blob = q.to_blob();
-        std::fs::write(cfg.out.join("policy.q8"), &blob).map_err(err)?;
+        let blob_path = cfg.out.join("policy.q8");
+        std::fs::write(&blob_path, &blob).at(&blob_path)?;
         let mut f32p = F32Policy::new(format!("{}-f32", cfg.method.name()), policy.clone());
         let eval_f32 = RunSummary::new(
             "f32",
             &s.name,
-            run_episodes(s, &mut f32p, cfg.eval_episodes, eval_seed, None).map_err(err)?,
+            run_episodes(s, &mut f32p, cfg.eval_episodes, eval_seed, None)?,
         );
-        let mut q8p = Q8Policy::new(format!("{}-int8", cfg.method.name()), blob.clone())?;
+        let mut q8p = Q8Policy::new(format!("{}-int8", cfg.method.name()), blob.clone())
+            .map_err(ModelError)?;
         let eval_int8 = RunSummary::new(
             "int8",
             &s.name,
-            run_episodes(s, &mut q8p, cfg.eval_episodes, eval_seed, None).map_err(err)?,
+            run_episodes(s, &mut q8p, cfg.eval_episodes, eval_seed, None)?,
         );
         let views = rollout_views(
             s,
-            &format!("model-f32:{}", cfg.out.join("policy.safetensors").display()),
+            &format!("model-f32:{}", policy_path.display()),
             5,
             1000,
             eval_seed ^ 1,
         )?;
-        let qm = onboard::blob::QModel::new(&blob).map_err(err)?;
+        let qm = onboard::blob::QModel::new(&blob)?;
         let a = agreement(policy, &qm, &s.onboard_params(), &views);
         (eval_f32, Some(eval_int8), Some(a))
     };
@@ -115,7 +117,8 @@ pub fn export(
         eval_int8,
         agreement: agreement_figures,
     };
-    let text = serde_json::to_string_pretty(&manifest).map_err(err)?;
-    std::fs::write(cfg.out.join("manifest.json"), text + "\n").map_err(err)?;
+    let text = serde_json::to_string_pretty(&manifest)?;
+    let path = cfg.out.join("manifest.json");
+    std::fs::write(&path, text + "\n").at(&path)?;
     Ok(manifest)
 }

@@ -55,14 +55,13 @@ pub struct Manifest {
 impl Manifest {
     /// Reads a `manifest.json` back; a missing, renamed or mistyped field is an error naming
     /// the file and the field.
-    pub fn read(path: &Path) -> Result<Manifest, String> {
-        let text = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn read(path: &Path) -> Result<Manifest> {
+        Self::parse(&std::fs::read(path).at(path)?).at(path)
     }
 
     /// Parses the bytes of a `manifest.json`.
-    pub fn parse(bytes: &[u8]) -> Result<Manifest, String> {
-        serde_json::from_slice(bytes).map_err(|e| e.to_string())
+    pub fn parse(bytes: &[u8]) -> serde_json::Result<Manifest> {
+        serde_json::from_slice(bytes)
     }
 }
 
@@ -97,16 +96,16 @@ pub struct ValidationRow {
 impl ValidationRow {
     /// Reads `validation.csv` (header `episode,objective,return,best`) back into rows; a
     /// malformed line is an error naming the file, the line and the field.
-    pub fn read_csv(path: &Path) -> Result<Vec<ValidationRow>, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn read_csv(path: &Path) -> Result<Vec<ValidationRow>> {
+        let text = std::fs::read_to_string(path).at(path)?;
         let mut lines = text.lines();
         if lines.next() != Some(VALIDATION_HEADER.trim_end()) {
-            return Err(format!("{}: not a validation.csv header", path.display()));
+            return Err(Error::parse(path, "not a validation.csv header"));
         }
         lines
             .enumerate()
             .map(|(i, line)| {
-                let bad = |f: &str| format!("{}: line {}: field `{f}`", path.display(), i + 2);
+                let bad = |f: &str| Error::parse(path, format!("line {}: field `{f}`", i + 2));
                 let mut it = line.split(',');
                 let mut next = |f: &str| it.next().ok_or_else(|| bad(f));
                 let row = ValidationRow {
@@ -239,15 +238,15 @@ impl MetricsRow {
     /// Reads `metrics.csv` back: the header must be the one [`MetricsRow::header`] writes for
     /// some number of UAVs, and every row must parse; otherwise an error names the file, the
     /// line and the field.
-    pub fn read_csv(path: &Path) -> Result<Vec<MetricsRow>, String> {
-        let at = |line: usize, f: &str| format!("{}: line {line}: field `{f}`", path.display());
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn read_csv(path: &Path) -> Result<Vec<MetricsRow>> {
+        let at = |line: usize, f: &str| Error::parse(path, format!("line {line}: field `{f}`"));
+        let text = std::fs::read_to_string(path).at(path)?;
         let mut lines = text.lines();
         let head = lines.next().unwrap_or_default();
         let cols = head.split(',').count();
         let n_uav = cols.saturating_sub(METRICS_FIELDS.len() + METRICS_TAIL.len()) / 3;
         if format!("{head}\n") != Self::header(n_uav) {
-            return Err(format!("{}: not a metrics.csv header", path.display()));
+            return Err(Error::parse(path, "not a metrics.csv header"));
         }
         let names: Vec<&str> = head.split(',').collect();
         lines
@@ -257,10 +256,10 @@ impl MetricsRow {
                 if vals.len() != cols {
                     return Err(at(i + 2, names.get(vals.len()).unwrap_or(&"(extra)")));
                 }
-                let num = |c: usize| -> Result<f64, String> {
+                let num = |c: usize| -> Result<f64> {
                     vals[c].parse::<f64>().map_err(|_| at(i + 2, names[c]))
                 };
-                let int = |c: usize| -> Result<u64, String> {
+                let int = |c: usize| -> Result<u64> {
                     vals[c].parse::<u64>().map_err(|_| at(i + 2, names[c]))
                 };
                 let r = 7 + 3 * n_uav;
@@ -274,7 +273,7 @@ impl MetricsRow {
                     psr_sp: num(6)?,
                     reliance: (0..n_uav)
                         .map(|u| Ok([num(7 + 3 * u)?, num(8 + 3 * u)?, num(9 + 3 * u)?]))
-                        .collect::<Result<_, String>>()?,
+                        .collect::<Result<_>>()?,
                     collisions: int(r)?,
                     boundary: int(r + 1)?,
                     energy_violation: match vals[r + 2] {
@@ -291,11 +290,7 @@ impl MetricsRow {
 
 /// Keeps the rows of a CSV file (header `header`) whose first column, an episode count, passes
 /// `keep`; rewrites the file with them.
-pub(super) fn restart_csv(
-    path: &Path,
-    header: &str,
-    keep: impl Fn(u64) -> bool,
-) -> Result<(), String> {
+pub(super) fn restart_csv(path: &Path, header: &str, keep: impl Fn(u64) -> bool) -> Result<()> {
     let mut text = String::from(header);
     if let Ok(old) = std::fs::read_to_string(path) {
         for line in old.lines().skip(1) {
@@ -310,16 +305,15 @@ pub(super) fn restart_csv(
             }
         }
     }
-    std::fs::write(path, &text).map_err(|e| format!("{}: {e}", path.display()))
+    std::fs::write(path, &text).at(path)
 }
 
-pub(super) fn append(path: &Path, text: &str) -> Result<(), String> {
+pub(super) fn append(path: &Path, text: &str) -> Result<()> {
     let mut f = std::fs::OpenOptions::new()
         .append(true)
         .open(path)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    f.write_all(text.as_bytes())
-        .map_err(|e| format!("{}: {e}", path.display()))
+        .at(path)?;
+    f.write_all(text.as_bytes()).at(path)
 }
 
 pub(super) const VALIDATION_HEADER: &str = "episode,objective,return,best\n";

@@ -3,13 +3,14 @@
 //! manifest with evaluation figures).
 
 use crate::compare::{agreement, rollout_views, Agreement};
+use crate::error::{At, Error, Result};
 use crate::fast::Acting;
 use crate::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
 use crate::ppo::{Hyper, Learner, Profile, ValueNorm};
 use crate::quantize::quantize_policy;
 use crate::rollout::{state_dim, Chunk, EnvSlot, Finished, Snapshot, SnapshotPolicy};
 use candle_core::{Device, Tensor};
-use host_sim::model::FloatPolicy;
+use host_sim::model::{FloatPolicy, ModelError};
 use host_sim::policy::{F32Policy, Policy, Q8Policy, RuleOnly};
 use host_sim::run::{run_episodes, RunSummary};
 use host_sim::scenario::Scenario;
@@ -85,10 +86,6 @@ pub fn current_identity(hyper: &Hyper) -> String {
     format!("v{TRAINER_VERSION}/{}", hyper.profile.name())
 }
 
-fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
-}
-
 /// The gate behaviour, trained groups and update style of a method.
 fn method_setup(m: Method) -> (GateMode, bool, bool, bool) {
     match m {
@@ -100,7 +97,7 @@ fn method_setup(m: Method) -> (GateMode, bool, bool, bool) {
     }
 }
 
-fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Learner, String> {
+fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Learner> {
     let (gates, train_gates, train_kappa, sequential) = method_setup(cfg.method);
     let actors = fp
         .actors
@@ -114,10 +111,9 @@ fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Lea
                 Ok(v)
             }
         })
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(err)?;
+        .collect::<candle_core::Result<Vec<_>>>()?;
     let sdim = state_dim(cfg.scenario.num_uavs, cfg.scenario.num_gts);
-    let critic = Critic::init(sdim, cfg.hidden, cfg.seed, dev).map_err(err)?;
+    let critic = Critic::init(sdim, cfg.hidden, cfg.seed, dev)?;
     let mut l = Learner {
         actors,
         critic,
@@ -135,24 +131,22 @@ fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Lea
         dev: dev.clone(),
     };
     let (p, _) = l.params();
-    l.adam = Adam::new(&p).map_err(err)?;
+    l.adam = Adam::new(&p)?;
     Ok(l)
 }
 
-fn snapshot(l: &Learner, template: &FloatPolicy) -> Result<Snapshot, String> {
+fn snapshot(l: &Learner, template: &FloatPolicy) -> Result<Snapshot> {
     let mut fp = template.clone();
     fp.actors = l
         .actors
         .iter()
         .map(|a| a.to_float())
-        .collect::<Result<_, _>>()
-        .map_err(err)?;
+        .collect::<candle_core::Result<_>>()?;
     let cells: Vec<LstmWeights> = l
         .actors
         .iter()
         .filter_map(|a| a.lstm_weights().transpose())
-        .collect::<Result<_, _>>()
-        .map_err(err)?;
+        .collect::<candle_core::Result<_>>()?;
     Ok(Snapshot {
         policy: fp,
         lstm: (!cells.is_empty()).then_some(cells),
@@ -185,16 +179,15 @@ pub fn git_revision() -> String {
 
 /// The freshly initialized policy of a run: orthogonal init ([`crate::init::float_policy`]) with every
 /// actor's κ at the profile's κ₀ for the methods with priors.
-pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy, String> {
+pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy> {
     let s = &cfg.scenario;
     let dims = s.dims(cfg.hidden);
     let mut template =
-        crate::init::float_policy(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)
-            .map_err(err)?;
+        crate::init::float_policy(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)?;
     template.scenario = s.name.clone();
     cfg.hyper
         .check()
-        .map_err(|e| format!("hyperparameters: {e}"))?;
+        .map_err(|e| e.context("hyperparameters"))?;
     if cfg.method.uses_priors() {
         let k0 = cfg.hyper.kappa0 as f32;
         template.actors.iter_mut().for_each(|a| a.kappa = [k0; 3]);
@@ -204,7 +197,7 @@ pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy, String> {
 
 /// The initial policy (also the shape template of every snapshot), its learner, and the run's
 /// fingerprint (what a checkpoint must match to be resumed).
-fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, String), String> {
+fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, String)> {
     let s = &cfg.scenario;
     let template = initial_policy(cfg)?;
     let learner = learner_from(&template, cfg, dev)?;
@@ -221,19 +214,21 @@ fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, Strin
     // The paper profile keeps the fingerprint of the trainer before profiles existed.
     if cfg.hyper != Hyper::paper() {
         fingerprint.push('|');
-        fingerprint.push_str(&serde_json::to_string(&cfg.hyper).map_err(err)?);
+        fingerprint.push_str(&serde_json::to_string(&cfg.hyper)?);
     }
     Ok((template, learner, fingerprint))
 }
 
 /// Runs (or resumes) a training run and writes every output into `cfg.out`.
-pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
+pub fn train(cfg: &TrainConfig) -> Result<Manifest> {
     let s = &cfg.scenario;
-    s.validate().map_err(err)?;
+    s.validate()?;
     cfg.hyper
         .check()
-        .map_err(|e| format!("hyperparameters: {e}"))?;
-    std::fs::create_dir_all(&cfg.out).map_err(|e| format!("--out {}: {e}", cfg.out.display()))?;
+        .map_err(|e| e.context("hyperparameters"))?;
+    std::fs::create_dir_all(&cfg.out)
+        .at(&cfg.out)
+        .map_err(|e| e.context("--out"))?;
     let dev = Device::Cpu;
     let (template, mut learner, fingerprint) = setup(cfg, &dev)?;
     let initial = snapshot(&learner, &template)?;
@@ -263,13 +258,11 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} episodes  {msg}",
-        )
-        .map_err(err)?
-        .progress_chars("=> "),
-    );
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:30}] {pos}/{len} episodes  {msg}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
     bar.set_position(keep_below.min(cfg.episodes));
     let start = Instant::now();
     let elapsed_before = progress.elapsed;
@@ -286,7 +279,7 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
             .map(|e| round * envs + e)
             .filter(|&ep| ep < cfg.episodes)
             .map(|ep| EnvSlot::new(s, cfg.seed, ep, &cfg.hyper))
-            .collect::<Result<_, _>>()?;
+            .collect::<Result<_>>()?;
         let mut finished: Vec<Finished> = Vec::new();
         let mut active: Vec<bool> = vec![true; slots.len()];
         while active.iter().any(|&a| a) {
@@ -334,14 +327,12 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
             if data.is_empty() {
                 break;
             }
-            let batch = learner.prepare(&data, s.num_uavs).map_err(err)?;
-            learner
-                .update(
-                    &batch,
-                    s.num_uavs,
-                    host_sim::rng::mix(cfg.seed ^ progress.updates.wrapping_mul(0x9E37)),
-                )
-                .map_err(err)?;
+            let batch = learner.prepare(&data, s.num_uavs)?;
+            learner.update(
+                &batch,
+                s.num_uavs,
+                host_sim::rng::mix(cfg.seed ^ progress.updates.wrapping_mul(0x9E37)),
+            )?;
             progress.updates += 1;
             policy = snapshot(&learner, &template)?;
         }
@@ -369,7 +360,7 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
         }
         bar.inc(finished.len() as u64);
         if cfg.stop_after_rounds.is_some_and(|n| round + 1 >= n) {
-            return Err(format!("stopped after {} rounds (as asked)", round + 1));
+            return Err(Error::Stopped { rounds: round + 1 });
         }
     }
     bar.finish();
@@ -381,7 +372,7 @@ pub fn train(cfg: &TrainConfig) -> Result<Manifest, String> {
 
 /// Episode rounds done according to a run directory's checkpoint (`None` without one); a
 /// checkpoint of another run or a damaged one is an error naming the file.
-pub fn checkpoint_rounds(cfg: &TrainConfig) -> Result<Option<u64>, String> {
+pub fn checkpoint_rounds(cfg: &TrainConfig) -> Result<Option<u64>> {
     let (template, mut learner, fingerprint) = setup(cfg, &Device::Cpu)?;
     let initial = snapshot(&learner, &template)?;
     Ok(load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)?.map(|p| p.rounds))
@@ -389,11 +380,11 @@ pub fn checkpoint_rounds(cfg: &TrainConfig) -> Result<Option<u64>, String> {
 
 /// The policy a run directory's checkpoint exports, why, and the run's training time in
 /// seconds (for `trainer export`).
-pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<(Snapshot, Selection, f64), String> {
+pub fn policy_from_checkpoint(cfg: &TrainConfig) -> Result<(Snapshot, Selection, f64)> {
     let (template, mut learner, fingerprint) = setup(cfg, &Device::Cpu)?;
     let initial = snapshot(&learner, &template)?;
     let mut progress = load_checkpoint(&cfg.out, &mut learner, &initial, &fingerprint)?
-        .ok_or_else(|| format!("{}: no checkpoint", cfg.out.display()))?;
+        .ok_or_else(|| Error::parse(&cfg.out, "no checkpoint"))?;
     let last = snapshot(&learner, &template)?;
     let elapsed = progress.elapsed;
     let (snap, selection) = choose_export(cfg, last, &mut progress)?;

@@ -11,15 +11,15 @@ pub fn validation_seed(seed: u64) -> u64 {
 }
 
 /// Mean greedy (objective, return) of a policy on the validation episodes.
-pub(super) fn validate(snap: &Snapshot, cfg: &TrainConfig) -> Result<(f64, f64), String> {
+pub(super) fn validate(snap: &Snapshot, cfg: &TrainConfig) -> Result<(f64, f64)> {
     // Greedy decisions of the input-major copy are the onboard f32 path's bit for bit.
     let mut p = SnapshotPolicy::new("validation".into(), snap, true);
     mean_objective(cfg, &mut p)
 }
 
-pub(super) fn mean_objective(cfg: &TrainConfig, p: &mut dyn Policy) -> Result<(f64, f64), String> {
+pub(super) fn mean_objective(cfg: &TrainConfig, p: &mut dyn Policy) -> Result<(f64, f64)> {
     let n = cfg.hyper.validation_episodes.max(1);
-    let eps = run_episodes(&cfg.scenario, p, n, validation_seed(cfg.seed), None).map_err(err)?;
+    let eps = run_episodes(&cfg.scenario, p, n, validation_seed(cfg.seed), None)?;
     let k = eps.len().max(1) as f64;
     Ok((
         eps.iter().map(|e| e.objective).sum::<f64>() / k,
@@ -34,7 +34,7 @@ pub(super) fn validate_into(
     snap: &Snapshot,
     episode: u64,
     progress: &mut Progress,
-) -> Result<(), String> {
+) -> Result<()> {
     let (objective, ret) = validate(snap, cfg)?;
     let best = progress
         .best
@@ -63,7 +63,7 @@ pub(super) fn choose_export(
     cfg: &TrainConfig,
     last: Snapshot,
     progress: &mut Progress,
-) -> Result<(Snapshot, Selection), String> {
+) -> Result<(Snapshot, Selection)> {
     let trained = progress.rounds * cfg.envs.max(1) as u64;
     if !cfg.hyper.select_best {
         return Ok((
@@ -80,7 +80,10 @@ pub(super) fn choose_export(
     restart_csv(&path, VALIDATION_HEADER, |e| e < trained)?;
     validate_into(cfg, &last, trained, progress)?;
     let (rule, _) = mean_objective(cfg, &mut RuleOnly::default())?;
-    let b = progress.best.clone().ok_or("no policy was validated")?;
+    let b = progress
+        .best
+        .clone()
+        .ok_or_else(|| Error::Config("no policy was validated".into()))?;
     Ok((
         b.snap,
         Selection {

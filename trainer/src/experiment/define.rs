@@ -1,0 +1,391 @@
+//! What the experiments are (SPEC §7): the seven experiments, their sweep points as typed
+//! scenario overrides, the methods of SPEC §6 and the two protocols.
+
+use host_sim::scenario::Scenario;
+use onboard::blob::Method;
+
+use super::job::Job;
+use crate::error::{Error, Result};
+
+/// One experiment of SPEC §7.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Experiment {
+    /// Training return per episode at the four headline scenarios (and the headline table).
+    RewardConvergence,
+    /// LP/SP AoI and PSR per training episode at K=20, d=2000.
+    AoiPsrConvergence,
+    /// MA-HEAD-Net's reliance on the rule priors during training.
+    RuleReliance,
+    /// Final figures vs the area side d at K=40.
+    VsArea,
+    /// Final figures vs the burstiness ρ_λ = λH/λL at K=20, d=1000.
+    VsBurstiness,
+    /// Final figures vs the bandwidth W at K=20, d=1000.
+    VsBandwidth,
+    /// Final figures vs the checkpoint overhead ρ_oh at K=20, d=1000.
+    VsOverhead,
+}
+
+/// The four headline scenarios (the reward-convergence figure and the headline table).
+pub const HEADLINE: [&str; 4] = [
+    "paper-k20-a1000",
+    "paper-k20-a1500",
+    "paper-k40-a1000",
+    "paper-k40-a1500",
+];
+
+/// The scenario the parameter sweeps vary.
+const SWEEP_BASE: &str = "paper-k20-a1000";
+
+/// The five scenarios whose rule reliance is plotted.
+const RELIANCE_POINTS: [&str; 5] = [
+    "paper-k20-a1000",
+    "paper-k20-a1500",
+    "paper-k20-a2000",
+    "paper-k40-a1000",
+    "paper-k40-a1500",
+];
+
+/// The scenario whose reliance is also shown per UAV and head.
+const RELIANCE_DETAIL: &str = "paper-k40-a1500";
+
+impl Experiment {
+    /// Every experiment, in the order `all` runs them (the full-protocol priority order).
+    pub const ALL: [Experiment; 7] = [
+        Experiment::RewardConvergence,
+        Experiment::VsArea,
+        Experiment::AoiPsrConvergence,
+        Experiment::RuleReliance,
+        Experiment::VsOverhead,
+        Experiment::VsBurstiness,
+        Experiment::VsBandwidth,
+    ];
+
+    /// CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Experiment::RewardConvergence => "reward-convergence",
+            Experiment::AoiPsrConvergence => "aoi-psr-convergence",
+            Experiment::RuleReliance => "rule-reliance",
+            Experiment::VsArea => "vs-area",
+            Experiment::VsBurstiness => "vs-burstiness",
+            Experiment::VsBandwidth => "vs-bandwidth",
+            Experiment::VsOverhead => "vs-overhead",
+        }
+    }
+
+    /// Parses a CLI name.
+    pub fn from_name(name: &str) -> Option<Experiment> {
+        Experiment::ALL.into_iter().find(|e| e.name() == name)
+    }
+
+    /// The sweep points.
+    pub fn points(self) -> Vec<Point> {
+        let base = |b: &str| Point::new(b, None);
+        let sweep = |o: fn(f64) -> Override, values: &[f64]| {
+            values
+                .iter()
+                .map(|&v| Point::new(SWEEP_BASE, Some(o(v))))
+                .collect()
+        };
+        match self {
+            Experiment::RewardConvergence => HEADLINE.iter().map(|b| base(b)).collect(),
+            Experiment::AoiPsrConvergence => vec![base("paper-k20-a2000")],
+            Experiment::RuleReliance => RELIANCE_POINTS.iter().map(|b| base(b)).collect(),
+            Experiment::VsArea => [500, 1000, 1500, 2000]
+                .iter()
+                .map(|d| base(&format!("paper-k40-a{d}")))
+                .collect(),
+            Experiment::VsBurstiness => sweep(Override::Burstiness, &[2.0, 4.0, 6.0, 8.0, 10.0]),
+            Experiment::VsBandwidth => sweep(Override::Bandwidth, &[0.5e6, 1e6, 2e6, 3e6, 5e6]),
+            Experiment::VsOverhead => sweep(Override::Overhead, &[0.0, 0.02, 0.05, 0.10, 0.15]),
+        }
+    }
+
+    /// The methods it runs: every method of SPEC §6, except rule reliance (MA-HEAD-Net only,
+    /// the one method whose gates learn).
+    pub fn methods(self) -> Vec<MethodId> {
+        match self {
+            Experiment::RuleReliance => vec![MethodId::Learned(Method::MaHeadNet)],
+            _ => MethodId::ALL.to_vec(),
+        }
+    }
+
+    /// The x axis of a sweep: (label with unit, value of a point).
+    pub fn x_axis(self) -> (&'static str, fn(&Point) -> f64) {
+        match self {
+            Experiment::VsArea => ("area side d (m)", |p| p.area_m()),
+            Experiment::VsBurstiness => ("burstiness ρ_λ = λH/λL", |p| p.sweep_value()),
+            Experiment::VsBandwidth => ("bandwidth W (MHz)", |p| p.sweep_value() / 1e6),
+            Experiment::VsOverhead => ("checkpoint overhead ρ_oh", |p| p.sweep_value()),
+            _ => ("area side d (m)", |p| p.area_m()),
+        }
+    }
+
+    /// The jobs, one per point × method × seed (seeds 1..=`seeds`).
+    pub fn jobs(self, seeds: u64) -> Vec<Job> {
+        let mut v = Vec::new();
+        for point in self.points() {
+            for &method in &self.methods() {
+                for seed in 1..=seeds {
+                    v.push(Job {
+                        point: point.clone(),
+                        method,
+                        seed,
+                    });
+                }
+            }
+        }
+        v
+    }
+
+    /// The point shown in more detail (rule reliance: per UAV and head), if any.
+    pub fn detail_point(self) -> Option<&'static str> {
+        (self == Experiment::RuleReliance).then_some(RELIANCE_DETAIL)
+    }
+
+    /// Whether its figures are training curves (per episode) rather than final figures.
+    pub fn is_curve(self) -> bool {
+        matches!(
+            self,
+            Experiment::RewardConvergence | Experiment::AoiPsrConvergence
+        )
+    }
+
+    /// Whether its figures are final figures against a swept value.
+    pub fn is_sweep(self) -> bool {
+        matches!(
+            self,
+            Experiment::VsArea
+                | Experiment::VsBurstiness
+                | Experiment::VsBandwidth
+                | Experiment::VsOverhead
+        )
+    }
+}
+
+/// A method of SPEC §6.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MethodId {
+    /// Trained by `trainer`.
+    Learned(Method),
+    /// A host-sim heuristic, by its policy name.
+    Heuristic(&'static str),
+}
+
+impl MethodId {
+    /// Every method, in legend order (the index is its colour).
+    pub const ALL: [MethodId; 9] = [
+        MethodId::Learned(Method::MaHeadNet),
+        MethodId::Learned(Method::Mappo),
+        MethodId::Learned(Method::FixedGate),
+        MethodId::Learned(Method::Happo),
+        MethodId::Learned(Method::LstmMappo),
+        MethodId::Heuristic("rule-only"),
+        MethodId::Heuristic("aoi-sto-lite"),
+        MethodId::Heuristic("aoi-hungarian"),
+        MethodId::Heuristic("wi-lyap"),
+    ];
+
+    /// CLI and directory name.
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodId::Learned(m) => m.name(),
+            MethodId::Heuristic(h) => h,
+        }
+    }
+
+    /// The name the paper prints.
+    pub fn label(self) -> &'static str {
+        match self.name() {
+            "ma-head-net" => "MA-HEAD-Net",
+            "mappo" => "MAPPO",
+            "fixed-gate" => "Fixed-Gate",
+            "happo" => "HAPPO",
+            "lstm-mappo" => "LSTM-MAPPO",
+            "rule-only" => "Rule-Only",
+            "aoi-sto-lite" => "AoI-STO-Lite",
+            "aoi-hungarian" => "AoI-Hungarian",
+            "wi-lyap" => "WI-Lyap",
+            other => other,
+        }
+    }
+
+    /// Position in [`MethodId::ALL`] (the palette index).
+    pub fn index(self) -> usize {
+        MethodId::ALL.iter().position(|&m| m == self).unwrap_or(0)
+    }
+
+    /// Whether it is trained.
+    pub fn is_learned(self) -> bool {
+        matches!(self, MethodId::Learned(_))
+    }
+
+    /// Parses a directory name.
+    pub fn from_name(name: &str) -> Option<MethodId> {
+        MethodId::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// The one scenario field a sweep point changes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Override {
+    /// ρ_λ = λH/λL ([`Scenario::burstiness`]).
+    Burstiness(f64),
+    /// W, Hz ([`Scenario::bandwidth_hz`]).
+    Bandwidth(f64),
+    /// ρ_oh ([`Scenario::overhead_rho`]).
+    Overhead(f64),
+}
+
+impl Override {
+    /// The field's short name (its `--set` alias), used in the point's directory name.
+    pub fn key(self) -> &'static str {
+        match self {
+            Override::Burstiness(_) => "rho_lambda",
+            Override::Bandwidth(_) => "W",
+            Override::Overhead(_) => "rho_oh",
+        }
+    }
+
+    /// The value it sets.
+    pub fn value(self) -> f64 {
+        match self {
+            Override::Burstiness(v) | Override::Bandwidth(v) | Override::Overhead(v) => v,
+        }
+    }
+
+    /// Sets the field in `s`.
+    pub fn apply(self, s: &mut Scenario) {
+        match self {
+            Override::Burstiness(v) => s.burstiness = Some(v),
+            Override::Bandwidth(v) => s.bandwidth_hz = v,
+            Override::Overhead(v) => s.overhead_rho = v,
+        }
+    }
+}
+
+/// A sweep point: a built-in scenario with at most one field overridden.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Directory name: the base name, or `<base>__<key>-<value>` when the override changes the
+    /// scenario (an override equal to the base value is the base point itself).
+    pub id: String,
+    /// Built-in scenario name.
+    pub base: String,
+    /// The override.
+    pub set: Option<Override>,
+}
+
+impl Point {
+    /// The point of built-in scenario `base` with `set` applied.
+    pub fn new(base: &str, set: Option<Override>) -> Point {
+        let mut p = Point {
+            id: base.to_string(),
+            base: base.to_string(),
+            set,
+        };
+        if let (Some(o), Ok(s)) = (set, p.scenario(None)) {
+            if Scenario::builtin(base).is_some_and(|b| b != s) {
+                p.id = format!("{base}__{}-{}", o.key(), o.value());
+            }
+        }
+        p
+    }
+
+    /// The scenario, with `slots` overriding the episode length.
+    pub fn scenario(&self, slots: Option<usize>) -> Result<Scenario> {
+        let mut s = Scenario::builtin(&self.base)
+            .ok_or_else(|| Error::Config(format!("{}: not a built-in scenario", self.base)))?;
+        if let Some(o) = self.set {
+            o.apply(&mut s);
+        }
+        if let Some(t) = slots {
+            s.slots = t;
+        }
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The swept value (NaN for a point without an override).
+    pub fn sweep_value(&self) -> f64 {
+        self.set.map_or(f64::NAN, Override::value)
+    }
+
+    /// The area side d, m.
+    pub fn area_m(&self) -> f64 {
+        Scenario::builtin(&self.base).map_or(f64::NAN, |s| s.area_m)
+    }
+}
+
+/// Quick (CI smoke) or full (the paper's protocol) figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Protocol {
+    /// Training episodes.
+    pub episodes: u64,
+    /// Slots per episode (training and evaluation).
+    pub steps: usize,
+    /// Greedy evaluation episodes per seed (held-out seeds).
+    pub eval_episodes: u64,
+}
+
+impl Protocol {
+    /// The paper's protocol: 1000 episodes of 1000 steps; 20 evaluation episodes per seed.
+    pub const FULL: Protocol = Protocol {
+        episodes: 1000,
+        steps: 1000,
+        eval_episodes: 20,
+    };
+    /// A smoke run that exercises every code path in CI time.
+    pub const QUICK: Protocol = Protocol {
+        episodes: 4,
+        steps: 30,
+        eval_episodes: 2,
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sweep_point_equal_to_its_base_shares_the_base_jobs() {
+        let bw = Experiment::VsBandwidth.points();
+        assert_eq!(
+            bw[1].id, "paper-k20-a1000",
+            "W = 1 MHz is the base scenario"
+        );
+        assert_eq!(bw[0].id, "paper-k20-a1000__W-500000");
+        assert_eq!(bw[0].scenario(None).unwrap().bandwidth_hz, 0.5e6);
+        let oh = Experiment::VsOverhead.points();
+        assert_eq!(oh[0].id, "paper-k20-a1000");
+        assert_eq!(oh[3].scenario(Some(7)).unwrap().overhead_rho, 0.10);
+        assert_eq!(oh[3].scenario(Some(7)).unwrap().slots, 7);
+        let b = Experiment::VsBurstiness.points();
+        assert!(b.iter().all(|p| p.id.contains("rho_lambda")));
+    }
+
+    #[test]
+    fn an_override_is_the_scenario_field_its_set_alias_names() {
+        // Each typed override gives the scenario `--set <alias>=<value>` gives.
+        for e in [
+            Experiment::VsBurstiness,
+            Experiment::VsBandwidth,
+            Experiment::VsOverhead,
+        ] {
+            for p in e.points() {
+                let o = p.set.unwrap();
+                let mut by_set = Scenario::builtin(&p.base).unwrap();
+                by_set.set(&format!("{}={}", o.key(), o.value())).unwrap();
+                assert_eq!(p.scenario(None).unwrap(), by_set, "{}", p.id);
+            }
+        }
+    }
+
+    #[test]
+    fn a_bad_override_is_refused_by_the_scenario_check() {
+        let p = Point::new(SWEEP_BASE, Some(Override::Bandwidth(-1.0)));
+        assert_eq!(p.id, SWEEP_BASE, "an invalid scenario keeps the base id");
+        assert!(matches!(p.scenario(None), Err(Error::Scenario(_))));
+    }
+}

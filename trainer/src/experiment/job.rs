@@ -1,0 +1,331 @@
+//! One job (point, method, seed): its directory, its result file `eval.json`, and running it
+//! (train if learned, then evaluate greedily on the held-out seeds).
+
+use super::define::{MethodId, Point, Protocol};
+use super::lock;
+use crate::error::{At, Error, Result};
+use crate::ppo::Hyper;
+use crate::train::{current_identity, eval_seed, train, trainer_identity, Manifest, TrainConfig};
+use host_sim::policy::by_name;
+use host_sim::run::run_episodes;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// One (point, method, seed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Job {
+    /// Sweep point.
+    pub point: Point,
+    /// Method.
+    pub method: MethodId,
+    /// Seed (training run seed; the evaluation seeds derive from it).
+    pub seed: u64,
+}
+
+impl Job {
+    /// `<point>/<method>/seed<s>`, also the job's directory under `OUT/jobs/`.
+    pub fn id(&self) -> String {
+        format!("{}/{}/seed{}", self.point.id, self.method.name(), self.seed)
+    }
+
+    /// The job's directory.
+    pub fn dir(&self, out: &Path) -> PathBuf {
+        out.join("jobs").join(self.id())
+    }
+}
+
+/// The figures of one greedy evaluation episode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalEpisode {
+    /// Seed of the episode.
+    pub seed: u64,
+    /// Σ r_t.
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Objective P1.
+    pub objective: f64,
+    /// Mean LP AoI, s.
+    pub aoi_lp: f64,
+    /// Mean SP AoI, s.
+    pub aoi_sp: f64,
+    /// LP PSR (NaN when no LP packet was generated).
+    #[serde(with = "nan_as_null")]
+    pub psr_lp: f64,
+    /// SP PSR.
+    #[serde(with = "nan_as_null")]
+    pub psr_sp: f64,
+}
+
+impl From<&host_sim::run::EpisodeSummary> for EvalEpisode {
+    fn from(e: &host_sim::run::EpisodeSummary) -> Self {
+        EvalEpisode {
+            seed: e.seed,
+            ret: e.ret,
+            objective: e.objective,
+            aoi_lp: e.aoi_lp,
+            aoi_sp: e.aoi_sp,
+            psr_lp: e.psr_lp,
+            psr_sp: e.psr_sp,
+        }
+    }
+}
+
+/// `eval.json`: a finished job.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobResult {
+    /// Job id.
+    pub job: String,
+    /// Method name.
+    pub method: String,
+    /// Seed.
+    pub seed: u64,
+    /// Slots per episode.
+    pub steps: usize,
+    /// Training episodes (0 for a heuristic).
+    pub train_episodes: u64,
+    /// The trainer that made a learned method's policy ([`crate::train::trainer_identity`]);
+    /// `None` for a heuristic (and in results older than the field).
+    #[serde(default)]
+    pub trainer: Option<String>,
+    /// The evaluation episodes.
+    pub episodes: Vec<EvalEpisode>,
+}
+
+mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// The result of a finished training run, from its `manifest.json` (greedy f32 evaluation),
+/// read through [`Manifest`]. A manifest of another trainer is not read further: its result
+/// carries that trainer's identity and no episodes, so [`Protocol::produced`] refuses it.
+pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult> {
+    let text = std::fs::read_to_string(path).at(path)?;
+    let v: serde_json::Value = serde_json::from_str(&text).at(path)?;
+    let trainer = trainer_identity(&v);
+    let base = JobResult {
+        job: job.id(),
+        method: job.method.name().into(),
+        seed: job.seed,
+        steps: 0,
+        train_episodes: 0,
+        trainer: Some(trainer.clone()),
+        episodes: Vec::new(),
+    };
+    if trainer != current_identity(&Hyper::default()) {
+        return Ok(base);
+    }
+    let m: Manifest = serde_json::from_value(v).at(path)?;
+    Ok(JobResult {
+        steps: m.steps_per_episode,
+        train_episodes: m.episodes,
+        episodes: m
+            .eval_f32
+            .per_episode
+            .iter()
+            .map(EvalEpisode::from)
+            .collect(),
+        ..base
+    })
+}
+
+impl Protocol {
+    /// Whether `r` was produced under this protocol (episode length, training episodes and
+    /// evaluation episodes all agree) and, for a learned method, by this trainer (version and
+    /// profile).
+    pub fn produced(&self, r: &JobResult, learned: bool) -> bool {
+        r.steps == self.steps
+            && r.train_episodes == if learned { self.episodes } else { 0 }
+            && r.episodes.len() as u64 == self.eval_episodes
+            && (!learned
+                || r.trainer.as_deref() == Some(current_identity(&Hyper::default()).as_str()))
+    }
+}
+
+fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).at(&tmp)?;
+    std::fs::rename(&tmp, path).at(path)
+}
+
+/// Runs one job unless its `eval.json` exists: trains (resuming a checkpoint) if learned, then
+/// evaluates greedily on the held-out seeds and writes `eval.json`.
+pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
+    let dir = job.dir(out);
+    let done = dir.join("eval.json");
+    if let Ok(t) = std::fs::read_to_string(&done) {
+        let r: JobResult = serde_json::from_str(&t).at(&done)?;
+        return if proto.produced(&r, job.method.is_learned()) {
+            Ok(())
+        } else {
+            Err(Error::Job(format!(
+                "{}: made with another protocol ({} steps, {} training episodes, {} evaluation episodes, trainer {}); use another --out",
+                done.display(),
+                r.steps,
+                r.train_episodes,
+                r.episodes.len(),
+                r.trainer.as_deref().unwrap_or("none")
+            )))
+        };
+    }
+    std::fs::create_dir_all(&dir).at(&dir)?;
+    let _lock = match lock::acquire(&dir)? {
+        lock::Acquire::Taken(l) => l,
+        lock::Acquire::Held(by) => {
+            return Err(Error::Job(format!(
+                "{}: being run by `{by}`; left to it",
+                job.id()
+            )));
+        }
+    };
+    // Another process may have finished it while we waited for nothing: look again.
+    if done.exists() {
+        return Ok(());
+    }
+    let scenario = job.point.scenario(Some(proto.steps))?;
+    let result = match job.method {
+        MethodId::Learned(method) => {
+            let manifest = dir.join("manifest.json");
+            if !manifest.exists() {
+                train(&TrainConfig {
+                    scenario: scenario.clone(),
+                    method,
+                    episodes: proto.episodes,
+                    seed: job.seed,
+                    out: dir.clone(),
+                    resume: true,
+                    envs: 2,
+                    threads: 1,
+                    hidden: 128,
+                    hyper: Hyper::default(),
+                    progress: false,
+                    eval_episodes: proto.eval_episodes,
+                    stop_after_rounds: None,
+                })
+                .map_err(|e| e.context(job.id()))?;
+            }
+            eval_from_manifest(&manifest, job)?
+        }
+        MethodId::Heuristic(name) => {
+            let mut p = by_name(name).map_err(Error::Config)?;
+            let eps = run_episodes(
+                &scenario,
+                p.as_mut(),
+                proto.eval_episodes,
+                eval_seed(job.seed),
+                None,
+            )
+            .map_err(|e| Error::from(e).context(job.id()))?;
+            let eps = eps.iter().map(EvalEpisode::from).collect();
+            JobResult {
+                job: job.id(),
+                method: job.method.name().into(),
+                seed: job.seed,
+                steps: proto.steps,
+                train_episodes: 0,
+                trainer: None,
+                episodes: eps,
+            }
+        }
+    };
+    if !proto.produced(&result, job.method.is_learned()) {
+        return Err(Error::Job(format!(
+            "{}: the training run in it has another protocol ({} steps, {} episodes, trainer {}); use another --out",
+            job.id(),
+            result.steps,
+            result.train_episodes,
+            result.trainer.as_deref().unwrap_or("none")
+        )));
+    }
+    let text = serde_json::to_string_pretty(&result)? + "\n";
+    write_atomic(&done, &text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn results_of_another_trainer_are_refused() {
+        let proto = Protocol::QUICK;
+        let mut r = JobResult {
+            job: "a/ma-head-net/seed1".into(),
+            method: "ma-head-net".into(),
+            seed: 1,
+            steps: proto.steps,
+            train_episodes: proto.episodes,
+            trainer: Some(current_identity(&Hyper::default())),
+            episodes: vec![
+                EvalEpisode {
+                    seed: 9,
+                    ret: -1.0,
+                    objective: 2.0,
+                    aoi_lp: 3.0,
+                    aoi_sp: 0.5,
+                    psr_lp: 1.0,
+                    psr_sp: 1.0,
+                };
+                proto.eval_episodes as usize
+            ],
+        };
+        assert!(proto.produced(&r, true));
+        for other in [
+            None,
+            Some("v1/paper".to_string()),
+            Some("v2/paper".to_string()),
+        ] {
+            r.trainer = other;
+            assert!(!proto.produced(&r, true), "{:?}", r.trainer);
+        }
+        // A heuristic has no trainer.
+        r.train_episodes = 0;
+        r.trainer = None;
+        assert!(proto.produced(&r, false));
+        // Manifests of the trainer before profiles are version 1.
+        let old = serde_json::json!({"method": "ma-head-net", "episodes": 1000});
+        assert_eq!(trainer_identity(&old), "v1/paper");
+        let new = serde_json::json!({"profile": "default"});
+        assert_eq!(trainer_identity(&new), "v2/default");
+        let v3 = serde_json::json!({"profile": "paper", "trainer_version": 3});
+        assert_eq!(trainer_identity(&v3), "v3/paper");
+    }
+
+    #[test]
+    fn eval_json_round_trips_nan_as_null() {
+        let r = JobResult {
+            job: "a/b/seed1".into(),
+            method: "b".into(),
+            seed: 1,
+            steps: 3,
+            train_episodes: 0,
+            trainer: None,
+            episodes: vec![EvalEpisode {
+                seed: 9,
+                ret: -1.0,
+                objective: 2.0,
+                aoi_lp: 3.0,
+                aoi_sp: 0.5,
+                psr_lp: f64::NAN,
+                psr_sp: 1.0,
+            }],
+        };
+        let t = serde_json::to_string(&r).unwrap();
+        assert!(t.contains("\"psr_lp\":null"));
+        let back: JobResult = serde_json::from_str(&t).unwrap();
+        assert!(back.episodes[0].psr_lp.is_nan());
+        assert_eq!(back.episodes[0].psr_sp, 1.0);
+    }
+}
