@@ -1,20 +1,20 @@
-//! Each figure of SPEC §7 as data: the results table, the headline table, the sweep charts,
-//! the training curves with the convergence claims, and the rule reliance with claim 6. Built
-//! from loaded results ([`super::load`]); rendered by [`super::table`].
+//! Each figure of SPEC §7 as data: which outputs an experiment has, the results table, the
+//! headline table and the sweep charts; the training curves and the rule reliance are in
+//! [`super::curves`]. Built from loaded results ([`super::load`]); rendered by
+//! [`super::table`].
 
+use super::curves::{reliance, training_curves};
 use super::define::{Experiment, MethodId, Point};
-use super::job::EvalEpisode;
-use super::load::{Curves, Metrics, Results};
-use super::stats::{episodes_to_90, window, windows};
+use super::job::{EvalEpisode, JobResult};
+use super::load::{Curves, Results};
 use super::table::{Align, Cell, Content, Doc, Output, Section, Table};
 use crate::error::Result;
 use crate::plot::{Chart, Series};
-use crate::train::HEADS;
 use host_sim::run::mean_ci95;
 
 /// The evaluation columns, as (CSV name, label with unit, getter).
-type Figure = (&'static str, &'static str, fn(&EvalEpisode) -> f64);
-const FIGURES: [Figure; 6] = [
+pub(super) type Figure = (&'static str, &'static str, fn(&EvalEpisode) -> f64);
+pub(super) const FIGURES: [Figure; 6] = [
     ("objective", "objective P1", |e| e.objective),
     ("aoi_lp_s", "LP AoI (s)", |e| e.aoi_lp),
     ("aoi_sp_s", "SP AoI (s)", |e| e.aoi_sp),
@@ -25,7 +25,7 @@ const FIGURES: [Figure; 6] = [
 
 /// The per-episode training curve columns of `metrics.csv`, as (column, CSV name, label), and
 /// the evaluation figure a heuristic's level is drawn from.
-const CURVES: [(&str, &str, &str, usize); 5] = [
+pub(super) const CURVES: [(&str, &str, &str, usize); 5] = [
     ("return", "return", "episode return", 5),
     ("aoi_lp", "aoi_lp_s", "LP AoI (s)", 1),
     ("aoi_sp", "aoi_sp_s", "SP AoI (s)", 2),
@@ -33,21 +33,21 @@ const CURVES: [(&str, &str, &str, usize); 5] = [
     ("psr_sp", "psr_sp", "SP PSR", 4),
 ];
 
-fn csv(file: &str, t: Table) -> Output {
+pub(super) fn csv(file: &str, t: Table) -> Output {
     Output {
         file: file.into(),
         content: Content::Csv(t),
     }
 }
 
-fn png(file: String, c: Chart) -> Output {
+pub(super) fn png(file: String, c: Chart) -> Output {
     Output {
         file,
         content: Content::Png(c),
     }
 }
 
-fn md(file: &str, d: Doc) -> Output {
+pub(super) fn md(file: &str, d: Doc) -> Output {
     Output {
         file: file.into(),
         content: Content::Markdown(d),
@@ -76,7 +76,7 @@ const RESULT_HEADER: &str = "experiment,point,x,method,seed,episodes,objective,o
 aoi_lp_s,aoi_lp_s_ci95,aoi_sp_s,aoi_sp_s_ci95,psr_lp,psr_lp_ci95,psr_sp,psr_sp_ci95,return,return_ci95";
 
 /// Every episode of every seed of one (point, method).
-fn episodes(rs: &[super::job::JobResult]) -> Vec<&EvalEpisode> {
+pub(super) fn episodes(rs: &[JobResult]) -> Vec<&EvalEpisode> {
     rs.iter().flat_map(|r| r.episodes.iter()).collect()
 }
 
@@ -201,340 +201,4 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
         out.push(png(format!("{col}.png"), chart));
     }
     out
-}
-
-/// Per-episode rows of each run, then the window summaries (`seed` = `all`), of `curves`
-/// (one entry per run) into `t`, whose first columns are experiment, point, method, seed,
-/// episode_from, episode_to; `extra` cells follow the first six; each curve gives a value and
-/// an (empty per-episode) interval.
-fn curve_rows(
-    t: &mut Table,
-    lead: &[Cell],
-    extra: &[Cell],
-    runs: &[Vec<Vec<f64>>],
-    w: usize,
-) -> Vec<Vec<(usize, usize, f64, f64)>> {
-    let n_runs = runs.first().map_or(0, Vec::len);
-    for s in 0..n_runs {
-        for e in 0..runs[0][s].len() {
-            let mut r = lead.to_vec();
-            r.push(Cell::Int(s as u64 + 1));
-            r.push(Cell::Int(e as u64));
-            r.push(Cell::Int(e as u64));
-            r.extend_from_slice(extra);
-            for col in runs {
-                r.push(Cell::Num(col[s].get(e).copied().unwrap_or(f64::NAN)));
-                r.push(Cell::Missing);
-            }
-            t.push(r);
-        }
-    }
-    let per_col: Vec<_> = runs.iter().map(|c| windows(c, w)).collect();
-    for k in 0..per_col.first().map_or(0, Vec::len) {
-        let (a, b, _, _) = per_col[0][k];
-        let mut r = lead.to_vec();
-        r.push(Cell::text("all"));
-        r.push(Cell::Int(a as u64));
-        r.push(Cell::Int(b as u64));
-        r.extend_from_slice(extra);
-        for pc in &per_col {
-            r.push(Cell::Num(pc[k].2));
-            r.push(Cell::Num(pc[k].3));
-        }
-        t.push(r);
-    }
-    per_col
-}
-
-/// `curves.csv` and one chart per curve figure (reward convergence: the return at each point;
-/// AoI/PSR convergence: LP/SP AoI and PSR at its point). Heuristics appear as dashed levels of
-/// their evaluated figure. Also `claims.md` for the reward convergence.
-pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<Output> {
-    let mut header = String::from("experiment,point,method,seed,episode_from,episode_to");
-    for (_, name, _, _) in CURVES {
-        header.push_str(&format!(",{name},{name}_ci95"));
-    }
-    let mut t = Table::with_header(&header);
-    let mut claims = Table::new(&[
-        ("point", Align::Left),
-        ("method", Align::Left),
-        ("first 10", Align::Right),
-        ("final", Align::Right),
-        ("to 90 % (episodes)", Align::Right),
-    ]);
-    for point in exp.points() {
-        for m in exp.methods().into_iter().filter(|m| m.is_learned()) {
-            let Some(runs) = got.get(&(point.id.clone(), m.name())) else {
-                continue;
-            };
-            let cols: Vec<Vec<Vec<f64>>> = CURVES
-                .iter()
-                .map(|(col, _, _, _)| {
-                    runs.iter()
-                        .map(|r| r.col(col).unwrap_or_default())
-                        .collect()
-                })
-                .collect();
-            let w = window(cols[0].iter().map(Vec::len).min().unwrap_or(0));
-            let lead = [
-                Cell::text(exp.name()),
-                Cell::text(&point.id),
-                Cell::text(m.name()),
-            ];
-            curve_rows(&mut t, &lead, &[], &cols, w);
-            if exp == Experiment::RewardConvergence {
-                let ret = &cols[0][0];
-                let first = mean_ci95(ret.iter().take(10).copied()).0;
-                let tail = (ret.len() / 10).max(1);
-                let fin = mean_ci95(ret[ret.len() - tail..].iter().copied()).0;
-                claims.push(vec![
-                    Cell::text(&point.id),
-                    Cell::text(m.label()),
-                    Cell::Fixed(first, 0),
-                    Cell::Fixed(fin, 0),
-                    episodes_to_90(ret, w).map_or(Cell::Missing, |e| Cell::Int(e as u64)),
-                ]);
-            }
-        }
-    }
-    let mut out = vec![csv("curves.csv", t)];
-    if exp == Experiment::RewardConvergence {
-        out.push(md(
-            "claims.md",
-            Doc {
-                title: "reward convergence — the figures behind the paper's claims 1–3".into(),
-                sections: vec![Section {
-                    heading: None,
-                    text: Some(
-                        "first 10: mean training return of episodes 0–9; final: mean of the last 10 % of\n\
-                         episodes; to 90 %: first episode whose trailing moving average (window = 1 % of the run)\n\
-                         reaches start + 0.9 (final − start)."
-                            .into(),
-                    ),
-                    table: claims,
-                }],
-            },
-        ));
-    }
-    // Figures: per point for the return, per column for the AoI/PSR convergence.
-    let panels: Vec<(String, String, usize, String)> = match exp {
-        Experiment::RewardConvergence => exp
-            .points()
-            .iter()
-            .map(|p| {
-                (
-                    p.id.clone(),
-                    format!("return_{}.png", p.id),
-                    0,
-                    format!("Training return, {}", p.id),
-                )
-            })
-            .collect(),
-        _ => {
-            let p = exp.points()[0].id.clone();
-            (1..CURVES.len())
-                .map(|k| {
-                    (
-                        p.clone(),
-                        format!("{}.png", CURVES[k].1),
-                        k,
-                        format!("{} during training, {p}", CURVES[k].2),
-                    )
-                })
-                .collect()
-        }
-    };
-    // Heuristic levels span the longest training run.
-    let longest = got
-        .values()
-        .flat_map(|r| r.iter().map(Metrics::len))
-        .max()
-        .unwrap_or(1);
-    for (pid, file, k, title) in panels {
-        let mut series = Vec::new();
-        for m in exp.methods() {
-            if m.is_learned() {
-                let Some(runs) = got.get(&(pid.clone(), m.name())) else {
-                    continue;
-                };
-                let col: Vec<Vec<f64>> = runs
-                    .iter()
-                    .map(|r| r.col(CURVES[k].0).unwrap_or_default())
-                    .collect();
-                let w = window(col.iter().map(Vec::len).min().unwrap_or(0));
-                series.push(Series {
-                    name: m.label().into(),
-                    points: windows(&col, w)
-                        .iter()
-                        .map(|&(a, b, mean, _)| ((a + b) as f64 / 2.0, mean))
-                        .collect(),
-                    err: vec![],
-                    dashed: false,
-                    color: m.index(),
-                });
-            } else if let Some((_, _, rs)) =
-                results.iter().find(|(p, mm, _)| p.id == pid && *mm == m)
-            {
-                // Heuristics: their greedy evaluated level, drawn across the training axis.
-                let eps = episodes(rs);
-                if eps.is_empty() {
-                    continue;
-                }
-                let level = mean_ci95(eps.iter().map(|e| FIGURES[CURVES[k].3].2(e))).0;
-                series.push(Series {
-                    name: format!("{} (eval)", m.label()),
-                    points: vec![(0.0, level), (longest.saturating_sub(1) as f64, level)],
-                    err: vec![],
-                    dashed: true,
-                    color: m.index(),
-                });
-            }
-        }
-        let chart = Chart {
-            title,
-            x_label: "training episode".into(),
-            y_label: CURVES[k].2.into(),
-            series,
-        };
-        out.push(png(file, chart));
-    }
-    out
-}
-
-/// `reliance.csv` (per episode: the mean over UAVs and heads at every point; per UAV and head
-/// at the experiment's detail point; then window summaries), two charts, and `claims.md`
-/// (claim 6).
-pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
-    let detail = exp.detail_point().unwrap_or_default();
-    let method = exp.methods()[0];
-    let mut t = Table::with_header(
-        "experiment,point,method,seed,episode_from,episode_to,uav,head,reliance,reliance_ci95",
-    );
-    let mut claims = Table::new(&[
-        ("point", Align::Left),
-        ("K", Align::Right),
-        ("d (m)", Align::Right),
-        ("first", Align::Right),
-        ("last", Align::Right),
-        ("drop", Align::Right),
-    ]);
-    let mut mean_series = Vec::new();
-    let mut detail_series = Vec::new();
-    for (pi, point) in exp.points().iter().enumerate() {
-        let Some(runs) = got.get(&(point.id.clone(), method.name())) else {
-            continue;
-        };
-        // (uav label, head label, per-run curves)
-        let mut groups: Vec<(String, String, Vec<Vec<f64>>)> = Vec::new();
-        let mean: Vec<Vec<f64>> = runs
-            .iter()
-            .map(|r| {
-                let cols: Vec<Vec<f64>> = (0..r.uavs())
-                    .flat_map(|u| HEADS.map(|h| format!("reliance_u{u}_{h}")))
-                    .filter_map(|n| r.col(&n))
-                    .collect();
-                (0..r.len())
-                    .map(|e| cols.iter().map(|c| c[e]).sum::<f64>() / cols.len().max(1) as f64)
-                    .collect()
-            })
-            .collect();
-        groups.push(("all".into(), "all".into(), mean));
-        if point.id == detail {
-            for u in 0..runs[0].uavs() {
-                for h in HEADS {
-                    let col = runs
-                        .iter()
-                        .map(|r| r.col(&format!("reliance_u{u}_{h}")).unwrap_or_default())
-                        .collect();
-                    groups.push((u.to_string(), h.to_string(), col));
-                }
-            }
-        }
-        for (gi, (u, h, curves)) in groups.iter().enumerate() {
-            let w = window(curves.iter().map(Vec::len).min().unwrap_or(0));
-            let lead = [
-                Cell::text(exp.name()),
-                Cell::text(&point.id),
-                Cell::text(method.name()),
-            ];
-            let win = curve_rows(
-                &mut t,
-                &lead,
-                &[Cell::text(u), Cell::text(h)],
-                std::slice::from_ref(curves),
-                w,
-            )
-            .remove(0);
-            let pts: Vec<(f64, f64)> = win
-                .iter()
-                .map(|&(a, b, m, _)| ((a + b) as f64 / 2.0, m))
-                .collect();
-            if gi == 0 {
-                let n = curves[0].len();
-                let tail = (n / 10).max(1);
-                let first = mean_ci95(curves.iter().flat_map(|c| c[..tail].iter().copied())).0;
-                let last = mean_ci95(curves.iter().flat_map(|c| c[n - tail..].iter().copied())).0;
-                let s = point.scenario(None)?;
-                claims.push(vec![
-                    Cell::text(&point.id),
-                    Cell::Int(s.num_gts as u64),
-                    Cell::Num(s.area_m),
-                    Cell::Fixed(first, 3),
-                    Cell::Fixed(last, 3),
-                    Cell::Fixed(first - last, 3),
-                ]);
-                mean_series.push(Series {
-                    name: point.id.clone(),
-                    points: pts,
-                    err: vec![],
-                    dashed: false,
-                    color: pi,
-                });
-            } else {
-                detail_series.push(Series {
-                    name: format!("UAV {u}, {h} head"),
-                    points: pts,
-                    err: vec![],
-                    dashed: u != "0",
-                    color: gi - 1,
-                });
-            }
-        }
-    }
-    Ok(vec![
-        csv("reliance.csv", t),
-        md(
-            "claims.md",
-            Doc {
-                title: "rule reliance — the figures behind claim 6".into(),
-                sections: vec![Section {
-                    heading: None,
-                    text: Some(
-                        "Reliance: the fusion weight on the rule prior, averaged over UAVs, heads and slots.\n\
-                         first/last: mean over the first/last 10 % of training episodes."
-                            .into(),
-                    ),
-                    table: claims,
-                }],
-            },
-        ),
-        png(
-            "mean_per_scenario.png".into(),
-            Chart {
-                title: "MA-HEAD-Net rule reliance during training".into(),
-                x_label: "training episode".into(),
-                y_label: "rule reliance (mean over UAVs and heads)".into(),
-                series: mean_series,
-            },
-        ),
-        png(
-            format!("per_uav_head_{detail}.png"),
-            Chart {
-                title: format!("Rule reliance per UAV and head, {detail}"),
-                x_label: "training episode".into(),
-                y_label: "rule reliance".into(),
-                series: detail_series,
-            },
-        ),
-    ])
 }

@@ -14,11 +14,13 @@
 //! | [`lock`] | one process per job |
 //! | [`load`] | reading results and training curves back |
 //! | [`stats`] | smoothing windows, intervals, episodes to 90 % |
-//! | [`figures`] | each figure as a table, document or chart |
+//! | [`figures`] | each figure as a table, document or chart: final figures |
+//! | [`curves`] | … training curves and rule reliance |
 //! | [`table`] | tables and the CSV / markdown / PNG writers |
 //! | [`collect`] | load → figures → files |
 
 pub mod collect;
+pub mod curves;
 pub mod define;
 pub mod figures;
 pub mod job;
