@@ -16,7 +16,21 @@ pub fn run_episode(
     policy: &mut dyn Policy,
     episode: u64,
     seed: u64,
+    trace: Option<&mut TraceWriter>,
+) -> Result<EpisodeSummary, RunError> {
+    run_episode_observed(scenario, policy, episode, seed, trace, &mut |_| {})
+}
+
+/// [`run_episode`], handing the environment to `after_slot` after every slot (its views are
+/// the ones the slot's decisions were made from). The one episode loop of the workspace: the
+/// CLI runs, the experiments, calibration and the agreement figures all go through it.
+pub fn run_episode_observed(
+    scenario: &Scenario,
+    policy: &mut dyn Policy,
+    episode: u64,
+    seed: u64,
     mut trace: Option<&mut TraceWriter>,
+    after_slot: &mut dyn FnMut(&Env),
 ) -> Result<EpisodeSummary, RunError> {
     let mut env = Env::new(scenario, seed)?;
     policy.check_scenario(scenario).map_err(RunError::Policy)?;
@@ -29,6 +43,7 @@ pub fn run_episode(
             let details: Vec<_> = (0..scenario.num_uavs).map(|u| policy.details(u)).collect();
             w.slot(episode, &report, &details)?;
         }
+        after_slot(&env);
     }
     let summary = EpisodeSummary::from_totals(episode, seed, env.totals());
     if let Some(w) = trace {
@@ -43,16 +58,29 @@ pub fn run_episodes(
     policy: &mut dyn Policy,
     episodes: u64,
     run_seed: u64,
+    trace: Option<&mut TraceWriter>,
+) -> Result<Vec<EpisodeSummary>, RunError> {
+    run_episodes_observed(scenario, policy, episodes, run_seed, trace, &mut |_| {})
+}
+
+/// [`run_episodes`] with [`run_episode_observed`]'s `after_slot`.
+pub fn run_episodes_observed(
+    scenario: &Scenario,
+    policy: &mut dyn Policy,
+    episodes: u64,
+    run_seed: u64,
     mut trace: Option<&mut TraceWriter>,
+    after_slot: &mut dyn FnMut(&Env),
 ) -> Result<Vec<EpisodeSummary>, RunError> {
     (0..episodes)
         .map(|e| {
-            run_episode(
+            run_episode_observed(
                 scenario,
                 policy,
                 e,
                 episode_seed(run_seed, e),
                 trace.as_deref_mut(),
+                after_slot,
             )
         })
         .collect()

@@ -3,8 +3,8 @@
 use host_sim::model::FloatPolicy;
 use host_sim::policy::by_name;
 use host_sim::run::nullable;
+use host_sim::run::run_episodes_observed;
 use host_sim::scenario::Scenario;
-use host_sim::sim::Env;
 use onboard::blob::QModel;
 use onboard::decide::{decide, Selection};
 use onboard::LocalView;
@@ -40,13 +40,9 @@ pub fn rollout_views(
     s.slots = slots.clamp(1, s.slots);
     let mut pol = by_name(policy).map_err(crate::error::Error::Config)?;
     let mut out = Vec::new();
-    for e in 0..episodes {
-        let mut env = Env::new(&s, host_sim::rng::episode_seed(seed, e))?;
-        while !env.done() {
-            env.step(pol.as_mut(), false);
-            out.extend(env.views().iter().cloned());
-        }
-    }
+    run_episodes_observed(&s, pol.as_mut(), episodes, seed, None, &mut |env| {
+        out.extend(env.views().iter().cloned())
+    })?;
     Ok(out)
 }
 

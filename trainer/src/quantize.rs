@@ -13,8 +13,8 @@
 use host_sim::model::FloatPolicy;
 use host_sim::policy::{F32Policy, Policy, SlotContext};
 use host_sim::rng::Rng;
+use host_sim::run::run_episodes;
 use host_sim::scenario::Scenario;
-use host_sim::sim::Env;
 use onboard::blob::{crc32, prelude, ActorLayout, Header, Method, FORMAT_VERSION, MAGIC};
 use onboard::mlp::{dense_f32, Dims};
 use onboard::obs::{observe, OBS_LAYOUT_VERSION};
@@ -287,12 +287,7 @@ pub fn rollout_observations(
     rec.inner
         .check_scenario(&s)
         .map_err(crate::error::Error::Config)?;
-    for e in 0..episodes {
-        let mut env = Env::new(&s, host_sim::rng::episode_seed(seed, e))?;
-        while !env.done() {
-            env.step(&mut rec, false);
-        }
-    }
+    run_episodes(&s, &mut rec, episodes, seed, None)?;
     Ok(rec.obs)
 }
 
