@@ -7,7 +7,8 @@
 //! world knows: realized SINR with actual interference, FBL decoding, traffic, energy, AoI,
 //! reward. `trainer` builds on this crate.
 //!
-//! Modules: [`scenario`] (parameters, TOML, built-ins), [`traffic`] (MMPP, Poisson),
+//! Modules: [`scenario`] (parameters, TOML, built-ins), [`cli`] (the shared `--scenario`/`--set`
+//! flags and scenario loader), [`traffic`] (MMPP, Poisson),
 //! [`fbl`] (`eq:rate`, `eq:tau_required`), [`energy`] (propulsion, `eq:energy_update`),
 //! [`rng`] (seeded streams), [`sim`] (one slot), [`policy`] (the interface and the
 //! heuristics), [`model`] (the float policy file the f32 path flies),
@@ -16,6 +17,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod cli;
 pub mod energy;
 pub mod fbl;
 pub mod model;

@@ -4,6 +4,7 @@
 
 use anyhow::{anyhow, Context, Result};
 use clap::{Args, Parser, Subcommand};
+use host_sim::cli::ScenarioArgs;
 use host_sim::policy::{by_name, POLICY_NAMES};
 use host_sim::run::{run_episodes, table, RunSummary};
 use host_sim::scenario::Scenario;
@@ -37,16 +38,11 @@ enum Command {
     },
 }
 
+/// The flags `run` and `compare` share.
 #[derive(Args)]
-struct ScenarioArgs {
-    /// Built-in scenario name (see `host-sim scenarios`) or path of a TOML scenario file.
-    #[arg(long, default_value = "paper-k20-a1000")]
-    scenario: String,
-    /// Override a scenario field, e.g. `--set W=2e6`, `--set people.lambda_high=2`. Aliases:
-    /// U, K, d (area_m), W (bandwidth_hz), rho_oh, rho_lambda (burstiness), T (slots).
-    /// Repeatable.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+struct CommonArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
     /// Number of episodes.
     #[arg(long, default_value_t = 5)]
     episodes: u64,
@@ -61,7 +57,7 @@ struct ScenarioArgs {
 #[derive(Args)]
 struct RunArgs {
     #[command(flatten)]
-    common: ScenarioArgs,
+    common: CommonArgs,
     /// Policy: random, rule-only, aoi-sto-lite, aoi-hungarian, wi-lyap, model:FILE.q8 (the int8
     /// onboard path) or model-f32:FILE.safetensors (the f32 onboard path).
     #[arg(long, default_value = "wi-lyap")]
@@ -78,18 +74,14 @@ struct RunArgs {
 #[derive(Args)]
 struct CompareArgs {
     #[command(flatten)]
-    common: ScenarioArgs,
+    common: CommonArgs,
     /// Comma-separated policies to compare (default: every built-in policy).
     #[arg(long, value_delimiter = ',')]
     policies: Vec<String>,
 }
 
-fn load_scenario(a: &ScenarioArgs) -> Result<Scenario> {
-    let mut s = Scenario::load(&a.scenario)?;
-    for kv in &a.set {
-        s.set(kv).map_err(|e| anyhow!("--set {kv}: {e}"))?;
-    }
-    s.validate()?;
+fn load_scenario(a: &CommonArgs) -> Result<Scenario> {
+    let s = a.scenario.load()?;
     if a.episodes == 0 {
         return Err(anyhow!("--episodes must be at least 1"));
     }

@@ -8,12 +8,7 @@ use trainer::quantize::{quantize_policy, QuantPolicy};
 
 /// A scenario by built-in name with overrides.
 pub fn scenario(name: &str, set: &[&str]) -> Scenario {
-    let mut s = Scenario::builtin(name).expect("built-in scenario");
-    for kv in set {
-        s.set(kv).expect("valid override");
-    }
-    s.validate().expect("valid scenario");
-    s
+    host_sim::cli::load(name, set).expect("valid scenario")
 }
 
 /// A freshly initialized float policy for `s` and its calibrated int8 quantization.

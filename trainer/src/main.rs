@@ -4,8 +4,8 @@
 
 use anyhow::{anyhow, Context, Result};
 use clap::{Parser, Subcommand};
+use host_sim::cli::ScenarioArgs;
 use host_sim::model::FloatPolicy;
-use host_sim::scenario::Scenario;
 use onboard::blob::{Method, QModel};
 use onboard::decide::{decide, Selection};
 use onboard::mlp::Dims;
@@ -29,9 +29,8 @@ struct Cli {
 struct TrainArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Method: ma-head-net, mappo, fixed-gate, happo, lstm-mappo.
-    #[arg(long, default_value = "ma-head-net")]
-    method: String,
+    #[command(flatten)]
+    policy: PolicyArgs,
     /// Episodes in total (paper: 1000).
     #[arg(long, default_value_t = 1000)]
     episodes: u64,
@@ -55,9 +54,6 @@ struct TrainArgs {
     /// not depend on it.
     #[arg(long, default_value_t = 2)]
     threads: usize,
-    /// Hidden width of actor and critic.
-    #[arg(long, default_value_t = 128)]
-    hidden: usize,
     /// Evaluation episodes on held-out seeds at the end (greedy f32, greedy int8 and sampled
     /// f32, the same episodes for each).
     #[arg(long, default_value_t = 20)]
@@ -97,12 +93,8 @@ enum Command {
     Init {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Method: ma-head-net, mappo, fixed-gate, happo.
-        #[arg(long, default_value = "ma-head-net")]
-        method: String,
-        /// Hidden width of the MLP.
-        #[arg(long, default_value_t = 128)]
-        hidden: usize,
+        #[command(flatten)]
+        policy: PolicyArgs,
         /// One actor shared by every UAV instead of one per UAV.
         #[arg(long)]
         shared: bool,
@@ -298,26 +290,26 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
     Ok(())
 }
 
-/// The scenario flags every subcommand shares.
+/// The policy's method and width, shared by `train`, `export` and `init`.
 #[derive(clap::Args, Debug, Clone)]
-struct ScenarioArgs {
-    /// Scenario: a built-in name (`host-sim scenarios`) or a TOML file.
-    #[arg(long, default_value = "paper-k20-a1000")]
-    scenario: String,
-    /// Override a scenario field (repeatable), as in host-sim.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
+struct PolicyArgs {
+    /// Method: ma-head-net, mappo, fixed-gate, happo, lstm-mappo.
+    #[arg(long, default_value = "ma-head-net")]
+    method: String,
+    /// Hidden width of actor and critic.
+    #[arg(long, default_value_t = 128)]
+    hidden: usize,
 }
 
-impl ScenarioArgs {
-    /// The scenario with the overrides applied, validated (errors name the flag).
-    fn load(&self) -> Result<Scenario> {
-        let mut s = Scenario::load(&self.scenario)?;
-        for kv in &self.set {
-            s.set(kv).map_err(|e| anyhow!("--set {kv}: {e}"))?;
-        }
-        s.validate()?;
-        Ok(s)
+impl PolicyArgs {
+    /// The method (the error names the flag and the known methods).
+    fn method(&self) -> Result<Method> {
+        Method::from_name(&self.method).ok_or_else(|| {
+            anyhow!(
+                "--method: unknown method `{}` (ma-head-net, mappo, fixed-gate, happo, lstm-mappo)",
+                self.method
+            )
+        })
     }
 }
 
@@ -340,12 +332,7 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
             .map_err(|e| anyhow!("--steps: {e}"))?;
         s.validate().map_err(|e| anyhow!("--steps: {e}"))?;
     }
-    let method = Method::from_name(&a.method).ok_or_else(|| {
-        anyhow!(
-            "--method: unknown method `{}` (ma-head-net, mappo, fixed-gate, happo, lstm-mappo)",
-            a.method
-        )
-    })?;
+    let method = a.policy.method()?;
     if a.episodes == 0 {
         return Err(anyhow!("--episodes must be at least 1"));
     }
@@ -378,7 +365,7 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
         resume: a.resume,
         envs: a.envs,
         threads: a.threads,
-        hidden: a.hidden,
+        hidden: a.policy.hidden,
         hyper,
         progress: !a.quiet,
         eval_episodes: a.eval_episodes.max(1),
@@ -454,18 +441,14 @@ fn real_main() -> Result<()> {
         }
         Command::Init {
             scenario: sc,
-            method,
-            hidden,
+            policy,
             shared,
             seed,
             out,
         } => {
             let s = sc.load()?;
-            let m = Method::from_name(&method).ok_or_else(|| {
-                anyhow!(
-                    "--method: unknown method `{method}` (ma-head-net, mappo, fixed-gate, happo, lstm-mappo)"
-                )
-            })?;
+            let m = policy.method()?;
+            let hidden = policy.hidden;
             if m == Method::LstmMappo {
                 return Err(anyhow!(
                     "--method: lstm-mappo has a recurrent actor; train it with `trainer train`"
