@@ -1,0 +1,335 @@
+//! The zero-copy view of a blob: validated once by [`QModel::new`], then read at checked
+//! offsets only; the int8 inference of one actor ([`QActor`], the [`Network`] the decision
+//! pipeline runs).
+
+use super::*;
+
+/// A validated blob.
+#[derive(Debug, Clone, Copy)]
+pub struct QModel<B: AsRef<[u8]>> {
+    header: Header,
+    layout: ActorLayout,
+    /// The whole blob (borrowed, as the firmware's flash image, or owned, as a host's file).
+    bytes: B,
+    /// Where the payload lies in `bytes`: `payload.0..payload.1`.
+    payload: (usize, usize),
+}
+
+#[inline]
+fn rd_u32(b: &[u8], at: usize) -> u32 {
+    let mut w = [0u8; 4];
+    if let Some(s) = b.get(at..at + 4) {
+        w.copy_from_slice(s);
+    }
+    u32::from_le_bytes(w)
+}
+
+#[inline]
+fn rd_i32(b: &[u8], at: usize) -> i32 {
+    rd_u32(b, at) as i32
+}
+
+#[inline]
+fn rd_f32(b: &[u8], at: usize) -> f32 {
+    f32::from_bits(rd_u32(b, at))
+}
+
+impl<B: AsRef<[u8]>> QModel<B> {
+    /// Validates `bytes` as a blob, keeping them (a `&[u8]` borrows, a `Vec<u8>` is owned, as
+    /// smoltcp's packet views). After `Ok`, inference cannot fail.
+    pub fn new(storage: B) -> Result<QModel<B>, BlobError> {
+        let payload = validate(storage.as_ref())?;
+        Ok(QModel {
+            header: payload.0,
+            layout: payload.1,
+            bytes: storage,
+            payload: payload.2,
+        })
+    }
+
+    fn section(&self, a: usize) -> &[u8] {
+        let (start, end) = self.payload;
+        let payload = self.bytes.as_ref().get(start..end).unwrap_or(&[]);
+        section(&self.header, &self.layout, payload, a)
+    }
+
+    /// The header.
+    pub fn header(&self) -> &Header {
+        &self.header
+    }
+
+    /// Payload bytes per actor.
+    pub fn actor_len(&self) -> usize {
+        self.layout.len
+    }
+
+    /// The actor that flies UAV `uav`: section `uav` when there is one per UAV, else the
+    /// shared section 0 (also for an out-of-range `uav`).
+    pub fn actor(&self, uav: usize) -> QActor<'_> {
+        let a = if usize::from(self.header.n_actors) > uav {
+            uav
+        } else {
+            0
+        };
+        QActor {
+            dims: self.header.dims(),
+            method: self.header.method,
+            layout: self.layout,
+            s: self.section(a),
+        }
+    }
+}
+
+/// Everything [`QModel::new`] checks, once for every storage type: the header, the layout and
+/// where the payload lies.
+fn validate(bytes: &[u8]) -> Result<(Header, ActorLayout, (usize, usize)), BlobError> {
+    let prefix = bytes.get(..PREFIX_LEN).ok_or(BlobError::Truncated)?;
+    if prefix[..4] != MAGIC {
+        return Err(BlobError::BadMagic);
+    }
+    let version = u16::from_le_bytes([prefix[4], prefix[5]]);
+    if version != FORMAT_VERSION {
+        return Err(BlobError::UnsupportedVersion(version));
+    }
+    // The CRC covers every byte before it: check it before decoding anything else.
+    let body_end = bytes
+        .len()
+        .checked_sub(CRC_LEN)
+        .filter(|&e| e >= PREFIX_LEN)
+        .ok_or(BlobError::Truncated)?;
+    let (covered, stored) = bytes.split_at(body_end);
+    if crc32(covered) != rd_u32(stored, 0) {
+        return Err(BlobError::BadCrc);
+    }
+    let hl = usize::from(u16::from_le_bytes([prefix[6], prefix[7]]));
+    let header_bytes = covered
+        .get(PREFIX_LEN..PREFIX_LEN + hl)
+        .ok_or(BlobError::Truncated)?;
+    let (header, rest): (Header, &[u8]) =
+        postcard::take_from_bytes(header_bytes).map_err(|_| BlobError::BadHeader)?;
+    if !rest.is_empty() {
+        return Err(BlobError::BadHeader);
+    }
+    if header.method == Method::LstmMappo {
+        return Err(BlobError::BadHeader);
+    }
+    if header.obs_layout != OBS_LAYOUT_VERSION {
+        return Err(BlobError::ObsLayoutMismatch(header.obs_layout));
+    }
+    let dims = header.dims();
+    check_dims(&dims).map_err(|_| BlobError::BadDims)?;
+    let n_int = usize::from(header.n_int);
+    let iv = &header.intervals[..n_int];
+    if iv.first() == Some(&0) || !iv.iter().zip(iv.iter().skip(1)).all(|(a, b)| a < b) {
+        return Err(BlobError::BadDims);
+    }
+    let n_actors = usize::from(header.n_actors);
+    if n_actors == 0 || n_actors > MAX_UAV {
+        return Err(BlobError::BadDims);
+    }
+    let layout = ActorLayout::new(&dims).ok_or(BlobError::BadDims)?;
+    let start = PREFIX_LEN + hl;
+    let lens = covered.get(start..start + 4).ok_or(BlobError::Truncated)?;
+    let pl = rd_u32(lens, 0) as usize;
+    let want = layout.len.checked_mul(n_actors).ok_or(BlobError::BadDims)?;
+    if pl != want {
+        return Err(BlobError::BadLength);
+    }
+    let body = start + 4;
+    let end = body.checked_add(pl).ok_or(BlobError::BadLength)?;
+    if covered.len() < end {
+        return Err(BlobError::Truncated);
+    }
+    if covered.len() != end {
+        return Err(BlobError::BadLength);
+    }
+    let payload = covered.get(body..end).unwrap_or(&[]);
+    for a in 0..n_actors {
+        check_actor(&header, &layout, section(&header, &layout, payload, a))?;
+    }
+    Ok((header, layout, (body, end)))
+}
+
+/// Section `a` of the payload (the last one for an out-of-range `a`).
+fn section<'p>(header: &Header, layout: &ActorLayout, payload: &'p [u8], a: usize) -> &'p [u8] {
+    let len = layout.len;
+    let a = a.min(usize::from(header.n_actors).saturating_sub(1));
+    payload.get(a * len..(a + 1) * len).unwrap_or(&[])
+}
+
+/// The quantization parameters of one actor section `s`: zero points in range, scales finite
+/// and positive, multipliers non-negative, shifts in [−31, 30].
+fn check_actor(header: &Header, layout: &ActorLayout, s: &[u8]) -> Result<(), BlobError> {
+    let d = header.dims();
+    let zp_ok = |z: i32| (-128..=127).contains(&z);
+    let s_in = rd_f32(s, prelude::S_IN);
+    if !(s_in.is_finite() && s_in > 0.0 && (1.0 / s_in).is_finite()) {
+        return Err(BlobError::BadQuantParams);
+    }
+    for i in 0..3 {
+        if !zp_ok(rd_i32(s, prelude::Z_IN + 4 * i)) {
+            return Err(BlobError::BadQuantParams);
+        }
+        if !rd_f32(s, prelude::KAPPA + 4 * i).is_finite() {
+            return Err(BlobError::BadQuantParams);
+        }
+    }
+    for (m_at, sh_at) in [(layout.m1, layout.sh1), (layout.m2, layout.sh2)] {
+        for c in 0..d.hidden {
+            let m = rd_i32(s, m_at + 4 * c);
+            let sh = rd_i32(s, sh_at + 4 * c);
+            if m < 0 || !(-31..=30).contains(&sh) {
+                return Err(BlobError::BadQuantParams);
+            }
+        }
+    }
+    for c in 0..d.out() {
+        if !rd_f32(s, layout.deq3 + 4 * c).is_finite() {
+            return Err(BlobError::BadQuantParams);
+        }
+    }
+    Ok(())
+}
+
+/// One validated int8 actor.
+#[derive(Debug, Clone, Copy)]
+pub struct QActor<'a> {
+    dims: Dims,
+    method: Method,
+    layout: ActorLayout,
+    s: &'a [u8],
+}
+
+/// Integer intermediates of one int8 forward pass (for golden-model comparison).
+#[derive(Debug, Clone, PartialEq)]
+pub struct QTrace {
+    /// Quantized input.
+    pub x: [i8; MAX_OBS],
+    /// First hidden layer.
+    pub h1: [i8; MAX_HIDDEN],
+    /// Second hidden layer.
+    pub h2: [i8; MAX_HIDDEN],
+    /// Head accumulators.
+    pub acc3: [i32; MAX_OUT],
+}
+
+impl Default for QTrace {
+    fn default() -> Self {
+        QTrace {
+            x: [0; MAX_OBS],
+            h1: [0; MAX_HIDDEN],
+            h2: [0; MAX_HIDDEN],
+            acc3: [0; MAX_OUT],
+        }
+    }
+}
+
+#[inline]
+fn le_i32(b: &[u8]) -> i32 {
+    let mut w = [0u8; 4];
+    if let Some(s) = b.get(..4) {
+        w.copy_from_slice(s);
+    }
+    i32::from_le_bytes(w)
+}
+
+/// One requantized int8 layer: out[o] = clamp(z + MBQM(b[o] + Σ w[o][i] x[i], M[o], s[o])),
+/// with `bmq` holding the biases, multipliers and shifts (i32 LE, `out.len()` each).
+#[inline]
+fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32) {
+    let h = out.len().min(MAX_HIDDEN);
+    let mut acc = [0i32; MAX_HIDDEN];
+    let acc = &mut acc[..h];
+    let (b, rest) = bmq.split_at(bmq.len().min(4 * h));
+    let (m, sh) = rest.split_at(rest.len().min(4 * h));
+    for (a, bias) in acc.iter_mut().zip(b.chunks_exact(4)) {
+        *a = le_i32(bias);
+    }
+    crate::kernel::matvec_i8(w, x, acc);
+    for (((o, &a), m), sh) in out
+        .iter_mut()
+        .zip(acc.iter())
+        .zip(m.chunks_exact(4))
+        .zip(sh.chunks_exact(4))
+    {
+        let y = z_out.saturating_add(multiply_by_quantized_multiplier(a, le_i32(m), le_i32(sh)));
+        // ReLU in the quantized domain: the real value 0 is z_out.
+        *o = y.max(z_out).min(127) as i8;
+    }
+}
+
+impl QActor<'_> {
+    /// The int8 forward pass, recording the integer intermediates into `t`, and writing the
+    /// dequantized head output into `out`.
+    pub fn forward_traced(&self, obs: &[f32], t: &mut QTrace, out: &mut [f32; MAX_OUT]) {
+        let d = self.dims;
+        let (n_in, h, o) = (
+            d.obs().min(MAX_OBS),
+            d.hidden.min(MAX_HIDDEN),
+            d.out().min(MAX_OUT),
+        );
+        let s = self.s;
+        let inv = 1.0 / rd_f32(s, prelude::S_IN);
+        let (z_in, z1, z2) = (
+            rd_i32(s, prelude::Z_IN),
+            rd_i32(s, prelude::Z1),
+            rd_i32(s, prelude::Z2),
+        );
+        for (q, &x) in t.x[..n_in].iter_mut().zip(obs) {
+            *q = quantize(x, inv, z_in);
+        }
+        let l = self.layout;
+        let part = |a: usize, b: usize| s.get(a..b).unwrap_or(&[]);
+        dense_q8(
+            part(l.w1, l.b1),
+            part(l.b1, l.w2),
+            &t.x[..n_in],
+            &mut t.h1[..h],
+            z1,
+        );
+        dense_q8(
+            part(l.w2, l.b2),
+            part(l.b2, l.w3),
+            &t.h1[..h],
+            &mut t.h2[..h],
+            z2,
+        );
+        let w3 = part(l.w3, l.b3);
+        let b3 = part(l.b3, l.deq3);
+        let deq = part(l.deq3, l.len);
+        let acc = &mut t.acc3[..o];
+        for (a, b) in acc.iter_mut().zip(b3.chunks_exact(4)) {
+            *a = le_i32(b);
+        }
+        crate::kernel::matvec_i8(w3, &t.h2[..h], acc);
+        for ((logit, &a), dq) in out.iter_mut().zip(acc.iter()).zip(deq.chunks_exact(4)) {
+            *logit = a as f32 * f32::from_le_bytes([dq[0], dq[1], dq[2], dq[3]]);
+        }
+    }
+
+    /// κ of this actor.
+    pub fn kappa_values(&self) -> [f32; 3] {
+        let k = prelude::KAPPA;
+        [
+            rd_f32(self.s, k),
+            rd_f32(self.s, k + 4),
+            rd_f32(self.s, k + 8),
+        ]
+    }
+}
+
+impl Network for QActor<'_> {
+    fn dims(&self) -> Dims {
+        self.dims
+    }
+    fn kappa(&self) -> [f32; 3] {
+        self.kappa_values()
+    }
+    fn uses_priors(&self) -> bool {
+        self.method.uses_priors()
+    }
+    fn forward(&self, obs: &[f32], out: &mut [f32; MAX_OUT]) {
+        let mut t = QTrace::default();
+        self.forward_traced(obs, &mut t, out);
+    }
+}
