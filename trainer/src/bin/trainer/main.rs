@@ -3,8 +3,10 @@
 //! Every error ends with one line naming the flag or file at fault and exit code 2.
 
 use anyhow::{anyhow, Context, Result};
-use clap::{Parser, Subcommand};
-use host_sim::cli::ScenarioArgs;
+use clap::Parser;
+
+mod args;
+use args::{Cli, Command, ExperimentArgs, TrainArgs};
 use host_sim::model::FloatPolicy;
 use onboard::blob::{Method, QModel};
 use onboard::decide::{decide, Selection};
@@ -13,200 +15,6 @@ use std::process::ExitCode;
 use trainer::compare::{agreement, rollout_views};
 use trainer::golden::{onboard_digest, write_vectors};
 use trainer::quantize::quantize_policy;
-
-#[derive(Parser)]
-#[command(
-    name = "trainer",
-    version,
-    about = "Build, quantize and check MA-HEAD-Net policies for the onboard runtime"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(clap::Args)]
-struct TrainArgs {
-    #[command(flatten)]
-    scenario: ScenarioArgs,
-    #[command(flatten)]
-    policy: PolicyArgs,
-    /// Episodes in total (paper: 1000).
-    #[arg(long, default_value_t = 1000)]
-    episodes: u64,
-    /// Slots per episode (paper: 1000; overrides the scenario's `slots`).
-    #[arg(long)]
-    steps: Option<usize>,
-    /// Run seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Output directory: metrics.csv, validation.csv, checkpoint.safetensors,
-    /// policy.safetensors, policy.q8, manifest.json.
-    #[arg(long)]
-    out: String,
-    /// Continue from the checkpoint in --out (no completed episode is lost).
-    #[arg(long)]
-    resume: bool,
-    /// Environments stepped in parallel (each episode round runs this many episodes).
-    #[arg(long, default_value_t = 2)]
-    envs: usize,
-    /// Threads for the environments and for each tensor operation of the update; results do
-    /// not depend on it.
-    #[arg(long, default_value_t = 2)]
-    threads: usize,
-    /// Evaluation episodes on held-out seeds at the end (greedy f32, greedy int8 and sampled
-    /// f32, the same episodes for each).
-    #[arg(long, default_value_t = 20)]
-    eval_episodes: u64,
-    /// Training protocol. `default`: κ₀ = 8 (κ = exp(s) trained), entropy bonus 0.01 on the
-    /// learned logits only, critic on ln(1 + AoI/Δ_th) with its own learning rate 5e-4 and
-    /// gradient clip 10, actor lr 1.5e-4 and gate lr 3e-4, bootstrap at the time limit T, and
-    /// the exported policy the best of greedy validations every 50 episodes (4 episodes of
-    /// their own seeds, the initial policy included). `paper`: Table I exactly (κ₀ = 1, entropy
-    /// 0.05 on the fused policy, one global clip 0.5, critic on clipped AoI at lr 5e-5, T
-    /// terminal, the last policy exported). Both apply alike to every method; ARCHITECTURE.md
-    /// gives the reason for each departure.
-    #[arg(long, default_value = "default")]
-    profile: String,
-    /// Initial prior strength κ₀ of the methods with priors (ma-head-net, fixed-gate);
-    /// default: the profile's (8 or 1).
-    #[arg(long)]
-    kappa0: Option<f64>,
-    /// Override one protocol value of the profile (repeatable), by its manifest name under
-    /// `hyper`: e.g. `--hyper entropy=0 --hyper critic_lr=1e-3 --hyper entropy_on=fused`.
-    #[arg(long = "hyper", value_name = "KEY=VALUE")]
-    hyper: Vec<String>,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Train a policy with MAPPO (ma-head-net, mappo, fixed-gate) or HAPPO (happo), acting
-    /// through the onboard f32 path; writes metrics, checkpoints and the exported models.
-    Train(TrainArgs),
-    /// Re-export a run directory (policy.safetensors, policy.q8, manifest.json) from its last
-    /// checkpoint; takes the same flags as `train`.
-    Export(TrainArgs),
-    /// Write a freshly initialized float policy (orthogonal init) as safetensors.
-    Init {
-        #[command(flatten)]
-        scenario: ScenarioArgs,
-        #[command(flatten)]
-        policy: PolicyArgs,
-        /// One actor shared by every UAV instead of one per UAV.
-        #[arg(long)]
-        shared: bool,
-        /// Seed of the initialization.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Output file (.safetensors).
-        #[arg(long)]
-        out: String,
-    },
-    /// Calibrate on host-sim rollouts of the float policy and write the int8 blob (.q8).
-    Quantize {
-        /// The float policy (.safetensors).
-        #[arg(long)]
-        model: String,
-        #[command(flatten)]
-        scenario: ScenarioArgs,
-        /// Calibration episodes.
-        #[arg(long, default_value_t = 4)]
-        episodes: u64,
-        /// Slots per calibration episode.
-        #[arg(long, default_value_t = 250)]
-        slots: usize,
-        /// Seed of the calibration rollouts.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Output blob (.q8).
-        #[arg(long)]
-        out: String,
-    },
-    /// Write golden vectors (views, expected decisions and int8 digests) for the firmware test.
-    Golden {
-        /// The int8 blob (.q8).
-        #[arg(long)]
-        model: String,
-        #[command(flatten)]
-        scenario: ScenarioArgs,
-        /// Number of vectors.
-        #[arg(long, default_value_t = 64)]
-        count: usize,
-        /// Seed of the rollouts.
-        #[arg(long, default_value_t = 7)]
-        seed: u64,
-        /// Output file (.gld).
-        #[arg(long)]
-        out: String,
-    },
-    /// Compare the f32 and int8 paths of a policy on rollout views: greedy agreement per head
-    /// and fused-logit error.
-    Agreement {
-        /// The float policy (.safetensors).
-        #[arg(long)]
-        model: String,
-        /// Its int8 blob (.q8).
-        #[arg(long)]
-        q8: String,
-        #[command(flatten)]
-        scenario: ScenarioArgs,
-        /// Policy that flies the rollouts (any host-sim policy name).
-        #[arg(long, default_value = "wi-lyap")]
-        rollout_policy: String,
-        /// Rollout episodes.
-        #[arg(long, default_value_t = 5)]
-        episodes: u64,
-        /// Slots per episode.
-        #[arg(long, default_value_t = 1000)]
-        slots: usize,
-        /// Seed of the rollouts.
-        #[arg(long, default_value_t = 3)]
-        seed: u64,
-    },
-    /// Reproduce a figure of the paper (SPEC §7): train what must be trained, evaluate every
-    /// method greedily on held-out seeds, write tidy CSV, PNG plots and markdown tables into
-    /// OUT/<experiment>/. Jobs (point × method × seed) live in OUT/jobs/ and are skipped when
-    /// done, so an interrupted run resumes where it stopped.
-    Experiment(ExperimentArgs),
-}
-
-#[derive(clap::Args)]
-struct ExperimentArgs {
-    /// reward-convergence, aoi-psr-convergence, rule-reliance, vs-area, vs-burstiness,
-    /// vs-bandwidth, vs-overhead, or all.
-    name: String,
-    /// Output directory (jobs/ and one directory per experiment).
-    #[arg(long)]
-    out: String,
-    /// Smoke protocol: 4 training episodes of 30 steps, 2 evaluation episodes per seed.
-    /// Without it: the paper's protocol (1000 episodes of 1000 steps, 20 evaluation episodes),
-    /// trained with the default profile of `trainer train`.
-    #[arg(long)]
-    quick: bool,
-    /// Seeds per method and point (1..=N).
-    #[arg(long, default_value_t = 1)]
-    seeds: u64,
-    /// Jobs run in parallel (each single-threaded); default: the number of cores.
-    #[arg(long)]
-    jobs: Option<usize>,
-    /// Write OUT/jobs-<name>.txt (one shell command per job) and OUT/jobs-<name>.slurm (a Slurm
-    /// array running them) instead of running anything.
-    #[arg(long, conflicts_with_all = ["collect", "job"])]
-    emit_jobs: bool,
-    /// Only merge the job results present in OUT into CSV and plots; run nothing.
-    #[arg(long, conflicts_with = "job")]
-    collect: bool,
-    /// Run this one job (`<point>/<method>/seed<s>`, as in the --emit-jobs list) and nothing
-    /// else.
-    #[arg(long)]
-    job: Option<String>,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
-}
 
 fn experiment(a: &ExperimentArgs) -> Result<()> {
     use trainer::experiment::{self as ex, Experiment, Protocol};
@@ -288,29 +96,6 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
         return Err(anyhow!("{missing} jobs have no results"));
     }
     Ok(())
-}
-
-/// The policy's method and width, shared by `train`, `export` and `init`.
-#[derive(clap::Args, Debug, Clone)]
-struct PolicyArgs {
-    /// Method: ma-head-net, mappo, fixed-gate, happo, lstm-mappo.
-    #[arg(long, default_value = "ma-head-net")]
-    method: String,
-    /// Hidden width of actor and critic.
-    #[arg(long, default_value_t = 128)]
-    hidden: usize,
-}
-
-impl PolicyArgs {
-    /// The method (the error names the flag and the known methods).
-    fn method(&self) -> Result<Method> {
-        Method::from_name(&self.method).ok_or_else(|| {
-            anyhow!(
-                "--method: unknown method `{}` (ma-head-net, mappo, fixed-gate, happo, lstm-mappo)",
-                self.method
-            )
-        })
-    }
 }
 
 fn read(path: &str) -> Result<Vec<u8>> {
