@@ -14,6 +14,7 @@
 
 pub mod batch;
 pub mod compare;
+pub mod envs;
 pub mod error;
 pub mod experiment;
 pub mod fast;
@@ -21,6 +22,7 @@ pub mod golden;
 pub mod hyper;
 pub mod init;
 pub mod net;
+pub mod optim;
 pub mod plot;
 pub mod ppo;
 pub mod quantize;

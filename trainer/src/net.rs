@@ -1,5 +1,7 @@
 //! The gradient side: actors and the centralized critic as candle variables, the fused masked
-//! policy of the paper (`eq:logit_mixing`, `eq:hybrid_logits`, `eq:HEAD`), and Adam.
+//! policy of the paper (`eq:logit_mixing`, `eq:hybrid_logits`, `eq:HEAD`). The optimizer is in
+//! [`crate::optim`]. (A little over 400 lines: the actor, its LSTM cell and the fused policy
+//! terms share the variables and the layer order the PPO ratio test pins down.)
 //!
 //! The actor computes exactly what `onboard::decide` computes on the rollout side — the same
 //! layers, the same fusion ζ z + (1 − ζ) κ B with B the unit-strength priors (κ = 1) recorded
@@ -9,6 +11,8 @@ use crate::init::orthogonal;
 use candle_core::{DType, Device, Result, Tensor, Var, D};
 use host_sim::model::FloatActor;
 use onboard::mlp::Dims;
+
+pub use crate::optim::{clip_global_norm, Adam};
 
 /// Additive mask of disallowed actions (their probability underflows to exactly 0).
 pub const MASKED: f32 = -1e9;
@@ -410,62 +414,4 @@ impl Critic {
     pub fn params(&self) -> Vec<&Var> {
         self.layers.iter().flat_map(|(w, b)| [w, b]).collect()
     }
-}
-
-/// Adam (ε = 1e-5, β = (0.9, 0.999)) over named parameter groups, with its moments kept as
-/// plain tensors so that checkpoints can store them.
-pub struct Adam {
-    /// First moments, one per parameter.
-    pub m: Vec<Tensor>,
-    /// Second moments.
-    pub v: Vec<Tensor>,
-    /// Steps taken.
-    pub t: u64,
-}
-
-impl Adam {
-    /// Zero moments for `params`.
-    pub fn new(params: &[Var]) -> Result<Self> {
-        let m = params
-            .iter()
-            .map(|p| p.as_tensor().zeros_like())
-            .collect::<Result<Vec<_>>>()?;
-        let v = m.clone();
-        Ok(Adam { m, v, t: 0 })
-    }
-
-    /// One step: parameter i moves with learning rate `lrs[i]` along its (already clipped)
-    /// gradient `grads[i]`.
-    pub fn step(&mut self, params: &[Var], grads: &[Tensor], lrs: &[f64]) -> Result<()> {
-        let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-5f64);
-        self.t += 1;
-        let c1 = 1.0 - b1.powi(self.t as i32);
-        let c2 = 1.0 - b2.powi(self.t as i32);
-        for i in 0..params.len() {
-            let g = &grads[i];
-            self.m[i] = ((&self.m[i] * b1)? + (g * (1.0 - b1))?)?;
-            self.v[i] = ((&self.v[i] * b2)? + (g.sqr()? * (1.0 - b2))?)?;
-            let mhat = (&self.m[i] / c1)?;
-            let vhat = (&self.v[i] / c2)?;
-            let upd = (mhat / (vhat.sqrt()? + eps)?)?;
-            params[i].set(&(params[i].as_tensor() - (upd * lrs[i])?)?)?;
-        }
-        Ok(())
-    }
-}
-
-/// Scales `grads` so that their global L2 norm is at most `max_norm`; returns the norm.
-pub fn clip_global_norm(grads: &mut [Tensor], max_norm: f64) -> Result<f64> {
-    let mut total = 0.0f64;
-    for g in grads.iter() {
-        total += f64::from(g.sqr()?.sum_all()?.to_scalar::<f32>()?);
-    }
-    let norm = total.sqrt();
-    if norm > max_norm {
-        let s = max_norm / (norm + 1e-6);
-        for g in grads.iter_mut() {
-            *g = (&*g * s)?;
-        }
-    }
-    Ok(norm)
 }

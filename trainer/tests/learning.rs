@@ -9,8 +9,9 @@ use onboard::decide::{decide, decide_rule_only, Selection, GREEDY};
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 use std::path::PathBuf;
+use trainer::envs::EnvSlot;
 use trainer::ppo::{gae, Hyper, Profile, ValueNorm};
-use trainer::rollout::{EnvSlot, Snapshot};
+use trainer::rollout::Snapshot;
 use trainer::train::{initial_policy, TrainConfig};
 
 fn config(scenario: &str, hyper: Hyper) -> TrainConfig {

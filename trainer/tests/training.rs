@@ -51,9 +51,10 @@ fn outputs(c: &TrainConfig) -> (String, u32) {
 fn ratio_starts_at_one() {
     use candle_core::Device;
     use onboard::mlp::Dims;
+    use trainer::envs::EnvSlot;
     use trainer::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
     use trainer::ppo::{Learner, ValueNorm};
-    use trainer::rollout::{state_dim, EnvSlot, Snapshot};
+    use trainer::rollout::{state_dim, Snapshot};
 
     let cases = [
         (Method::MaHeadNet, GateMode::Learned),

@@ -3,12 +3,13 @@
 //! manifest with evaluation figures).
 
 use crate::compare::{agreement, rollout_views, Agreement};
+use crate::envs::{Chunk, EnvSlot, Finished};
 use crate::error::{At, Error, Result};
 use crate::fast::Acting;
 use crate::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
 use crate::ppo::{Hyper, Learner, Profile, ValueNorm};
 use crate::quantize::quantize_policy;
-use crate::rollout::{state_dim, Chunk, EnvSlot, Finished, Snapshot, SnapshotPolicy};
+use crate::rollout::{state_dim, Snapshot, SnapshotPolicy};
 use candle_core::{Device, Tensor};
 use host_sim::model::{FloatPolicy, ModelError};
 use host_sim::policy::{F32Policy, Policy, Q8Policy, RuleOnly};
