@@ -1,8 +1,9 @@
 //! The data of one PPO update: every environment's transitions laid out in rows and units
 //! (BPTT chunks for recurrent actors), with the critic's values turned into normalized
-//! advantages (`eq:GAE`) and value targets.
+//! advantages (`eq:GAE`) and normalized value targets ([`ValueNorm`]).
 
-use crate::ppo::{gae, Learner};
+use crate::hyper::Hyper;
+use crate::net::Critic;
 use crate::rollout::Step;
 use candle_core::{Device, Result, Tensor};
 
@@ -65,6 +66,87 @@ impl Batch {
             }
         }
     }
+}
+
+/// Running mean and variance of value targets (the MAPPO reference's `ValueNorm`, β = 0.99999).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValueNorm {
+    /// Running mean.
+    pub mean: f64,
+    /// Running mean of squares.
+    pub mean_sq: f64,
+    /// Debiasing term.
+    pub debias: f64,
+}
+
+impl Default for ValueNorm {
+    fn default() -> Self {
+        ValueNorm {
+            mean: 0.0,
+            mean_sq: 0.0,
+            debias: 0.0,
+        }
+    }
+}
+
+impl ValueNorm {
+    const BETA: f64 = 0.99999;
+
+    /// Folds a batch of targets in.
+    pub fn update(&mut self, xs: &[f64]) {
+        let n = xs.len().max(1) as f64;
+        let m = xs.iter().sum::<f64>() / n;
+        let m2 = xs.iter().map(|x| x * x).sum::<f64>() / n;
+        self.mean = Self::BETA * self.mean + (1.0 - Self::BETA) * m;
+        self.mean_sq = Self::BETA * self.mean_sq + (1.0 - Self::BETA) * m2;
+        self.debias = Self::BETA * self.debias + (1.0 - Self::BETA);
+    }
+
+    fn stats(&self) -> (f64, f64) {
+        if self.debias <= 0.0 {
+            return (0.0, 1.0);
+        }
+        let mean = self.mean / self.debias;
+        let var = (self.mean_sq / self.debias - mean * mean).max(1e-2);
+        (mean, var.sqrt())
+    }
+
+    /// (x − μ)/σ.
+    pub fn normalize(&self, x: f64) -> f64 {
+        let (m, s) = self.stats();
+        (x - m) / s
+    }
+
+    /// x σ + μ.
+    pub fn denormalize(&self, x: f64) -> f64 {
+        let (m, s) = self.stats();
+        x * s + m
+    }
+}
+
+/// Generalized advantage estimation (`eq:GAE`) over one environment's consecutive
+/// transitions: δ_t = r_t + γ V(s_{t+1}) (1 − done_t) − V(s_t), Â_t = δ_t + γλ (1 − done_t)
+/// Â_{t+1}. `values` are V(s_t) for each transition, `v_boot` is V of the state after the last
+/// one (used only if that transition is not terminal). Returns Â; the value target is Â + V.
+pub fn gae(
+    rewards: &[f64],
+    values: &[f64],
+    v_boot: f64,
+    dones: &[bool],
+    gamma: f64,
+    lambda: f64,
+) -> Vec<f64> {
+    let n = rewards.len();
+    let mut a = vec![0.0f64; n];
+    let mut next_adv = 0.0;
+    for t in (0..n).rev() {
+        let next_v = if t + 1 < n { values[t + 1] } else { v_boot };
+        let nonterminal = if dones[t] { 0.0 } else { 1.0 };
+        let delta = rewards[t] + gamma * next_v * nonterminal - values[t];
+        next_adv = delta + gamma * lambda * nonterminal * next_adv;
+        a[t] = next_adv;
+    }
+    a
 }
 
 /// Advantages scaled to mean 0 and standard deviation 1 over the batch (ε = 1e-8).
@@ -156,111 +238,123 @@ fn agent_rows(
     ))
 }
 
-impl Learner {
-    /// GAE over per-environment sequences, value targets, and the tensors of one update.
-    pub fn prepare(
-        &mut self,
-        envs: &[(Vec<Step>, Option<Vec<f32>>)],
-        n_uav: usize,
-    ) -> Result<Batch> {
-        let dev = self.dev.clone();
-        let sdim = envs
-            .iter()
-            .find_map(|(s, _)| s.first().map(|x| x.state.len()))
-            .unwrap_or(1);
-        let (adv_n, targets) = self.advantages(envs, sdim)?;
-        let flat: Vec<&Step> = envs.iter().flat_map(|(s, _)| s).collect();
-        let recurrent = self.actors.iter().any(|a| a.lstm.is_some());
-        let chunk = if recurrent {
-            self.hyper.bptt_chunk.max(1)
-        } else {
-            1
-        };
-        let (order, starts) = row_layout(envs, chunk);
-        let rows = order.len();
-        let padded = order.iter().any(Option::is_none);
-        let pick = |f: &dyn Fn(usize) -> f32| -> Vec<f32> {
-            order.iter().map(|o| o.map_or(0.0, f)).collect()
-        };
-        let mut states: Vec<f32> = Vec::with_capacity(rows * sdim);
-        for o in &order {
-            match o {
-                Some(i) => states.extend(&flat[*i].state),
-                None => states.extend(std::iter::repeat_n(0.0, sdim)),
-            }
-        }
-        let agents = (0..n_uav)
-            .map(|u| agent_rows(&flat, &order, &starts, u, recurrent, &dev))
-            .collect::<Result<Vec<_>>>()?;
-        let valid: Vec<f32> = pick(&|_| 1.0);
-        Ok(Batch {
-            n: rows,
-            units: starts.len(),
-            chunk,
-            valid: if padded {
-                Some(Tensor::from_slice(&valid, rows, &dev)?)
-            } else {
-                None
-            },
-            agents,
-            states: Tensor::from_slice(&states, (rows, sdim), &dev)?,
-            adv: Tensor::from_slice(&pick(&|i| adv_n[i]), rows, &dev)?,
-            targets: Tensor::from_slice(&pick(&|i| targets[i]), rows, &dev)?,
-        })
-    }
+/// What [`build`] needs of the learner: its critic and value normalizer, γ, λ and the BPTT
+/// chunk length, and the device.
+pub struct Context<'a> {
+    /// The critic whose values the advantages start from.
+    pub critic: &'a Critic,
+    /// The value normalizer (updated with the batch's targets).
+    pub vnorm: &'a mut ValueNorm,
+    /// The protocol (γ, λ, BPTT chunk).
+    pub hyper: &'a Hyper,
+    /// Whether the actors are recurrent (rows in BPTT chunks).
+    pub recurrent: bool,
+    /// Device.
+    pub dev: &'a Device,
+}
 
-    /// Normalized advantages and normalized value targets of every transition, in environment
-    /// order: the critic's values of all states and bootstrap states in one pass, GAE per
-    /// environment (`eq:GAE`), targets Â + V; the value normalizer is updated with the targets
-    /// first.
-    fn advantages(
-        &mut self,
-        envs: &[(Vec<Step>, Option<Vec<f32>>)],
-        sdim: usize,
-    ) -> Result<(Vec<f32>, Vec<f32>)> {
-        let mut all_states: Vec<f32> = Vec::new();
-        let mut rows = 0usize;
-        for (steps, boot) in envs {
-            for s in steps {
-                all_states.extend(&s.state);
-                rows += 1;
-            }
-            if let Some(b) = boot {
-                all_states.extend(b);
-                rows += 1;
-            }
+/// GAE over per-environment sequences, value targets, and the tensors of one update.
+pub fn build(
+    cx: Context<'_>,
+    envs: &[(Vec<Step>, Option<Vec<f32>>)],
+    n_uav: usize,
+) -> Result<Batch> {
+    let dev = cx.dev.clone();
+    let sdim = envs
+        .iter()
+        .find_map(|(s, _)| s.first().map(|x| x.state.len()))
+        .unwrap_or(1);
+    let (adv_n, targets) = advantages(cx.critic, cx.vnorm, cx.hyper, cx.dev, envs, sdim)?;
+    let flat: Vec<&Step> = envs.iter().flat_map(|(s, _)| s).collect();
+    let recurrent = cx.recurrent;
+    let chunk = if recurrent {
+        cx.hyper.bptt_chunk.max(1)
+    } else {
+        1
+    };
+    let (order, starts) = row_layout(envs, chunk);
+    let rows = order.len();
+    let padded = order.iter().any(Option::is_none);
+    let pick =
+        |f: &dyn Fn(usize) -> f32| -> Vec<f32> { order.iter().map(|o| o.map_or(0.0, f)).collect() };
+    let mut states: Vec<f32> = Vec::with_capacity(rows * sdim);
+    for o in &order {
+        match o {
+            Some(i) => states.extend(&flat[*i].state),
+            None => states.extend(std::iter::repeat_n(0.0, sdim)),
         }
-        let st = Tensor::from_slice(&all_states, (rows, sdim), &self.dev)?;
-        let v_all: Vec<f32> = self.critic.forward(&st)?.to_vec1()?;
-        let (g, l) = (self.hyper.gamma, self.hyper.lambda);
-        let mut adv: Vec<f64> = Vec::new();
-        let mut ret: Vec<f64> = Vec::new();
-        let mut at = 0usize;
-        for (steps, boot) in envs {
-            let n = steps.len();
-            let v: Vec<f64> = v_all[at..at + n]
-                .iter()
-                .map(|&x| self.vnorm.denormalize(f64::from(x)))
-                .collect();
-            let v_boot = if boot.is_some() {
-                self.vnorm.denormalize(f64::from(v_all[at + n]))
-            } else {
-                0.0
-            };
-            at += n + usize::from(boot.is_some());
-            let rewards: Vec<f64> = steps.iter().map(|s| f64::from(s.reward)).collect();
-            let dones: Vec<bool> = steps.iter().map(|s| s.done).collect();
-            let a = gae(&rewards, &v, v_boot, &dones, g, l);
-            ret.extend(a.iter().zip(&v).map(|(a, v)| a + v));
-            adv.extend(a);
-        }
-        self.vnorm.update(&ret);
-        let targets: Vec<f32> = ret
-            .iter()
-            .map(|&r| self.vnorm.normalize(r) as f32)
-            .collect();
-        Ok((normalize_advantages(&adv), targets))
     }
+    let agents = (0..n_uav)
+        .map(|u| agent_rows(&flat, &order, &starts, u, recurrent, &dev))
+        .collect::<Result<Vec<_>>>()?;
+    let valid: Vec<f32> = pick(&|_| 1.0);
+    Ok(Batch {
+        n: rows,
+        units: starts.len(),
+        chunk,
+        valid: if padded {
+            Some(Tensor::from_slice(&valid, rows, &dev)?)
+        } else {
+            None
+        },
+        agents,
+        states: Tensor::from_slice(&states, (rows, sdim), &dev)?,
+        adv: Tensor::from_slice(&pick(&|i| adv_n[i]), rows, &dev)?,
+        targets: Tensor::from_slice(&pick(&|i| targets[i]), rows, &dev)?,
+    })
+}
+
+/// Normalized advantages and normalized value targets of every transition, in environment
+/// order: the critic's values of all states and bootstrap states in one pass, GAE per
+/// environment (`eq:GAE`), targets Â + V; the value normalizer is updated with the targets
+/// first.
+fn advantages(
+    critic: &Critic,
+    vnorm: &mut ValueNorm,
+    hyper: &Hyper,
+    dev: &Device,
+    envs: &[(Vec<Step>, Option<Vec<f32>>)],
+    sdim: usize,
+) -> Result<(Vec<f32>, Vec<f32>)> {
+    let mut all_states: Vec<f32> = Vec::new();
+    let mut rows = 0usize;
+    for (steps, boot) in envs {
+        for s in steps {
+            all_states.extend(&s.state);
+            rows += 1;
+        }
+        if let Some(b) = boot {
+            all_states.extend(b);
+            rows += 1;
+        }
+    }
+    let st = Tensor::from_slice(&all_states, (rows, sdim), dev)?;
+    let v_all: Vec<f32> = critic.forward(&st)?.to_vec1()?;
+    let (g, l) = (hyper.gamma, hyper.lambda);
+    let mut adv: Vec<f64> = Vec::new();
+    let mut ret: Vec<f64> = Vec::new();
+    let mut at = 0usize;
+    for (steps, boot) in envs {
+        let n = steps.len();
+        let v: Vec<f64> = v_all[at..at + n]
+            .iter()
+            .map(|&x| vnorm.denormalize(f64::from(x)))
+            .collect();
+        let v_boot = if boot.is_some() {
+            vnorm.denormalize(f64::from(v_all[at + n]))
+        } else {
+            0.0
+        };
+        at += n + usize::from(boot.is_some());
+        let rewards: Vec<f64> = steps.iter().map(|s| f64::from(s.reward)).collect();
+        let dones: Vec<bool> = steps.iter().map(|s| s.done).collect();
+        let a = gae(&rewards, &v, v_boot, &dones, g, l);
+        ret.extend(a.iter().zip(&v).map(|(a, v)| a + v));
+        adv.extend(a);
+    }
+    vnorm.update(&ret);
+    let targets: Vec<f32> = ret.iter().map(|&r| vnorm.normalize(r) as f32).collect();
+    Ok((normalize_advantages(&adv), targets))
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! transitions and its episode's figures and rule reliance.
 
 use crate::fast::Acting;
-use crate::ppo::{CriticInput, Hyper};
+use crate::hyper::{CriticInput, Hyper};
 use crate::rollout::{global_state, RolloutPolicy, Step};
 use host_sim::run::EpisodeSummary;
 use host_sim::scenario::Scenario;

@@ -11,9 +11,26 @@
 //! snapshot the learner hands the rollouts.
 
 use crate::net::LstmWeights;
-use crate::rollout::Snapshot;
+use host_sim::model::FloatPolicy;
 use onboard::mlp::{Dims, Network};
 use onboard::{MAX_HIDDEN, MAX_OUT};
+
+/// The weights rollouts act with: the float policy, plus one LSTM cell per actor for
+/// LSTM-MAPPO.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Float actors.
+    pub policy: FloatPolicy,
+    /// LSTM cells, one per actor (LSTM-MAPPO only).
+    pub lstm: Option<Vec<crate::net::LstmWeights>>,
+}
+
+impl Snapshot {
+    /// A feed-forward policy.
+    pub fn mlp(policy: FloatPolicy) -> Self {
+        Snapshot { policy, lstm: None }
+    }
+}
 
 /// A dense layer `out = b + W·x`, W stored input-major.
 #[derive(Debug, Clone, PartialEq)]

@@ -6,93 +6,13 @@
 use crate::net::{
     clip_global_norm, policy_terms, ActorVars, Adam, Critic, Entropy, GateMode, PolicyBatch,
 };
+use crate::rollout::Step;
 use candle_core::{DType, Device, Result, Tensor, Var};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
-pub use crate::batch::{normalize_advantages, row_layout, AgentTensors, Batch};
+pub use crate::batch::{gae, normalize_advantages, row_layout, AgentTensors, Batch, ValueNorm};
 pub use crate::hyper::{CriticInput, EntropyOn, Hyper, Profile};
-
-/// Running mean and variance of value targets (the MAPPO reference's `ValueNorm`, β = 0.99999).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ValueNorm {
-    /// Running mean.
-    pub mean: f64,
-    /// Running mean of squares.
-    pub mean_sq: f64,
-    /// Debiasing term.
-    pub debias: f64,
-}
-
-impl Default for ValueNorm {
-    fn default() -> Self {
-        ValueNorm {
-            mean: 0.0,
-            mean_sq: 0.0,
-            debias: 0.0,
-        }
-    }
-}
-
-impl ValueNorm {
-    const BETA: f64 = 0.99999;
-
-    /// Folds a batch of targets in.
-    pub fn update(&mut self, xs: &[f64]) {
-        let n = xs.len().max(1) as f64;
-        let m = xs.iter().sum::<f64>() / n;
-        let m2 = xs.iter().map(|x| x * x).sum::<f64>() / n;
-        self.mean = Self::BETA * self.mean + (1.0 - Self::BETA) * m;
-        self.mean_sq = Self::BETA * self.mean_sq + (1.0 - Self::BETA) * m2;
-        self.debias = Self::BETA * self.debias + (1.0 - Self::BETA);
-    }
-
-    fn stats(&self) -> (f64, f64) {
-        if self.debias <= 0.0 {
-            return (0.0, 1.0);
-        }
-        let mean = self.mean / self.debias;
-        let var = (self.mean_sq / self.debias - mean * mean).max(1e-2);
-        (mean, var.sqrt())
-    }
-
-    /// (x − μ)/σ.
-    pub fn normalize(&self, x: f64) -> f64 {
-        let (m, s) = self.stats();
-        (x - m) / s
-    }
-
-    /// x σ + μ.
-    pub fn denormalize(&self, x: f64) -> f64 {
-        let (m, s) = self.stats();
-        x * s + m
-    }
-}
-
-/// Generalized advantage estimation (`eq:GAE`) over one environment's consecutive
-/// transitions: δ_t = r_t + γ V(s_{t+1}) (1 − done_t) − V(s_t), Â_t = δ_t + γλ (1 − done_t)
-/// Â_{t+1}. `values` are V(s_t) for each transition, `v_boot` is V of the state after the last
-/// one (used only if that transition is not terminal). Returns Â; the value target is Â + V.
-pub fn gae(
-    rewards: &[f64],
-    values: &[f64],
-    v_boot: f64,
-    dones: &[bool],
-    gamma: f64,
-    lambda: f64,
-) -> Vec<f64> {
-    let n = rewards.len();
-    let mut a = vec![0.0f64; n];
-    let mut next_adv = 0.0;
-    for t in (0..n).rev() {
-        let next_v = if t + 1 < n { values[t + 1] } else { v_boot };
-        let nonterminal = if dones[t] { 0.0 } else { 1.0 };
-        let delta = rewards[t] + gamma * next_v * nonterminal - values[t];
-        next_adv = delta + gamma * lambda * nonterminal * next_adv;
-        a[t] = next_adv;
-    }
-    a
-}
 
 /// The learner: actors (one per UAV or one shared), critic, optimizer, value normalizer.
 pub struct Learner {
@@ -143,6 +63,23 @@ impl Learner {
             lr.push(self.hyper.critic_lr);
         }
         (p, lr)
+    }
+
+    /// GAE over per-environment sequences, value targets, and the tensors of one update
+    /// ([`crate::batch::build`]).
+    pub fn prepare(
+        &mut self,
+        envs: &[(Vec<Step>, Option<Vec<f32>>)],
+        n_uav: usize,
+    ) -> Result<Batch> {
+        let cx = crate::batch::Context {
+            critic: &self.critic,
+            vnorm: &mut self.vnorm,
+            hyper: &self.hyper,
+            recurrent: self.actors.iter().any(|a| a.lstm.is_some()),
+            dev: &self.dev,
+        };
+        crate::batch::build(cx, envs, n_uav)
     }
 
     fn actor(&self, u: usize) -> &ActorVars {

@@ -3,9 +3,9 @@
 //! ([`SnapshotPolicy`]). The environments they step are in [`crate::envs`].
 
 use crate::fast::Acting;
+pub use crate::fast::Snapshot;
+use crate::hyper::CriticInput;
 use crate::net::MASKED;
-use crate::ppo::CriticInput;
-use host_sim::model::FloatPolicy;
 use host_sim::policy::{Decision, Policy, SlotContext};
 use host_sim::rng::Rng;
 use onboard::decide::{decide, Selection};
@@ -30,23 +30,6 @@ pub struct AgentStep {
     pub zeta: [f32; 3],
     /// Recurrent state (h, c) before the step (LSTM actors; empty otherwise).
     pub state: (Vec<f32>, Vec<f32>),
-}
-
-/// The weights rollouts act with: the float policy, plus one LSTM cell per actor for
-/// LSTM-MAPPO.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Snapshot {
-    /// Float actors.
-    pub policy: FloatPolicy,
-    /// LSTM cells, one per actor (LSTM-MAPPO only).
-    pub lstm: Option<Vec<crate::net::LstmWeights>>,
-}
-
-impl Snapshot {
-    /// A feed-forward policy.
-    pub fn mlp(policy: FloatPolicy) -> Self {
-        Snapshot { policy, lstm: None }
-    }
 }
 
 /// One transition of the swarm.

@@ -2,9 +2,12 @@
 //! ([`super::figures`]), render them ([`super::table`]). Reads only the job tree; a missing job
 //! is reported, never invented.
 
+use super::curves::{reliance, training_curves};
 use super::define::{Experiment, Protocol};
-use super::figures::outputs;
+use super::figures::{results_table, summary, sweep_charts};
 use super::load::{gather, gather_curves};
+use super::load::{Curves, Results};
+use super::table::Output;
 use crate::error::{At, Result};
 use std::path::{Path, PathBuf};
 
@@ -28,4 +31,22 @@ pub fn collect(exp: Experiment, out: &Path, seeds: u64, proto: Protocol) -> Resu
         c.files.push(o.write(&dir)?);
     }
     Ok(c)
+}
+
+/// Every output of `exp`, in the order they are written.
+pub fn outputs(exp: Experiment, results: &Results, curves: &Curves) -> Result<Vec<Output>> {
+    if exp == Experiment::RuleReliance {
+        return reliance(exp, curves);
+    }
+    let mut v = vec![
+        Output::csv("results.csv", results_table(exp, results)),
+        Output::markdown("table.md", summary(exp, results)),
+    ];
+    if exp.is_curve() {
+        v.extend(training_curves(exp, results, curves));
+    }
+    if exp.is_sweep() {
+        v.extend(sweep_charts(exp, results));
+    }
+    Ok(v)
 }

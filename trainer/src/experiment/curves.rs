@@ -2,8 +2,8 @@
 //! rule reliance with claim 6 (per-episode rows, window summaries, first/last levels).
 
 use super::define::Experiment;
-use super::figures::{csv, episodes, md, png, CURVES, FIGURES};
-use super::load::{Curves, Metrics, Results};
+use super::job::{episodes, FIGURES};
+use super::load::{Curves, Metrics, Results, CURVES};
 use super::stats::{episodes_to_90, window, windows};
 use super::table::{Align, Cell, Doc, Output, Section, Table};
 use crate::error::Result;
@@ -105,9 +105,9 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
             }
         }
     }
-    let mut out = vec![csv("curves.csv", t)];
+    let mut out = vec![Output::csv("curves.csv", t)];
     if exp == Experiment::RewardConvergence {
-        out.push(md(
+        out.push(Output::markdown(
             "claims.md",
             Doc {
                 title: "reward convergence — the figures behind the paper's claims 1–3".into(),
@@ -204,7 +204,7 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
             y_label: CURVES[k].2.into(),
             series,
         };
-        out.push(png(file, chart));
+        out.push(Output::png(file, chart));
     }
     out
 }
@@ -310,8 +310,8 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
         }
     }
     Ok(vec![
-        csv("reliance.csv", t),
-        md(
+        Output::csv("reliance.csv", t),
+        Output::markdown(
             "claims.md",
             Doc {
                 title: "rule reliance — the figures behind claim 6".into(),
@@ -326,8 +326,8 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 }],
             },
         ),
-        png(
-            "mean_per_scenario.png".into(),
+        Output::png(
+            "mean_per_scenario.png",
             Chart {
                 title: "MA-HEAD-Net rule reliance during training".into(),
                 x_label: "training episode".into(),
@@ -335,7 +335,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 series: mean_series,
             },
         ),
-        png(
+        Output::png(
             format!("per_uav_head_{detail}.png"),
             Chart {
                 title: format!("Rule reliance per UAV and head, {detail}"),

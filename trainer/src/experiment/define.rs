@@ -3,8 +3,8 @@
 
 use host_sim::scenario::Scenario;
 use onboard::blob::Method;
+use std::path::{Path, PathBuf};
 
-use super::job::Job;
 use crate::error::{Error, Result};
 
 /// One experiment of SPEC §7.
@@ -315,6 +315,29 @@ impl Point {
     /// The area side d, m.
     pub fn area_m(&self) -> f64 {
         Scenario::builtin(&self.base).map_or(f64::NAN, |s| s.area_m)
+    }
+}
+
+/// One (point, method, seed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Job {
+    /// Sweep point.
+    pub point: Point,
+    /// Method.
+    pub method: MethodId,
+    /// Seed (training run seed; the evaluation seeds derive from it).
+    pub seed: u64,
+}
+
+impl Job {
+    /// `<point>/<method>/seed<s>`, also the job's directory under `OUT/jobs/`.
+    pub fn id(&self) -> String {
+        format!("{}/{}/seed{}", self.point.id, self.method.name(), self.seed)
+    }
+
+    /// The job's directory.
+    pub fn dir(&self, out: &Path) -> PathBuf {
+        out.join("jobs").join(self.id())
     }
 }
 

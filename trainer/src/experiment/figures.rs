@@ -1,84 +1,16 @@
-//! Each figure of SPEC §7 as data: which outputs an experiment has, the results table, the
-//! headline table and the sweep charts; the training curves and the rule reliance are in
-//! [`super::curves`]. Built from loaded results ([`super::load`]); rendered by
+//! The final figures of SPEC §7 as data: the results table, the headline table and the sweep
+//! charts (the training curves and the rule reliance are in `curves`). Built from loaded results ([`super::load`]); rendered by
 //! [`super::table`].
 
-use super::curves::{reliance, training_curves};
 use super::define::{Experiment, MethodId, Point};
-use super::job::{EvalEpisode, JobResult};
-use super::load::{Curves, Results};
-use super::table::{Align, Cell, Content, Doc, Output, Section, Table};
-use crate::error::Result;
+use super::job::{episodes, EvalEpisode, FIGURES};
+use super::load::Results;
+use super::table::{Align, Cell, Doc, Output, Section, Table};
 use crate::plot::{Chart, Series};
 use host_sim::run::mean_ci95;
 
-/// The evaluation columns, as (CSV name, label with unit, getter).
-pub(super) type Figure = (&'static str, &'static str, fn(&EvalEpisode) -> f64);
-pub(super) const FIGURES: [Figure; 6] = [
-    ("objective", "objective P1", |e| e.objective),
-    ("aoi_lp_s", "LP AoI (s)", |e| e.aoi_lp),
-    ("aoi_sp_s", "SP AoI (s)", |e| e.aoi_sp),
-    ("psr_lp", "LP PSR", |e| e.psr_lp),
-    ("psr_sp", "SP PSR", |e| e.psr_sp),
-    ("return", "return", |e| e.ret),
-];
-
-/// The per-episode training curve columns of `metrics.csv`, as (column, CSV name, label), and
-/// the evaluation figure a heuristic's level is drawn from.
-pub(super) const CURVES: [(&str, &str, &str, usize); 5] = [
-    ("return", "return", "episode return", 5),
-    ("aoi_lp", "aoi_lp_s", "LP AoI (s)", 1),
-    ("aoi_sp", "aoi_sp_s", "SP AoI (s)", 2),
-    ("psr_lp", "psr_lp", "LP PSR", 3),
-    ("psr_sp", "psr_sp", "SP PSR", 4),
-];
-
-pub(super) fn csv(file: &str, t: Table) -> Output {
-    Output {
-        file: file.into(),
-        content: Content::Csv(t),
-    }
-}
-
-pub(super) fn png(file: String, c: Chart) -> Output {
-    Output {
-        file,
-        content: Content::Png(c),
-    }
-}
-
-pub(super) fn md(file: &str, d: Doc) -> Output {
-    Output {
-        file: file.into(),
-        content: Content::Markdown(d),
-    }
-}
-
-/// Every output of `exp`, in the order they are written.
-pub fn outputs(exp: Experiment, results: &Results, curves: &Curves) -> Result<Vec<Output>> {
-    if exp == Experiment::RuleReliance {
-        return reliance(exp, curves);
-    }
-    let mut v = vec![
-        csv("results.csv", results_table(exp, results)),
-        md("table.md", summary(exp, results)),
-    ];
-    if exp.is_curve() {
-        v.extend(training_curves(exp, results, curves));
-    }
-    if exp.is_sweep() {
-        v.extend(sweep_charts(exp, results));
-    }
-    Ok(v)
-}
-
 const RESULT_HEADER: &str = "experiment,point,x,method,seed,episodes,objective,objective_ci95,\
 aoi_lp_s,aoi_lp_s_ci95,aoi_sp_s,aoi_sp_s_ci95,psr_lp,psr_lp_ci95,psr_sp,psr_sp_ci95,return,return_ci95";
-
-/// Every episode of every seed of one (point, method).
-pub(super) fn episodes(rs: &[JobResult]) -> Vec<&EvalEpisode> {
-    rs.iter().flat_map(|r| r.episodes.iter()).collect()
-}
 
 /// `results.csv`: one row per method × point × seed (interval over its evaluation episodes),
 /// then one summary row per method × point (`seed` = `all`, every episode of every seed).
@@ -198,7 +130,7 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
             y_label: (*label).into(),
             series,
         };
-        out.push(png(format!("{col}.png"), chart));
+        out.push(Output::png(format!("{col}.png"), chart));
     }
     out
 }

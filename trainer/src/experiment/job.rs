@@ -1,38 +1,15 @@
 //! One job (point, method, seed): its directory, its result file `eval.json`, and running it
 //! (train if learned, then evaluate greedily on the held-out seeds).
 
-use super::define::{MethodId, Point, Protocol};
+use super::define::{Job, MethodId, Protocol};
 use super::lock;
 use crate::error::{At, Error, Result};
-use crate::ppo::Hyper;
+use crate::hyper::Hyper;
 use crate::train::{current_identity, eval_seed, train, trainer_identity, Manifest, TrainConfig};
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
-
-/// One (point, method, seed).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Job {
-    /// Sweep point.
-    pub point: Point,
-    /// Method.
-    pub method: MethodId,
-    /// Seed (training run seed; the evaluation seeds derive from it).
-    pub seed: u64,
-}
-
-impl Job {
-    /// `<point>/<method>/seed<s>`, also the job's directory under `OUT/jobs/`.
-    pub fn id(&self) -> String {
-        format!("{}/{}/seed{}", self.point.id, self.method.name(), self.seed)
-    }
-
-    /// The job's directory.
-    pub fn dir(&self, out: &Path) -> PathBuf {
-        out.join("jobs").join(self.id())
-    }
-}
+use std::path::Path;
 
 /// The figures of one greedy evaluation episode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -69,6 +46,23 @@ impl From<&host_sim::run::EpisodeSummary> for EvalEpisode {
             psr_sp: e.psr_sp,
         }
     }
+}
+
+/// One evaluation figure of an episode: (CSV name, label with unit, getter).
+pub type Figure = (&'static str, &'static str, fn(&EvalEpisode) -> f64);
+/// The evaluation figures, in table order (the first five are the headline figures).
+pub const FIGURES: [Figure; 6] = [
+    ("objective", "objective P1", |e| e.objective),
+    ("aoi_lp_s", "LP AoI (s)", |e| e.aoi_lp),
+    ("aoi_sp_s", "SP AoI (s)", |e| e.aoi_sp),
+    ("psr_lp", "LP PSR", |e| e.psr_lp),
+    ("psr_sp", "SP PSR", |e| e.psr_sp),
+    ("return", "return", |e| e.ret),
+];
+
+/// Every episode of every seed of one (point, method).
+pub fn episodes(rs: &[JobResult]) -> Vec<&EvalEpisode> {
+    rs.iter().flat_map(|r| r.episodes.iter()).collect()
 }
 
 /// `eval.json`: a finished job.

@@ -3,8 +3,9 @@
 //! written (its lock held by a live process) reads as absent; a damaged file is reported on
 //! stderr, naming it, and left out.
 
+use super::define::Job;
 use super::define::{Experiment, MethodId, Point, Protocol};
-use super::job::{eval_from_manifest, Job, JobResult};
+use super::job::{eval_from_manifest, JobResult};
 use super::lock;
 use crate::train::{MetricsRow, HEADS};
 use std::collections::HashMap;
@@ -31,6 +32,16 @@ pub fn load_result(job: &Job, out: &Path) -> Option<JobResult> {
         .map_err(|e| eprintln!("{e} (left out)"))
         .ok()
 }
+
+/// The per-episode training curve columns of `metrics.csv`, as (column, CSV name, label), and
+/// the evaluation figure a heuristic's level is drawn from.
+pub const CURVES: [(&str, &str, &str, usize); 5] = [
+    ("return", "return", "episode return", 5),
+    ("aoi_lp", "aoi_lp_s", "LP AoI (s)", 1),
+    ("aoi_sp", "aoi_sp_s", "SP AoI (s)", 2),
+    ("psr_lp", "psr_lp", "LP PSR", 3),
+    ("psr_sp", "psr_sp", "SP PSR", 4),
+];
 
 /// A finished training run's `metrics.csv`, read through [`MetricsRow`].
 pub struct Metrics {

@@ -30,6 +30,6 @@ pub mod schedule;
 pub mod stats;
 pub mod table;
 
-pub use define::{Experiment, MethodId, Override, Point, Protocol, HEADLINE};
-pub use job::{eval_from_manifest, run_job, EvalEpisode, Job, JobResult};
+pub use define::{Experiment, Job, MethodId, Override, Point, Protocol, HEADLINE};
+pub use job::{eval_from_manifest, run_job, EvalEpisode, JobResult};
 pub use schedule::{emit_jobs, job_list, run_jobs};

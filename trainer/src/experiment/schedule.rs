@@ -1,8 +1,9 @@
 //! Many jobs: the union of several experiments' jobs, running them on worker threads with
 //! skip-if-done, and the job list and Slurm array for a cluster.
 
+use super::define::Job;
 use super::define::{Experiment, Protocol};
-use super::job::{run_job, Job, JobResult};
+use super::job::{run_job, JobResult};
 use crate::error::{At, Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -185,6 +185,30 @@ pub struct Output {
 }
 
 impl Output {
+    /// A CSV file.
+    pub fn csv(file: &str, t: Table) -> Output {
+        Output {
+            file: file.into(),
+            content: Content::Csv(t),
+        }
+    }
+
+    /// A markdown file.
+    pub fn markdown(file: &str, d: Doc) -> Output {
+        Output {
+            file: file.into(),
+            content: Content::Markdown(d),
+        }
+    }
+
+    /// A PNG file.
+    pub fn png(file: impl Into<String>, c: Chart) -> Output {
+        Output {
+            file: file.into(),
+            content: Content::Png(c),
+        }
+    }
+
     /// Renders the output into `dir` and returns the path written.
     pub fn write(&self, dir: &Path) -> Result<PathBuf> {
         let path = dir.join(&self.file);

@@ -2,12 +2,14 @@
 //! crash-safe checkpoints with `--resume`, and the final export (safetensors, int8 blob,
 //! manifest with evaluation figures).
 
+use crate::batch::ValueNorm;
 use crate::compare::{agreement, rollout_views, Agreement};
 use crate::envs::{Chunk, EnvSlot, Finished};
 use crate::error::{At, Error, Result};
 use crate::fast::Acting;
+use crate::hyper::{Hyper, Profile};
 use crate::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
-use crate::ppo::{Hyper, Learner, Profile, ValueNorm};
+use crate::ppo::Learner;
 use crate::quantize::quantize_policy;
 use crate::rollout::{state_dim, Snapshot, SnapshotPolicy};
 use candle_core::{Device, Tensor};
