@@ -21,6 +21,8 @@ pub enum Purpose {
     Decoding = 4,
     /// Stochastic policy decisions.
     Policy = 5,
+    /// Fault events: UAV losses, GNSS errors, report deliveries (drawn only when on).
+    Faults = 6,
 }
 
 /// SplitMix64 finalizer: a bijective mixer for seeds.

@@ -58,6 +58,12 @@ struct UavLine<'a> {
     sinr_db: Option<f64>,
     lp_bits: f64,
     sp_served: &'a [usize],
+    /// With faults on: where the UAV believed it was at slot start (x, y), and whether it has
+    /// left the network.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    believed: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lost: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     decision: Option<DecisionLine<'a>>,
 }
@@ -173,6 +179,15 @@ struct SlotLine<'a> {
     generated: Classes,
     uavs: Vec<UavLine<'a>>,
     gts: Vec<GtLine>,
+    /// With faults on: the slot's fault events.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    faults: Option<FaultsLine<'a>>,
+}
+
+#[derive(Serialize)]
+struct FaultsLine<'a> {
+    lost: &'a [usize],
+    missed_reports: u32,
 }
 
 #[derive(Serialize)]
@@ -195,6 +210,8 @@ struct EpisodeLine {
 pub struct TraceWriter {
     out: Box<dyn Write>,
     decisions: bool,
+    /// Whether the scenario has faults on (their fields are written only then).
+    faults: bool,
 }
 
 impl TraceWriter {
@@ -203,6 +220,7 @@ impl TraceWriter {
         let mut w = TraceWriter {
             out,
             decisions: false,
+            faults: !scenario.faults.is_off(),
         };
         let header = Header {
             kind: "header",
@@ -282,6 +300,8 @@ impl TraceWriter {
                     sinr_db: u.sinr_db,
                     lp_bits: u.lp_bits,
                     sp_served: &u.sp_served,
+                    believed: self.faults.then_some([u.believed.0, u.believed.1]),
+                    lost: self.faults.then_some(u.lost),
                     decision: decisions.get(id).copied().flatten().map(DecisionLine::new),
                 })
                 .collect(),
@@ -296,6 +316,10 @@ impl TraceWriter {
                     high: g.high,
                 })
                 .collect(),
+            faults: self.faults.then_some(FaultsLine {
+                lost: &r.faults.lost,
+                missed_reports: r.faults.missed_reports,
+            }),
         };
         self.line(&line)
     }

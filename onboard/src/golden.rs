@@ -2,16 +2,20 @@
 //! and its reader (the test firmware), so the two cannot drift apart. Little-endian:
 //!
 //! ```text
-//! magic "GLD1" | version u16 = 1 | count u16
-//! params: 17 × f32 (area, v_max, tau, d_safe, neighbor_radius, a_s, b_s, xi_los, xi_nlos,
-//!         carrier, height_diff, tx_power_w, noise_w, gamma_th, aoi_th_lp, aoi_th_sp, e_init)
+//! magic "GLD1" | version u16 = 2 | count u16
+//! params: 18 × f32 (area, v_max, tau, d_safe, neighbor_radius, a_s, b_s, xi_los, xi_nlos,
+//!         carrier, height_diff, tx_power_w, noise_w, gamma_th, aoi_th_lp, aoi_th_sp, e_init,
+//!         gnss_sigma)
 //!         q_max_lp u16, q_max_sp u16, minislots u16, n_int u16, intervals 8 × u16
 //! count × vector:
 //!   id u8, n_neighbors u8, n_gt u16, x f32, y f32, energy f32,
-//!   n_neighbors × (id u32, x f32, y f32),
+//!   n_neighbors × (id u8, reserved u8, age_slots u16, x f32, y f32),
 //!   n_gt × (x f32, y f32, aoi_lp f32, aoi_sp f32, q_lp u16, q_sp u16),
 //!   expected: gt u16, mv u16, interval u16, reserved u16, digest u32
 //! ```
+//!
+//! Version 1 (no `gnss_sigma`, neighbour id as u32) reads as σ = 0 and fresh reports: its
+//! u32 id is the version-2 id with zero reserved byte and age.
 //!
 //! The digest ([`digest`]) is the CRC-32 of the quantized input, both hidden layers (as bytes)
 //! and the head accumulators (i32 LE) of the int8 forward pass. The writer emits into any byte
@@ -27,8 +31,8 @@ use crate::view::{GtStatus, LocalView, Neighbor};
 
 /// File magic.
 pub const MAGIC: [u8; 4] = *b"GLD1";
-/// Format version.
-pub const VERSION: u16 = 1;
+/// Format version written.
+pub const VERSION: u16 = 2;
 
 /// The CRC-32 of the int8 intermediates (see the module docs).
 pub fn digest(x: &[i8], h1: &[i8], h2: &[i8], acc3: &[i32]) -> u32 {
@@ -83,6 +87,7 @@ pub fn write_params(p: &Params, out: &mut impl FnMut(&[u8])) {
         p.aoi_th_lp_s,
         p.aoi_th_sp_s,
         p.e_init_j,
+        p.gnss_sigma_m,
     ] {
         out(&v.to_le_bytes());
     }
@@ -107,7 +112,8 @@ pub fn write_vector(view: &LocalView, d: &Decision, digest: u32, out: &mut impl 
         out(&v.to_le_bytes());
     }
     for n in &view.neighbors {
-        out(&u32::from(n.id).to_le_bytes());
+        out(&[n.id, 0]);
+        out(&n.age_slots.to_le_bytes());
         out(&n.x.to_le_bytes());
         out(&n.y.to_le_bytes());
     }
@@ -137,12 +143,17 @@ pub struct Expected {
 pub struct Reader<'a> {
     b: &'a [u8],
     at: usize,
+    version: u16,
 }
 
 impl<'a> Reader<'a> {
     /// Starts at the beginning of `bytes`.
     pub fn new(bytes: &'a [u8]) -> Self {
-        Reader { b: bytes, at: 0 }
+        Reader {
+            b: bytes,
+            at: 0,
+            version: VERSION,
+        }
     }
 
     fn bytes<const N: usize>(&mut self) -> Option<[u8; N]> {
@@ -165,9 +176,13 @@ impl<'a> Reader<'a> {
         self.bytes::<4>().map(f32::from_le_bytes)
     }
 
-    /// The header: the vector count, `None` for another magic or version.
+    /// The header: the vector count, `None` for another magic or a version other than 1 or 2.
     pub fn header(&mut self) -> Option<u16> {
-        if self.bytes::<4>()? != MAGIC || self.u16()? != VERSION {
+        if self.bytes::<4>()? != MAGIC {
+            return None;
+        }
+        self.version = self.u16()?;
+        if !(1..=VERSION).contains(&self.version) {
             return None;
         }
         self.u16()
@@ -175,8 +190,9 @@ impl<'a> Reader<'a> {
 
     /// The parameters.
     pub fn params(&mut self) -> Option<Params> {
-        let mut f = [0.0f32; 17];
-        for v in f.iter_mut() {
+        let mut f = [0.0f32; 18];
+        let n = if self.version >= 2 { 18 } else { 17 };
+        for v in f.iter_mut().take(n) {
             *v = self.f32()?;
         }
         let (q_max_lp, q_max_sp, minislots, n_int) =
@@ -212,6 +228,7 @@ impl<'a> Reader<'a> {
             q_max_sp,
             intervals,
             minislots,
+            gnss_sigma_m: f[17],
         })
     }
 
@@ -227,9 +244,16 @@ impl<'a> Reader<'a> {
         v.neighbors.clear();
         v.gts.clear();
         for _ in 0..n_nb {
-            let id = self.u32()? as u8;
+            let (id, _, age_slots) = (self.u8()?, self.u8()?, self.u16()?);
             let (x, y) = (self.f32()?, self.f32()?);
-            v.neighbors.push(Neighbor { id, x, y }).ok()?;
+            v.neighbors
+                .push(Neighbor {
+                    id,
+                    x,
+                    y,
+                    age_slots,
+                })
+                .ok()?;
         }
         for _ in 0..n_gt {
             let g = GtStatus {
@@ -280,6 +304,7 @@ mod tests {
             q_max_sp: 1,
             intervals,
             minislots: 200,
+            gnss_sigma_m: 2.5,
         }
     }
 
@@ -292,6 +317,7 @@ mod tests {
                 id: 0,
                 x: 7.0,
                 y: 8.0,
+                age_slots: 3,
             })
             .unwrap();
         for k in 0..3 {
@@ -341,6 +367,53 @@ mod tests {
             assert!(!ok, "{n} bytes read as a whole file");
         }
         file[0] = b'X';
+        assert_eq!(Reader::new(&file).header(), None);
+    }
+
+    #[test]
+    fn version_1_files_read_as_exact_positions_and_fresh_reports() {
+        // A version-1 file: 17 parameters, neighbour id as u32.
+        let p = Params {
+            gnss_sigma_m: 0.0,
+            ..params()
+        };
+        let mut file = Vec::new();
+        let mut sink = |b: &[u8]| file.extend_from_slice(b);
+        sink(&MAGIC);
+        sink(&1u16.to_le_bytes());
+        sink(&1u16.to_le_bytes());
+        let mut params = Vec::new();
+        write_params(&p, &mut |b: &[u8]| params.extend_from_slice(b));
+        // Drop gnss_sigma, the 18th f32.
+        params.drain(17 * 4..18 * 4);
+        file.extend_from_slice(&params);
+        let mut v = LocalView::new(1, 1.0, 2.0, 3.0);
+        v.neighbors
+            .push(Neighbor {
+                id: 5,
+                x: 7.0,
+                y: 8.0,
+                age_slots: 0,
+            })
+            .unwrap();
+        file.extend_from_slice(&[1, 1]);
+        file.extend_from_slice(&0u16.to_le_bytes());
+        for x in [1.0f32, 2.0, 3.0] {
+            file.extend_from_slice(&x.to_le_bytes());
+        }
+        file.extend_from_slice(&5u32.to_le_bytes());
+        file.extend_from_slice(&7.0f32.to_le_bytes());
+        file.extend_from_slice(&8.0f32.to_le_bytes());
+        file.extend_from_slice(&[0; 8]);
+        file.extend_from_slice(&9u32.to_le_bytes());
+        let mut r = Reader::new(&file);
+        assert_eq!(r.header(), Some(1));
+        assert_eq!(r.params(), Some(p));
+        let mut back = LocalView::new(0, 0.0, 0.0, 0.0);
+        assert_eq!(r.vector(&mut back).unwrap().digest, 9);
+        assert_eq!(back, v);
+        // Unknown versions are refused.
+        file[4] = 3;
         assert_eq!(Reader::new(&file).header(), None);
     }
 

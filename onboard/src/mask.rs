@@ -4,12 +4,38 @@
 //! Coverage is conservative: the SINR of GT k assumes **every** neighbour transmits
 //! (I = Σ_{j∈𝒩_u} P G_{j,k}), so a UAV decides from neighbour positions alone and the realized
 //! SINR, with fewer transmitters, is never lower. A masked entry is `false`.
+//!
+//! Degraded views stay conservative. With GNSS error σ (per axis) a UAV's true position lies
+//! within [`own_margin_m`] = 3σ of its estimate (per axis, 99.7 %), and a neighbour's true
+//! position within [`neighbor_margin_m`] of the report it sent: 3√2 σ for the two estimates'
+//! difference plus V_max τ per slot the report is old. The trajectory mask keeps the next
+//! position [`own_margin_m`] inside the area and d_safe + the neighbour's margin away from it;
+//! coverage takes the own signal from [`own_margin_m`] farther and each neighbour's
+//! interference from its margin nearer. With σ = 0 and fresh reports every margin is exactly
+//! 0 and the masks are the paper's `eq:action_masking`.
 
 use crate::channel::horizontal_distance;
 use crate::config::{MAX_GT, N_MOVES};
 use crate::moves::{next_position, HOVER};
 use crate::params::Params;
-use crate::view::LocalView;
+use crate::view::{LocalView, Neighbor};
+
+/// How many GNSS standard deviations the masks keep as a margin.
+pub const GNSS_K: f32 = 3.0;
+
+/// How far the UAV's true position may be from its own estimate, m: [`GNSS_K`] σ.
+#[inline]
+pub fn own_margin_m(p: &Params) -> f32 {
+    GNSS_K * p.gnss_sigma_m
+}
+
+/// How far neighbour `n`'s true position may be from its report, m: [`GNSS_K`] √2 σ (the
+/// difference of two independent estimates) plus V_max τ per slot of the report's age.
+#[inline]
+pub fn neighbor_margin_m(p: &Params, n: &Neighbor) -> f32 {
+    GNSS_K * core::f32::consts::SQRT_2 * p.gnss_sigma_m
+        + p.v_max_mps * p.tau_s * f32::from(n.age_slots)
+}
 
 /// Masks of one UAV for one slot. `true` = allowed.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,36 +95,38 @@ pub enum Transmitter {
 }
 
 /// Power GT `k` receives from `tx`, W, from the positions in the view (0 for an index out of
-/// range): the terms [`coverage_sinr`] adds up.
+/// range), at the worst-case distance of the module docs (own: the margin farther; neighbour:
+/// its margin nearer, at least 0): the terms [`coverage_sinr`] adds up.
 #[inline]
 pub fn received_power(view: &LocalView, p: &Params, tx: Transmitter, k: usize) -> f32 {
     let Some(gt) = view.gts.get(k) else {
         return 0.0;
     };
-    let (x, y) = match tx {
-        Transmitter::Own => (view.x, view.y),
+    let d = match tx {
+        Transmitter::Own => horizontal_distance(view.x, view.y, gt.x, gt.y) + own_margin_m(p),
         Transmitter::Neighbor(i) => match view.neighbors.get(i) {
-            Some(n) => (n.x, n.y),
+            Some(n) => {
+                (horizontal_distance(n.x, n.y, gt.x, gt.y) - neighbor_margin_m(p, n)).max(0.0)
+            }
             None => return 0.0,
         },
     };
-    p.channel.received_w(horizontal_distance(x, y, gt.x, gt.y))
+    p.channel.received_w(d)
 }
 
 /// Worst-case coverage SINR of GT `k` for the UAV of `view` (linear): own received power over
 /// noise plus the power of every neighbour (summed in neighbour order). Returns 0 for `k` out
 /// of range.
 pub fn coverage_sinr(view: &LocalView, p: &Params, k: usize) -> f32 {
-    let Some(gt) = view.gts.get(k) else {
+    if k >= view.gts.len() {
         return 0.0;
-    };
-    let ch = &p.channel;
-    let signal = ch.received_w(horizontal_distance(view.x, view.y, gt.x, gt.y));
-    let mut interference = 0.0f32;
-    for n in &view.neighbors {
-        interference += ch.received_w(horizontal_distance(n.x, n.y, gt.x, gt.y));
     }
-    ch.sinr(signal, interference)
+    let signal = received_power(view, p, Transmitter::Own, k);
+    let mut interference = 0.0f32;
+    for i in 0..view.neighbors.len() {
+        interference += received_power(view, p, Transmitter::Neighbor(i), k);
+    }
+    p.channel.sinr(signal, interference)
 }
 
 /// Whether GT `k` is covered: [`coverage_sinr`] ≥ γ_th (NaN compares false: a corrupt view
@@ -109,19 +137,27 @@ pub fn covered(view: &LocalView, p: &Params, k: usize) -> bool {
 }
 
 /// Whether a move keeps the UAV inside [0, d_area]² and at least d_safe from every neighbour's
-/// current position (`eq:action_masking`).
+/// current position (`eq:action_masking`), with the margins of the module docs; from outside
+/// the (margin-shrunk) area, the moves that bring it nearer are allowed.
 ///
 /// Kept out of line: inlined into the nine-move loop of the masks it costs ~2.5 KB of flash
 /// on Cortex-M4 for about 1 % fewer instructions per mask.
 #[inline(never)]
 pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
     let (nx, ny) = next_position(view.x, view.y, action, p.v_max_mps, p.tau_s);
-    let inside = nx >= 0.0 && nx <= p.area_m && ny >= 0.0 && ny <= p.area_m;
-    inside
+    let m = own_margin_m(p);
+    let (lo, hi) = (m, p.area_m - m);
+    let inside = nx >= lo && nx <= hi && ny >= lo && ny <= hi;
+    // A UAV that believes itself outside the allowed box (GNSS error, the margin) may take the
+    // moves that bring it nearer; inside the box this never applies.
+    let excess = |x: f32, y: f32| {
+        (lo - x).max(0.0) + (x - hi).max(0.0) + (lo - y).max(0.0) + (y - hi).max(0.0)
+    };
+    (inside || excess(nx, ny) < excess(view.x, view.y))
         && view
             .neighbors
             .iter()
-            .all(|n| horizontal_distance(nx, ny, n.x, n.y) >= p.d_safe_m)
+            .all(|n| horizontal_distance(nx, ny, n.x, n.y) >= p.d_safe_m + neighbor_margin_m(p, n))
 }
 
 /// Computes both masks for one UAV.

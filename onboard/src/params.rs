@@ -38,6 +38,9 @@ pub struct Params {
     pub intervals: Vec<u16, MAX_INTERVALS>,
     /// Mini-slots per slot, L.
     pub minislots: u16,
+    /// Standard deviation of each UAV's GNSS position error per axis, m (0: positions exact).
+    /// The masks keep a margin of [`crate::mask::GNSS_K`] σ for it.
+    pub gnss_sigma_m: f32,
 }
 
 /// Why a [`Params`] is unusable.
@@ -85,6 +88,9 @@ impl Params {
         }
         if !(self.d_safe_m >= 0.0 && self.d_safe_m.is_finite()) {
             return Err(ParamsError::NotPositive("d_safe_m"));
+        }
+        if !(self.gnss_sigma_m >= 0.0 && self.gnss_sigma_m.is_finite()) {
+            return Err(ParamsError::NotPositive("gnss_sigma_m"));
         }
         if !(self.neighbor_radius_m > 0.0) {
             return Err(ParamsError::NotPositive("neighbor_radius_m"));

@@ -7,7 +7,8 @@
 use crate::config::{MAX_GT, MAX_UAV};
 use heapless::Vec;
 
-/// A neighbour UAV j ∈ 𝒩_u as seen by UAV u.
+/// A neighbour UAV j ∈ 𝒩_u as seen by UAV u: the position j last reported (its own GNSS
+/// estimate) and how old that report is. A neighbour that left the network is not in the view.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Neighbor {
@@ -17,6 +18,10 @@ pub struct Neighbor {
     pub x: f32,
     /// Position y, m.
     pub y: f32,
+    /// Slots since this report was received (0: this slot). A report that did not arrive
+    /// leaves the last one in place, one slot older; the masks widen the neighbour's safety
+    /// margin by the distance it may have flown since (`mask::neighbor_margin_m`).
+    pub age_slots: u16,
 }
 
 /// Status of one GT k as known to the UAV.

@@ -58,6 +58,7 @@ fn joint_assignment_and_trajectory_prior() {
             id: 1,
             x: 900.0,
             y: 500.0,
+            age_slots: 0,
         })
         .unwrap();
     for g in [
@@ -73,6 +74,7 @@ fn joint_assignment_and_trajectory_prior() {
             id: 0,
             x: 100.0,
             y: 500.0,
+            age_slots: 0,
         })
         .unwrap();
     v1.gts = v0.gts.clone();
@@ -137,6 +139,7 @@ fn trajectory_mask_hand_cases() {
             id: 1,
             x: 35.0,
             y: 500.0,
+            age_slots: 0,
         })
         .unwrap();
     v.gts.push(gt(0.0, 0.0, 0.0, 0, 0)).unwrap();
@@ -160,6 +163,7 @@ fn coverage_hand_case() {
             id: 1,
             x: 1000.0,
             y: 0.0,
+            age_slots: 0,
         })
         .unwrap();
     v.gts.push(gt(0.0, 0.0, 0.0, 0, 0)).unwrap(); // below UAV 0

@@ -61,6 +61,7 @@ fn any_view() -> impl Strategy<Value = LocalView> {
                     id: nid,
                     x: nx,
                     y: ny,
+                    age_slots: 0,
                 });
             }
             for g in gts {
@@ -131,6 +132,7 @@ fn crowded_view() -> impl Strategy<Value = LocalView> {
                     id: i as u8 + 1,
                     x: nx,
                     y: ny,
+                    age_slots: 0,
                 });
             }
             for (gx, gy) in gts {
@@ -230,6 +232,7 @@ fn all_masked_heads_fall_back() {
                 id: i as u8 + 1,
                 x: 500.0 + dx,
                 y: 500.0 + dy,
+                age_slots: 0,
             })
             .unwrap();
     }
@@ -263,6 +266,7 @@ fn coverage_cases_by_hand() {
         id: 1,
         x: 300.0,
         y: 0.0,
+        age_slots: 0,
     });
     for (x, y) in [(0.0, 0.0), (250.0, 0.0), (3000.0, 3000.0)] {
         let _ = v.gts.push(GtStatus {

@@ -191,8 +191,10 @@ impl Policy for AoiHungarian {
         // All views carry the same GT statuses: read them from UAV 0's.
         let gts = &ctx.views[0].gts;
         let success = 1.0 - ctx.scenario.eps_target as f32;
+        // A lost UAV gets no value, so the assignment leaves the GTs to the others.
+        let active = |u: usize| ctx.active.get(u).copied().unwrap_or(true);
         let sched = best_assignment(n, k_total, |u, k| {
-            if ctx.masks[u].covered(k) {
+            if active(u) && ctx.masks[u].covered(k) {
                 queued_age(p, &gts[k]) * success
             } else {
                 0.0
@@ -200,6 +202,9 @@ impl Policy for AoiHungarian {
         });
         let fly = best_assignment(n, k_total, |u, k| {
             let v = &ctx.views[u];
+            if !active(u) {
+                return 0.0;
+            }
             queued_age(p, &gts[k]) / libm::logf(1.0 + distance_3d(p, v.x, v.y, &gts[k]))
         });
         let interval = interval_closest(p, 10.0);

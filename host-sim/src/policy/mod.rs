@@ -34,6 +34,9 @@ pub struct SlotContext<'a> {
     pub views: &'a [LocalView],
     /// Masks of each UAV, by UAV id.
     pub masks: &'a [Masks],
+    /// Whether each UAV still flies (a lost UAV's decision is not executed; centralized
+    /// policies leave it out).
+    pub active: &'a [bool],
 }
 
 /// Values of the three heads.

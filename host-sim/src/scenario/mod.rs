@@ -57,6 +57,46 @@ impl Default for RewardCoefficients {
     }
 }
 
+/// Faults the paper does not model: a UAV lost mid-mission, GNSS error, lossy neighbour
+/// reports. All off by default, so the paper's figures are unchanged; when off, nothing is
+/// drawn and nothing is written (`faults` is left out of every serialized scenario).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Faults {
+    /// A UAV (by index) that leaves the network at the start of slot [`Faults::loss_slot`]
+    /// (set both or neither).
+    pub loss_uav: Option<usize>,
+    /// The slot (counted from 1) at whose start [`Faults::loss_uav`] is lost.
+    pub loss_slot: Option<usize>,
+    /// Per-slot probability that each UAV still flying is lost (at slot start).
+    pub loss_hazard: f64,
+    /// Standard deviation of each UAV's GNSS position error per axis, m: every slot each UAV
+    /// sees (and reports) its true position plus independent Gaussian errors.
+    pub gnss_sigma_m: f64,
+    /// Probability that a neighbour's report reaches a UAV in a slot; otherwise the UAV keeps
+    /// the last one it received, one slot older.
+    pub report_p: f64,
+}
+
+impl Default for Faults {
+    fn default() -> Self {
+        Faults {
+            loss_uav: None,
+            loss_slot: None,
+            loss_hazard: 0.0,
+            gnss_sigma_m: 0.0,
+            report_p: 1.0,
+        }
+    }
+}
+
+impl Faults {
+    /// Whether every fault is off (the paper's model).
+    pub fn is_off(&self) -> bool {
+        *self == Faults::default()
+    }
+}
+
 /// Every parameter of one simulated network (SPEC §2). Defaults are the paper's Table I plus
 /// the values SPEC §2 fixes where the paper is silent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -164,6 +204,9 @@ pub struct Scenario {
     pub overhead_rho: f64,
     /// Reward coefficients.
     pub reward: RewardCoefficients,
+    /// Faults (all off by default).
+    #[serde(default, skip_serializing_if = "Faults::is_off")]
+    pub faults: Faults,
 }
 
 impl Default for Scenario {
@@ -238,6 +281,7 @@ impl Default for Scenario {
             layout_seed: 1,
             overhead_rho: 0.0,
             reward: RewardCoefficients::default(),
+            faults: Faults::default(),
         }
     }
 }
@@ -347,6 +391,7 @@ impl Scenario {
             q_max_sp: self.q_max_sp(),
             intervals,
             minislots: self.minislots() as u16,
+            gnss_sigma_m: self.faults.gnss_sigma_m as f32,
         }
     }
 }

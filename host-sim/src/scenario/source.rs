@@ -48,7 +48,7 @@ fn key_at(text: &str, pos: usize) -> String {
 }
 
 /// Short aliases accepted by [`Scenario::set`] for the sweep variables of SPEC §7.
-const ALIASES: [(&str, &str); 7] = [
+const ALIASES: [(&str, &str); 9] = [
     ("U", "num_uavs"),
     ("K", "num_gts"),
     ("d", "area_m"),
@@ -56,6 +56,8 @@ const ALIASES: [(&str, &str); 7] = [
     ("rho_oh", "overhead_rho"),
     ("rho_lambda", "burstiness"),
     ("T", "slots"),
+    ("sigma_gnss", "faults.gnss_sigma_m"),
+    ("p_report", "faults.report_p"),
 ];
 
 impl Scenario {
@@ -166,6 +168,14 @@ impl Scenario {
     fn with_value(&self, key: &str, mut new: toml::Value) -> Result<Scenario, ScenarioError> {
         let mut root =
             toml::Value::try_from(self).map_err(|e| ScenarioError::new(key, e.to_string()))?;
+        // `faults` is left out while off; its fields can still be set.
+        if let Some(t) = root.as_table_mut() {
+            if !t.contains_key("faults") {
+                let off = toml::Value::try_from(super::Faults::default())
+                    .map_err(|e| ScenarioError::new(key, e.to_string()))?;
+                t.insert("faults".into(), off);
+            }
+        }
         let mut slot = &mut root;
         let parts: Vec<&str> = key.split('.').collect();
         for (i, part) in parts.iter().enumerate() {

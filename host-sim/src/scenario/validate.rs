@@ -178,6 +178,47 @@ impl Scenario {
         if let Some(r) = self.neighbor_radius_m {
             positive("neighbor_radius_m", r)?;
         }
+        let f = &self.faults;
+        match (f.loss_uav, f.loss_slot) {
+            (Some(u), Some(t)) => {
+                if u >= self.num_uavs {
+                    return Err(ScenarioError::new(
+                        "faults.loss_uav",
+                        format!("UAV {u} does not exist (U = {})", self.num_uavs),
+                    ));
+                }
+                if t == 0 {
+                    return Err(ScenarioError::new("faults.loss_slot", "slots count from 1"));
+                }
+            }
+            (None, None) => {}
+            (Some(_), None) => {
+                return Err(ScenarioError::new(
+                    "faults.loss_slot",
+                    "must be set with faults.loss_uav",
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(ScenarioError::new(
+                    "faults.loss_uav",
+                    "must be set with faults.loss_slot",
+                ))
+            }
+        }
+        for (name, v) in [
+            ("faults.loss_hazard", f.loss_hazard),
+            ("faults.report_p", f.report_p),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(ScenarioError::new(name, format!("{v}: must be in [0, 1]")));
+            }
+        }
+        if !(f.gnss_sigma_m.is_finite() && f.gnss_sigma_m >= 0.0) {
+            return Err(ScenarioError::new(
+                "faults.gnss_sigma_m",
+                format!("{}: must be a non-negative number", f.gnss_sigma_m),
+            ));
+        }
         let c = &self.reward;
         for (name, v) in [
             ("reward.c_aoi", c.c_aoi),

@@ -24,14 +24,28 @@ impl Env {
                 interval: 0,
             };
         }
+        for (a, uav) in self.active.iter_mut().zip(&self.uavs) {
+            *a = !uav.lost;
+        }
         let ctx = SlotContext {
             t,
             scenario: &self.sc,
             params: &self.params,
             views: &self.views,
             masks: &self.masks,
+            active: &self.active,
         };
         policy.act(&ctx, &mut self.rng_policy, &mut self.decisions);
+        // A lost UAV's decision is not executed: it serves nothing and stays.
+        for (d, uav) in self.decisions.iter_mut().zip(&self.uavs) {
+            if uav.lost {
+                *d = Decision {
+                    gt: k_total,
+                    mv: HOVER,
+                    interval: 0,
+                };
+            }
+        }
         if details {
             self.decisions.clone()
         } else {
@@ -46,6 +60,9 @@ impl Env {
         let n_int = self.params.intervals.len();
         let mut mask_violations = 0u32;
         for (u, d) in self.decisions.iter_mut().enumerate() {
+            if self.uavs[u].lost {
+                continue;
+            }
             let m = &self.masks[u];
             let mut bad = false;
             if !m.sch().get(d.gt).copied().unwrap_or(false) {

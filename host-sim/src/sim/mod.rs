@@ -21,6 +21,7 @@
 
 mod arrivals;
 mod decisions;
+mod faults;
 mod motion;
 pub mod report;
 mod reward;
@@ -28,6 +29,7 @@ mod service;
 mod state;
 mod views;
 
+pub use faults::FaultEvents;
 pub use motion::energy_update;
 pub use report::{EpisodeTotals, GtSlot, SlotReport, UavSlot};
 
@@ -39,7 +41,7 @@ use crate::traffic::GtType;
 use onboard::channel::{linear_to_db, Channel};
 use onboard::mask::Masks;
 use onboard::LocalView;
-use state::{Arrival, Gt, Service, Uav};
+use state::{Arrival, Gt, Report, Service, Uav};
 use std::collections::VecDeque;
 
 /// The simulated network of one episode.
@@ -57,7 +59,12 @@ pub struct Env {
     rng_arrivals: Rng,
     rng_decoding: Rng,
     rng_policy: Rng,
+    rng_faults: Rng,
     totals: EpisodeTotals,
+    /// Last report each UAV received from each other UAV, `[receiver · U + sender]`.
+    reports: Vec<Report>,
+    /// Whether each UAV still flies (for the policies).
+    active: Vec<bool>,
     // Scratch, reused every slot.
     views: Vec<LocalView>,
     masks: Vec<Masks>,
@@ -147,12 +154,24 @@ impl Env {
                 }
             })
             .collect();
-        let uavs = start_positions(&sc)
+        let uavs: Vec<Uav> = start_positions(&sc)
             .into_iter()
             .map(|(x, y)| Uav {
                 x,
                 y,
                 energy_j: sc.e_init_j,
+                lost: false,
+                gnss_err: (0.0, 0.0),
+            })
+            .collect();
+        // Before the first slot every UAV knows every start position.
+        let reports = (0..uavs.len())
+            .flat_map(|_| {
+                uavs.iter().map(|a| Report {
+                    x: a.x,
+                    y: a.y,
+                    slot: 0,
+                })
             })
             .collect();
         let params = sc.onboard_params();
@@ -170,7 +189,10 @@ impl Env {
             rng_arrivals: stream(seed, 0, Purpose::Arrivals),
             rng_decoding: stream(seed, 0, Purpose::Decoding),
             rng_policy: stream(seed, 0, Purpose::Policy),
+            rng_faults: stream(seed, 0, Purpose::Faults),
             totals: EpisodeTotals::default(),
+            reports,
+            active: vec![true; u],
             views: (0..u)
                 .map(|i| LocalView::new(i as u8, 0.0, 0.0, 0.0))
                 .collect(),
@@ -219,6 +241,11 @@ impl Env {
         self.uavs.iter().map(|u| (u.x, u.y, u.energy_j)).collect()
     }
 
+    /// Whether each UAV still flies (false once lost).
+    pub fn active(&self) -> Vec<bool> {
+        self.uavs.iter().map(|u| !u.lost).collect()
+    }
+
     /// GT positions and types.
     pub fn gt_layout(&self) -> Vec<(f64, f64, GtType)> {
         self.gts.iter().map(|g| (g.x, g.y, g.kind)).collect()
@@ -253,6 +280,8 @@ impl Env {
         let slot_start = (t - 1) as f64 * self.sc.tau_s;
         // 1. Traffic.
         let generated = self.draw_traffic();
+        // Faults at slot start (nothing drawn when they are off).
+        let faults = self.apply_faults(t);
         // 2–3. Views and masks.
         self.build_views(slot_start);
         self.compute_masks();
@@ -307,6 +336,7 @@ impl Env {
             done: self.done,
             uavs: uav_slots,
             gts: score.gts,
+            faults,
         }
     }
 }

@@ -9,7 +9,7 @@ use crate::policy::Decision;
 use onboard::moves::{trajectory, HOVER};
 
 impl Env {
-    /// Moves every UAV and charges its energy; returns the per-UAV records (with `details`;
+    /// Moves every UAV still flying and charges its energy (a lost UAV stays where it stopped); returns the per-UAV records (with `details`;
     /// `decided` and `sinr_db` are the slot's records of each UAV) and whether a UAV left the
     /// area (I^b). A position outside [0, d] by less than the rounding tolerance is clamped.
     pub(super) fn move_and_spend(
@@ -23,14 +23,17 @@ impl Env {
         let mut boundary = false;
         for u in 0..self.uavs.len() {
             let d = self.decisions[u];
+            let believed = self.believed(u);
             let uav = &mut self.uavs[u];
             let (x0, y0) = (uav.x, uav.y);
-            let speed = if d.mv == HOVER {
+            // A lost UAV has stopped: it neither moves nor spends energy.
+            let speed = if d.mv == HOVER || uav.lost {
                 0.0
             } else {
                 self.sc.v_max_mps
             };
-            let (mut nx, mut ny) = trajectory(uav.x, uav.y, d.mv, speed, tau);
+            let mv = if uav.lost { HOVER } else { d.mv };
+            let (mut nx, mut ny) = trajectory(uav.x, uav.y, mv, speed, tau);
             let area = self.sc.area_m;
             for c in [&mut nx, &mut ny] {
                 if *c < -BOUNDARY_TOLERANCE_M || *c > area + BOUNDARY_TOLERANCE_M {
@@ -42,11 +45,13 @@ impl Env {
             uav.x = nx;
             uav.y = ny;
             let transmitting = self.service[u].sched.is_some();
-            uav.energy_j = energy_update(
-                uav.energy_j,
-                total_power_w(&self.sc, speed, transmitting),
-                tau,
-            );
+            if !uav.lost {
+                uav.energy_j = energy_update(
+                    uav.energy_j,
+                    total_power_w(&self.sc, speed, transmitting),
+                    tau,
+                );
+            }
             if details {
                 let s = &self.service[u];
                 uav_slots.push(UavSlot {
@@ -62,6 +67,8 @@ impl Env {
                     sp_served: s.sp_served.clone(),
                     decided: decided[u],
                     masks: self.masks[u].clone(),
+                    believed,
+                    lost: uav.lost,
                 });
             }
         }

@@ -31,6 +31,10 @@ pub struct UavSlot {
     pub decided: Decision,
     /// The masks the decision was checked against.
     pub masks: Masks,
+    /// Where the UAV believed it was at slot start (true + GNSS error), m.
+    pub believed: (f64, f64),
+    /// Whether the UAV has left the network (it no longer decides, serves or moves).
+    pub lost: bool,
 }
 
 /// State of one GT at slot end.
@@ -75,6 +79,8 @@ pub struct SlotReport {
     pub uavs: Vec<UavSlot>,
     /// Per-GT state at slot end (filled when details were requested).
     pub gts: Vec<GtSlot>,
+    /// The faults of the slot's start.
+    pub faults: super::FaultEvents,
 }
 
 /// Totals of one episode.

@@ -101,9 +101,10 @@ impl Env {
         }
         let n_uav = self.uavs.len();
         let mut collision_pairs = 0u32;
+        // Collisions between UAVs still flying (a lost UAV has left the airspace).
         for u in 0..n_uav {
             for j in 0..n_uav {
-                if u != j {
+                if u != j && !self.uavs[u].lost && !self.uavs[j].lost {
                     let (a, b) = (self.uavs[u], self.uavs[j]);
                     collision_pairs +=
                         u32::from(horizontal_distance(a.x, a.y, b.x, b.y) < sc.d_safe_m);
@@ -113,6 +114,7 @@ impl Env {
         let min_energy = self
             .uavs
             .iter()
+            .filter(|u| !u.lost)
             .map(|u| u.energy_j)
             .fold(f64::INFINITY, f64::min);
         let energy_out = min_energy < sc.e_min_j;

@@ -39,12 +39,25 @@ pub(super) struct Gt {
     pub(super) sp_tracked: bool,
 }
 
-/// One UAV.
+/// One UAV: its true position (physics), energy, and the fault state.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Uav {
     pub(super) x: f64,
     pub(super) y: f64,
     pub(super) energy_j: f64,
+    /// Left the network (stopped: no decisions, no service, no motion, no energy use).
+    pub(super) lost: bool,
+    /// This slot's GNSS error (x, y), m: the UAV believes and reports true + error.
+    pub(super) gnss_err: (f64, f64),
+}
+
+/// The last report UAV u received from UAV j: j's believed position and the slot it arrived
+/// in (0: the pre-flight positions every UAV starts with).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Report {
+    pub(super) x: f64,
+    pub(super) y: f64,
+    pub(super) slot: usize,
 }
 
 #[derive(Debug, Clone, Copy)]

@@ -10,22 +10,38 @@ impl Env {
     /// Fills `self.views` from the state at slot start (time `now`).
     pub(super) fn build_views(&mut self, now: f64) {
         let radius = self.sc.neighbor_radius_m.unwrap_or(f64::INFINITY);
+        let degraded = self.degraded_views();
+        let n = self.uavs.len();
+        let t = self.t + 1;
         for (u, view) in self.views.iter_mut().enumerate() {
             let me = self.uavs[u];
+            let (bx, by) = (me.x + me.gnss_err.0, me.y + me.gnss_err.1);
             view.id = u as u8;
-            view.x = me.x as f32;
-            view.y = me.y as f32;
+            view.x = bx as f32;
+            view.y = by as f32;
             view.energy_j = me.energy_j as f32;
             view.neighbors.clear();
             for (j, other) in self.uavs.iter().enumerate() {
-                if j != u && horizontal_distance(me.x, me.y, other.x, other.y) <= radius {
-                    // Capacity U − 1 ≤ MAX_UAV − 1 is checked by Scenario::validate.
-                    let _ = view.neighbors.push(Neighbor {
-                        id: j as u8,
-                        x: other.x as f32,
-                        y: other.y as f32,
-                    });
+                // Range is physics (true positions); a lost UAV is heard by nobody.
+                if j == u
+                    || other.lost
+                    || horizontal_distance(me.x, me.y, other.x, other.y) > radius
+                {
+                    continue;
                 }
+                let (x, y, age) = if degraded {
+                    let r = self.reports[u * n + j];
+                    (r.x, r.y, t.saturating_sub(r.slot))
+                } else {
+                    (other.x, other.y, 0)
+                };
+                // Capacity U − 1 ≤ MAX_UAV − 1 is checked by Scenario::validate.
+                let _ = view.neighbors.push(Neighbor {
+                    id: j as u8,
+                    x: x as f32,
+                    y: y as f32,
+                    age_slots: u16::try_from(age).unwrap_or(u16::MAX),
+                });
             }
             view.gts.clear();
             for g in &self.gts {
@@ -53,7 +69,8 @@ impl Env {
     /// Every UAV's masks, as `mask::compute` of its view gives them, with each UAV–GT received
     /// power computed once: a neighbour in a view is another UAV at the position that UAV's
     /// own view holds (same f32 values), so its power at a GT is the one already in the table.
-    /// A view whose neighbour positions differ from the owners' computes its own.
+    /// A view whose neighbour positions differ from the owners' (GNSS error, stale reports), or
+    /// with mask margins (σ > 0), computes its own.
     pub(super) fn compute_masks(&mut self) {
         let k_total = self.gts.len();
         self.power.clear();
@@ -62,12 +79,15 @@ impl Env {
                 .extend((0..k_total).map(|k| mask::received_power(v, &self.params, Own, k)));
         }
         self.masks.clear();
+        let exact = self.params.gnss_sigma_m == 0.0;
         for (u, v) in self.views.iter().enumerate() {
-            let shared = v.neighbors.iter().all(|n| {
-                self.views.get(usize::from(n.id)).is_some_and(|o| {
-                    o.x.to_bits() == n.x.to_bits() && o.y.to_bits() == n.y.to_bits()
-                })
-            });
+            let shared = exact
+                && v.neighbors.iter().all(|n| {
+                    n.age_slots == 0
+                        && self.views.get(usize::from(n.id)).is_some_and(|o| {
+                            o.x.to_bits() == n.x.to_bits() && o.y.to_bits() == n.y.to_bits()
+                        })
+                });
             let m = if shared {
                 let power = &self.power;
                 mask::compute_with_powers(v, &self.params, |tx, k| {

@@ -24,5 +24,6 @@ pub fn params() -> Params {
         q_max_sp: 20,
         intervals,
         minislots: 200,
+        gnss_sigma_m: 0.0,
     }
 }

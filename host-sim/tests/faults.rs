@@ -1,0 +1,244 @@
+//! Faults on (UAV loss, GNSS error, lossy neighbour reports): the simulator keeps its
+//! invariants, no masked action is executed, a lost UAV stops and leaves every view; faults
+//! off change nothing; the fields are read from `--set` by the binary.
+
+use host_sim::policy::{by_name, Decision, Policy, SlotContext};
+use host_sim::rng::Rng;
+use host_sim::scenario::Scenario;
+use host_sim::sim::Env;
+use std::process::Command;
+
+/// Checks, before the policy decides, what every view holds: no lost UAV, report ages at most
+/// the slot, and fresh reports when reports cannot be lost.
+struct ViewsChecked {
+    inner: Box<dyn Policy>,
+    report_p: f64,
+}
+
+impl Policy for ViewsChecked {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
+        for (u, v) in ctx.views.iter().enumerate() {
+            assert_eq!(
+                ctx.masks[u],
+                onboard::mask::compute(v, ctx.params),
+                "UAV {u} at t = {}",
+                ctx.t
+            );
+            for n in &v.neighbors {
+                assert!(ctx.active[usize::from(n.id)], "lost UAV {} in a view", n.id);
+                assert!(usize::from(n.age_slots) <= ctx.t);
+                if self.report_p >= 1.0 {
+                    assert_eq!(n.age_slots, 0);
+                }
+            }
+        }
+        self.inner.act(ctx, rng, out);
+    }
+}
+
+fn scenario(sets: &[&str]) -> Scenario {
+    host_sim::cli::load("paper-k20-a1000", sets).unwrap()
+}
+
+/// Runs one episode and checks every slot; returns (collisions, boundary violations, slots).
+fn run_checked(s: &Scenario, policy: &str, seed: u64) -> (u64, u64, usize) {
+    let mut env = Env::new(s, seed).unwrap();
+    let mut pol = ViewsChecked {
+        inner: by_name(policy).unwrap(),
+        report_p: s.faults.report_p,
+    };
+    let mut lost_at: Vec<Option<(f64, f64, f64)>> = vec![None; s.num_uavs];
+    while !env.done() {
+        let before = env.uav_states();
+        let r = env.step(&mut pol, true);
+        let after = env.uav_states();
+        assert_eq!(r.mask_violations, 0, "{policy} t = {}", r.t);
+        for (u, us) in r.uavs.iter().enumerate() {
+            // Energy never rises; a UAV still flying spends some every slot.
+            assert!(after[u].2 <= before[u].2);
+            if us.lost {
+                // Stopped where it was lost: no service, no move, no energy.
+                let frozen = *lost_at[u].get_or_insert(after[u]);
+                assert_eq!(after[u], frozen, "UAV {u} moved after its loss");
+                assert_eq!(us.gt, None);
+                assert_eq!(us.speed, 0.0);
+            } else {
+                assert!(lost_at[u].is_none(), "UAV {u} came back");
+                assert!(after[u].2 < before[u].2);
+                assert!(us.masks.tra()[us.mv], "masked move at t = {}", r.t);
+                if let Some(g) = us.gt {
+                    assert!(us.masks.sch()[g], "masked GT at t = {}", r.t);
+                }
+            }
+        }
+        for &u in &r.faults.lost {
+            assert!(r.uavs[u].lost);
+        }
+    }
+    let t = env.totals();
+    (t.collisions, t.boundary, t.slots)
+}
+
+#[test]
+fn a_scheduled_loss_stops_the_uav_and_the_others_go_on() {
+    let s = scenario(&["U=3", "T=300", "faults.loss_uav=1", "faults.loss_slot=100"]);
+    for p in ["rule-only", "wi-lyap", "aoi-hungarian", "aoi-sto-lite"] {
+        let (coll, bound, slots) = run_checked(&s, p, 3);
+        assert_eq!((coll, bound, slots), (0, 0, 300), "{p}");
+    }
+    // Exactly one loss event, at slot 100.
+    let mut env = Env::new(&s, 3).unwrap();
+    let mut pol = by_name("wi-lyap").unwrap();
+    let mut events = Vec::new();
+    while !env.done() {
+        let r = env.step(pol.as_mut(), true);
+        if !r.faults.lost.is_empty() {
+            events.push((r.t, r.faults.lost.clone()));
+        }
+    }
+    assert_eq!(events, [(100, vec![1])]);
+    assert_eq!(env.active(), [true, false, true]);
+}
+
+#[test]
+fn gnss_error_and_lost_reports_keep_the_masks_safe() {
+    for sets in [
+        &["T=300", "faults.gnss_sigma_m=10"][..],
+        &["T=300", "faults.report_p=0.3"],
+        &[
+            "T=300",
+            "U=3",
+            "faults.gnss_sigma_m=5",
+            "faults.report_p=0.5",
+        ],
+        &[
+            "T=300",
+            "U=3",
+            "faults.loss_hazard=0.003",
+            "faults.report_p=0.8",
+        ],
+    ] {
+        let s = scenario(sets);
+        for p in ["rule-only", "wi-lyap", "aoi-hungarian"] {
+            let (coll, _, slots) = run_checked(&s, p, 7);
+            assert_eq!(coll, 0, "{p} {sets:?}: collision on true positions");
+            assert_eq!(slots, 300);
+        }
+    }
+}
+
+#[test]
+fn a_model_flies_degraded_views_without_breaking_masks() {
+    let s = scenario(&["T=200", "faults.gnss_sigma_m=10", "faults.report_p=0.5"]);
+    let model = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/paper-k20-a1000/ma-head-net/policy.q8"
+    );
+    for p in [format!("model:{model}"), "rule-only".to_string()] {
+        let (coll, _, slots) = run_checked(&s, &p, 2);
+        assert_eq!((coll, slots), (0, 200), "{p}");
+    }
+}
+
+#[test]
+fn faults_are_seeded() {
+    let s = scenario(&[
+        "T=120",
+        "U=3",
+        "faults.loss_hazard=0.01",
+        "faults.gnss_sigma_m=3",
+        "faults.report_p=0.6",
+    ]);
+    let run = || {
+        let mut env = Env::new(&s, 9).unwrap();
+        let mut pol = by_name("wi-lyap").unwrap();
+        let mut states = Vec::new();
+        while !env.done() {
+            let r = env.step(pol.as_mut(), true);
+            states.push((env.uav_states(), r.faults.clone()));
+        }
+        states
+    };
+    assert_eq!(run(), run());
+}
+
+fn host_sim(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn fault_fields_through_the_binary_and_the_trace() {
+    let dir = std::env::temp_dir().join(format!("host-sim-faults-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("t.jsonl");
+    let t = trace.to_str().unwrap();
+    let (code, _, err) = host_sim(&[
+        "run",
+        "--set",
+        "T=40",
+        "--set",
+        "U=3",
+        "--set",
+        "faults.loss_uav=2",
+        "--set",
+        "faults.loss_slot=10",
+        "--set",
+        "sigma_gnss=4",
+        "--episodes",
+        "1",
+        "--trace",
+        t,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // The header's scenario carries the faults, read back through the typed struct.
+    let sc: Scenario = serde_json::from_value(lines[0]["scenario"].clone()).unwrap();
+    assert_eq!(sc.faults.loss_uav, Some(2));
+    assert_eq!(sc.faults.gnss_sigma_m, 4.0);
+    let slot = |t: usize| &lines[t];
+    assert_eq!(slot(10)["faults"]["lost"], serde_json::json!([2]));
+    assert_eq!(slot(9)["faults"]["lost"], serde_json::json!([]));
+    assert_eq!(slot(10)["uavs"][2]["lost"], true);
+    assert_eq!(slot(9)["uavs"][2]["lost"], false);
+    // Believed positions differ from the true ones by the GNSS error.
+    let u = &slot(5)["uavs"][0];
+    let (dx, dy) = (
+        u["believed"][0].as_f64().unwrap() - u["x"].as_f64().unwrap(),
+        u["believed"][1].as_f64().unwrap() - u["y"].as_f64().unwrap(),
+    );
+    assert!(dx != 0.0 && dy != 0.0 && dx.abs() < 40.0 && dy.abs() < 40.0);
+    // Faults off: no fault field anywhere in the trace.
+    let (code, _, err) = host_sim(&["run", "--set", "T=5", "--episodes", "1", "--trace", t]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    assert!(!text.contains("believed") && !text.contains("faults") && !text.contains("lost"));
+    // Bad values are refused on one line naming the field.
+    for (set, field) in [
+        ("faults.loss_uav=5", "faults.loss_slot"),
+        ("faults.report_p=1.5", "faults.report_p"),
+        ("faults.gnss_sigma_m=-1", "faults.gnss_sigma_m"),
+    ] {
+        let (code, _, err) = host_sim(&["run", "--set", set, "--episodes", "1"]);
+        assert_eq!(code, 2, "{set}");
+        assert!(
+            err.contains(field) && err.trim_end().lines().count() == 1,
+            "{set}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

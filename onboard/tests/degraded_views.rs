@@ -1,0 +1,142 @@
+//! Degraded views (issue: faults) worked by hand: stale and absent neighbours, GNSS error.
+//! The margins of `onboard::mask`: own 3σ, neighbour 3√2σ + V_max τ · age.
+
+mod common;
+use common::params;
+
+use onboard::mask::{compute, coverage_sinr, move_allowed, neighbor_margin_m, own_margin_m};
+use onboard::moves::HOVER;
+use onboard::prior;
+use onboard::view::{GtStatus, Neighbor};
+use onboard::LocalView;
+
+const EAST: usize = 1;
+const NORTH: usize = 3;
+const WEST: usize = 5;
+
+fn nb(id: u8, x: f32, y: f32, age_slots: u16) -> Neighbor {
+    Neighbor {
+        id,
+        x,
+        y,
+        age_slots,
+    }
+}
+
+#[test]
+fn margins_by_hand() {
+    let mut p = params();
+    // Fresh reports, exact positions: no margin at all.
+    assert_eq!(own_margin_m(&p), 0.0);
+    assert_eq!(neighbor_margin_m(&p, &nb(1, 0.0, 0.0, 0)), 0.0);
+    // V_max τ = 20 m per slot of age.
+    assert_eq!(neighbor_margin_m(&p, &nb(1, 0.0, 0.0, 3)), 60.0);
+    // σ = 5 m: own 15 m, neighbour 15√2 = 21.213 m (+ age).
+    p.gnss_sigma_m = 5.0;
+    assert_eq!(own_margin_m(&p), 15.0);
+    let m = neighbor_margin_m(&p, &nb(1, 0.0, 0.0, 1));
+    assert!((m - (15.0 * 2f32.sqrt() + 20.0)).abs() < 1e-4, "{m}");
+}
+
+#[test]
+fn a_stale_neighbour_is_kept_at_a_wider_distance() {
+    let p = params();
+    // UAV at (500, 500); a neighbour reported 50 m east. Moving east ends 30 m from the
+    // report: allowed while the report is fresh (d_safe = 20 m), masked once it is one slot
+    // old (20 + 20 = 40 m > 30 m), and every move is masked when it is 30 slots old (the
+    // neighbour may be anywhere within 620 m): hover is forced.
+    let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
+    v.neighbors.push(nb(1, 550.0, 500.0, 0)).unwrap();
+    assert!(move_allowed(&v, &p, EAST));
+    v.neighbors[0].age_slots = 1;
+    assert!(!move_allowed(&v, &p, EAST));
+    assert!(move_allowed(&v, &p, WEST), "70 m from the report ≥ 40 m");
+    v.neighbors[0].age_slots = 30;
+    let m = compute(&v, &p);
+    assert!(m.forced_hover());
+    assert!(m.tra()[HOVER]);
+    assert_eq!(m.tra().iter().filter(|&&a| a).count(), 1);
+    // An absent neighbour (one that left the network) constrains nothing.
+    v.neighbors.clear();
+    assert!(compute(&v, &p).tra().iter().all(|&a| a));
+}
+
+#[test]
+fn gnss_error_keeps_the_uav_off_the_edge_and_lets_it_back() {
+    let mut p = params();
+    p.gnss_sigma_m = 5.0; // margin 15 m: the allowed box is [15, 985]².
+    let at = |x: f32| LocalView::new(0, x, 500.0, 1e5);
+    // From x = 40 a west move ends at 20 ≥ 15: allowed; from x = 30 it ends at 10: masked.
+    assert!(move_allowed(&at(40.0), &p, WEST));
+    assert!(!move_allowed(&at(30.0), &p, WEST));
+    // Without the error the same move is allowed.
+    p.gnss_sigma_m = 0.0;
+    assert!(move_allowed(&at(30.0), &p, WEST));
+    p.gnss_sigma_m = 5.0;
+    // Believed outside the box (x = 5, 10 m out): east (to 25) brings it in; north keeps it
+    // 10 m out, west takes it farther: both masked, and the UAV is not stuck in a hover.
+    let v = at(5.0);
+    assert!(move_allowed(&v, &p, EAST));
+    assert!(!move_allowed(&v, &p, NORTH));
+    assert!(!move_allowed(&v, &p, WEST));
+    assert!(!compute(&v, &p).forced_hover());
+}
+
+#[test]
+fn coverage_counts_a_stale_neighbour_as_nearer() {
+    let p = params();
+    // A GT 100 m east of the UAV; a neighbour reported 400 m beyond the GT on the far side.
+    let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
+    v.gts
+        .push(GtStatus {
+            x: 600.0,
+            y: 500.0,
+            aoi_lp_s: 5.0,
+            aoi_sp_s: 0.5,
+            q_lp: 1,
+            q_sp: 0,
+        })
+        .unwrap();
+    v.neighbors.push(nb(1, 1000.0, 500.0, 0)).unwrap();
+    let fresh = coverage_sinr(&v, &p, 0);
+    // Ten slots old: it may be 200 m nearer the GT, i.e. at 200 m: interference from there.
+    v.neighbors[0].age_slots = 10;
+    let stale = coverage_sinr(&v, &p, 0);
+    let mut at_200 = v.clone();
+    at_200.neighbors[0] = nb(1, 800.0, 500.0, 0);
+    let want = coverage_sinr(&at_200, &p, 0);
+    assert!(stale < fresh, "{stale} vs {fresh}");
+    assert!((stale - want).abs() <= 1e-6 * want, "{stale} vs {want}");
+    // Older than its distance to the GT: counted as on top of it.
+    v.neighbors[0].age_slots = 1000;
+    let mut on_top = v.clone();
+    on_top.neighbors[0] = nb(1, 600.0, 500.0, 0);
+    assert_eq!(coverage_sinr(&v, &p, 0), coverage_sinr(&on_top, &p, 0));
+}
+
+#[test]
+fn an_absent_neighbour_leaves_its_gt_to_the_uav() {
+    let p = params();
+    // The worked case of `joint_assignment_and_trajectory_prior`: with UAV 1 in its group,
+    // UAV 0 takes GT 0 and leaves GT 1 to UAV 1. Make GT 1 the better GT for UAV 0 too.
+    let gt = |x: f32, aoi: f32| GtStatus {
+        x,
+        y: 500.0,
+        aoi_lp_s: aoi,
+        aoi_sp_s: 0.5,
+        q_lp: 1,
+        q_sp: 0,
+    };
+    let mut v0 = LocalView::new(0, 450.0, 500.0, 1e5);
+    v0.gts.push(gt(300.0, 4.0)).unwrap();
+    v0.gts.push(gt(560.0, 9.0)).unwrap();
+    // UAV 1 sits on GT 1: the joint assignment gives it GT 1 and UAV 0 GT 0.
+    v0.neighbors.push(nb(1, 560.0, 500.0, 0)).unwrap();
+    assert_eq!(prior::compute(&v0, &p, [1.0; 3]).target(), Some(0));
+    // A stale report of it still counts (the assignment uses its last known position).
+    v0.neighbors[0].age_slots = 5;
+    assert_eq!(prior::compute(&v0, &p, [1.0; 3]).target(), Some(0));
+    // Lost (absent from the view): UAV 0 takes the better GT itself.
+    v0.neighbors.clear();
+    assert_eq!(prior::compute(&v0, &p, [1.0; 3]).target(), Some(1));
+}
