@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Fuzzing outside CI's time: the onboard blob view coverage-guided (libFuzzer through
+# Fuzzing outside CI's time: the onboard blob view and the decision path on degraded views
+# coverage-guided (libFuzzer through
 # libfuzzer-sys, SanitizerCoverage flags on stable Rust) for RUNS inputs (default 10⁶), and the
 # trainer's readers (manifest.json, metrics.csv, validation.csv, checkpoint.safetensors) on
 # ~10⁶ mutated copies of real files. Prints the executions and findings of each.
@@ -20,6 +21,11 @@ host=$(rustc -vV | sed -n 's/^host: //p')
 echo "== blob_view: $RUNS coverage-guided inputs"
 onboard/fuzz/target/guided/"$host"/release/blob_view -runs="$RUNS" -max_len=8192 \
   -artifact_prefix="$work/" "$work/corpus" "$work/seed" 2>&1 | grep -E "^#[0-9]+.*(DONE|cov)|^Done|crash|panicked" | tail -3
+ls "$work"/crash-* 2>/dev/null && { echo "findings: the crash inputs above"; exit 1; } || echo "findings: none"
+echo "== degraded_view: $RUNS coverage-guided inputs"
+mkdir -p "$work/corpus-views"
+onboard/fuzz/target/guided/"$host"/release/degraded_view -runs="$RUNS" -max_len=1024 \
+  -artifact_prefix="$work/" "$work/corpus-views" 2>&1 | grep -E "^#[0-9]+.*(DONE|cov)|^Done|crash|panicked" | tail -3
 ls "$work"/crash-* 2>/dev/null && { echo "findings: the crash inputs above"; exit 1; } || echo "findings: none"
 echo "== trainer readers: $((RUNS / 3 * 3)) mutated files + 2000 checkpoints"
 FUZZ_ITERS=$((RUNS / 3)) cargo test -q --release -p trainer --test fuzz_readers -- --nocapture 2>&1 | grep -E "damaged|test result|panicked"

@@ -1,0 +1,96 @@
+//! Fuzzes the decision path on arbitrary degraded views: any bytes become a view (own
+//! position, energy, up to 7 neighbours with any report age, up to 16 GTs, any f32 including
+//! NaN and ±∞) and a GNSS σ; the masks, priors and the rule-only decision must return without
+//! panicking, choose only allowed actions, and the observation must stay in its ranges.
+//!
+//! `scripts/fuzz.sh` runs it coverage-guided; CI builds it and runs a short smoke.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use onboard::channel::Channel;
+use onboard::decide::decide_rule_only;
+use onboard::obs::{observe, AOI_CLIP};
+use onboard::view::{GtStatus, Neighbor};
+use onboard::{LocalView, Params};
+
+struct Bytes<'a>(&'a [u8]);
+
+impl Bytes<'_> {
+    fn u8(&mut self) -> u8 {
+        let (b, rest) = self.0.split_first().map_or((0, &[][..]), |(b, r)| (*b, r));
+        self.0 = rest;
+        b
+    }
+    fn u16(&mut self) -> u16 {
+        u16::from_le_bytes([self.u8(), self.u8()])
+    }
+    fn f32(&mut self) -> f32 {
+        f32::from_le_bytes([self.u8(), self.u8(), self.u8(), self.u8()])
+    }
+}
+
+fn params(sigma: f32) -> Params {
+    let mut intervals = heapless::Vec::new();
+    for l in [1u16, 2, 5, 10, 20, 50, 100, 200] {
+        let _ = intervals.push(l);
+    }
+    Params {
+        area_m: 1000.0,
+        v_max_mps: 20.0,
+        tau_s: 1.0,
+        d_safe_m: 20.0,
+        neighbor_radius_m: f32::INFINITY,
+        channel: Channel::paper(),
+        gamma_th: 3.162_277_7,
+        aoi_th_lp_s: 10.0,
+        aoi_th_sp_s: 1.0,
+        e_init_j: 200e3,
+        q_max_lp: 10,
+        q_max_sp: 20,
+        intervals,
+        minislots: 200,
+        gnss_sigma_m: sigma,
+    }
+}
+
+fuzz_target!(|data: &[u8]| {
+    let mut b = Bytes(data);
+    // σ within the range Params::check accepts (finite, ≥ 0): its low bits pick it.
+    let sigma = f32::from(b.u8() % 64);
+    let p = params(sigma);
+    if p.check().is_err() {
+        return;
+    }
+    let mut v = LocalView::new(0, b.f32(), b.f32(), b.f32());
+    let n_nb = b.u8() % 8;
+    for i in 0..n_nb {
+        let n = Neighbor {
+            id: i + 1,
+            x: b.f32(),
+            y: b.f32(),
+            age_slots: b.u16(),
+        };
+        let _ = v.neighbors.push(n);
+    }
+    let n_gt = 1 + b.u8() % 16;
+    for _ in 0..n_gt {
+        let g = GtStatus {
+            x: b.f32(),
+            y: b.f32(),
+            aoi_lp_s: b.f32(),
+            aoi_sp_s: b.f32(),
+            q_lp: b.u16(),
+            q_sp: b.u16() % 2,
+        };
+        let _ = v.gts.push(g);
+    }
+    let (d, _, m) = decide_rule_only(&v, &p);
+    assert!(m.sch()[d.gt], "masked GT chosen");
+    assert!(m.tra()[d.mv], "masked move chosen");
+    assert!(d.interval < p.intervals.len());
+    let mut obs = [0.0f32; onboard::MAX_OBS];
+    let n = observe(&v, &p, 8, &mut obs);
+    for &x in &obs[..n] {
+        assert!(x.is_finite() && (-1.0..=AOI_CLIP).contains(&x), "observation entry {x}");
+    }
+});
