@@ -91,6 +91,9 @@ fuzz_target!(|data: &[u8]| {
     let mut obs = [0.0f32; onboard::MAX_OBS];
     let n = observe(&v, &p, 8, &mut obs);
     for &x in &obs[..n] {
-        assert!(x.is_finite() && (-1.0..=AOI_CLIP).contains(&x), "observation entry {x}");
+        assert!(
+            x.is_finite() && (-1.0..=AOI_CLIP).contains(&x),
+            "observation entry {x}"
+        );
     }
 });
