@@ -12,7 +12,9 @@
 //! position [`own_margin_m`] inside the area and d_safe + the neighbour's margin away from it;
 //! coverage takes the own signal from [`own_margin_m`] farther and each neighbour's
 //! interference from its margin nearer. With σ = 0 and fresh reports every margin is exactly
-//! 0 and the masks are the paper's `eq:action_masking`.
+//! 0 and the masks are the paper's `eq:action_masking`. Margins must not trap a UAV: from
+//! inside a margin (outside the box, or nearer a neighbour than d_safe + its margin but not
+//! nearer than d_safe) the moves that lead out of it stay allowed.
 
 use crate::channel::horizontal_distance;
 use crate::config::{MAX_GT, N_MOVES};
@@ -95,23 +97,20 @@ pub enum Transmitter {
 }
 
 /// Power GT `k` receives from `tx`, W, from the positions in the view (0 for an index out of
-/// range), at the worst-case distance of the module docs (own: the margin farther; neighbour:
-/// its margin nearer, at least 0): the terms [`coverage_sinr`] adds up.
+/// range): the terms [`coverage_sinr`] adds up.
 #[inline]
 pub fn received_power(view: &LocalView, p: &Params, tx: Transmitter, k: usize) -> f32 {
     let Some(gt) = view.gts.get(k) else {
         return 0.0;
     };
-    let d = match tx {
-        Transmitter::Own => horizontal_distance(view.x, view.y, gt.x, gt.y) + own_margin_m(p),
+    let (x, y) = match tx {
+        Transmitter::Own => (view.x, view.y),
         Transmitter::Neighbor(i) => match view.neighbors.get(i) {
-            Some(n) => {
-                (horizontal_distance(n.x, n.y, gt.x, gt.y) - neighbor_margin_m(p, n)).max(0.0)
-            }
+            Some(n) => (n.x, n.y),
             None => return 0.0,
         },
     };
-    p.channel.received_w(d)
+    p.channel.received_w(horizontal_distance(x, y, gt.x, gt.y))
 }
 
 /// Worst-case coverage SINR of GT `k` for the UAV of `view` (linear): own received power over
@@ -138,7 +137,8 @@ pub fn covered(view: &LocalView, p: &Params, k: usize) -> bool {
 
 /// Whether a move keeps the UAV inside [0, d_area]² and at least d_safe from every neighbour's
 /// current position (`eq:action_masking`), with the margins of the module docs; from outside
-/// the (margin-shrunk) area, the moves that bring it nearer are allowed.
+/// the (margin-shrunk) area the moves that bring it nearer are allowed, and inside a
+/// neighbour's margin the moves that keep d_safe and take it farther.
 ///
 /// Kept out of line: inlined into the nine-move loop of the masks it costs ~2.5 KB of flash
 /// on Cortex-M4 for about 1 % fewer instructions per mask.
@@ -153,11 +153,15 @@ pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
     let excess = |x: f32, y: f32| {
         (lo - x).max(0.0) + (x - hi).max(0.0) + (lo - y).max(0.0) + (y - hi).max(0.0)
     };
+    // Inside a neighbour's margin (but not inside d_safe) the moves that take the UAV farther
+    // from it are allowed, so two UAVs that drifted into each other's margins separate
+    // instead of hovering; with no margin this adds nothing.
     (inside || excess(nx, ny) < excess(view.x, view.y))
-        && view
-            .neighbors
-            .iter()
-            .all(|n| horizontal_distance(nx, ny, n.x, n.y) >= p.d_safe_m + neighbor_margin_m(p, n))
+        && view.neighbors.iter().all(|n| {
+            let d = horizontal_distance(nx, ny, n.x, n.y);
+            d >= p.d_safe_m + neighbor_margin_m(p, n)
+                || (d >= p.d_safe_m && d > horizontal_distance(view.x, view.y, n.x, n.y))
+        })
 }
 
 /// Computes both masks for one UAV.

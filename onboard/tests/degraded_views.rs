@@ -5,7 +5,6 @@ mod common;
 use common::params;
 
 use onboard::mask::{compute, coverage_sinr, move_allowed, neighbor_margin_m, own_margin_m};
-use onboard::moves::HOVER;
 use onboard::prior;
 use onboard::view::{GtStatus, Neighbor};
 use onboard::LocalView;
@@ -43,8 +42,9 @@ fn a_stale_neighbour_is_kept_at_a_wider_distance() {
     let p = params();
     // UAV at (500, 500); a neighbour reported 50 m east. Moving east ends 30 m from the
     // report: allowed while the report is fresh (d_safe = 20 m), masked once it is one slot
-    // old (20 + 20 = 40 m > 30 m), and every move is masked when it is 30 slots old (the
-    // neighbour may be anywhere within 620 m): hover is forced.
+    // old (20 + 20 = 40 m > 30 m). When it is 30 slots old (the neighbour may be anywhere
+    // within 620 m) only the moves that increase the distance to the report stay allowed
+    // (north, south and the three westward ones); hover and the eastward moves are masked.
     let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
     v.neighbors.push(nb(1, 550.0, 500.0, 0)).unwrap();
     assert!(move_allowed(&v, &p, EAST));
@@ -53,9 +53,12 @@ fn a_stale_neighbour_is_kept_at_a_wider_distance() {
     assert!(move_allowed(&v, &p, WEST), "70 m from the report ≥ 40 m");
     v.neighbors[0].age_slots = 30;
     let m = compute(&v, &p);
-    assert!(m.forced_hover());
-    assert!(m.tra()[HOVER]);
-    assert_eq!(m.tra().iter().filter(|&&a| a).count(), 1);
+    assert!(!m.forced_hover());
+    // Moves: 0 hover, 1 E, 2 NE, 3 N, 4 NW, 5 W, 6 SW, 7 S, 8 SE.
+    assert_eq!(
+        m.tra(),
+        &[false, false, false, true, true, true, true, true, false]
+    );
     // An absent neighbour (one that left the network) constrains nothing.
     v.neighbors.clear();
     assert!(compute(&v, &p).tra().iter().all(|&a| a));
@@ -83,9 +86,10 @@ fn gnss_error_keeps_the_uav_off_the_edge_and_lets_it_back() {
 }
 
 #[test]
-fn coverage_counts_a_stale_neighbour_as_nearer() {
-    let p = params();
-    // A GT 100 m east of the UAV; a neighbour reported 400 m beyond the GT on the far side.
+fn coverage_takes_the_reports_as_they_are() {
+    // Coverage decides which transmissions are worth trying: it uses the best estimates (the
+    // report's position whatever its age, the own GNSS estimate), no margin.
+    let mut p = params();
     let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
     v.gts
         .push(GtStatus {
@@ -99,19 +103,12 @@ fn coverage_counts_a_stale_neighbour_as_nearer() {
         .unwrap();
     v.neighbors.push(nb(1, 1000.0, 500.0, 0)).unwrap();
     let fresh = coverage_sinr(&v, &p, 0);
-    // Ten slots old: it may be 200 m nearer the GT, i.e. at 200 m: interference from there.
     v.neighbors[0].age_slots = 10;
-    let stale = coverage_sinr(&v, &p, 0);
-    let mut at_200 = v.clone();
-    at_200.neighbors[0] = nb(1, 800.0, 500.0, 0);
-    let want = coverage_sinr(&at_200, &p, 0);
-    assert!(stale < fresh, "{stale} vs {fresh}");
-    assert!((stale - want).abs() <= 1e-6 * want, "{stale} vs {want}");
-    // Older than its distance to the GT: counted as on top of it.
-    v.neighbors[0].age_slots = 1000;
-    let mut on_top = v.clone();
-    on_top.neighbors[0] = nb(1, 600.0, 500.0, 0);
-    assert_eq!(coverage_sinr(&v, &p, 0), coverage_sinr(&on_top, &p, 0));
+    p.gnss_sigma_m = 20.0;
+    assert_eq!(coverage_sinr(&v, &p, 0), fresh);
+    // A nearer neighbour does lower it.
+    v.neighbors[0] = nb(1, 800.0, 500.0, 10);
+    assert!(coverage_sinr(&v, &p, 0) < fresh);
 }
 
 #[test]
@@ -139,4 +136,23 @@ fn an_absent_neighbour_leaves_its_gt_to_the_uav() {
     // Lost (absent from the view): UAV 0 takes the better GT itself.
     v0.neighbors.clear();
     assert_eq!(prior::compute(&v0, &p, [1.0; 3]).target(), Some(1));
+}
+
+#[test]
+fn two_uavs_inside_each_others_margin_can_separate() {
+    let mut p = params();
+    p.gnss_sigma_m = 20.0; // neighbour margin 60√2 = 84.9 m: d_safe + margin = 104.9 m.
+    let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
+    v.neighbors.push(nb(1, 550.0, 500.0, 0)).unwrap();
+    // 50 m apart: moving west (to 70 m) is allowed, east (to 30 m, nearer) is not, and the
+    // UAV is not forced to hover.
+    assert!(move_allowed(&v, &p, WEST));
+    assert!(!move_allowed(&v, &p, EAST));
+    assert!(!compute(&v, &p).forced_hover());
+    // Nearer than d_safe after the move is never allowed; out of a collision (10 m apart)
+    // the moves that end at least d_safe away and farther are.
+    v.neighbors[0] = nb(1, 490.0, 500.0, 0);
+    assert!(!move_allowed(&v, &p, WEST), "ends 10 m away");
+    assert!(move_allowed(&v, &p, EAST), "ends 30 m away, farther");
+    assert!(move_allowed(&v, &p, NORTH), "ends 22.4 m away, farther");
 }

@@ -69,8 +69,8 @@ impl Env {
     /// Every UAV's masks, as `mask::compute` of its view gives them, with each UAV–GT received
     /// power computed once: a neighbour in a view is another UAV at the position that UAV's
     /// own view holds (same f32 values), so its power at a GT is the one already in the table.
-    /// A view whose neighbour positions differ from the owners' (GNSS error, stale reports), or
-    /// with mask margins (σ > 0), computes its own.
+    /// A view whose neighbour positions differ from the owners' (stale reports) computes its
+    /// own.
     pub(super) fn compute_masks(&mut self) {
         let k_total = self.gts.len();
         self.power.clear();
