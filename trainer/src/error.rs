@@ -54,6 +54,14 @@ pub enum Error {
     /// held by another process).
     #[error("{0}")]
     Job(String),
+    /// A job another live process is running (left to it).
+    #[error("{job}: being run by `{by}`; left to it")]
+    Held {
+        /// The job id.
+        job: String,
+        /// The lock holder (`<host> <pid>`).
+        by: String,
+    },
     /// A figure that could not be drawn.
     #[error("{0}")]
     Plot(String),

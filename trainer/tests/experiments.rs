@@ -172,3 +172,82 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
     assert!(read(&slurm).contains(&format!("--array=1-{}", jobs.len())));
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// `trainer experiment robustness --quick` through the binary: every robustness file exists
+/// with the collisions column; a learned method is trained once, at the point without faults,
+/// and only evaluated at the fault points (its result there carries that training); the loss
+/// point really loses a UAV mid-episode.
+#[test]
+fn robustness_through_the_binary() {
+    use trainer::experiment::JobResult;
+    let out = std::env::temp_dir().join(format!("robustness-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = out.to_str().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args([
+            "experiment",
+            "robustness",
+            "--quick",
+            "--out",
+            o,
+            "--jobs",
+            "2",
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let result = |id: &str| -> JobResult {
+        serde_json::from_str(&read(&out.join("jobs").join(id).join("eval.json"))).unwrap()
+    };
+    for exp in Experiment::ROBUSTNESS {
+        let dir = out.join(exp.name());
+        let (h, rows) = csv(&dir.join("results.csv"));
+        assert_eq!(h.len(), 20, "{h:?}");
+        let c = col(&h, "collisions");
+        assert!(rows.iter().all(|r| is_number(&r[c])));
+        assert_eq!(
+            rows.iter().filter(|r| r[4] == "all").count(),
+            exp.points().len() * exp.methods().len()
+        );
+        for f in [
+            "objective",
+            "aoi_lp_s",
+            "aoi_sp_s",
+            "psr_lp",
+            "psr_sp",
+            "collisions",
+        ] {
+            png(&dir.join(format!("{f}.png")));
+        }
+        assert!(read(&dir.join("table.md")).contains("collisions per episode"));
+    }
+    // MA-HEAD-Net at σ = 10 m: evaluated only, with the training of the base point's job.
+    let fault = out.join("jobs/paper-k20-a1000__sigma_gnss-10/ma-head-net/seed1");
+    assert!(fault.join("eval.json").exists() && !fault.join("manifest.json").exists());
+    let (base, at) = (
+        result("paper-k20-a1000/ma-head-net/seed1"),
+        result("paper-k20-a1000__sigma_gnss-10/ma-head-net/seed1"),
+    );
+    assert_eq!(at.trainer, base.trainer);
+    assert_eq!(at.train_episodes, Protocol::QUICK.episodes);
+    assert_ne!(
+        at.episodes, base.episodes,
+        "the faults change the evaluation"
+    );
+    // Losing one UAV of three at slot 15 of 30 changes the heuristics' figures.
+    let (u3, lost) = (
+        result("paper-k20-a1000__U-3/wi-lyap/seed1"),
+        result("paper-k20-a1000__U-3__loss-0.5/wi-lyap/seed1"),
+    );
+    assert_ne!(u3.episodes, lost.episodes);
+    // `all` is the paper's seven: no robustness job in it.
+    assert!(job_list(&Experiment::ALL, 1)
+        .iter()
+        .all(|j| !j.point.id.contains("sigma_gnss")));
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -24,6 +24,13 @@ pub enum Experiment {
     VsBandwidth,
     /// Final figures vs the checkpoint overhead ρ_oh at K=20, d=1000.
     VsOverhead,
+    /// Robustness (not in the paper): final figures vs the GNSS error σ at K=20, d=1000;
+    /// learned methods trained without faults.
+    RobustnessGnss,
+    /// Robustness: final figures vs the neighbour-report delivery probability p.
+    RobustnessReports,
+    /// Robustness: U = 3 with and without the loss of one UAV mid-mission.
+    RobustnessLoss,
 }
 
 /// The four headline scenarios (the reward-convergence figure and the headline table).
@@ -61,9 +68,19 @@ impl Experiment {
         Experiment::VsBandwidth,
     ];
 
+    /// The robustness experiments (`trainer experiment robustness`), not part of `all`.
+    pub const ROBUSTNESS: [Experiment; 3] = [
+        Experiment::RobustnessGnss,
+        Experiment::RobustnessReports,
+        Experiment::RobustnessLoss,
+    ];
+
     /// CLI name.
     pub fn name(self) -> &'static str {
         match self {
+            Experiment::RobustnessGnss => "robustness-gnss",
+            Experiment::RobustnessReports => "robustness-reports",
+            Experiment::RobustnessLoss => "robustness-loss",
             Experiment::RewardConvergence => "reward-convergence",
             Experiment::AoiPsrConvergence => "aoi-psr-convergence",
             Experiment::RuleReliance => "rule-reliance",
@@ -76,16 +93,19 @@ impl Experiment {
 
     /// Parses a CLI name.
     pub fn from_name(name: &str) -> Option<Experiment> {
-        Experiment::ALL.into_iter().find(|e| e.name() == name)
+        Experiment::ALL
+            .into_iter()
+            .chain(Experiment::ROBUSTNESS)
+            .find(|e| e.name() == name)
     }
 
     /// The sweep points.
     pub fn points(self) -> Vec<Point> {
-        let base = |b: &str| Point::new(b, None);
+        let base = |b: &str| Point::new(b, &[]);
         let sweep = |o: fn(f64) -> Override, values: &[f64]| {
             values
                 .iter()
-                .map(|&v| Point::new(SWEEP_BASE, Some(o(v))))
+                .map(|&v| Point::new(SWEEP_BASE, &[o(v)]))
                 .collect()
         };
         match self {
@@ -99,6 +119,12 @@ impl Experiment {
             Experiment::VsBurstiness => sweep(Override::Burstiness, &[2.0, 4.0, 6.0, 8.0, 10.0]),
             Experiment::VsBandwidth => sweep(Override::Bandwidth, &[0.5e6, 1e6, 2e6, 3e6, 5e6]),
             Experiment::VsOverhead => sweep(Override::Overhead, &[0.0, 0.02, 0.05, 0.10, 0.15]),
+            Experiment::RobustnessGnss => sweep(Override::GnssSigma, &[0.0, 2.0, 5.0, 10.0, 20.0]),
+            Experiment::RobustnessReports => sweep(Override::ReportP, &[1.0, 0.8, 0.5, 0.2]),
+            Experiment::RobustnessLoss => vec![
+                Point::new(SWEEP_BASE, &[Override::Uavs(3)]),
+                Point::new(SWEEP_BASE, &[Override::Uavs(3), Override::LossMidway]),
+            ],
         }
     }
 
@@ -118,6 +144,13 @@ impl Experiment {
             Experiment::VsBurstiness => ("burstiness ρ_λ = λH/λL", |p| p.sweep_value()),
             Experiment::VsBandwidth => ("bandwidth W (MHz)", |p| p.sweep_value() / 1e6),
             Experiment::VsOverhead => ("checkpoint overhead ρ_oh", |p| p.sweep_value()),
+            Experiment::RobustnessGnss => ("GNSS error σ per axis (m)", |p| p.sweep_value()),
+            Experiment::RobustnessReports => ("neighbour report delivery probability p", |p| {
+                p.sweep_value()
+            }),
+            Experiment::RobustnessLoss => ("UAVs lost mid-mission (of U = 3)", |p| {
+                f64::from(u8::from(p.has_fault()))
+            }),
             _ => ("area side d (m)", |p| p.area_m()),
         }
     }
@@ -160,7 +193,15 @@ impl Experiment {
                 | Experiment::VsBurstiness
                 | Experiment::VsBandwidth
                 | Experiment::VsOverhead
+                | Experiment::RobustnessGnss
+                | Experiment::RobustnessReports
+                | Experiment::RobustnessLoss
         )
+    }
+
+    /// Whether it is a robustness experiment (faults; collisions among its figures).
+    pub fn is_robustness(self) -> bool {
+        Experiment::ROBUSTNESS.contains(&self)
     }
 }
 
@@ -227,7 +268,7 @@ impl MethodId {
     }
 }
 
-/// The one scenario field a sweep point changes.
+/// One scenario change of a sweep point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Override {
     /// ρ_λ = λH/λL ([`Scenario::burstiness`]).
@@ -236,6 +277,15 @@ pub enum Override {
     Bandwidth(f64),
     /// ρ_oh ([`Scenario::overhead_rho`]).
     Overhead(f64),
+    /// U, the number of UAVs.
+    Uavs(usize),
+    /// GNSS error σ per axis, m (a fault).
+    GnssSigma(f64),
+    /// Neighbour report delivery probability (a fault).
+    ReportP(f64),
+    /// The last UAV is lost mid-mission, at the start of slot ⌈T/2⌉ (a fault; the value is
+    /// the fraction ½ of the episode).
+    LossMidway,
 }
 
 impl Override {
@@ -245,14 +295,32 @@ impl Override {
             Override::Burstiness(_) => "rho_lambda",
             Override::Bandwidth(_) => "W",
             Override::Overhead(_) => "rho_oh",
+            Override::Uavs(_) => "U",
+            Override::GnssSigma(_) => "sigma_gnss",
+            Override::ReportP(_) => "p_report",
+            Override::LossMidway => "loss",
         }
     }
 
     /// The value it sets.
     pub fn value(self) -> f64 {
         match self {
-            Override::Burstiness(v) | Override::Bandwidth(v) | Override::Overhead(v) => v,
+            Override::Burstiness(v)
+            | Override::Bandwidth(v)
+            | Override::Overhead(v)
+            | Override::GnssSigma(v)
+            | Override::ReportP(v) => v,
+            Override::Uavs(n) => n as f64,
+            Override::LossMidway => 0.5,
         }
+    }
+
+    /// Whether it is a fault (learned methods are trained without it and evaluated with it).
+    pub fn is_fault(self) -> bool {
+        matches!(
+            self,
+            Override::GnssSigma(_) | Override::ReportP(_) | Override::LossMidway
+        )
     }
 
     /// Sets the field in `s`.
@@ -261,60 +329,84 @@ impl Override {
             Override::Burstiness(v) => s.burstiness = Some(v),
             Override::Bandwidth(v) => s.bandwidth_hz = v,
             Override::Overhead(v) => s.overhead_rho = v,
+            Override::Uavs(n) => s.num_uavs = n,
+            Override::GnssSigma(v) => s.faults.gnss_sigma_m = v,
+            Override::ReportP(v) => s.faults.report_p = v,
+            Override::LossMidway => {
+                s.faults.loss_uav = Some(s.num_uavs.saturating_sub(1));
+                s.faults.loss_slot = Some(s.slots.div_ceil(2).max(1));
+            }
         }
     }
 }
 
-/// A sweep point: a built-in scenario with at most one field overridden.
+/// A sweep point: a built-in scenario with some fields overridden.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
-    /// Directory name: the base name, or `<base>__<key>-<value>` when the override changes the
-    /// scenario (an override equal to the base value is the base point itself).
+    /// Directory name: the base name, then `__<key>-<value>` for each override that changes
+    /// the scenario (an override equal to the base value adds nothing, so such a point *is*
+    /// the base point and shares its jobs).
     pub id: String,
     /// Built-in scenario name.
     pub base: String,
-    /// The override.
-    pub set: Option<Override>,
+    /// The overrides, applied in order.
+    pub set: Vec<Override>,
 }
 
 impl Point {
     /// The point of built-in scenario `base` with `set` applied.
-    pub fn new(base: &str, set: Option<Override>) -> Point {
-        let mut p = Point {
-            id: base.to_string(),
-            base: base.to_string(),
-            set,
-        };
-        if let (Some(o), Ok(s)) = (set, p.scenario(None)) {
-            if Scenario::builtin(base).is_some_and(|b| b != s) {
-                p.id = format!("{base}__{}-{}", o.key(), o.value());
+    pub fn new(base: &str, set: &[Override]) -> Point {
+        let mut id = base.to_string();
+        if let Some(mut s) = Scenario::builtin(base) {
+            for &o in set {
+                let before = s.clone();
+                o.apply(&mut s);
+                if s != before {
+                    id = format!("{id}__{}-{}", o.key(), o.value());
+                }
             }
         }
-        p
+        Point {
+            id,
+            base: base.to_string(),
+            set: set.to_vec(),
+        }
     }
 
     /// The scenario, with `slots` overriding the episode length.
     pub fn scenario(&self, slots: Option<usize>) -> Result<Scenario> {
         let mut s = Scenario::builtin(&self.base)
             .ok_or_else(|| Error::Config(format!("{}: not a built-in scenario", self.base)))?;
-        if let Some(o) = self.set {
-            o.apply(&mut s);
-        }
+        // The episode length first: an override may depend on it (the mid-mission loss).
         if let Some(t) = slots {
             s.slots = t;
+        }
+        for o in &self.set {
+            o.apply(&mut s);
         }
         s.validate()?;
         Ok(s)
     }
 
-    /// The swept value (NaN for a point without an override).
+    /// The swept value: the last override's (NaN for a point without one).
     pub fn sweep_value(&self) -> f64 {
-        self.set.map_or(f64::NAN, Override::value)
+        self.set.last().map_or(f64::NAN, |o| o.value())
     }
 
     /// The area side d, m.
     pub fn area_m(&self) -> f64 {
         Scenario::builtin(&self.base).map_or(f64::NAN, |s| s.area_m)
+    }
+
+    /// Whether it has a fault that changes the scenario.
+    pub fn has_fault(&self) -> bool {
+        self.training_point().id != self.id
+    }
+
+    /// The point learned methods are trained at: this one without its faults.
+    pub fn training_point(&self) -> Point {
+        let kept: Vec<Override> = self.set.iter().copied().filter(|o| !o.is_fault()).collect();
+        Point::new(&self.base, &kept)
     }
 }
 
@@ -395,9 +487,11 @@ mod tests {
             Experiment::VsBurstiness,
             Experiment::VsBandwidth,
             Experiment::VsOverhead,
+            Experiment::RobustnessGnss,
+            Experiment::RobustnessReports,
         ] {
             for p in e.points() {
-                let o = p.set.unwrap();
+                let o = p.set[0];
                 let mut by_set = Scenario::builtin(&p.base).unwrap();
                 by_set.set(&format!("{}={}", o.key(), o.value())).unwrap();
                 assert_eq!(p.scenario(None).unwrap(), by_set, "{}", p.id);
@@ -407,8 +501,38 @@ mod tests {
 
     #[test]
     fn a_bad_override_is_refused_by_the_scenario_check() {
-        let p = Point::new(SWEEP_BASE, Some(Override::Bandwidth(-1.0)));
-        assert_eq!(p.id, SWEEP_BASE, "an invalid scenario keeps the base id");
+        let p = Point::new(SWEEP_BASE, &[Override::Bandwidth(-1.0)]);
+        assert_eq!(p.id, "paper-k20-a1000__W--1");
         assert!(matches!(p.scenario(None), Err(Error::Scenario(_))));
+    }
+
+    #[test]
+    fn robustness_points_train_without_their_faults() {
+        let g = Experiment::RobustnessGnss.points();
+        assert_eq!(g[0].id, "paper-k20-a1000", "σ = 0 is the base point");
+        assert_eq!(g[3].id, "paper-k20-a1000__sigma_gnss-10");
+        assert!(g[3].has_fault() && !g[0].has_fault());
+        assert_eq!(g[3].training_point().id, "paper-k20-a1000");
+        assert_eq!(g[3].scenario(None).unwrap().faults.gnss_sigma_m, 10.0);
+        let r = Experiment::RobustnessReports.points();
+        assert_eq!(r[0].id, "paper-k20-a1000", "p = 1 is the base point");
+        let l = Experiment::RobustnessLoss.points();
+        assert_eq!(l[0].id, "paper-k20-a1000__U-3");
+        assert_eq!(l[1].id, "paper-k20-a1000__U-3__loss-0.5");
+        assert_eq!(l[1].training_point(), l[0]);
+        let s = l[1].scenario(None).unwrap();
+        assert_eq!(
+            (s.num_uavs, s.faults.loss_uav, s.faults.loss_slot),
+            (3, Some(2), Some(500))
+        );
+        // Mid-mission of whatever episode length the protocol sets.
+        assert_eq!(l[1].scenario(Some(30)).unwrap().faults.loss_slot, Some(15));
+        let (_, x) = Experiment::RobustnessLoss.x_axis();
+        assert_eq!((x(&l[0]), x(&l[1])), (0.0, 1.0));
+        assert_eq!(
+            Experiment::from_name("robustness-loss"),
+            Some(Experiment::RobustnessLoss)
+        );
+        assert!(!Experiment::ALL.contains(&Experiment::RobustnessGnss));
     }
 }

@@ -3,11 +3,29 @@
 //! [`super::table`].
 
 use super::define::{Experiment, MethodId, Point};
-use super::job::{episodes, EvalEpisode, FIGURES};
+use super::job::{episodes, EvalEpisode, Figure, COLLISIONS, FIGURES};
 use super::load::Results;
 use super::table::{Align, Cell, Doc, Output, Section, Table};
 use crate::plot::{Chart, Series};
 use host_sim::run::mean_ci95;
+
+/// The evaluation figures of `exp`: the paper's six, and for the robustness experiments the
+/// collisions too.
+fn all_figures(exp: Experiment) -> Vec<Figure> {
+    let mut v = FIGURES.to_vec();
+    if exp.is_robustness() {
+        v.push(COLLISIONS);
+    }
+    v
+}
+
+/// The figures of the tables and charts: all but the return.
+fn headline_figures(exp: Experiment) -> Vec<Figure> {
+    all_figures(exp)
+        .into_iter()
+        .filter(|f| f.0 != "return")
+        .collect()
+}
 
 const RESULT_HEADER: &str = "experiment,point,x,method,seed,episodes,objective,objective_ci95,\
 aoi_lp_s,aoi_lp_s_ci95,aoi_sp_s,aoi_sp_s_ci95,psr_lp,psr_lp_ci95,psr_sp,psr_sp_ci95,return,return_ci95";
@@ -15,7 +33,12 @@ aoi_lp_s,aoi_lp_s_ci95,aoi_sp_s,aoi_sp_s_ci95,psr_lp,psr_lp_ci95,psr_sp,psr_sp_c
 /// `results.csv`: one row per method × point × seed (interval over its evaluation episodes),
 /// then one summary row per method × point (`seed` = `all`, every episode of every seed).
 pub fn results_table(exp: Experiment, results: &Results) -> Table {
-    let mut t = Table::with_header(RESULT_HEADER);
+    let mut header = RESULT_HEADER.to_string();
+    if exp.is_robustness() {
+        header.push_str(",collisions,collisions_ci95");
+    }
+    let mut t = Table::with_header(&header);
+    let figures = all_figures(exp);
     let (_, x) = exp.x_axis();
     let row = |point: &Point, m: MethodId, seed: Cell, eps: Vec<&EvalEpisode>| {
         let mut r = vec![
@@ -26,7 +49,7 @@ pub fn results_table(exp: Experiment, results: &Results) -> Table {
             seed,
             Cell::Int(eps.len() as u64),
         ];
-        for (_, _, f) in FIGURES {
+        for (_, _, f) in &figures {
             let (mean, h) = mean_ci95(eps.iter().map(|e| f(e)));
             r.push(Cell::Num(mean));
             r.push(Cell::Num(h));
@@ -54,14 +77,11 @@ pub fn results_table(exp: Experiment, results: &Results) -> Table {
 /// `table.md`: per point, every method's five headline figures (mean ± 95 %).
 pub fn summary(exp: Experiment, results: &Results) -> Doc {
     let mut sections: Vec<Section> = Vec::new();
+    let figures = headline_figures(exp);
     for (point, m, rs) in results {
         if sections.last().and_then(|s| s.heading.as_deref()) != Some(point.id.as_str()) {
             let mut cols = vec![("method", Align::Left)];
-            cols.extend(
-                FIGURES[..5]
-                    .iter()
-                    .map(|(_, label, _)| (*label, Align::Right)),
-            );
+            cols.extend(figures.iter().map(|(_, label, _)| (*label, Align::Right)));
             sections.push(Section {
                 heading: Some(point.id.clone()),
                 text: None,
@@ -70,9 +90,9 @@ pub fn summary(exp: Experiment, results: &Results) -> Doc {
         }
         let eps = episodes(rs);
         let mut row = vec![Cell::text(m.label())];
-        for (k, (_, _, f)) in FIGURES[..5].iter().enumerate() {
+        for (k, (_, _, f)) in figures.iter().enumerate() {
             let (mean, h) = mean_ci95(eps.iter().map(|e| f(e)));
-            let p = if k >= 3 { 3 } else { 2 };
+            let p = if k == 3 || k == 4 { 3 } else { 2 };
             row.push(if eps.is_empty() {
                 Cell::Missing
             } else {
@@ -102,7 +122,7 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
     let n_m = exp.methods().len() as f64;
     let dodge = |m: MethodId| (m.index() as f64 - (n_m - 1.0) / 2.0) * 0.006 * span;
     let mut out = Vec::new();
-    for (col, label, f) in &FIGURES[..5] {
+    for (col, label, f) in &headline_figures(exp) {
         let mut series = Vec::new();
         for m in exp.methods() {
             let mut pts = Vec::new();

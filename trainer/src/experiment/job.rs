@@ -5,7 +5,10 @@ use super::define::{Job, MethodId, Protocol};
 use super::lock;
 use crate::error::{At, Error, Result};
 use crate::hyper::Hyper;
-use crate::train::{current_identity, eval_seed, train, trainer_identity, Manifest, TrainConfig};
+use crate::rollout::SnapshotPolicy;
+use crate::train::{
+    current_identity, eval_seed, load_snapshot, train, trainer_identity, Manifest, TrainConfig,
+};
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
 use serde::{Deserialize, Serialize};
@@ -32,6 +35,14 @@ pub struct EvalEpisode {
     /// SP PSR.
     #[serde(with = "nan_as_null")]
     pub psr_sp: f64,
+    /// Collisions (UAV pairs closer than d_safe, summed over the slots); NaN in results older
+    /// than the field.
+    #[serde(default = "nan", with = "nan_as_null")]
+    pub collisions: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 impl From<&host_sim::run::EpisodeSummary> for EvalEpisode {
@@ -44,6 +55,7 @@ impl From<&host_sim::run::EpisodeSummary> for EvalEpisode {
             aoi_sp: e.aoi_sp,
             psr_lp: e.psr_lp,
             psr_sp: e.psr_sp,
+            collisions: e.collisions as f64,
         }
     }
 }
@@ -59,6 +71,9 @@ pub const FIGURES: [Figure; 6] = [
     ("psr_sp", "SP PSR", |e| e.psr_sp),
     ("return", "return", |e| e.ret),
 ];
+
+/// The figure the robustness experiments add: collisions per episode.
+pub const COLLISIONS: Figure = ("collisions", "collisions per episode", |e| e.collisions);
 
 /// Every episode of every seed of one (point, method).
 pub fn episodes(rs: &[JobResult]) -> Vec<&EvalEpisode> {
@@ -179,10 +194,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
     let _lock = match lock::acquire(&dir)? {
         lock::Acquire::Taken(l) => l,
         lock::Acquire::Held(by) => {
-            return Err(Error::Job(format!(
-                "{}: being run by `{by}`; left to it",
-                job.id()
-            )));
+            return Err(Error::Held { job: job.id(), by });
         }
     };
     // Another process may have finished it while we waited for nothing: look again.
@@ -191,6 +203,9 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
     }
     let scenario = job.point.scenario(Some(proto.steps))?;
     let result = match job.method {
+        MethodId::Learned(method) if job.point.has_fault() => {
+            evaluate_under_faults(job, method, &scenario, proto, out)?
+        }
         MethodId::Learned(method) => {
             let manifest = dir.join("manifest.json");
             if !manifest.exists() {
@@ -248,6 +263,56 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
     write_atomic(&done, &text)
 }
 
+/// A learned method at a point with faults: the policy trained at the point without them (its
+/// own job, run first if needed, waiting while another process holds it), evaluated greedily
+/// on this point's scenario over the held-out seeds.
+fn evaluate_under_faults(
+    job: &Job,
+    method: onboard::blob::Method,
+    scenario: &host_sim::scenario::Scenario,
+    proto: Protocol,
+    out: &Path,
+) -> Result<JobResult> {
+    let trained = Job {
+        point: job.point.training_point(),
+        method: job.method,
+        seed: job.seed,
+    };
+    loop {
+        match run_job(&trained, proto, out) {
+            Err(Error::Held { .. }) => std::thread::sleep(std::time::Duration::from_secs(10)),
+            r => break r.map_err(|e| e.context(job.id()))?,
+        }
+    }
+    let dir = trained.dir(out);
+    let base = eval_from_manifest(&dir.join("manifest.json"), &trained)?;
+    let snap = load_snapshot(&dir).map_err(|e| {
+        e.context(format!(
+            "{}: the policy of {} (re-create it with `trainer export` from its checkpoint)",
+            job.id(),
+            trained.id()
+        ))
+    })?;
+    let mut p = SnapshotPolicy::new(method.name().into(), &snap, true);
+    let eps = run_episodes(
+        scenario,
+        &mut p,
+        proto.eval_episodes,
+        eval_seed(job.seed),
+        None,
+    )
+    .map_err(|e| Error::from(e).context(job.id()))?;
+    Ok(JobResult {
+        job: job.id(),
+        method: job.method.name().into(),
+        seed: job.seed,
+        steps: proto.steps,
+        train_episodes: base.train_episodes,
+        trainer: base.trainer,
+        episodes: eps.iter().map(EvalEpisode::from).collect(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -271,6 +336,7 @@ mod tests {
                     aoi_sp: 0.5,
                     psr_lp: 1.0,
                     psr_sp: 1.0,
+                    collisions: 0.0,
                 };
                 proto.eval_episodes as usize
             ],
@@ -314,12 +380,19 @@ mod tests {
                 aoi_sp: 0.5,
                 psr_lp: f64::NAN,
                 psr_sp: 1.0,
+                collisions: f64::NAN,
             }],
         };
         let t = serde_json::to_string(&r).unwrap();
         assert!(t.contains("\"psr_lp\":null"));
         let back: JobResult = serde_json::from_str(&t).unwrap();
         assert!(back.episodes[0].psr_lp.is_nan());
+        assert!(back.episodes[0].collisions.is_nan());
+        // Results older than the collisions field read it as NaN.
+        let old = t.replace(",\"collisions\":null", "");
+        assert_ne!(old, t);
+        let back: JobResult = serde_json::from_str(&old).unwrap();
+        assert!(back.episodes[0].collisions.is_nan());
         assert_eq!(back.episodes[0].psr_sp, 1.0);
     }
 }

@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-/// The union of the jobs of `exps`, first occurrence first (heuristics, which take seconds,
-/// before the learned jobs, which take minutes).
+/// The union of the jobs of `exps`, first occurrence first: heuristics (which take seconds),
+/// then the learned jobs that train (minutes), then the learned jobs that only evaluate a
+/// policy trained elsewhere under faults.
 pub fn job_list(exps: &[Experiment], seeds: u64) -> Vec<Job> {
     let mut v: Vec<Job> = Vec::new();
     for e in exps {
@@ -20,9 +21,13 @@ pub fn job_list(exps: &[Experiment], seeds: u64) -> Vec<Job> {
             }
         }
     }
-    let (mut h, l): (Vec<Job>, Vec<Job>) = v.into_iter().partition(|j| !j.method.is_learned());
-    h.extend(l);
-    h
+    let rank = |j: &Job| match (j.method.is_learned(), j.point.has_fault()) {
+        (false, _) => 0,
+        (true, false) => 1,
+        (true, true) => 2,
+    };
+    v.sort_by_key(rank);
+    v
 }
 
 /// Runs `jobs` on `workers` threads (each training single-threaded); a failed job does not

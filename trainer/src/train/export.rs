@@ -42,23 +42,11 @@ pub fn export(
     );
     let (eval_f32, eval_int8, agreement_figures) = if let Some(cells) = &snap.lstm {
         // The recurrent cells go beside the feed-forward parts; onboard cannot fly them.
-        let mut t: HashMap<String, Tensor> = HashMap::new();
-        let h = policy.dims.hidden;
-        for (i, c) in cells.iter().enumerate() {
-            t.insert(
-                format!("actor{i}.lstm.w_ih"),
-                Tensor::from_slice(&c.w_ih, (4 * h, h), &Device::Cpu)?,
-            );
-            t.insert(
-                format!("actor{i}.lstm.w_hh"),
-                Tensor::from_slice(&c.w_hh, (4 * h, h), &Device::Cpu)?,
-            );
-            t.insert(
-                format!("actor{i}.lstm.b"),
-                Tensor::from_slice(&c.b, 4 * h, &Device::Cpu)?,
-            );
-        }
-        candle_core::safetensors::save(&t, cfg.out.join("policy.lstm.safetensors"))?;
+        write_lstm(
+            &cfg.out.join("policy.lstm.safetensors"),
+            cells,
+            policy.dims.hidden,
+        )?;
         let mut p = SnapshotPolicy::new(cfg.method.name().into(), snap, true);
         let eval = RunSummary::new(
             "f32",
@@ -121,4 +109,81 @@ pub fn export(
     let path = cfg.out.join("manifest.json");
     std::fs::write(&path, text + "\n").at(&path)?;
     Ok(manifest)
+}
+
+/// Writes LSTM cells as `actor{i}.lstm.{w_ih, w_hh, b}` (`[4H, H]`, `[4H, H]`, `[4H]`).
+fn write_lstm(path: &Path, cells: &[LstmWeights], h: usize) -> Result<()> {
+    let mut t: HashMap<String, Tensor> = HashMap::new();
+    for (i, c) in cells.iter().enumerate() {
+        t.insert(
+            format!("actor{i}.lstm.w_ih"),
+            Tensor::from_slice(&c.w_ih, (4 * h, h), &Device::Cpu)?,
+        );
+        t.insert(
+            format!("actor{i}.lstm.w_hh"),
+            Tensor::from_slice(&c.w_hh, (4 * h, h), &Device::Cpu)?,
+        );
+        t.insert(
+            format!("actor{i}.lstm.b"),
+            Tensor::from_slice(&c.b, 4 * h, &Device::Cpu)?,
+        );
+    }
+    candle_core::safetensors::save(&t, path).map_err(|e| Error::parse(path, e))
+}
+
+/// Reads the cells [`write_lstm`] wrote, one per actor in order.
+fn read_lstm(path: &Path) -> Result<Vec<LstmWeights>> {
+    let t =
+        candle_core::safetensors::load(path, &Device::Cpu).map_err(|e| Error::parse(path, e))?;
+    let get = |k: String| -> Result<Vec<f32>> {
+        t.get(&k)
+            .ok_or_else(|| Error::parse(path, format!("tensor {k} missing")))?
+            .flatten_all()?
+            .to_vec1::<f32>()
+            .map_err(|e| Error::parse(path, e))
+    };
+    let mut cells = Vec::new();
+    while t.contains_key(&format!("actor{}.lstm.b", cells.len())) {
+        let i = cells.len();
+        cells.push(LstmWeights {
+            w_ih: get(format!("actor{i}.lstm.w_ih"))?,
+            w_hh: get(format!("actor{i}.lstm.w_hh"))?,
+            b: get(format!("actor{i}.lstm.b"))?,
+        });
+    }
+    Ok(cells)
+}
+
+/// The exported policy of a finished run directory, as its rollouts fly it: `policy.safetensors`
+/// and, for LSTM-MAPPO, the cells in `policy.lstm.safetensors`.
+pub fn load_snapshot(dir: &Path) -> Result<Snapshot> {
+    let path = dir.join("policy.safetensors");
+    let policy = FloatPolicy::from_safetensors(&std::fs::read(&path).at(&path)?)
+        .map_err(|e| Error::parse(&path, e))?;
+    let lstm_path = dir.join("policy.lstm.safetensors");
+    let lstm = if policy.method == Method::LstmMappo {
+        Some(read_lstm(&lstm_path)?)
+    } else {
+        None
+    };
+    Ok(Snapshot { policy, lstm })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lstm_cells_round_trip() {
+        let dir = std::env::temp_dir().join(format!("lstm-rt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cells: Vec<LstmWeights> = (0..2).map(|i| LstmWeights::init(4, 3, i)).collect();
+        let path = dir.join("policy.lstm.safetensors");
+        write_lstm(&path, &cells, 4).unwrap();
+        assert_eq!(read_lstm(&path).unwrap(), cells);
+        std::fs::write(&path, b"garbage").unwrap();
+        let e = read_lstm(&path).unwrap_err().to_string();
+        assert!(e.contains("policy.lstm.safetensors"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

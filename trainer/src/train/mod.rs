@@ -30,7 +30,7 @@ mod files;
 mod select;
 
 use checkpoint::{load_checkpoint, save_checkpoint, Progress};
-pub use export::{eval_seed, export};
+pub use export::{eval_seed, export, load_snapshot};
 use files::{append, restart_csv, VALIDATION_HEADER};
 pub use files::{Manifest, MetricsRow, Selection, ValidationRow, HEADS};
 pub use select::validation_seed;

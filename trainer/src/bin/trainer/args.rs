@@ -167,7 +167,9 @@ pub enum Command {
 #[derive(clap::Args)]
 pub struct ExperimentArgs {
     /// reward-convergence, aoi-psr-convergence, rule-reliance, vs-area, vs-burstiness,
-    /// vs-bandwidth, vs-overhead, or all.
+    /// vs-bandwidth, vs-overhead, or all (the paper's seven); robustness-gnss,
+    /// robustness-reports, robustness-loss, or robustness (the three: faults the paper does not
+    /// model, learned methods trained without them).
     pub name: String,
     /// Output directory (jobs/ and one directory per experiment).
     #[arg(long)]

@@ -18,16 +18,17 @@ use trainer::quantize::quantize_policy;
 
 fn experiment(a: &ExperimentArgs) -> Result<()> {
     use trainer::experiment::{self as ex, Experiment, Protocol};
-    let exps: Vec<Experiment> = if a.name == "all" {
-        Experiment::ALL.to_vec()
-    } else {
-        vec![Experiment::from_name(&a.name).ok_or_else(|| {
+    let exps: Vec<Experiment> = match a.name.as_str() {
+        "all" => Experiment::ALL.to_vec(),
+        "robustness" => Experiment::ROBUSTNESS.to_vec(),
+        name => vec![Experiment::from_name(name).ok_or_else(|| {
             anyhow!(
-                "experiment: unknown name `{}` (known: {}, all)",
+                "experiment: unknown name `{}` (known: {}, {}, all, robustness)",
                 a.name,
-                Experiment::ALL.map(Experiment::name).join(", ")
+                Experiment::ALL.map(Experiment::name).join(", "),
+                Experiment::ROBUSTNESS.map(Experiment::name).join(", ")
             )
-        })?]
+        })?],
     };
     if a.seeds == 0 {
         return Err(anyhow!("--seeds must be at least 1"));
