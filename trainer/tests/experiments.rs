@@ -239,6 +239,15 @@ fn robustness_through_the_binary() {
         at.episodes, base.episodes,
         "the faults change the evaluation"
     );
+    // The fault-trained variant trains at the fault point, with the faults ...
+    let ft = out.join("jobs/paper-k20-a1000__sigma_gnss-10/ma-head-net-faults/seed1");
+    let m = trainer::train::Manifest::read(&ft.join("manifest.json")).unwrap();
+    assert_eq!(m.scenario.faults.gnss_sigma_m, 10.0);
+    // ... and is the plain method where there are none.
+    assert_eq!(
+        result("paper-k20-a1000/ma-head-net-faults/seed1").episodes,
+        base.episodes
+    );
     // Losing one UAV of three at slot 15 of 30 changes the heuristics' figures.
     let (u3, lost) = (
         result("paper-k20-a1000__U-3/wi-lyap/seed1"),

@@ -133,6 +133,12 @@ impl Experiment {
     pub fn methods(self) -> Vec<MethodId> {
         match self {
             Experiment::RuleReliance => vec![MethodId::Learned(Method::MaHeadNet)],
+            // Under GNSS error and report loss MA-HEAD-Net is also trained with the faults.
+            Experiment::RobustnessGnss | Experiment::RobustnessReports => {
+                let mut v = MethodId::ALL.to_vec();
+                v.push(MethodId::TrainedWithFaults(Method::MaHeadNet));
+                v
+            }
             _ => MethodId::ALL.to_vec(),
         }
     }
@@ -212,6 +218,9 @@ pub enum MethodId {
     Learned(Method),
     /// A host-sim heuristic, by its policy name.
     Heuristic(&'static str),
+    /// Trained by `trainer` at the fault point itself, faults included (robustness only; at a
+    /// point without faults it is the plain learned method).
+    TrainedWithFaults(Method),
 }
 
 impl MethodId {
@@ -233,6 +242,11 @@ impl MethodId {
         match self {
             MethodId::Learned(m) => m.name(),
             MethodId::Heuristic(h) => h,
+            MethodId::TrainedWithFaults(Method::MaHeadNet) => "ma-head-net-faults",
+            MethodId::TrainedWithFaults(Method::Mappo) => "mappo-faults",
+            MethodId::TrainedWithFaults(Method::FixedGate) => "fixed-gate-faults",
+            MethodId::TrainedWithFaults(Method::Happo) => "happo-faults",
+            MethodId::TrainedWithFaults(Method::LstmMappo) => "lstm-mappo-faults",
         }
     }
 
@@ -248,18 +262,31 @@ impl MethodId {
             "aoi-sto-lite" => "AoI-STO-Lite",
             "aoi-hungarian" => "AoI-Hungarian",
             "wi-lyap" => "WI-Lyap",
+            "ma-head-net-faults" => "MA-HEAD-Net (trained with faults)",
             other => other,
         }
     }
 
-    /// Position in [`MethodId::ALL`] (the palette index).
+    /// Position in [`MethodId::ALL`] (the palette index; the fault-trained variant comes
+    /// after them).
     pub fn index(self) -> usize {
-        MethodId::ALL.iter().position(|&m| m == self).unwrap_or(0)
+        MethodId::ALL
+            .iter()
+            .position(|&m| m == self)
+            .unwrap_or(MethodId::ALL.len())
     }
 
     /// Whether it is trained.
     pub fn is_learned(self) -> bool {
-        matches!(self, MethodId::Learned(_))
+        self.learned_method().is_some()
+    }
+
+    /// The training method of a learned method.
+    pub fn learned_method(self) -> Option<Method> {
+        match self {
+            MethodId::Learned(m) | MethodId::TrainedWithFaults(m) => Some(m),
+            MethodId::Heuristic(_) => None,
+        }
     }
 
     /// Parses a directory name.
@@ -431,6 +458,25 @@ impl Job {
     pub fn dir(&self, out: &Path) -> PathBuf {
         out.join("jobs").join(self.id())
     }
+
+    /// For a learned job that does not train, the job whose exported policy it evaluates: a
+    /// learned method at a fault point evaluates the policy trained at the point without the
+    /// faults; the fault-trained variant at a point without faults is the plain method's.
+    pub fn trained_by(&self) -> Option<Job> {
+        match self.method {
+            MethodId::Learned(_) if self.point.has_fault() => Some(Job {
+                point: self.point.training_point(),
+                method: self.method,
+                seed: self.seed,
+            }),
+            MethodId::TrainedWithFaults(m) if !self.point.has_fault() => Some(Job {
+                point: self.point.clone(),
+                method: MethodId::Learned(m),
+                seed: self.seed,
+            }),
+            _ => None,
+        }
+    }
 }
 
 /// Quick (CI smoke) or full (the paper's protocol) figures.
@@ -534,5 +580,19 @@ mod tests {
             Some(Experiment::RobustnessLoss)
         );
         assert!(!Experiment::ALL.contains(&Experiment::RobustnessGnss));
+        // The fault-trained variant trains at fault points and reuses the plain job elsewhere.
+        let ft = MethodId::TrainedWithFaults(Method::MaHeadNet);
+        let at = |p: &Point| Job {
+            point: p.clone(),
+            method: ft,
+            seed: 1,
+        };
+        assert_eq!(at(&g[3]).trained_by(), None);
+        assert_eq!(
+            at(&g[0]).trained_by().unwrap().id(),
+            "paper-k20-a1000/ma-head-net/seed1"
+        );
+        assert!(!Experiment::RobustnessLoss.methods().contains(&ft));
+        assert_eq!(ft.index(), 9);
     }
 }

@@ -203,10 +203,12 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
     }
     let scenario = job.point.scenario(Some(proto.steps))?;
     let result = match job.method {
-        MethodId::Learned(method) if job.point.has_fault() => {
+        MethodId::Learned(method) | MethodId::TrainedWithFaults(method)
+            if job.trained_by().is_some() =>
+        {
             evaluate_under_faults(job, method, &scenario, proto, out)?
         }
-        MethodId::Learned(method) => {
+        MethodId::Learned(method) | MethodId::TrainedWithFaults(method) => {
             let manifest = dir.join("manifest.json");
             if !manifest.exists() {
                 train(&TrainConfig {
@@ -263,9 +265,9 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
     write_atomic(&done, &text)
 }
 
-/// A learned method at a point with faults: the policy trained at the point without them (its
-/// own job, run first if needed, waiting while another process holds it), evaluated greedily
-/// on this point's scenario over the held-out seeds.
+/// A learned job that does not train ([`Job::trained_by`]): the exported policy of the job that
+/// trained it (run first if needed, waiting while another process holds it), evaluated
+/// greedily on this point's scenario over the held-out seeds.
 fn evaluate_under_faults(
     job: &Job,
     method: onboard::blob::Method,
@@ -273,11 +275,7 @@ fn evaluate_under_faults(
     proto: Protocol,
     out: &Path,
 ) -> Result<JobResult> {
-    let trained = Job {
-        point: job.point.training_point(),
-        method: job.method,
-        seed: job.seed,
-    };
+    let trained = job.trained_by().unwrap_or_else(|| job.clone());
     loop {
         match run_job(&trained, proto, out) {
             Err(Error::Held { .. }) => std::thread::sleep(std::time::Duration::from_secs(10)),

@@ -21,7 +21,7 @@ pub fn job_list(exps: &[Experiment], seeds: u64) -> Vec<Job> {
             }
         }
     }
-    let rank = |j: &Job| match (j.method.is_learned(), j.point.has_fault()) {
+    let rank = |j: &Job| match (j.method.is_learned(), j.trained_by().is_some()) {
         (false, _) => 0,
         (true, false) => 1,
         (true, true) => 2,
