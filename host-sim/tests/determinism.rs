@@ -115,3 +115,20 @@ fn trace_lines_follow_the_documented_format() {
         assert_eq!(g["aoi_lp"].is_null(), t != "people");
     }
 }
+
+/// With every fault off, the traces are the bytes of the simulator before faults existed:
+/// the CRC-32 of each policy's trace as that simulator wrote it (`host-sim run --scenario
+/// paper-k20-a1500 --set T=200 --episodes 2 --seed 42 --policy P --trace F`). A change that
+/// moves one of them changes the paper's figures: it must be deliberate, and these updated.
+#[test]
+fn faults_off_traces_are_the_pre_fault_bytes() {
+    for (p, crc) in [
+        ("random", 0x2164_5474u32),
+        ("rule-only", 0x2eae_e359),
+        ("aoi-sto-lite", 0x162f_d4c4),
+        ("aoi-hungarian", 0x3d1c_4801),
+        ("wi-lyap", 0xcd67_5f40),
+    ] {
+        assert_eq!(onboard::blob::crc32(&trace(p, 42)), crc, "{p}");
+    }
+}
