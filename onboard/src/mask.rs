@@ -17,7 +17,7 @@
 //! nearer than d_safe) the moves that lead out of it stay allowed.
 
 use crate::channel::horizontal_distance;
-use crate::config::{MAX_GT, N_MOVES};
+use crate::config::{MAX_GT, MAX_UAV, N_MOVES};
 use crate::moves::{next_position, HOVER};
 use crate::params::Params;
 use crate::view::{LocalView, Neighbor};
@@ -139,11 +139,31 @@ pub fn covered(view: &LocalView, p: &Params, k: usize) -> bool {
 /// current position (`eq:action_masking`), with the margins of the module docs; from outside
 /// the (margin-shrunk) area the moves that bring it nearer are allowed, and inside a
 /// neighbour's margin the moves that keep d_safe and take it farther.
+pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
+    move_allowed_keeping(view, p, action, &keep_distances(view, p))
+}
+
+/// d_safe + [`neighbor_margin_m`] of every neighbour, in view order (computed once per mask).
+#[inline]
+fn keep_distances(view: &LocalView, p: &Params) -> [f32; MAX_UAV - 1] {
+    let mut keep = [0.0f32; MAX_UAV - 1];
+    for (k, n) in keep.iter_mut().zip(&view.neighbors) {
+        *k = p.d_safe_m + neighbor_margin_m(p, n);
+    }
+    keep
+}
+
+/// [`move_allowed`] with each neighbour's keep distance given.
 ///
 /// Kept out of line: inlined into the nine-move loop of the masks it costs ~2.5 KB of flash
 /// on Cortex-M4 for about 1 % fewer instructions per mask.
 #[inline(never)]
-pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
+fn move_allowed_keeping(
+    view: &LocalView,
+    p: &Params,
+    action: usize,
+    keep: &[f32; MAX_UAV - 1],
+) -> bool {
     let (nx, ny) = next_position(view.x, view.y, action, p.v_max_mps, p.tau_s);
     let m = own_margin_m(p);
     let (lo, hi) = (m, p.area_m - m);
@@ -157,10 +177,9 @@ pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
     // from it are allowed, so two UAVs that drifted into each other's margins separate
     // instead of hovering; with no margin this adds nothing.
     (inside || excess(nx, ny) < excess(view.x, view.y))
-        && view.neighbors.iter().all(|n| {
+        && view.neighbors.iter().zip(keep).all(|(n, &k)| {
             let d = horizontal_distance(nx, ny, n.x, n.y);
-            d >= p.d_safe_m + neighbor_margin_m(p, n)
-                || (d >= p.d_safe_m && d > horizontal_distance(view.x, view.y, n.x, n.y))
+            d >= k || (d >= p.d_safe_m && d > horizontal_distance(view.x, view.y, n.x, n.y))
         })
 }
 
@@ -210,8 +229,9 @@ fn build(view: &LocalView, p: &Params, covered: impl Fn(usize) -> bool) -> Masks
     }
     let mut tra = [false; N_MOVES];
     let mut any = false;
+    let keep = keep_distances(view, p);
     for (a, slot) in tra.iter_mut().enumerate() {
-        *slot = move_allowed(view, p, a);
+        *slot = move_allowed_keeping(view, p, a, &keep);
         any |= *slot;
     }
     if !any {
