@@ -47,7 +47,13 @@ pub fn run_jobs(
             .and_then(|t| serde_json::from_str::<JobResult>(&t).ok())
             .is_some_and(|r| proto.produced(&r, j.method.is_learned()))
     };
-    let todo: Vec<&Job> = jobs.iter().filter(|j| !done(j)).collect();
+    let mut todo: Vec<&Job> = jobs.iter().filter(|j| !done(j)).collect();
+    // Evaluations of a policy that is already trained take seconds: run them before any
+    // training, so their figures come first (the order is otherwise `jobs`').
+    todo.sort_by_key(|j| {
+        let ready = j.trained_by().is_some_and(|t| done(&t));
+        !ready && j.method.is_learned()
+    });
     let bar = if progress {
         indicatif::ProgressBar::new(todo.len() as u64)
     } else {
