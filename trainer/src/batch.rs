@@ -33,6 +33,10 @@ pub struct Batch {
     pub valid: Option<Tensor>,
     /// Per agent: its tensors.
     pub agents: Vec<AgentTensors>,
+    /// Per agent: the weight of each row for its policy loss (0 for padding and for the
+    /// rows after the UAV was lost) `[N]`; `None` when every row of the agent counts as in
+    /// [`Batch::valid`].
+    pub agent_valid: Vec<Option<Tensor>>,
     /// Global states `[N, S]`.
     pub states: Tensor,
     /// Normalized advantages `[N]`.
@@ -54,6 +58,18 @@ impl Batch {
             .flat_map(|&k| (0..c).map(move |t| k * c + t))
             .collect();
         Tensor::from_slice(&rows, rows.len(), units.device())
+    }
+
+    /// The mean of agent `u`'s `x` `[B]` over the rows `rows`, padding and the rows of a lost
+    /// UAV excluded.
+    pub(crate) fn mean_for(&self, u: usize, x: &Tensor, rows: &Tensor) -> Result<Tensor> {
+        match self.agent_valid.get(u).and_then(Option::as_ref) {
+            None => self.mean(x, rows),
+            Some(w) => {
+                let w = w.index_select(rows, 0)?;
+                (x * &w)?.sum_all()? / f64::from(w.sum_all()?.to_scalar::<f32>()?.max(1.0))
+            }
+        }
     }
 
     /// The mean of `x` `[B]` over the rows `rows`, padding excluded.
@@ -287,6 +303,9 @@ pub fn build(
     let agents = (0..n_uav)
         .map(|u| agent_rows(&flat, &order, &starts, u, recurrent, &dev))
         .collect::<Result<Vec<_>>>()?;
+    let agent_valid = (0..n_uav)
+        .map(|u| agent_weights(&flat, &order, u, &dev))
+        .collect::<Result<Vec<_>>>()?;
     let valid: Vec<f32> = pick(&|_| 1.0);
     Ok(Batch {
         n: rows,
@@ -298,10 +317,31 @@ pub fn build(
             None
         },
         agents,
+        agent_valid,
         states: Tensor::from_slice(&states, (rows, sdim), &dev)?,
         adv: Tensor::from_slice(&pick(&|i| adv_n[i]), rows, &dev)?,
         targets: Tensor::from_slice(&pick(&|i| targets[i]), rows, &dev)?,
     })
+}
+
+/// Agent `u`'s row weights for its policy loss: 1 where the row is a transition in which the
+/// UAV still flew, 0 for padding and after its loss; `None` when no transition is a lost
+/// UAV's (then [`Batch::valid`] alone weighs the rows, as without faults).
+fn agent_weights(
+    flat: &[&Step],
+    order: &[Option<usize>],
+    u: usize,
+    dev: &Device,
+) -> Result<Option<Tensor>> {
+    let counts = |i: usize| flat[i].agents.get(u).is_none_or(|a| a.active);
+    if order.iter().flatten().all(|&i| counts(i)) {
+        return Ok(None);
+    }
+    let w: Vec<f32> = order
+        .iter()
+        .map(|o| o.map_or(0.0, |i| f32::from(u8::from(counts(i)))))
+        .collect();
+    Tensor::from_slice(&w, order.len(), dev).map(Some)
 }
 
 /// Normalized advantages and normalized value targets of every transition, in environment
@@ -392,5 +432,53 @@ mod tests {
         }
         assert!(normalize_advantages(&[]).is_empty());
         assert_eq!(normalize_advantages(&[5.0]), [0.0]);
+    }
+}
+
+#[cfg(test)]
+mod lost_agents {
+    use super::*;
+    use crate::rollout::AgentStep;
+
+    fn step(active: [bool; 2]) -> Step {
+        let agent = |a: bool| AgentStep {
+            obs: vec![0.0],
+            prior: vec![0.0],
+            mask: vec![0.0],
+            actions: [0; 3],
+            logp: 0.0,
+            zeta: [0.5; 3],
+            state: (Vec::new(), Vec::new()),
+            active: a,
+        };
+        Step {
+            agents: active.iter().map(|&a| agent(a)).collect(),
+            state: vec![0.0],
+            reward: 0.0,
+            done: false,
+        }
+    }
+
+    #[test]
+    fn a_lost_uavs_rows_weigh_nothing_in_its_policy_loss() {
+        // UAV 1 is lost from the third transition on; chunks of 2 pad the second env.
+        let envs = [
+            (
+                vec![step([true; 2]), step([true; 2]), step([true, false])],
+                None,
+            ),
+            (vec![step([true, false])], None),
+        ];
+        let (order, _) = row_layout(&envs, 2);
+        let flat: Vec<&Step> = envs.iter().flat_map(|(s, _)| s).collect();
+        let dev = Device::Cpu;
+        assert!(agent_weights(&flat, &order, 0, &dev).unwrap().is_none());
+        let w: Vec<f32> = agent_weights(&flat, &order, 1, &dev)
+            .unwrap()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        // Rows: t0, t1 | t2, pad | t3, pad.
+        assert_eq!(w, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
     }
 }

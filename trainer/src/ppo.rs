@@ -156,7 +156,7 @@ impl Learner {
         let ratio = (lp - lp_old)?.exp()?;
         let clipped = ratio.clamp(1.0 - self.hyper.clip, 1.0 + self.hyper.clip)?;
         let surr = (ratio * &adv)?.minimum(&(clipped * &adv)?)?;
-        b.mean(&surr, &rows)?.neg()? - (b.mean(&ent, &rows)? * self.hyper.entropy)?
+        b.mean_for(u, &surr, &rows)?.neg()? - (b.mean_for(u, &ent, &rows)? * self.hyper.entropy)?
     }
 
     fn value_loss(&self, b: &Batch, units: &Tensor) -> Result<Tensor> {
@@ -250,7 +250,12 @@ impl Learner {
             let all = Tensor::arange(0u32, b.units as u32, &self.dev)?;
             let (pb, lp_old) = Self::policy_batch(b, u, &all, &b.rows(&all)?)?;
             let lp = policy_terms(self.actor(u), &pb, self.gates, Entropy::None)?.logp;
-            m = (m * (lp - lp_old)?.exp()?)?.detach();
+            let mut ratio = (lp - lp_old)?.exp()?;
+            if let Some(w) = b.agent_valid.get(u).and_then(Option::as_ref) {
+                // A lost UAV's rows were not its decisions: their factor stays 1.
+                ratio = ((ratio * w)? + (w.affine(-1.0, 1.0))?)?;
+            }
+            m = (m * ratio)?.detach();
         }
         Ok(())
     }

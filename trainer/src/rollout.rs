@@ -30,6 +30,9 @@ pub struct AgentStep {
     pub zeta: [f32; 3],
     /// Recurrent state (h, c) before the step (LSTM actors; empty otherwise).
     pub state: (Vec<f32>, Vec<f32>),
+    /// Whether the UAV still flew (a lost UAV's decision is not executed: the update gives
+    /// its rows no weight).
+    pub active: bool,
 }
 
 /// One transition of the swarm.
@@ -181,6 +184,7 @@ impl<'a> RolloutPolicy<'a> {
                 logp: lp as f32,
                 zeta: [1.0; 3],
                 state: before,
+                active: ctx.active.get(u).copied().unwrap_or(true),
             });
         }
         self.last_state = global_state(ctx.views, ctx.params, self.critic_input);
@@ -234,6 +238,7 @@ impl Policy for RolloutPolicy<'_> {
                 logp: lp as f32,
                 zeta: o.gates,
                 state: (Vec::new(), Vec::new()),
+                active: ctx.active.get(u).copied().unwrap_or(true),
             });
         }
         self.last_state = global_state(ctx.views, ctx.params, self.critic_input);

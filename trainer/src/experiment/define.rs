@@ -133,8 +133,10 @@ impl Experiment {
     pub fn methods(self) -> Vec<MethodId> {
         match self {
             Experiment::RuleReliance => vec![MethodId::Learned(Method::MaHeadNet)],
-            // Under GNSS error and report loss MA-HEAD-Net is also trained with the faults.
-            Experiment::RobustnessGnss | Experiment::RobustnessReports => {
+            // Under faults MA-HEAD-Net is also trained with them.
+            Experiment::RobustnessGnss
+            | Experiment::RobustnessReports
+            | Experiment::RobustnessLoss => {
                 let mut v = MethodId::ALL.to_vec();
                 v.push(MethodId::TrainedWithFaults(Method::MaHeadNet));
                 v
@@ -592,7 +594,7 @@ mod tests {
             at(&g[0]).trained_by().unwrap().id(),
             "paper-k20-a1000/ma-head-net/seed1"
         );
-        assert!(!Experiment::RobustnessLoss.methods().contains(&ft));
+        assert!(Experiment::RobustnessLoss.methods().contains(&ft));
         assert_eq!(ft.index(), 9);
     }
 }
