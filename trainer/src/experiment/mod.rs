@@ -8,7 +8,9 @@
 //!
 //! | module | job |
 //! | --- | --- |
-//! | [`define`] | the experiments, their points (typed overrides), methods, protocols |
+//! | [`define`] | the experiments, jobs, protocols |
+//! | [`point`] | sweep points: typed overrides, the training point |
+//! | [`method`] | the methods: names, labels, colours |
 //! | [`job`] | one job: directory, `eval.json`, running it |
 //! | [`schedule`] | many jobs: the union, worker threads, the cluster job list |
 //! | [`lock`] | one process per job |
@@ -26,6 +28,8 @@ pub mod figures;
 pub mod job;
 pub mod load;
 pub mod lock;
+pub mod method;
+pub mod point;
 pub mod schedule;
 pub mod stats;
 pub mod table;
