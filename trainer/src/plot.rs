@@ -90,22 +90,92 @@ fn tick(v: f64, span: f64) -> String {
     }
 }
 
-/// Where the legend hides the least: the right-hand corner opposite to where the lines end
-/// (the mean height of the points in the right 30 % of the x range).
-fn legend_corner(chart: &Chart, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
-    let right: Vec<f64> = chart
+/// Where the legend hides the least: of the four corners, the one whose legend box (its size
+/// estimated from the number of entries and the longest name) covers the fewest points of the
+/// lines, each segment sampled at ten points; ties keep the order upper right, lower right,
+/// upper left, lower left. Returns the corner, how many samples it covers, and the box's
+/// height as a fraction of the plot.
+fn legend_corner(
+    chart: &Chart,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    (width, height): (u32, u32),
+) -> (SeriesLabelPosition, usize, f64) {
+    // The plot area is the image less the margins and axis labels (≈ 110 px each way).
+    let (pw, ph) = (
+        f64::from(width.saturating_sub(110).max(1)),
+        f64::from(height.saturating_sub(110).max(1)),
+    );
+    let longest = chart
         .series
         .iter()
-        .flat_map(|s| s.points.iter())
-        .filter(|p| p.1.is_finite() && p.0 >= x1 - 0.3 * (x1 - x0))
-        .map(|p| (p.1 - y0) / (y1 - y0))
-        .collect();
-    let mean = right.iter().sum::<f64>() / right.len().max(1) as f64;
-    if mean > 0.5 {
-        SeriesLabelPosition::LowerRight
-    } else {
-        SeriesLabelPosition::UpperRight
+        .map(|s| s.name.chars().count())
+        .max()
+        .unwrap_or(0);
+    let bw = ((longest as f64 * 7.5 + 50.0) / pw).min(1.0);
+    let bh = ((chart.series.len() as f64 * 20.0 + 12.0) / ph).min(1.0);
+    let norm = |(x, y): (f64, f64)| ((x - x0) / (x1 - x0), (y - y0) / (y1 - y0));
+    let mut samples: Vec<(f64, f64)> = Vec::new();
+    for s in &chart.series {
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .map(|&p| norm(p))
+            .collect();
+        samples.extend(&pts);
+        for w in pts.windows(2) {
+            for k in 1..10 {
+                let t = f64::from(k) / 10.0;
+                samples.push((
+                    w[0].0 + t * (w[1].0 - w[0].0),
+                    w[0].1 + t * (w[1].1 - w[0].1),
+                ));
+            }
+        }
     }
+    let corners = [
+        (SeriesLabelPosition::UpperRight, 1.0 - bw, 1.0 - bh),
+        (SeriesLabelPosition::LowerRight, 1.0 - bw, 0.0),
+        (SeriesLabelPosition::UpperLeft, 0.0, 1.0 - bh),
+        (SeriesLabelPosition::LowerLeft, 0.0, 0.0),
+    ];
+    let covered = |&(_, bx, by): &(SeriesLabelPosition, f64, f64)| {
+        samples
+            .iter()
+            .filter(|&&(x, y)| x >= bx && x <= bx + bw && y >= by && y <= by + bh)
+            .count()
+    };
+    let mut best = 0;
+    for (i, c) in corners.iter().enumerate() {
+        if covered(c) < covered(&corners[best]) {
+            best = i;
+        }
+    }
+    let n = covered(&corners[best]);
+    let corner = corners
+        .into_iter()
+        .nth(best)
+        .map_or(SeriesLabelPosition::UpperRight, |c| c.0);
+    (corner, n, bh)
+}
+
+/// The legend's corner and the y range: when every corner would cover a line, the range grows
+/// upward by the legend's height so that the legend sits above the data, upper right.
+fn legend_and_range(
+    chart: &Chart,
+    x: (f64, f64),
+    (y0, y1): (f64, f64),
+    size: (u32, u32),
+) -> (SeriesLabelPosition, (f64, f64)) {
+    let (corner, covered, bh) = legend_corner(chart, x, (y0, y1), size);
+    if covered == 0 || bh >= 0.9 {
+        return (corner, (y0, y1));
+    }
+    (
+        SeriesLabelPosition::UpperRight,
+        (y0, y0 + (y1 - y0) / (1.0 - bh)),
+    )
 }
 
 /// Draws `chart` as a `width` × `height` PNG at `path`.
@@ -123,6 +193,7 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
             [p.1 - h, p.1 + h]
         })
     }));
+    let (legend, (y0, y1)) = legend_and_range(chart, (x0, x1), (y0, y1), (width, height));
     let mut c = ChartBuilder::on(&root)
         .caption(&chart.title, ("sans-serif", 22))
         .margin(12)
@@ -175,7 +246,7 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
-        .position(legend_corner(chart, (x0, x1), (y0, y1)))
+        .position(legend)
         .draw()
         .map_err(|x| e(&x))?;
     root.present().map_err(|x| e(&x))?;
@@ -185,6 +256,65 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn corner_name(p: SeriesLabelPosition) -> &'static str {
+        match p {
+            SeriesLabelPosition::UpperRight => "upper right",
+            SeriesLabelPosition::LowerRight => "lower right",
+            SeriesLabelPosition::UpperLeft => "upper left",
+            SeriesLabelPosition::LowerLeft => "lower left",
+            _ => "other",
+        }
+    }
+
+    #[test]
+    fn the_legend_goes_where_no_line_is() {
+        let line = |pts: &[(f64, f64)]| Series {
+            name: "a method".into(),
+            points: pts.to_vec(),
+            err: vec![],
+            dashed: false,
+            color: 0,
+        };
+        let chart = |series: Vec<Series>| Chart {
+            title: String::new(),
+            x_label: String::new(),
+            y_label: String::new(),
+            series,
+        };
+        let at = |c: &Chart| corner_name(legend_corner(c, (0.0, 1.0), (0.0, 1.0), (900, 600)).0);
+        // A line along the top: the legend goes to the lower right.
+        assert_eq!(
+            at(&chart(vec![line(&[(0.0, 0.98), (1.0, 0.98)])])),
+            "lower right"
+        );
+        // Along the bottom: upper right (the first choice).
+        assert_eq!(
+            at(&chart(vec![line(&[(0.0, 0.02), (1.0, 0.02)])])),
+            "upper right"
+        );
+        // Lines along the top and the bottom right, the upper left free: upper left.
+        let c = chart(vec![
+            line(&[(0.5, 0.98), (1.0, 0.98)]),
+            line(&[(0.0, 0.02), (1.0, 0.02)]),
+        ]);
+        assert_eq!(at(&c), "upper left");
+        // Lines in every corner: the range grows upward by the legend's height, legend upper
+        // right above the data.
+        let full = chart(vec![
+            line(&[(0.0, 0.98), (1.0, 0.98)]),
+            line(&[(0.0, 0.02), (1.0, 0.02)]),
+        ]);
+        let (corner, (y0, y1)) = legend_and_range(&full, (0.0, 1.0), (0.0, 1.0), (900, 600));
+        assert_eq!(corner_name(corner), "upper right");
+        let bh = legend_corner(&full, (0.0, 1.0), (0.0, 1.0), (900, 600)).2;
+        assert_eq!(y0, 0.0);
+        assert!((y1 - 1.0 / (1.0 - bh)).abs() < 1e-12);
+        assert_eq!(
+            legend_and_range(&c, (0.0, 1.0), (0.0, 1.0), (900, 600)).1,
+            (0.0, 1.0)
+        );
+    }
 
     #[test]
     fn ticks_read_at_their_span() {
