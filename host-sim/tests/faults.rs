@@ -52,10 +52,31 @@ fn run_checked(s: &Scenario, policy: &str, seed: u64) -> (u64, u64, usize) {
         report_p: s.faults.report_p,
     };
     let mut lost_at: Vec<Option<(f64, f64, f64)>> = vec![None; s.num_uavs];
+    let mut prev_aoi: Vec<(Option<f64>, Option<f64>)> = Vec::new();
     while !env.done() {
         let before = env.uav_states();
         let r = env.step(&mut pol, true);
         let after = env.uav_states();
+        // AoI grows by τ per slot unless a delivery to that GT resets it.
+        for (g, gs) in r.gts.iter().enumerate() {
+            if let Some(&(plp, psp)) = prev_aoi.get(g) {
+                for (p, a, served) in [
+                    (plp, gs.aoi_lp, r.uavs.iter().any(|u| u.gt == Some(g))),
+                    (
+                        psp,
+                        gs.aoi_sp,
+                        r.uavs.iter().any(|u| u.sp_served.contains(&g)),
+                    ),
+                ] {
+                    if let (Some(p), Some(a)) = (p, a) {
+                        if (a - (p + s.tau_s)).abs() > 1e-9 {
+                            assert!(a < p + s.tau_s && served, "AoI of GT {g} at t = {}", r.t);
+                        }
+                    }
+                }
+            }
+        }
+        prev_aoi = r.gts.iter().map(|g| (g.aoi_lp, g.aoi_sp)).collect();
         assert_eq!(r.mask_violations, 0, "{policy} t = {}", r.t);
         for (u, us) in r.uavs.iter().enumerate() {
             // Energy never rises; a UAV still flying spends some every slot.
