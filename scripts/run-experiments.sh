@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The paper's figures with the full protocol and the current trainer, resumable: the four
+# The paper's figures (then the robustness experiments) with the full protocol and the
+# current trainer, resumable: the four
 # headline scenarios (reward convergence, and the vs-area points they share) with 3 seeds,
 # everything else with 1. Rerun it after an interruption: finished jobs are skipped, a job in
 # training resumes from its checkpoint. JOBS (default: one per core) jobs run at once.
@@ -16,3 +17,6 @@ jobs=(); [ -n "${JOBS:-}" ] && jobs=(--jobs "$JOBS")
 "$T" experiment reward-convergence --seeds 1 --out "$OUT" "${jobs[@]}" || true
 "$T" experiment reward-convergence --seeds 3 --out "$OUT" "${jobs[@]}"
 "$T" experiment all --out "$OUT" "${jobs[@]}"
+# Then the robustness experiments (not in the paper; their learned methods mostly reuse the
+# K=20, d=1000 jobs above).
+"$T" experiment robustness --out "$OUT" "${jobs[@]}"
