@@ -48,7 +48,16 @@ impl Env {
         let mut next_arrival = 0usize;
         let mut pending_count = self.sp_pending.iter().filter(|&&p| p).count();
         let n_uav = self.service.len();
-        for l in 0..=l_total {
+        // Only boundaries with an event change anything (a completion, an arrival, a
+        // checkpoint): the loop jumps from one to the next, the same steps in the same order
+        // as visiting every mini-slot.
+        // With a one-mini-slot checkpoint interval every boundary has an event: step by one.
+        let dense = self
+            .service
+            .iter()
+            .any(|s| s.sched.is_some() && s.interval <= 1);
+        let mut l = 0usize;
+        loop {
             // (a) Completions at mini-slot boundary l: SPs, then LP segments.
             for u in 0..n_uav {
                 if let Some(f) = self.service[u].flight.filter(|f| f.end == l) {
@@ -171,8 +180,39 @@ impl Env {
                     self.service[u].seg = Some(Segment { end, bits });
                 }
             }
+            l = if dense {
+                l + 1
+            } else {
+                self.next_event(l, next_arrival, l_total)
+            };
         }
         delivered
+    }
+
+    /// The first mini-slot boundary after `l` with an event: a flight or LP segment ending, a
+    /// checkpoint of a scheduled UAV, the next arrival (`arrivals[next_arrival]`), or the
+    /// slot's end `l_total`.
+    fn next_event(&self, l: usize, next_arrival: usize, l_total: usize) -> usize {
+        let mut next = l_total;
+        if let Some(a) = self.arrivals.get(next_arrival) {
+            next = next.min(a.minislot as usize);
+        }
+        for s in &self.service {
+            let cp = s.sched.map(|_| s.next_cp);
+            for m in [s.flight.map(|f| f.end), s.seg.map(|g| g.end), cp]
+                .into_iter()
+                .flatten()
+            {
+                if m > l && m < next {
+                    // Nothing can come sooner than the next boundary.
+                    if m == l + 1 {
+                        return m;
+                    }
+                    next = m;
+                }
+            }
+        }
+        next.max(l + 1)
     }
 }
 
