@@ -51,6 +51,14 @@ pub fn uniform(rng: &mut impl RngCore) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
+/// A standard normal draw: Box–Muller on two uniforms (the GNSS errors of the fault model and
+/// the trainer's orthogonal initialisation).
+pub fn gaussian(rng: &mut impl RngCore) -> f64 {
+    let u1 = uniform(rng).max(f64::MIN_POSITIVE);
+    let u2 = uniform(rng);
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
 /// Uniform integer in 0..n (n > 0), by Lemire's multiply-shift with rejection (unbiased).
 #[inline]
 pub fn below(rng: &mut impl RngCore, n: u32) -> u32 {

@@ -2,16 +2,9 @@
 //! the critic and the LSTM cells, drawn from the `Policy` stream of the run's seed.
 
 use host_sim::model::{FloatActor, FloatPolicy, ModelError};
-use host_sim::rng::{stream, uniform, Purpose, Rng};
+use host_sim::rng::{gaussian, stream, Purpose, Rng};
 use onboard::blob::Method;
 use onboard::mlp::{check_dims, Dims};
-
-/// A standard normal draw (Box–Muller on the init stream).
-fn gaussian(rng: &mut Rng) -> f64 {
-    let u1 = uniform(rng).max(f64::MIN_POSITIVE);
-    let u2 = uniform(rng);
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-}
 
 /// An orthogonal [rows × cols] matrix scaled by `gain` (rows orthonormal when rows ≤ cols,
 /// columns otherwise): Gram–Schmidt on a Gaussian matrix, the MAPPO reference's init.

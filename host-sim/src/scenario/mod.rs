@@ -60,7 +60,7 @@ impl Default for RewardCoefficients {
 /// Faults the paper does not model: a UAV lost mid-mission, GNSS error, lossy neighbour
 /// reports. All off by default, so the paper's figures are unchanged; when off, nothing is
 /// drawn and nothing is written (`faults` is left out of every serialized scenario).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Faults {
     /// A UAV (by index) that leaves the network at the start of slot [`Faults::loss_slot`]

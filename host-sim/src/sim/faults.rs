@@ -8,7 +8,7 @@
 
 use super::state::Report;
 use super::Env;
-use crate::rng::{uniform, Rng};
+use crate::rng::{gaussian, uniform};
 
 /// What happened to the swarm at the start of one slot (for the trace).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -17,13 +17,6 @@ pub struct FaultEvents {
     pub lost: Vec<usize>,
     /// Reports that did not arrive this slot (over ordered receiver–sender pairs).
     pub missed_reports: u32,
-}
-
-/// A standard normal draw (Box–Muller).
-fn gaussian(rng: &mut Rng) -> f64 {
-    let u1 = uniform(rng).max(f64::MIN_POSITIVE);
-    let u2 = uniform(rng);
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }
 
 impl Env {
@@ -36,7 +29,7 @@ impl Env {
 
     /// Losses, GNSS errors and report deliveries at the start of slot `t`.
     pub(super) fn apply_faults(&mut self, t: usize) -> FaultEvents {
-        let f = self.sc.faults.clone();
+        let f = self.sc.faults;
         let mut ev = FaultEvents::default();
         if let (Some(u), Some(slot)) = (f.loss_uav, f.loss_slot) {
             if slot == t && !self.uavs[u].lost {
