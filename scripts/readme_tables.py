@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""Regenerates the README's result tables from the experiments' results.csv files.
+
+Each table sits between `<!-- table:NAME -->` and `<!-- /table -->` in README.md and is
+rewritten from `results/experiments/<experiment>/results.csv` (the `seed = all` summary rows
+that `trainer experiment … --collect` writes). `--check` rewrites nothing and fails when a
+table in README.md differs from what the CSVs give (CI runs it).
+
+    python3 scripts/readme_tables.py            # rewrite README.md
+    python3 scripts/readme_tables.py --check    # exit 1 if README.md is stale
+"""
+import csv, os, re, sys
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+RESULTS = os.path.join(ROOT, "results", "experiments")
+EVAL_EPISODES = 20  # held-out episodes per job (SPEC §7)
+
+LABEL = {
+    "ma-head-net": "MA-HEAD-Net",
+    "ma-head-net-faults": "MA-HEAD-Net (trained with faults)",
+    "fixed-gate": "Fixed-Gate",
+    "happo": "HAPPO",
+    "mappo": "MAPPO",
+    "lstm-mappo": "LSTM-MAPPO",
+    "wi-lyap": "WI-Lyap",
+    "aoi-hungarian": "AoI-Hungarian",
+    "aoi-sto-lite": "AoI-STO-Lite",
+    "rule-only": "Rule-Only",
+}
+PAPER = ["ma-head-net", "fixed-gate", "happo", "mappo", "lstm-mappo",
+         "wi-lyap", "aoi-hungarian", "aoi-sto-lite", "rule-only"]
+ROBUST = PAPER[:1] + ["ma-head-net-faults"] + PAPER[1:]
+
+
+def summaries(experiment):
+    """(point, method) -> the seed = all row of OUT/<experiment>/results.csv."""
+    path = os.path.join(RESULTS, experiment, "results.csv")
+    if not os.path.exists(path):
+        return {}
+    with open(path, newline="") as f:
+        return {(r["point"], r["method"]): r for r in csv.DictReader(f) if r["seed"] == "all"}
+
+
+def headline():
+    """P1 at the four headline points, mean ± 95 % over every episode of every seed done."""
+    s = summaries("reward-convergence")
+    points = [("paper-k20-a1000", "K=20, d=1000"), ("paper-k20-a1500", "K=20, d=1500"),
+              ("paper-k40-a1000", "K=40, d=1000"), ("paper-k40-a1500", "K=40, d=1500")]
+    out = ["| point | " + " | ".join(LABEL[m] for m in PAPER) + " |",
+           "| --- |" + " ---: |" * len(PAPER)]
+    for p, name in points:
+        rows = {m: s.get((p, m)) for m in PAPER}
+        done = [float(r["objective"]) for r in rows.values() if r]
+        best = min(done) if done else None
+        cells = []
+        for m in PAPER:
+            r = rows[m]
+            if not r:
+                cells.append("–")
+                continue
+            v = float(r["objective"])
+            c = f"{v:.0f} ± {float(r['objective_ci95']):.0f}"
+            if v == best:
+                c = f"**{c}**"
+            seeds = int(r["episodes"]) // EVAL_EPISODES
+            if seeds < 3:
+                c += f" ({seeds})"
+            cells.append(c)
+        out.append(f"| {name} | " + " | ".join(cells) + " |")
+    return out
+
+
+def robustness():
+    """P1 versus GNSS error σ and report delivery probability p (seed 1)."""
+    g, rp = summaries("robustness-gnss"), summaries("robustness-reports")
+    sig = ["0", "2", "5", "10", "20"]
+    ps = ["0.8", "0.5", "0.2"]
+    out = ["| method | σ = 0 | " + " | ".join(f"{x} m" for x in sig[1:]) + " | "
+           + " | ".join(("p = " if i == 0 else "") + x for i, x in enumerate(ps)) + " |",
+           "| --- |" + " ---: |" * (len(sig) + len(ps))]
+
+    def cell(table, point, m):
+        r = table.get((point, m))
+        return f"{float(r['objective']):.0f}" if r else "–"
+
+    for m in ROBUST:
+        cells = [cell(g, "paper-k20-a1000" if x == "0" else f"paper-k20-a1000__sigma_gnss-{x}", m)
+                 for x in sig]
+        cells += [cell(rp, f"paper-k20-a1000__p_report-{x}", m) for x in ps]
+        out.append(f"| {LABEL[m]} | " + " | ".join(cells) + " |")
+    return out
+
+
+def loss():
+    """U = 3, with and without a UAV lost at mid-mission: P1, LP/SP AoI and collisions."""
+    s = summaries("robustness-loss")
+    pts = ["paper-k20-a1000__U-3", "paper-k20-a1000__U-3__loss-0.5"]
+    out = ["| method | P1, 3 UAVs | P1, one lost at slot 500 | change | LP AoI (s), lost | SP AoI (s), lost | collisions / episode, lost |",
+           "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for m in ROBUST:
+        a, b = s.get((pts[0], m)), s.get((pts[1], m))
+        fa = f"{float(a['objective']):.0f}" if a else "–"
+        if b:
+            fb = f"{float(b['objective']):.0f}"
+            ch = f"{float(b['objective']) / float(a['objective']):.2f}×" if a else "–"
+            rest = [f"{float(b['aoi_lp_s']):.1f}", f"{float(b['aoi_sp_s']):.1f}",
+                    f"{float(b['collisions']):.2f}"]
+        else:
+            fb, ch, rest = "–", "–", ["–"] * 3
+        out.append(f"| {LABEL[m]} | {fa} | {fb} | {ch} | " + " | ".join(rest) + " |")
+    return out
+
+
+TABLES = {"headline": headline, "robustness": robustness, "loss": loss}
+
+
+def main():
+    check = "--check" in sys.argv[1:]
+    path = os.path.join(ROOT, "README.md")
+    with open(path) as f:
+        text = f.read()
+    new = text
+    for name, make in TABLES.items():
+        pat = re.compile(r"(<!-- table:%s -->\n)(.*?)(<!-- /table -->)" % name, re.S)
+        if not pat.search(new):
+            sys.exit(f"README.md: no `<!-- table:{name} -->` … `<!-- /table -->` block")
+        new = pat.sub(lambda m: m.group(1) + "\n".join(make()) + "\n" + m.group(3), new)
+    if check:
+        if new != text:
+            sys.exit("README.md: result tables differ from results/experiments/*/results.csv; "
+                     "run `python3 scripts/readme_tables.py`")
+        print("README.md: result tables match results/experiments")
+    elif new != text:
+        with open(path, "w") as f:
+            f.write(new)
+        print("README.md: result tables rewritten")
+
+
+if __name__ == "__main__":
+    main()
