@@ -118,13 +118,13 @@ fn run(view: &mut LocalView, trace: &mut QTrace) -> Option<(u32, u32)> {
         }
         let ok_decision = o == Ok(want.decision);
         let mut obs = [0.0f32; MAX_OBS];
-        let n = onboard::obs::observe(view, &params, dims.n_uav, &mut obs);
+        let n = onboard::obs::observe(view, &params, dims.layout, dims.n_uav, &mut obs);
         let mut logits = [0.0f32; MAX_OUT];
         actor.forward_traced(obs.get(..n).unwrap_or(&[]), trace, &mut logits);
         let ok_digest = golden::trace_digest(trace, &dims) == want.digest;
         // Cost of the stages of one decision, each between two markers (3…7).
         bench_marker(3);
-        let n = onboard::obs::observe(view, &params, dims.n_uav, &mut obs);
+        let n = onboard::obs::observe(view, &params, dims.layout, dims.n_uav, &mut obs);
         bench_marker(4);
         let masks = onboard::mask::compute(view, &params);
         bench_marker(5);

@@ -18,7 +18,7 @@
 
 use onboard::blob::Method;
 use onboard::mlp::{check_dims, Dims, F32Actor};
-use onboard::obs::OBS_LAYOUT_VERSION;
+use onboard::obs::ObsLayout;
 use safetensors::tensor::{Dtype, TensorView};
 use std::collections::HashMap;
 
@@ -149,7 +149,7 @@ impl FloatPolicy {
             ("format", "ma-head-net-policy".to_string()),
             ("format_version", "1".to_string()),
             ("method", self.method.name().to_string()),
-            ("obs_layout", OBS_LAYOUT_VERSION.to_string()),
+            ("obs_layout", d.layout.version().to_string()),
             ("n_uav", d.n_uav.to_string()),
             ("n_gt", d.n_gt.to_string()),
             ("hidden", d.hidden.to_string()),
@@ -183,11 +183,12 @@ impl FloatPolicy {
         if get("format")? != "ma-head-net-policy" {
             return Err(err("metadata `format` is not ma-head-net-policy"));
         }
-        if num("obs_layout")? != usize::from(OBS_LAYOUT_VERSION) {
-            return Err(err(format!(
-                "metadata `obs_layout` differs from this runtime's {OBS_LAYOUT_VERSION}"
-            )));
-        }
+        let layout = u16::try_from(num("obs_layout")?)
+            .ok()
+            .and_then(ObsLayout::from_version)
+            .ok_or_else(|| {
+                err("metadata `obs_layout` is neither 1 nor 2 (the layouts this runtime reads)")
+            })?;
         let method =
             Method::from_name(get("method")?).ok_or_else(|| err("metadata `method` unknown"))?;
         let intervals: Vec<u16> = get("intervals")?
@@ -203,6 +204,7 @@ impl FloatPolicy {
             n_gt: num("n_gt")?,
             n_int: intervals.len(),
             hidden: num("hidden")?,
+            layout,
         };
         check_dims(&dims).map_err(|e| err(e.to_string()))?;
         let n_actors = num("n_actors")?;
@@ -280,6 +282,7 @@ mod tests {
             n_gt: 5,
             n_int: 8,
             hidden: 16,
+            layout: ObsLayout::V1,
         }
     }
 

@@ -17,11 +17,12 @@ pub const MAX_INTERVALS: usize = 8;
 pub const MAX_HIDDEN: usize = 256;
 /// Features of the UAV itself in the observation: x/d, y/d, E/E_init.
 pub const OWN_FEATURES: usize = 3;
-/// Features per neighbour slot: relative x/d, y/d.
-pub const NEIGHBOR_FEATURES: usize = 2;
+/// Largest number of features per neighbour slot (observation layout 2: relative x/d, y/d,
+/// presence, report age; layout 1 has the first two).
+pub const NEIGHBOR_FEATURES: usize = 4;
 /// Features per GT: relative x/d, y/d, LP AoI, SP AoI, LP queue, SP queue.
 pub const GT_FEATURES: usize = 6;
-/// Largest observation length.
+/// Largest observation length (layout 2).
 pub const MAX_OBS: usize = OWN_FEATURES + NEIGHBOR_FEATURES * (MAX_UAV - 1) + GT_FEATURES * MAX_GT;
 /// Largest output of the head layer: K + 1 scheduling, 9 trajectory, |𝓛^int| interval logits
 /// and 3 gate logits.

@@ -269,7 +269,7 @@ pub fn decide<N: Network, R: RngCore>(
         return Err(DecideError::IntervalCountMismatch);
     }
     let mut obs = [0.0f32; MAX_OBS];
-    let n_obs = observe(view, params, dims.n_uav, &mut obs);
+    let n_obs = observe(view, params, dims.layout, dims.n_uav, &mut obs);
     let masks = mask::compute(view, params);
     let uses_priors = net.uses_priors();
     let kappa = if uses_priors { net.kappa() } else { [0.0; 3] };

@@ -8,7 +8,7 @@
 //! path here and the int8 path ([`crate::blob`]) both implement it.
 
 use crate::config::{MAX_HIDDEN, MAX_OUT, N_MOVES};
-use crate::obs::obs_dim;
+use crate::obs::ObsLayout;
 
 /// Shape of an actor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -22,12 +22,14 @@ pub struct Dims {
     pub n_int: usize,
     /// Hidden width.
     pub hidden: usize,
+    /// Observation layout the network reads.
+    pub layout: ObsLayout,
 }
 
 impl Dims {
     /// Observation length.
     pub const fn obs(&self) -> usize {
-        obs_dim(self.n_uav, self.n_gt)
+        self.layout.dim(self.n_uav, self.n_gt)
     }
     /// Scheduling actions K + 1.
     pub const fn n_sch(&self) -> usize {

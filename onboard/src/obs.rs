@@ -1,33 +1,86 @@
 //! The normalized local observation o_{u,t} (paper Section IV-A-2), the one definition shared
 //! by trainer, simulator and firmware.
 //!
-//! Layout (version [`OBS_LAYOUT_VERSION`]), for a model built for U UAVs and K GTs, length
-//! 3 + 2(U − 1) + 6K:
+//! Two layouts ([`ObsLayout`]); the model blob records the one its model was trained on, and
+//! the runtime reads both. For a model built for U UAVs and K GTs, length
+//! 3 + n(U − 1) + 6K with n = 2 (layout 1) or 4 (layout 2):
 //!
 //! | entries | value | range |
 //! | --- | --- | --- |
 //! | 0, 1 | own x/d, y/d | [0, 1] |
 //! | 2 | own E/E_init | [0, 1] |
-//! | 3 + 2j, 4 + 2j | neighbour j (id order): (x_j − x_u)/d, (y_j − y_u)/d; zeros for an empty slot | [−1, 1] |
+//! | 3 + nj, 4 + nj | neighbour j (id order): (x_j − x_u)/d, (y_j − y_u)/d; zeros for an empty slot | [−1, 1] |
+//! | 5 + nj, 6 + nj (layout 2) | neighbour j present (1) or absent (0); age of its report a_j/[`AGE_CLIP`] (1 for an empty slot) | {0, 1}, [0, 1] |
 //! | then per GT k, 6 entries | (x_k − x_u)/d, (y_k − y_u)/d, Δ^LP_k/Δ^LP_th, Δ^SP_k/Δ^SP_th, Q^LP_k/Q_max, Q^SP_k | [−1, 1]², [0, 10]², [0, 1]² |
+//!
+//! Layout 1 is the paper's: it cannot tell an absent neighbour from one at the UAV's own
+//! position, nor a fresh report from a stale one. Layout 2 adds both, for models trained with
+//! faults (a lost UAV, lost reports); with every neighbour present and fresh its extra entries
+//! are constant (1, 0).
 //!
 //! Heights are constant (H, z_k) and therefore left out. Sanitizing rule (SPEC §8): every entry
 //! is clamped to its range, and NaN becomes 0, so any view, however corrupt, gives a finite
 //! observation inside the ranges the quantizer was calibrated on.
 
-use crate::config::{GT_FEATURES, NEIGHBOR_FEATURES, OWN_FEATURES};
+use crate::config::{GT_FEATURES, OWN_FEATURES};
 use crate::params::Params;
 use crate::view::{GtStatus, LocalView};
 
-/// Version of the observation layout; the model blob records the version it was trained on.
+/// Version of the observation layout of the paper's models (the default).
 pub const OBS_LAYOUT_VERSION: u16 = 1;
 
 /// Largest normalized AoI in the observation (AoI beyond 10 thresholds reads as 10).
 pub const AOI_CLIP: f32 = 10.0;
 
-/// Observation length for a model built for `n_uav` UAVs and `n_gt` GTs.
+/// Report age (slots) that reads as 1 in layout 2; older reports read as 1 too.
+pub const AGE_CLIP: f32 = 10.0;
+
+/// An observation layout: what a model's input entries mean (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ObsLayout {
+    /// Layout 1, the paper's: neighbours as relative positions only.
+    #[default]
+    V1,
+    /// Layout 2: each neighbour slot adds presence and report age.
+    V2,
+}
+
+impl ObsLayout {
+    /// The layout of a version number as blobs and metadata record it.
+    pub const fn from_version(v: u16) -> Option<ObsLayout> {
+        match v {
+            1 => Some(ObsLayout::V1),
+            2 => Some(ObsLayout::V2),
+            _ => None,
+        }
+    }
+
+    /// Its version number.
+    pub const fn version(self) -> u16 {
+        match self {
+            ObsLayout::V1 => 1,
+            ObsLayout::V2 => 2,
+        }
+    }
+
+    /// Entries per neighbour slot.
+    pub const fn neighbor_features(self) -> usize {
+        match self {
+            ObsLayout::V1 => 2,
+            ObsLayout::V2 => 4,
+        }
+    }
+
+    /// Observation length for a model built for `n_uav` UAVs and `n_gt` GTs.
+    pub const fn dim(self, n_uav: usize, n_gt: usize) -> usize {
+        OWN_FEATURES + self.neighbor_features() * n_uav.saturating_sub(1) + GT_FEATURES * n_gt
+    }
+}
+
+/// Observation length of layout 1 for a model built for `n_uav` UAVs and `n_gt` GTs.
 pub const fn obs_dim(n_uav: usize, n_gt: usize) -> usize {
-    OWN_FEATURES + NEIGHBOR_FEATURES * n_uav.saturating_sub(1) + GT_FEATURES * n_gt
+    ObsLayout::V1.dim(n_uav, n_gt)
 }
 
 /// `x` clamped to [lo, hi], NaN → 0.
@@ -44,10 +97,17 @@ pub fn clean(x: f32, lo: f32, hi: f32) -> f32 {
     }
 }
 
-/// Writes the observation of `view` for a model built for `n_uav` UAVs into `out` and returns
-/// the number of entries written: [`obs_dim`]`(n_uav, K)`, or fewer if `out` is shorter.
-/// Neighbours beyond the first `n_uav − 1` are left out; missing ones read as zeros.
-pub fn observe(view: &LocalView, p: &Params, n_uav: usize, out: &mut [f32]) -> usize {
+/// Writes the observation of `view` in `layout` for a model built for `n_uav` UAVs into `out`
+/// and returns the number of entries written: `layout.dim(n_uav, K)`, or fewer if `out` is
+/// shorter. Neighbours beyond the first `n_uav − 1` are left out; missing ones read as an
+/// empty slot.
+pub fn observe(
+    view: &LocalView,
+    p: &Params,
+    layout: ObsLayout,
+    n_uav: usize,
+    out: &mut [f32],
+) -> usize {
     let d = p.area_m;
     let mut w = Writer { out, n: 0 };
     for v in own_features(view, p) {
@@ -56,7 +116,8 @@ pub fn observe(view: &LocalView, p: &Params, n_uav: usize, out: &mut [f32]) -> u
     let slots = n_uav.saturating_sub(1);
     let mut neighbors = view.neighbors.iter();
     for _ in 0..slots {
-        match neighbors.next() {
+        let nb = neighbors.next();
+        match nb {
             Some(nb) => {
                 w.push(clean((nb.x - view.x) / d, -1.0, 1.0));
                 w.push(clean((nb.y - view.y) / d, -1.0, 1.0));
@@ -64,6 +125,18 @@ pub fn observe(view: &LocalView, p: &Params, n_uav: usize, out: &mut [f32]) -> u
             None => {
                 w.push(0.0);
                 w.push(0.0);
+            }
+        }
+        if layout == ObsLayout::V2 {
+            match nb {
+                Some(nb) => {
+                    w.push(1.0);
+                    w.push(clean(f32::from(nb.age_slots) / AGE_CLIP, 0.0, 1.0));
+                }
+                None => {
+                    w.push(0.0);
+                    w.push(1.0);
+                }
             }
         }
     }

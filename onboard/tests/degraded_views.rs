@@ -156,3 +156,63 @@ fn two_uavs_inside_each_others_margin_can_separate() {
     assert!(move_allowed(&v, &p, EAST), "ends 30 m away, farther");
     assert!(move_allowed(&v, &p, NORTH), "ends 22.4 m away, farther");
 }
+
+#[test]
+fn observation_layout_2_by_hand() {
+    use onboard::obs::{observe, ObsLayout, AGE_CLIP};
+    let p = params();
+    let d = p.area_m;
+    let mut v = LocalView::new(0, 100.0, 200.0, p.e_init_j / 2.0);
+    v.neighbors.push(nb(2, 300.0, 150.0, 3)).unwrap();
+    v.gts
+        .push(GtStatus {
+            x: 100.0,
+            y: 200.0 + d / 4.0,
+            aoi_lp_s: 2.0 * p.aoi_th_lp_s,
+            aoi_sp_s: 0.5,
+            q_lp: 1,
+            q_sp: 1,
+        })
+        .unwrap();
+    let mut o = [0.0f32; onboard::MAX_OBS];
+    // Built for 3 UAVs: the neighbour in the first slot, the second slot empty.
+    let n = observe(&v, &p, ObsLayout::V2, 3, &mut o);
+    assert_eq!(n, 3 + 4 * 2 + 6);
+    assert_eq!(n, ObsLayout::V2.dim(3, 1));
+    let own = [100.0 / d, 200.0 / d, 0.5];
+    let first = [200.0 / d, -50.0 / d, 1.0, 3.0 / AGE_CLIP];
+    let empty = [0.0, 0.0, 0.0, 1.0];
+    let gt = [
+        0.0,
+        0.25,
+        2.0,
+        0.5 / p.aoi_th_sp_s,
+        1.0 / f32::from(p.q_max_lp),
+        1.0,
+    ];
+    let want: Vec<f32> = own
+        .iter()
+        .chain(&first)
+        .chain(&empty)
+        .chain(&gt)
+        .copied()
+        .collect();
+    assert_eq!(&o[..n], &want[..]);
+    // Layout 1 of the same view: the first two entries of each slot, and an absent
+    // neighbour reads like one at the UAV's own position.
+    let n1 = observe(&v, &p, ObsLayout::V1, 3, &mut o);
+    let want1: Vec<f32> = own
+        .iter()
+        .chain(&first[..2])
+        .chain(&empty[..2])
+        .chain(&gt)
+        .copied()
+        .collect();
+    assert_eq!(&o[..n1], &want1[..]);
+    // A report older than AGE_CLIP slots reads as 1, like an empty slot's.
+    v.neighbors[0].age_slots = 500;
+    observe(&v, &p, ObsLayout::V2, 3, &mut o);
+    assert_eq!(o[6], 1.0);
+    assert_eq!(ObsLayout::from_version(2), Some(ObsLayout::V2));
+    assert_eq!(ObsLayout::from_version(3), None);
+}

@@ -7,7 +7,7 @@ use common::params;
 use onboard::decide::{argmax_allowed, decide, decide_rule_only, sample_allowed, Selection};
 use onboard::mask::{compute_with_powers, received_power};
 use onboard::mlp::{Dims, F32Actor};
-use onboard::obs::{observe, AOI_CLIP};
+use onboard::obs::{observe, ObsLayout, AOI_CLIP};
 use onboard::view::{GtStatus, Neighbor};
 use onboard::LocalView;
 use proptest::prelude::*;
@@ -84,6 +84,12 @@ impl Net {
             n_gt,
             n_int: 8,
             hidden: 8,
+            // Both observation layouts go through the pipeline.
+            layout: if seed.is_multiple_of(2) {
+                ObsLayout::V1
+            } else {
+                ObsLayout::V2
+            },
         };
         let mut s = seed | 1;
         let mut gen = |n: usize| -> Vec<f32> {
@@ -186,10 +192,12 @@ proptest! {
     fn observations_are_finite_and_in_range(view in any_view()) {
         let p = params();
         let mut o = [0.0f32; onboard::MAX_OBS];
-        let n = observe(&view, &p, 3, &mut o);
-        prop_assert_eq!(n, onboard::obs::obs_dim(3, view.num_gts()));
-        for &x in &o[..n] {
-            prop_assert!(x.is_finite() && (-1.0..=AOI_CLIP).contains(&x), "{}", x);
+        for layout in [ObsLayout::V1, ObsLayout::V2] {
+            let n = observe(&view, &p, layout, 3, &mut o);
+            prop_assert_eq!(n, layout.dim(3, view.num_gts()));
+            for &x in &o[..n] {
+                prop_assert!(x.is_finite() && (-1.0..=AOI_CLIP).contains(&x), "{}", x);
+            }
         }
     }
 

@@ -4,6 +4,7 @@
 use host_sim::model::FloatPolicy;
 use host_sim::scenario::Scenario;
 use onboard::blob::Method;
+use onboard::obs::ObsLayout;
 use trainer::quantize::{quantize_policy, QuantPolicy};
 
 /// A scenario by built-in name with overrides.
@@ -19,7 +20,20 @@ pub fn model(
     shared: bool,
     seed: u64,
 ) -> (FloatPolicy, QuantPolicy, Vec<u8>) {
-    let dims = s.dims(hidden);
+    model_in(s, method, hidden, shared, seed, ObsLayout::V1)
+}
+
+/// [`model`] reading observation layout `layout`.
+pub fn model_in(
+    s: &Scenario,
+    method: Method,
+    hidden: usize,
+    shared: bool,
+    seed: u64,
+    layout: ObsLayout,
+) -> (FloatPolicy, QuantPolicy, Vec<u8>) {
+    let mut dims = s.dims(hidden);
+    dims.layout = layout;
     let n_actors = if shared { 1 } else { s.num_uavs };
     let mut fp = trainer::init::float_policy(dims, method, s.intervals.clone(), n_actors, seed)
         .expect("init");

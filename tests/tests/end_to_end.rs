@@ -30,6 +30,7 @@ fn train_export_quantize_and_fly() {
         envs: 2,
         threads: 2,
         hidden: 48,
+        obs_layout: trainer::train::ObsLayout::V1,
         hyper: Hyper {
             buffer: 128,
             batch: 64,
@@ -67,7 +68,7 @@ fn train_export_quantize_and_fly() {
     for v in rollout_views(&s, "wi-lyap", 1, 100, 2).unwrap() {
         let u = usize::from(v.id);
         let mut o = vec![0.0f32; onboard::MAX_OBS];
-        let n = observe(&v, &p, 2, &mut o);
+        let n = observe(&v, &p, q.dims.layout, 2, &mut o);
         let g = forward(&q.actors[u], &q.dims, &o[..n]);
         let mut t = QTrace::default();
         let mut logits = [0.0f32; onboard::MAX_OUT];

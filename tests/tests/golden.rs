@@ -1,9 +1,9 @@
 //! Bit-exact: the onboard int8 path equals the std integer golden model, on rollout and random
 //! observations, for several random models (issue #3).
 
-use cross_crate_tests::{model, scenario, XorShift};
+use cross_crate_tests::{model_in, scenario, XorShift};
 use onboard::blob::{Method, QModel, QTrace};
-use onboard::obs::observe;
+use onboard::obs::{observe, ObsLayout};
 use trainer::compare::rollout_views;
 use trainer::golden::forward;
 
@@ -14,15 +14,28 @@ fn check_model(
     shared: bool,
     seed: u64,
 ) -> usize {
-    let (_, q, blob) = model(s, method, hidden, shared, seed);
+    check_model_in(s, method, hidden, shared, seed, ObsLayout::V1)
+}
+
+fn check_model_in(
+    s: &host_sim::scenario::Scenario,
+    method: Method,
+    hidden: usize,
+    shared: bool,
+    seed: u64,
+    layout: ObsLayout,
+) -> usize {
+    let (_, q, blob) = model_in(s, method, hidden, shared, seed, layout);
     let m = QModel::new(&blob).expect("the written blob validates");
+    assert_eq!(m.header().obs_layout, layout.version());
     let dims = q.dims;
+    assert_eq!(m.header().dims(), dims);
     let params = s.onboard_params();
     // Rollout observations.
     let mut inputs: Vec<(usize, Vec<f32>)> = Vec::new();
     for v in rollout_views(s, "wi-lyap", 1, 300, seed).unwrap() {
         let mut o = vec![0.0f32; onboard::MAX_OBS];
-        let n = observe(&v, &params, dims.n_uav, &mut o);
+        let n = observe(&v, &params, dims.layout, dims.n_uav, &mut o);
         o.truncate(n);
         inputs.push((usize::from(v.id), o));
     }
@@ -89,4 +102,32 @@ fn int8_path_is_bit_exact_with_the_golden_model() {
         4,
     );
     assert!(total > 7000, "{total} comparisons");
+}
+
+/// Layout 2 (neighbour presence and report age) on views with a lost UAV and stale reports.
+#[test]
+fn int8_path_is_bit_exact_with_the_golden_model_on_layout_2() {
+    let s = scenario(
+        "paper-k20-a1000",
+        &[
+            "U=3",
+            "K=8",
+            "T=300",
+            "faults.loss_uav=2",
+            "faults.loss_slot=100",
+            "p_report=0.5",
+        ],
+    );
+    // The rollout check_model_in compares on has both kinds of degraded view.
+    let views = rollout_views(&s, "wi-lyap", 1, 300, 5).unwrap();
+    assert!(
+        views.iter().any(|v| v.neighbors.len() < 2),
+        "no lost neighbour"
+    );
+    assert!(views
+        .iter()
+        .flat_map(|v| &v.neighbors)
+        .any(|nb| nb.age_slots > 0));
+    let n = check_model_in(&s, Method::MaHeadNet, 32, false, 5, ObsLayout::V2);
+    assert!(n > 2000, "{n} comparisons");
 }

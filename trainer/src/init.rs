@@ -101,6 +101,7 @@ mod tests {
             n_gt: 5,
             n_int: 8,
             hidden: 16,
+            layout: onboard::obs::ObsLayout::V1,
         }
     }
 

@@ -139,7 +139,7 @@ impl<'a> RolloutPolicy<'a> {
             let dims = a.dims();
             let h = dims.hidden;
             let mut obs = vec![0.0f32; onboard::MAX_OBS];
-            let n = observe(view, ctx.params, dims.n_uav, &mut obs);
+            let n = observe(view, ctx.params, dims.layout, dims.n_uav, &mut obs);
             obs.truncate(n);
             let masks = onboard::mask::compute(view, ctx.params);
             let (hs, cs) = &mut self.rnn[u];
@@ -215,7 +215,7 @@ impl Policy for RolloutPolicy<'_> {
             };
             *d = o.decision;
             let mut obs = vec![0.0f32; onboard::MAX_OBS];
-            let n = observe(view, ctx.params, dims.n_uav, &mut obs);
+            let n = observe(view, ctx.params, dims.layout, dims.n_uav, &mut obs);
             obs.truncate(n);
             let unit = onboard::prior::compute(view, ctx.params, [1.0; 3]);
             let mut prior = unit.sch().to_vec();

@@ -307,3 +307,98 @@ fn readers_refuse_damaged_copies(dir: &std::path::Path) {
     assert!(nan.contains("field `collisions`"), "{nan}");
     std::fs::remove_file(&bad).unwrap();
 }
+
+/// `--obs-layout 2` through the binary: the manifest, the blob header and the safetensors
+/// metadata record it, the run's identity says so, the int8 model flies a lost-UAV scenario
+/// without breaking a mask, and `init` writes it too; an unknown layout is refused.
+#[test]
+fn observation_layout_2_through_the_binary() {
+    use host_sim::model::FloatPolicy;
+    use host_sim::policy::Q8Policy;
+    use host_sim::run::run_episodes;
+    use onboard::obs::ObsLayout;
+    use trainer::train::{trainer_identity, Manifest};
+    let dir = std::env::temp_dir().join(format!("trainer-cli-obs2-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let set = [
+        "--set",
+        "K=6",
+        "--set",
+        "U=3",
+        "--set",
+        "faults.loss_uav=2",
+        "--set",
+        "faults.loss_slot=10",
+        "--set",
+        "p_report=0.5",
+    ];
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let mut args = vec![
+        "train",
+        "--obs-layout",
+        "2",
+        "--steps",
+        "20",
+        "--episodes",
+        "2",
+    ];
+    args.extend([
+        "--hidden",
+        "16",
+        "--eval-episodes",
+        "1",
+        "--threads",
+        "1",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    args.extend(set);
+    run(&args);
+    let m = Manifest::read(&dir.join("manifest.json")).unwrap();
+    assert_eq!(m.obs_layout, 2);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(trainer_identity(&v), "v2/default/obs2");
+    let blob = std::fs::read(dir.join("policy.q8")).unwrap();
+    let q = onboard::blob::QModel::new(&blob).unwrap();
+    assert_eq!(q.header().obs_layout, 2);
+    assert_eq!(q.header().dims().obs(), ObsLayout::V2.dim(3, 6));
+    let fp = FloatPolicy::from_safetensors(&std::fs::read(dir.join("policy.safetensors")).unwrap())
+        .unwrap();
+    assert_eq!(fp.dims.layout, ObsLayout::V2);
+    let mut s = m.scenario.clone();
+    s.slots = 40;
+    let mut pol = Q8Policy::new("obs2".into(), blob).unwrap();
+    let eps = run_episodes(&s, &mut pol, 2, 3, None).unwrap();
+    assert!(eps.iter().all(|e| e.mask_violations == 0 && e.slots == 40));
+    // `init` with the flag.
+    let init = dir.join("init.safetensors");
+    run(&[
+        "init",
+        "--obs-layout",
+        "2",
+        "--hidden",
+        "8",
+        "--set",
+        "U=3",
+        "--out",
+        init.to_str().unwrap(),
+    ]);
+    let p = FloatPolicy::from_safetensors(&std::fs::read(&init).unwrap()).unwrap();
+    assert_eq!(p.dims.layout, ObsLayout::V2);
+    check_rejected(
+        &["train", "--obs-layout", "3", "--out", dir.to_str().unwrap()],
+        "--obs-layout",
+    );
+}

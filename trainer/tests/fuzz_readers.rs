@@ -68,6 +68,7 @@ fn damaged_files_never_panic_a_reader() {
         envs: 2,
         threads: 1,
         hidden: 8,
+        obs_layout: trainer::train::ObsLayout::V1,
         hyper: Hyper {
             buffer: 32,
             batch: 16,

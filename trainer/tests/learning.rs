@@ -25,6 +25,7 @@ fn config(scenario: &str, hyper: Hyper) -> TrainConfig {
         envs: 2,
         threads: 1,
         hidden: 128,
+        obs_layout: trainer::train::ObsLayout::V1,
         hyper,
         progress: false,
         eval_episodes: 1,

@@ -22,6 +22,7 @@ fn config(method: Method, out: &str) -> TrainConfig {
         envs: 2,
         threads: 2,
         hidden: 32,
+        obs_layout: trainer::train::ObsLayout::V1,
         hyper: Hyper {
             buffer: 128,
             batch: 64,
@@ -50,7 +51,6 @@ fn outputs(c: &TrainConfig) -> (String, u32) {
 #[test]
 fn ratio_starts_at_one() {
     use candle_core::Device;
-    use onboard::mlp::Dims;
     use trainer::envs::EnvSlot;
     use trainer::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
     use trainer::ppo::{Learner, ValueNorm};
@@ -76,12 +76,7 @@ fn ratio_starts_at_one() {
             ..config(method, "ratio")
         };
         let s = &c.scenario;
-        let dims = Dims {
-            n_uav: 2,
-            n_gt: s.num_gts,
-            n_int: 8,
-            hidden: 32,
-        };
+        let dims = s.dims(32);
         let mut fp = trainer::init::float_policy(dims, method, s.intervals.clone(), 2, 5).unwrap();
         // Make the learned logits matter (the 0.01-gain init makes them tiny).
         for a in fp.actors.iter_mut() {

@@ -11,7 +11,7 @@ use crate::rng::Rng;
 use onboard::blob::QModel;
 use onboard::decide::{decide, rule_only_with_masks, Outcome, Selection};
 use onboard::mlp::Network;
-use onboard::obs::observe;
+use onboard::obs::{observe, ObsLayout};
 
 fn details_from(outcome: &Outcome, obs: Vec<f32>, network: bool) -> DecisionDetails {
     let d = outcome.decision;
@@ -40,9 +40,9 @@ fn details_from(outcome: &Outcome, obs: Vec<f32>, network: bool) -> DecisionDeta
     }
 }
 
-fn observation(ctx: &SlotContext<'_>, u: usize, n_uav: usize) -> Vec<f32> {
+fn observation(ctx: &SlotContext<'_>, u: usize, layout: ObsLayout, n_uav: usize) -> Vec<f32> {
     let mut obs = vec![0.0f32; onboard::MAX_OBS];
-    let n = observe(&ctx.views[u], ctx.params, n_uav, &mut obs);
+    let n = observe(&ctx.views[u], ctx.params, layout, n_uav, &mut obs);
     obs.truncate(n);
     obs
 }
@@ -65,7 +65,7 @@ fn act_greedy<N: Network>(
             if record {
                 last.push(details_from(
                     &o,
-                    observation(ctx, u, net.dims().n_uav),
+                    observation(ctx, u, net.dims().layout, net.dims().n_uav),
                     true,
                 ));
             }
@@ -94,7 +94,7 @@ impl Policy for RuleOnly {
             *d = dec;
             if self.record {
                 self.last.push(DecisionDetails {
-                    obs: observation(ctx, u, ctx.views.len()),
+                    obs: observation(ctx, u, ObsLayout::V1, ctx.views.len()),
                     masks_sch: masks.sch().to_vec(),
                     masks_tra: masks.tra().to_vec(),
                     target: priors.target(),

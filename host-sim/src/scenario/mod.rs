@@ -360,13 +360,15 @@ impl Scenario {
         }
     }
 
-    /// The shape of an actor for this scenario (U, K, |𝓛^int|) with hidden width `hidden`.
+    /// The shape of an actor for this scenario (U, K, |𝓛^int|) with hidden width `hidden`,
+    /// reading observation layout 1 (the paper's).
     pub fn dims(&self, hidden: usize) -> onboard::mlp::Dims {
         onboard::mlp::Dims {
             n_uav: self.num_uavs,
             n_gt: self.num_gts,
             n_int: self.intervals.len(),
             hidden,
+            layout: onboard::obs::ObsLayout::V1,
         }
     }
 

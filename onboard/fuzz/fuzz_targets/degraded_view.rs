@@ -9,7 +9,7 @@
 use libfuzzer_sys::fuzz_target;
 use onboard::channel::Channel;
 use onboard::decide::decide_rule_only;
-use onboard::obs::{observe, AOI_CLIP};
+use onboard::obs::{observe, ObsLayout, AOI_CLIP};
 use onboard::view::{GtStatus, Neighbor};
 use onboard::{LocalView, Params};
 
@@ -89,11 +89,13 @@ fuzz_target!(|data: &[u8]| {
     assert!(m.tra()[d.mv], "masked move chosen");
     assert!(d.interval < p.intervals.len());
     let mut obs = [0.0f32; onboard::MAX_OBS];
-    let n = observe(&v, &p, 8, &mut obs);
-    for &x in &obs[..n] {
-        assert!(
-            x.is_finite() && (-1.0..=AOI_CLIP).contains(&x),
-            "observation entry {x}"
-        );
+    for layout in [ObsLayout::V1, ObsLayout::V2] {
+        let n = observe(&v, &p, layout, 8, &mut obs);
+        for &x in &obs[..n] {
+            assert!(
+                x.is_finite() && (-1.0..=AOI_CLIP).contains(&x),
+                "observation entry {x}"
+            );
+        }
     }
 });

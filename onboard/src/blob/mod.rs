@@ -39,7 +39,7 @@
 
 use crate::config::{MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV};
 use crate::mlp::{check_dims, Dims, Network};
-use crate::obs::OBS_LAYOUT_VERSION;
+use crate::obs::ObsLayout;
 use crate::quant::{multiply_by_quantized_multiplier, quantize};
 use serde::{Deserialize, Serialize};
 
@@ -110,7 +110,7 @@ impl Method {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Header {
-    /// Observation layout version ([`OBS_LAYOUT_VERSION`]).
+    /// Observation layout version ([`ObsLayout::version`]: 1 or 2).
     pub obs_layout: u16,
     /// Method.
     pub method: Method,
@@ -136,6 +136,7 @@ impl Header {
             n_gt: usize::from(self.n_gt),
             n_int: usize::from(self.n_int),
             hidden: usize::from(self.hidden),
+            layout: ObsLayout::from_version(self.obs_layout).unwrap_or_default(),
         }
     }
 }
@@ -152,7 +153,7 @@ pub enum BlobError {
     UnsupportedVersion(u16),
     /// The header does not decode.
     BadHeader,
-    /// The observation layout differs from this runtime's.
+    /// An observation layout this runtime does not read.
     ObsLayoutMismatch(u16),
     /// Dimensions beyond onboard capacity, or inconsistent.
     BadDims,
@@ -179,7 +180,7 @@ impl core::fmt::Display for BlobError {
             BlobError::ObsLayoutMismatch(v) => {
                 write!(
                     f,
-                    "blob was built for observation layout {v}, runtime has {OBS_LAYOUT_VERSION}"
+                    "blob was built for observation layout {v}; this runtime reads layouts 1 and 2"
                 )
             }
             BlobError::BadDims => {

@@ -113,7 +113,7 @@ fn validate(bytes: &[u8]) -> Result<(Header, ActorLayout, (usize, usize)), BlobE
     if header.method == Method::LstmMappo {
         return Err(BlobError::BadHeader);
     }
-    if header.obs_layout != OBS_LAYOUT_VERSION {
+    if ObsLayout::from_version(header.obs_layout).is_none() {
         return Err(BlobError::ObsLayoutMismatch(header.obs_layout));
     }
     let dims = header.dims();

@@ -237,17 +237,13 @@ impl Job {
 
     /// For a learned job that does not train, the job whose exported policy it evaluates: a
     /// learned method at a fault point evaluates the policy trained at the point without the
-    /// faults; the fault-trained variant at a point without faults is the plain method's.
+    /// faults. The fault-trained variant always trains at its own point (at a point without
+    /// faults, without any): it reads another observation layout than the plain method.
     pub fn trained_by(&self) -> Option<Job> {
         match self.method {
             MethodId::Learned(_) if self.point.has_fault() => Some(Job {
                 point: self.point.training_point(),
                 method: self.method,
-                seed: self.seed,
-            }),
-            MethodId::TrainedWithFaults(m) if !self.point.has_fault() => Some(Job {
-                point: self.point.clone(),
-                method: MethodId::Learned(m),
                 seed: self.seed,
             }),
             _ => None,
@@ -330,16 +326,21 @@ mod tests {
             Some(Experiment::RobustnessLoss)
         );
         assert!(!Experiment::ALL.contains(&Experiment::RobustnessGnss));
-        // The fault-trained variant trains at fault points and reuses the plain job elsewhere.
+        // The fault-trained variant trains at every point (layout 2), the plain one only
+        // where there is no fault.
         let ft = MethodId::TrainedWithFaults(Method::MaHeadNet);
-        let at = |p: &Point| Job {
+        let at = |p: &Point, method| Job {
             point: p.clone(),
-            method: ft,
+            method,
             seed: 1,
         };
-        assert_eq!(at(&g[3]).trained_by(), None);
+        assert_eq!(at(&g[3], ft).trained_by(), None);
+        assert_eq!(at(&g[0], ft).trained_by(), None);
+        assert_eq!(ft.obs_layout(), onboard::obs::ObsLayout::V2);
+        let plain = MethodId::Learned(Method::MaHeadNet);
+        assert_eq!(plain.obs_layout(), onboard::obs::ObsLayout::V1);
         assert_eq!(
-            at(&g[0]).trained_by().unwrap().id(),
+            at(&g[3], plain).trained_by().unwrap().id(),
             "paper-k20-a1000/ma-head-net/seed1"
         );
         assert!(Experiment::RobustnessLoss.methods().contains(&ft));

@@ -6,9 +6,7 @@ use super::lock;
 use crate::error::{At, Error, Result};
 use crate::hyper::Hyper;
 use crate::rollout::SnapshotPolicy;
-use crate::train::{
-    current_identity, eval_seed, load_snapshot, train, trainer_identity, Manifest, TrainConfig,
-};
+use crate::train::{eval_seed, load_snapshot, train, trainer_identity, Manifest, TrainConfig};
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
 use serde::{Deserialize, Serialize};
@@ -134,7 +132,7 @@ pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult> {
         trainer: Some(trainer.clone()),
         episodes: Vec::new(),
     };
-    if trainer != current_identity(&Hyper::default()) {
+    if Some(&trainer) != job.method.identity().as_ref() {
         return Ok(base);
     }
     let m: Manifest = serde_json::from_value(v).at(path)?;
@@ -152,15 +150,15 @@ pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult> {
 }
 
 impl Protocol {
-    /// Whether `r` was produced under this protocol (episode length, training episodes and
-    /// evaluation episodes all agree) and, for a learned method, by this trainer (version and
-    /// profile).
-    pub fn produced(&self, r: &JobResult, learned: bool) -> bool {
+    /// Whether `r` was produced for `method` under this protocol (episode length, training
+    /// episodes and evaluation episodes all agree) and, for a learned method, by this trainer
+    /// (version, profile and observation layout: [`MethodId::identity`]).
+    pub fn produced(&self, r: &JobResult, method: MethodId) -> bool {
+        let learned = method.is_learned();
         r.steps == self.steps
             && r.train_episodes == if learned { self.episodes } else { 0 }
             && r.episodes.len() as u64 == self.eval_episodes
-            && (!learned
-                || r.trainer.as_deref() == Some(current_identity(&Hyper::default()).as_str()))
+            && (!learned || r.trainer == method.identity())
     }
 }
 
@@ -177,7 +175,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
     let done = dir.join("eval.json");
     if let Ok(t) = std::fs::read_to_string(&done) {
         let r: JobResult = serde_json::from_str(&t).at(&done)?;
-        return if proto.produced(&r, job.method.is_learned()) {
+        return if proto.produced(&r, job.method) {
             Ok(())
         } else {
             Err(Error::Job(format!(
@@ -221,6 +219,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
                     envs: 2,
                     threads: 1,
                     hidden: 128,
+                    obs_layout: job.method.obs_layout(),
                     hyper: Hyper::default(),
                     progress: false,
                     eval_episodes: proto.eval_episodes,
@@ -252,7 +251,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
             }
         }
     };
-    if !proto.produced(&result, job.method.is_learned()) {
+    if !proto.produced(&result, job.method) {
         return Err(Error::Job(format!(
             "{}: the training run in it has another protocol ({} steps, {} episodes, trainer {}); use another --out",
             job.id(),
@@ -314,6 +313,8 @@ fn evaluate_under_faults(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::train::{current_identity, ObsLayout};
+    use onboard::blob::Method;
 
     #[test]
     fn results_of_another_trainer_are_refused() {
@@ -324,7 +325,7 @@ mod tests {
             seed: 1,
             steps: proto.steps,
             train_episodes: proto.episodes,
-            trainer: Some(current_identity(&Hyper::default())),
+            trainer: Some(current_identity(&Hyper::default(), ObsLayout::V1)),
             episodes: vec![
                 EvalEpisode {
                     seed: 9,
@@ -339,19 +340,25 @@ mod tests {
                 proto.eval_episodes as usize
             ],
         };
-        assert!(proto.produced(&r, true));
+        let mhn = MethodId::Learned(Method::MaHeadNet);
+        let faults = MethodId::TrainedWithFaults(Method::MaHeadNet);
+        assert!(proto.produced(&r, mhn));
+        // The fault-trained variant reads layout 2: a layout-1 result is not its.
+        assert!(!proto.produced(&r, faults));
+        r.trainer = Some("v2/default/obs2".into());
+        assert!(proto.produced(&r, faults) && !proto.produced(&r, mhn));
         for other in [
             None,
             Some("v1/paper".to_string()),
             Some("v2/paper".to_string()),
         ] {
             r.trainer = other;
-            assert!(!proto.produced(&r, true), "{:?}", r.trainer);
+            assert!(!proto.produced(&r, mhn), "{:?}", r.trainer);
         }
         // A heuristic has no trainer.
         r.train_episodes = 0;
         r.trainer = None;
-        assert!(proto.produced(&r, false));
+        assert!(proto.produced(&r, MethodId::Heuristic("wi-lyap")));
         // Manifests of the trainer before profiles are version 1.
         let old = serde_json::json!({"method": "ma-head-net", "episodes": 1000});
         assert_eq!(trainer_identity(&old), "v1/paper");
@@ -359,6 +366,10 @@ mod tests {
         assert_eq!(trainer_identity(&new), "v2/default");
         let v3 = serde_json::json!({"profile": "paper", "trainer_version": 3});
         assert_eq!(trainer_identity(&v3), "v3/paper");
+        let obs2 = serde_json::json!({"profile": "default", "trainer_version": 2, "obs_layout": 2});
+        assert_eq!(trainer_identity(&obs2), "v2/default/obs2");
+        let obs1 = serde_json::json!({"profile": "default", "trainer_version": 2, "obs_layout": 1});
+        assert_eq!(trainer_identity(&obs1), "v2/default");
     }
 
     #[test]

@@ -132,7 +132,7 @@ pub fn gather(
                     seed,
                 };
                 match load_result(&job, out) {
-                    Some(r) if proto.produced(&r, m.is_learned()) => rs.push(r),
+                    Some(r) if proto.produced(&r, m) => rs.push(r),
                     Some(_) => missing.push(format!("{} (another protocol)", job.id())),
                     None => missing.push(job.id()),
                 }

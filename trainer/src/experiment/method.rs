@@ -1,6 +1,9 @@
 //! The methods of SPEC §6 as the experiments name, label and colour them.
 
+use crate::hyper::Hyper;
+use crate::train::current_identity;
 use onboard::blob::Method;
+use onboard::obs::ObsLayout;
 
 /// A method of SPEC §6.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -9,8 +12,9 @@ pub enum MethodId {
     Learned(Method),
     /// A host-sim heuristic, by its policy name.
     Heuristic(&'static str),
-    /// Trained by `trainer` at the fault point itself, faults included (robustness only; at a
-    /// point without faults it is the plain learned method).
+    /// Trained by `trainer` at the fault point itself, faults included, reading observation
+    /// layout 2 (neighbour presence and report age; robustness only; at a point without
+    /// faults it is trained there without any).
     TrainedWithFaults(Method),
 }
 
@@ -78,6 +82,22 @@ impl MethodId {
             MethodId::Learned(m) | MethodId::TrainedWithFaults(m) => Some(m),
             MethodId::Heuristic(_) => None,
         }
+    }
+
+    /// The observation layout its actors read: 2 for the fault-trained variant, else the
+    /// paper's 1.
+    pub fn obs_layout(self) -> ObsLayout {
+        match self {
+            MethodId::TrainedWithFaults(_) => ObsLayout::V2,
+            _ => ObsLayout::V1,
+        }
+    }
+
+    /// The trainer identity its results must carry ([`crate::train::trainer_identity`]);
+    /// `None` for a heuristic.
+    pub fn identity(self) -> Option<String> {
+        self.is_learned()
+            .then(|| current_identity(&Hyper::default(), self.obs_layout()))
     }
 
     /// Parses a directory name.

@@ -45,7 +45,7 @@ pub fn run_jobs(
         std::fs::read_to_string(j.dir(out).join("eval.json"))
             .ok()
             .and_then(|t| serde_json::from_str::<JobResult>(&t).ok())
-            .is_some_and(|r| proto.produced(&r, j.method.is_learned()))
+            .is_some_and(|r| proto.produced(&r, j.method))
     };
     let mut todo: Vec<&Job> = jobs.iter().filter(|j| !done(j)).collect();
     // Evaluations of a policy that is already trained take seconds: run them before any

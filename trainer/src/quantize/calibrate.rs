@@ -13,7 +13,7 @@ use onboard::obs::observe;
 /// Records the observations every UAV sees while the float policy flies.
 struct Recorder {
     inner: F32Policy,
-    n_uav: usize,
+    dims: onboard::mlp::Dims,
     obs: Vec<Vec<Vec<f32>>>,
 }
 
@@ -24,7 +24,7 @@ impl Policy for Recorder {
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [onboard::Decision]) {
         for (u, v) in ctx.views.iter().enumerate() {
             let mut o = vec![0.0f32; onboard::MAX_OBS];
-            let n = observe(v, ctx.params, self.n_uav, &mut o);
+            let n = observe(v, ctx.params, self.dims.layout, self.dims.n_uav, &mut o);
             o.truncate(n);
             self.obs[u].push(o);
         }
@@ -44,7 +44,7 @@ pub fn rollout_observations(
     s.slots = slots.min(s.slots).max(1);
     let mut rec = Recorder {
         inner: F32Policy::new("calibration".into(), p.clone()),
-        n_uav: p.dims.n_uav,
+        dims: p.dims,
         obs: vec![Vec::new(); s.num_uavs],
     };
     rec.inner

@@ -16,7 +16,6 @@
 use host_sim::model::FloatPolicy;
 use onboard::blob::{crc32, prelude, ActorLayout, Header, Method, FORMAT_VERSION, MAGIC};
 use onboard::mlp::{dense_f32, Dims};
-use onboard::obs::OBS_LAYOUT_VERSION;
 
 mod calibrate;
 pub use calibrate::{quantize_policy, ranges, rollout_observations};
@@ -257,7 +256,7 @@ impl QuantPolicy {
             *slot = v;
         }
         Header {
-            obs_layout: OBS_LAYOUT_VERSION,
+            obs_layout: self.dims.layout.version(),
             method: self.method,
             n_uav: self.dims.n_uav as u8,
             n_gt: self.dims.n_gt as u16,

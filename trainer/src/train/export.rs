@@ -91,6 +91,7 @@ pub fn export(
         steps_per_episode: s.slots,
         envs: cfg.envs,
         hidden: cfg.hidden,
+        obs_layout: cfg.obs_layout.version(),
         trainer_version: TRAINER_VERSION,
         profile: cfg.hyper.profile,
         hyper: cfg.hyper,

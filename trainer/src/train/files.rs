@@ -22,6 +22,10 @@ pub struct Manifest {
     pub envs: usize,
     /// Hidden width.
     pub hidden: usize,
+    /// Observation layout of the actors ([`ObsLayout::version`]); left out for layout 1, the
+    /// paper's (manifests older than the field have it).
+    #[serde(default = "layout_one", skip_serializing_if = "is_layout_one")]
+    pub obs_layout: u16,
     /// [`TRAINER_VERSION`] of the trainer that made it.
     pub trainer_version: u32,
     /// Training profile (`paper` or `default`).
@@ -50,6 +54,14 @@ pub struct Manifest {
     pub eval_int8: Option<RunSummary>,
     /// f32 vs int8 on rollout observations (none for LSTM-MAPPO).
     pub agreement: Option<Agreement>,
+}
+
+fn layout_one() -> u16 {
+    1
+}
+
+fn is_layout_one(v: &u16) -> bool {
+    *v == 1
 }
 
 impl Manifest {

@@ -18,6 +18,7 @@ use host_sim::policy::{F32Policy, Policy, Q8Policy, RuleOnly};
 use host_sim::run::{run_episodes, RunSummary};
 use host_sim::scenario::Scenario;
 use onboard::blob::Method;
+pub use onboard::obs::ObsLayout;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::io::Write;
@@ -57,6 +58,8 @@ pub struct TrainConfig {
     pub threads: usize,
     /// Hidden width.
     pub hidden: usize,
+    /// Observation layout of the actors (1, the paper's, unless training with faults).
+    pub obs_layout: ObsLayout,
     /// PPO hyperparameters.
     pub hyper: Hyper,
     /// Show a progress bar.
@@ -74,19 +77,29 @@ pub struct TrainConfig {
 /// trainer before profiles; 2: profiles, κ = exp(s), best-validation export, BPTT chunks.
 pub const TRAINER_VERSION: u32 = 2;
 
-/// `v<version>/<profile>`: what produced a run, from its manifest as JSON (a manifest without
-/// `trainer_version` is version 2 if it records a profile, which version 2 introduced, else 1).
+/// `v<version>/<profile>`, and `/obs<n>` for an observation layout other than 1: what
+/// produced a run, from its manifest as JSON (a manifest without `trainer_version` is version 2
+/// if it records a profile, which version 2 introduced, else 1; one without `obs_layout` has
+/// layout 1).
 pub fn trainer_identity(manifest: &serde_json::Value) -> String {
     let profile = manifest["profile"].as_str();
     let version = manifest["trainer_version"]
         .as_u64()
         .unwrap_or(if profile.is_some() { 2 } else { 1 });
-    format!("v{version}/{}", profile.unwrap_or("paper"))
+    let id = format!("v{version}/{}", profile.unwrap_or("paper"));
+    match manifest["obs_layout"].as_u64() {
+        Some(l) if l != 1 => format!("{id}/obs{l}"),
+        _ => id,
+    }
 }
 
-/// The identity of runs made now with `hyper`'s profile.
-pub fn current_identity(hyper: &Hyper) -> String {
-    format!("v{TRAINER_VERSION}/{}", hyper.profile.name())
+/// The identity of runs made now with `hyper`'s profile and observation `layout`.
+pub fn current_identity(hyper: &Hyper, layout: ObsLayout) -> String {
+    let id = format!("v{TRAINER_VERSION}/{}", hyper.profile.name());
+    match layout {
+        ObsLayout::V1 => id,
+        l => format!("{id}/obs{}", l.version()),
+    }
 }
 
 /// The gate behaviour, trained groups and update style of a method.
@@ -184,7 +197,8 @@ pub fn git_revision() -> String {
 /// actor's κ at the profile's κ₀ for the methods with priors.
 pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy> {
     let s = &cfg.scenario;
-    let dims = s.dims(cfg.hidden);
+    let mut dims = s.dims(cfg.hidden);
+    dims.layout = cfg.obs_layout;
     let mut template =
         crate::init::float_policy(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)?;
     template.scenario = s.name.clone();
@@ -214,6 +228,10 @@ fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, Strin
         cfg.envs,
         cfg.hidden
     );
+    // Layout 1 keeps the fingerprint of the trainer before layouts existed.
+    if cfg.obs_layout != ObsLayout::V1 {
+        fingerprint.push_str(&format!("|obs{}", cfg.obs_layout.version()));
+    }
     // The paper profile keeps the fingerprint of the trainer before profiles existed.
     if cfg.hyper != Hyper::paper() {
         fingerprint.push('|');

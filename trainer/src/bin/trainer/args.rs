@@ -4,6 +4,7 @@ use anyhow::{anyhow, Result};
 use clap::{Parser, Subcommand};
 use host_sim::cli::ScenarioArgs;
 use onboard::blob::Method;
+use onboard::obs::ObsLayout;
 
 #[derive(Parser)]
 #[command(
@@ -210,6 +211,11 @@ pub struct PolicyArgs {
     /// Hidden width of actor and critic.
     #[arg(long, default_value_t = 128)]
     pub hidden: usize,
+    /// Observation layout of the actor's input: 1 (the paper's: neighbours as relative
+    /// positions) or 2 (each neighbour also present/absent and the age of its report, for
+    /// training with faults). The exported blob records it; the runtime reads both.
+    #[arg(long, default_value_t = 1)]
+    pub obs_layout: u16,
 }
 
 impl PolicyArgs {
@@ -221,5 +227,11 @@ impl PolicyArgs {
                 self.method
             )
         })
+    }
+
+    /// The observation layout (the error names the flag and the known layouts).
+    pub fn layout(&self) -> Result<ObsLayout> {
+        ObsLayout::from_version(self.obs_layout)
+            .ok_or_else(|| anyhow!("--obs-layout: unknown layout {} (1, 2)", self.obs_layout))
     }
 }

@@ -152,6 +152,7 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
         envs: a.envs,
         threads: a.threads,
         hidden: a.policy.hidden,
+        obs_layout: a.policy.layout()?,
         hyper,
         progress: !a.quiet,
         eval_episodes: a.eval_episodes.max(1),
@@ -240,7 +241,8 @@ fn real_main() -> Result<()> {
                     "--method: lstm-mappo has a recurrent actor; train it with `trainer train`"
                 ));
             }
-            let dims = s.dims(hidden);
+            let mut dims = s.dims(hidden);
+            dims.layout = policy.layout()?;
             let n_actors = if shared { 1 } else { s.num_uavs };
             let mut p = trainer::init::float_policy(dims, m, s.intervals.clone(), n_actors, seed)
                 .map_err(|e| anyhow!("--hidden: {e}"))?;
@@ -291,7 +293,8 @@ fn real_main() -> Result<()> {
                     decide::<_, rand_chacha::ChaCha8Rng>(&actor, &v, &params, Selection::Greedy)
                         .map_err(|e| anyhow!("--scenario does not fit the model: {e}"))?;
                 let mut obs = vec![0.0f32; onboard::MAX_OBS];
-                let n = onboard::obs::observe(&v, &params, actor_dims(&q).n_uav, &mut obs);
+                let dims = actor_dims(&q);
+                let n = onboard::obs::observe(&v, &params, dims.layout, dims.n_uav, &mut obs);
                 let dig = onboard_digest(&actor, &actor_dims(&q), &obs[..n]);
                 vectors.push((v, o.decision, dig));
             }
