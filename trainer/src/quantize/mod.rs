@@ -4,8 +4,10 @@
 //! - Activations, per tensor: the input's range is calibrated on observations from host-sim
 //!   rollouts of the float policy itself (min/max, widened to contain 0), asymmetric with zero
 //!   point; hidden ReLU outputs use `[0, max]` with zero point −128.
-//! - Weights, per output channel, symmetric: s_w = max|w|/127.
-//! - Biases: first corrected for the weights' rounding error on the calibration states (the
+//! - Weights, per output channel, symmetric: s_w = max|w|/127, rounded by GPTQ on the
+//!   layer's calibration inputs ([`gptq`]: each column's rounding error compensated on the
+//!   later columns), not to nearest.
+//! - Biases: first corrected for the weights' remaining error on the calibration states (the
 //!   mean of (W − Ŵ)x, Nagel et al. 2019), then round(b/(s_x s_w)) − z_x Σ_i w_q (zero-point
 //!   term folded in).
 //! - Requantization: M = s_x s_w / s_y as a Q31 multiplier and a power-of-two shift.
@@ -18,6 +20,7 @@ use onboard::blob::{crc32, prelude, ActorLayout, Header, Method, FORMAT_VERSION,
 use onboard::mlp::{dense_f32, Dims};
 
 mod calibrate;
+pub mod gptq;
 pub use calibrate::{quantize_policy, ranges, rollout_observations};
 
 /// Observed value ranges of one actor.
@@ -111,21 +114,6 @@ pub fn quantize_multiplier(real: f64) -> (i32, i32) {
     (m as i32, e.min(30))
 }
 
-fn symmetric_per_channel(w: &[f32], rows: usize, cols: usize) -> (Vec<i8>, Vec<f64>) {
-    let mut q = vec![0i8; rows * cols];
-    let mut scales = vec![1.0f64; rows];
-    for r in 0..rows {
-        let row = &w[r * cols..(r + 1) * cols];
-        let max = row.iter().fold(0.0f64, |m, &x| m.max(f64::from(x).abs()));
-        let s = if max > 0.0 { max / 127.0 } else { 1.0 };
-        scales[r] = s;
-        for c in 0..cols {
-            q[r * cols + c] = (f64::from(row[c]) / s).round().clamp(-127.0, 127.0) as i8;
-        }
-    }
-    (q, scales)
-}
-
 fn fold_bias(b: &[f32], wq: &[i8], cols: usize, s_x: f64, s_w: &[f64], z_x: i32) -> Vec<i32> {
     b.iter()
         .enumerate()
@@ -152,15 +140,13 @@ fn asymmetric(lo: f32, hi: f32) -> (f32, i32) {
 }
 
 fn layer(
-    w: &[f32],
+    (wq, sw): (Vec<i8>, Vec<f64>),
     b: &[f32],
-    rows: usize,
     cols: usize,
     s_x: f32,
     z_x: i32,
     s_y: f32,
 ) -> QuantLayer {
-    let (wq, sw) = symmetric_per_channel(w, rows, cols);
     let bq = fold_bias(b, &wq, cols, f64::from(s_x), &sw, z_x);
     let (m, shift): (Vec<i32>, Vec<i32>) = sw
         .iter()
@@ -176,11 +162,16 @@ fn layer(
 
 /// Bias correction of a layer's weight rounding (as in Nagel et al., 2019, "Data-Free
 /// Quantization", here with calibration data): b_o + mean over the calibration inputs x of Σ_i (W − Ŵ)_oi x_i, Ŵ the
-/// dequantized per-channel int8 weights, so that the layer's output is unbiased on the states
-/// the policy meets. Measured on the shipped models, the weights' rounding is what moves
-/// greedy decisions (far more than the activations'), and this removes most of it.
-fn corrected_bias(w: &[f32], b: &[f32], cols: usize, xs: &[Vec<f32>]) -> Vec<f32> {
-    let (wq, s) = symmetric_per_channel(w, b.len(), cols);
+/// dequantized per-channel int8 weights `(wq, s)`, so that the layer's output is unbiased on
+/// the states the policy meets. Measured on the shipped models, the weights' rounding is what
+/// moves greedy decisions (far more than the activations').
+fn corrected_bias(
+    w: &[f32],
+    (wq, s): &(Vec<i8>, Vec<f64>),
+    b: &[f32],
+    cols: usize,
+    xs: &[Vec<f32>],
+) -> Vec<f32> {
     if xs.is_empty() {
         return b.to_vec();
     }
@@ -226,12 +217,15 @@ pub fn quantize_actor(p: &FloatPolicy, a: usize, r: &Ranges, data: &[Vec<f32>]) 
     };
     let h1s = run(&act.w1, &act.b1, data);
     let h2s = run(&act.w2, &act.b2, &h1s);
-    let b1 = corrected_bias(&act.w1, &act.b1, n_in, data);
-    let b2 = corrected_bias(&act.w2, &act.b2, h, &h1s);
-    let b3f = corrected_bias(&act.w3, &act.b3, h, &h2s);
-    let l1 = layer(&act.w1, &b1, h, n_in, s_in, z_in, s1);
-    let l2 = layer(&act.w2, &b2, h, h, s1, z1, s2);
-    let (w3, sw3) = symmetric_per_channel(&act.w3, o, h);
+    let q1 = gptq::quantize_weights(&act.w1, h, n_in, data);
+    let q2 = gptq::quantize_weights(&act.w2, h, h, &h1s);
+    let q3 = gptq::quantize_weights(&act.w3, o, h, &h2s);
+    let b1 = corrected_bias(&act.w1, &q1, &act.b1, n_in, data);
+    let b2 = corrected_bias(&act.w2, &q2, &act.b2, h, &h1s);
+    let b3f = corrected_bias(&act.w3, &q3, &act.b3, h, &h2s);
+    let l1 = layer(q1, &b1, n_in, s_in, z_in, s1);
+    let l2 = layer(q2, &b2, h, s1, z1, s2);
+    let (w3, sw3) = q3;
     let b3 = fold_bias(&b3f, &w3, h, f64::from(s2), &sw3, z2);
     let deq3 = sw3.iter().map(|&s| (f64::from(s2) * s) as f32).collect();
     QuantActor {
@@ -317,15 +311,19 @@ mod tests {
 
     #[test]
     fn bias_correction_by_hand() {
-        // One row (1, 0.3): scale 1/127, 0.3 rounds to 38/127, an error of 0.3 − 38/127. The
-        // inputs (0, 1) and (0, 3) have mean (0, 2), so the bias 0.5 gains 2 (0.3 − 38/127).
-        let b = corrected_bias(&[1.0, 0.3], &[0.5], 2, &[vec![0.0, 1.0], vec![0.0, 3.0]]);
+        // One row (1, 0.3) rounded to nearest: scale 1/127, 0.3 rounds to 38/127, an error of
+        // 0.3 − 38/127. The inputs (0, 1) and (0, 3) have mean (0, 2), so the bias 0.5 gains
+        // 2 (0.3 − 38/127).
+        let rtn = |w: &[f32]| gptq::quantize_weights(w, 1, 2, &[]);
+        let w = [1.0, 0.3];
+        let b = corrected_bias(&w, &rtn(&w), &[0.5], 2, &[vec![0.0, 1.0], vec![0.0, 3.0]]);
         let want = 0.5 + 2.0 * (0.3f64 - 38.0 / 127.0);
         assert!((f64::from(b[0]) - want).abs() < 1e-7, "{} vs {want}", b[0]);
         // Without data nothing moves; weights that quantize exactly need no correction.
-        assert_eq!(corrected_bias(&[1.0, 0.3], &[0.5], 2, &[]), vec![0.5]);
+        assert_eq!(corrected_bias(&w, &rtn(&w), &[0.5], 2, &[]), vec![0.5]);
+        let exact = [1.0, -1.0];
         assert_eq!(
-            corrected_bias(&[1.0, -1.0], &[0.5], 2, &[vec![4.0, 9.0]]),
+            corrected_bias(&exact, &rtn(&exact), &[0.5], 2, &[vec![4.0, 9.0]]),
             vec![0.5]
         );
     }
