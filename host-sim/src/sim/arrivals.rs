@@ -10,7 +10,7 @@ impl Env {
     /// Draws the slot's MMPP switches and arrivals (sorted by mini-slot, then GT).
     pub(super) fn draw_traffic(&mut self) -> [u32; 2] {
         let tau = self.sc.tau_s;
-        self.arrivals.clear();
+        self.drawn.clear();
         for g in &mut self.gts {
             if uniform(&mut self.rng_mmpp) < g.mmpp.switch_probability(g.high, tau) {
                 g.high = !g.high;
@@ -28,7 +28,7 @@ impl Env {
                     (self.sc.sp_bits_min, self.sc.sp_bits_max)
                 };
                 let bits = lo + (hi - lo) * uniform(&mut self.rng_arrivals);
-                self.arrivals.push(Arrival {
+                self.drawn.push(Arrival {
                     minislot,
                     gt: i as u32,
                     lp,
@@ -36,7 +36,28 @@ impl Env {
                 });
             }
         }
-        self.arrivals.sort_by_key(|a| (a.minislot, a.gt));
+        // Drawn GT by GT, so ordering by mini-slot alone, stably, orders by (mini-slot, GT):
+        // a counting sort over the slot's mini-slots.
+        self.per_minislot.clear();
+        self.per_minislot.resize(l as usize + 1, 0);
+        for a in &self.drawn {
+            self.per_minislot[a.minislot as usize + 1] += 1;
+        }
+        for m in 1..self.per_minislot.len() {
+            self.per_minislot[m] += self.per_minislot[m - 1];
+        }
+        // Same length as drawn; every entry is overwritten below.
+        self.arrivals.clear();
+        self.arrivals.extend_from_slice(&self.drawn);
+        for a in &self.drawn {
+            let at = &mut self.per_minislot[a.minislot as usize];
+            self.arrivals[*at as usize] = *a;
+            *at += 1;
+        }
+        debug_assert!(self
+            .arrivals
+            .windows(2)
+            .all(|w| (w[0].minislot, w[0].gt) <= (w[1].minislot, w[1].gt)));
         let lps = self.arrivals.iter().filter(|a| a.lp).count() as u32;
         [lps, self.arrivals.len() as u32 - lps]
     }

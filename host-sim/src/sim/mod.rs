@@ -70,6 +70,9 @@ pub struct Env {
     masks: Vec<Masks>,
     decisions: Vec<Decision>,
     arrivals: Vec<Arrival>,
+    /// The arrivals as drawn (GT order), and the count per mini-slot, for the sort.
+    drawn: Vec<Arrival>,
+    per_minislot: Vec<u32>,
     gain: Vec<f64>,
     /// Received power of each UAV at each GT as the onboard side computes it (f32, `[U·K]`).
     power: Vec<f32>,
@@ -199,6 +202,8 @@ impl Env {
             masks: Vec::with_capacity(u),
             decisions: vec![Decision::default(); u],
             arrivals: Vec::new(),
+            drawn: Vec::new(),
+            per_minislot: Vec::new(),
             gain: vec![0.0; u * k],
             power: Vec::with_capacity(u * k),
             covered: vec![Vec::with_capacity(k); u],
