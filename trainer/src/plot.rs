@@ -31,6 +31,9 @@ pub struct Chart {
     pub x_label: String,
     /// Y axis label with unit.
     pub y_label: String,
+    /// Names of the x positions 0, 1, … of a categorical axis; when set, only those are
+    /// labelled. Empty for a numeric axis.
+    pub x_categories: Vec<String>,
     /// The lines.
     pub series: Vec<Series>,
 }
@@ -76,6 +79,19 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// A tick label that reads well at the axis' span (thousands as `k` on large spans).
+/// An x tick: the category at an integer position of a categorical axis (nothing between
+/// them), else the number.
+fn x_tick(v: f64, span: f64, categories: &[String]) -> String {
+    if categories.is_empty() {
+        return tick(v, span);
+    }
+    let i = v.round();
+    match categories.get(i as usize) {
+        Some(c) if (v - i).abs() < 1e-6 && i >= 0.0 => c.clone(),
+        _ => String::new(),
+    }
+}
+
 fn tick(v: f64, span: f64) -> String {
     if span >= 2e4 {
         format!("{:.0}k", v / 1e3)
@@ -207,7 +223,7 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(WHITE.mix(0.0))
-        .x_label_formatter(&|v| tick(*v, x1 - x0))
+        .x_label_formatter(&|v| x_tick(*v, x1 - x0, &chart.x_categories))
         .y_label_formatter(&|v| tick(*v, y1 - y0))
         .draw()
         .map_err(|x| e(&x))?;
@@ -280,6 +296,7 @@ mod tests {
             title: String::new(),
             x_label: String::new(),
             y_label: String::new(),
+            x_categories: vec![],
             series,
         };
         let at = |c: &Chart| corner_name(legend_corner(c, (0.0, 1.0), (0.0, 1.0), (900, 600)).0);
@@ -322,6 +339,17 @@ mod tests {
         assert_eq!(tick(500.0, 1500.0), "500");
         assert_eq!(tick(0.05, 0.15), "0.050");
         assert_eq!(tick(0.5, 1.0), "0.50");
+        let cats = ["a".to_string(), "b".to_string()];
+        assert_eq!(x_tick(1.0000000000000002, 1.1, &cats), "b");
+        assert_eq!(
+            (x_tick(0.5, 1.1, &cats), x_tick(0.0, 1.1, &cats)),
+            (String::new(), "a".into())
+        );
+        assert_eq!(
+            (x_tick(-1.0, 1.1, &cats), x_tick(2.0, 1.1, &cats)),
+            (String::new(), String::new())
+        );
+        assert_eq!(x_tick(0.5, 1.0, &[]), "0.50");
     }
 
     #[test]
@@ -340,6 +368,7 @@ mod tests {
             title: "t".into(),
             x_label: "x (s)".into(),
             y_label: "y (s)".into(),
+            x_categories: vec!["zero".into(), "one".into()],
             series: vec![
                 Series {
                     name: "a".into(),

@@ -202,6 +202,7 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
             title,
             x_label: "training episode".into(),
             y_label: CURVES[k].2.into(),
+            x_categories: vec![],
             series,
         };
         out.push(Output::png(file, chart));
@@ -332,6 +333,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 title: "MA-HEAD-Net rule reliance during training".into(),
                 x_label: "training episode".into(),
                 y_label: "rule reliance (mean over UAVs and heads)".into(),
+                x_categories: vec![],
                 series: mean_series,
             },
         ),
@@ -341,6 +343,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 title: format!("Rule reliance per UAV and head, {detail}"),
                 x_label: "training episode".into(),
                 y_label: "rule reliance".into(),
+                x_categories: vec![],
                 series: detail_series,
             },
         ),

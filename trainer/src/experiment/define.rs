@@ -156,10 +156,23 @@ impl Experiment {
             Experiment::RobustnessReports => ("neighbour report delivery probability p", |p| {
                 p.sweep_value()
             }),
-            Experiment::RobustnessLoss => ("UAVs lost mid-mission (of U = 3)", |p| {
-                f64::from(u8::from(p.has_fault()))
-            }),
+            Experiment::RobustnessLoss => {
+                ("UAVs lost mid-mission (U = 3, the loss at slot T/2)", |p| {
+                    f64::from(u8::from(p.has_fault()))
+                })
+            }
             _ => ("area side d (m)", |p| p.area_m()),
+        }
+    }
+
+    /// Names of the x positions of a categorical sweep (the lost-UAV figure); empty for a
+    /// numeric one.
+    pub fn x_categories(self) -> Vec<String> {
+        match self {
+            Experiment::RobustnessLoss => {
+                vec!["none".into(), "one".into()]
+            }
+            _ => vec![],
         }
     }
 

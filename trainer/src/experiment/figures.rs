@@ -148,6 +148,7 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
             title: format!("{label} vs {x_label}"),
             x_label: x_label.into(),
             y_label: (*label).into(),
+            x_categories: exp.x_categories(),
             series,
         };
         out.push(Output::png(format!("{col}.png"), chart));
