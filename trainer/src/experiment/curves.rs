@@ -66,9 +66,10 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
     let mut claims = Table::new(&[
         ("point", Align::Left),
         ("method", Align::Left),
+        ("seeds", Align::Right),
         ("first 10", Align::Right),
         ("final", Align::Right),
-        ("to 90 % (episodes)", Align::Right),
+        ("to 90 % (episodes, per seed)", Align::Right),
     ]);
     for point in exp.points() {
         for m in exp.methods().into_iter().filter(|m| m.is_learned()) {
@@ -91,17 +92,26 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
             ];
             curve_rows(&mut t, &lead, &[], &cols, w);
             if exp == Experiment::RewardConvergence {
-                let ret = &cols[0][0];
-                let first = mean_ci95(ret.iter().take(10).copied()).0;
-                let tail = (ret.len() / 10).max(1);
-                let fin = mean_ci95(ret[ret.len() - tail..].iter().copied()).0;
-                claims.push(vec![
-                    Cell::text(&point.id),
-                    Cell::text(m.label()),
-                    Cell::Fixed(first, 0),
-                    Cell::Fixed(fin, 0),
-                    episodes_to_90(ret, w).map_or(Cell::Missing, |e| Cell::Int(e as u64)),
-                ]);
+                // Per seed, then the mean over the seeds (the episodes to 90 % listed).
+                let (mut first, mut fin, mut to90) = (Vec::new(), Vec::new(), Vec::new());
+                for ret in cols[0].iter().filter(|r| !r.is_empty()) {
+                    first.push(mean_ci95(ret.iter().take(10).copied()).0);
+                    let tail = (ret.len() / 10).max(1);
+                    fin.push(mean_ci95(ret[ret.len() - tail..].iter().copied()).0);
+                    to90.push(
+                        episodes_to_90(ret, w).map_or_else(|| "–".to_string(), |e| e.to_string()),
+                    );
+                }
+                if !first.is_empty() {
+                    claims.push(vec![
+                        Cell::text(&point.id),
+                        Cell::text(m.label()),
+                        Cell::Int(first.len() as u64),
+                        Cell::Fixed(mean_ci95(first.into_iter()).0, 0),
+                        Cell::Fixed(mean_ci95(fin.into_iter()).0, 0),
+                        Cell::text(to90.join(" / ")),
+                    ]);
+                }
             }
         }
     }
