@@ -26,9 +26,6 @@ use crate::config::{GT_FEATURES, OWN_FEATURES};
 use crate::params::Params;
 use crate::view::{GtStatus, LocalView};
 
-/// Version of the observation layout of the paper's models (the default).
-pub const OBS_LAYOUT_VERSION: u16 = 1;
-
 /// Largest normalized AoI in the observation (AoI beyond 10 thresholds reads as 10).
 pub const AOI_CLIP: f32 = 10.0;
 
