@@ -4,7 +4,7 @@
 
 use std::path::Path;
 use trainer::experiment::collect::collect;
-use trainer::experiment::{emit_jobs, job_list, run_jobs, Experiment, Job, Protocol};
+use trainer::experiment::{emit_jobs, job_list, run_jobs, Experiment, Job, Protocol, Seeds};
 
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
@@ -44,7 +44,7 @@ fn png(path: &Path) {
 fn quick_protocol_of_every_experiment_writes_complete_files() {
     let out = std::env::temp_dir().join(format!("experiments-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let seeds = 1;
+    let seeds = Seeds::Each(1);
     let jobs = job_list(&Experiment::ALL, seeds);
     let failed = run_jobs(&jobs, Protocol::QUICK, &out, 2, false);
     assert!(failed.is_empty(), "{failed:?}");
@@ -269,7 +269,7 @@ fn robustness_through_the_binary() {
     );
     assert_ne!(u3.episodes, lost.episodes);
     // `all` is the paper's seven: no robustness job in it.
-    assert!(job_list(&Experiment::ALL, 1)
+    assert!(job_list(&Experiment::ALL, Seeds::Protocol)
         .iter()
         .all(|j| !j.point.id.contains("sigma_gnss")));
     std::fs::remove_dir_all(&out).unwrap();

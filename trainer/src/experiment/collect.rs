@@ -3,7 +3,7 @@
 //! is reported, never invented.
 
 use super::curves::{reliance, training_curves};
-use super::define::{Experiment, Protocol};
+use super::define::{Experiment, Protocol, Seeds};
 use super::figures::{results_table, summary, sweep_charts};
 use super::load::{gather, gather_curves};
 use super::load::{Curves, Results};
@@ -21,7 +21,7 @@ pub struct Collected {
 }
 
 /// Writes every output of `exp` into `out/<exp>/` from the results made under `proto`.
-pub fn collect(exp: Experiment, out: &Path, seeds: u64, proto: Protocol) -> Result<Collected> {
+pub fn collect(exp: Experiment, out: &Path, seeds: Seeds, proto: Protocol) -> Result<Collected> {
     let dir = out.join(exp.name());
     std::fs::create_dir_all(&dir).at(&dir)?;
     let mut c = Collected::default();

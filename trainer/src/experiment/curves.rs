@@ -233,12 +233,16 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
         ("point", Align::Left),
         ("K", Align::Right),
         ("d (m)", Align::Right),
+        ("seeds", Align::Right),
         ("first", Align::Right),
         ("last", Align::Right),
         ("drop", Align::Right),
     ]);
     let mut mean_series = Vec::new();
     let mut detail_series = Vec::new();
+    let detail_runs = got
+        .get(&(detail.to_string(), method.name()))
+        .map_or(0, Vec::len);
     for (pi, point) in exp.points().iter().enumerate() {
         let Some(runs) = got.get(&(point.id.clone(), method.name())) else {
             continue;
@@ -298,12 +302,16 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                     Cell::text(&point.id),
                     Cell::Int(s.num_gts as u64),
                     Cell::Num(s.area_m),
+                    Cell::Int(curves.len() as u64),
                     Cell::Fixed(first, 3),
                     Cell::Fixed(last, 3),
                     Cell::Fixed(first - last, 3),
                 ]);
                 mean_series.push(Series {
-                    name: point.id.clone(),
+                    name: match curves.len() {
+                        1 => format!("{} (1 seed)", point.id),
+                        n => format!("{} (mean of {n} seeds)", point.id),
+                    },
                     points: pts,
                     err: vec![],
                     dashed: false,
@@ -330,7 +338,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                     heading: None,
                     text: Some(
                         "Reliance: the fusion weight on the rule prior, averaged over UAVs, heads and slots.\n\
-                         first/last: mean over the first/last 10 % of training episodes."
+                         first/last: mean over the first/last 10 % of training episodes (and over the seeds)."
                             .into(),
                     ),
                     table: claims,
@@ -350,7 +358,10 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
         Output::png(
             format!("per_uav_head_{detail}.png"),
             Chart {
-                title: format!("Rule reliance per UAV and head, {detail}"),
+                title: match detail_runs {
+                    1 => format!("Rule reliance per UAV and head, {detail} (1 seed)"),
+                    n => format!("Rule reliance per UAV and head, {detail} (mean of {n} seeds)"),
+                },
                 x_label: "training episode".into(),
                 y_label: "rule reliance".into(),
                 x_categories: vec![],

@@ -41,6 +41,41 @@ pub const HEADLINE: [&str; 4] = [
     "paper-k40-a1500",
 ];
 
+/// Seeds at a headline scenario under the protocol's seed plan ([`Seeds::Protocol`]).
+pub const HEADLINE_SEEDS: u64 = 3;
+
+/// How many seeds (1..=n) each (point, method) of an experiment gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Seeds {
+    /// SPEC §7: [`HEADLINE_SEEDS`] at the four headline scenarios in every experiment of the
+    /// paper that has them (reward convergence, vs area, and the sweep points equal to their
+    /// base), 1 elsewhere and in the robustness experiments.
+    Protocol,
+    /// `n` at every point of every experiment.
+    Each(u64),
+}
+
+impl Seeds {
+    /// The number of seeds of `exp` at `point`.
+    pub fn at(self, exp: Experiment, point: &Point) -> u64 {
+        match self {
+            Seeds::Each(n) => n,
+            Seeds::Protocol if !exp.is_robustness() && HEADLINE.contains(&point.id.as_str()) => {
+                HEADLINE_SEEDS
+            }
+            Seeds::Protocol => 1,
+        }
+    }
+
+    /// The CLI flag that gives this plan (empty for the protocol's).
+    pub fn flag(self) -> String {
+        match self {
+            Seeds::Protocol => String::new(),
+            Seeds::Each(n) => format!(" --seeds {n}"),
+        }
+    }
+}
+
 /// The scenario the parameter sweeps vary.
 const SWEEP_BASE: &str = "paper-k20-a1000";
 
@@ -176,12 +211,12 @@ impl Experiment {
         }
     }
 
-    /// The jobs, one per point × method × seed (seeds 1..=`seeds`).
-    pub fn jobs(self, seeds: u64) -> Vec<Job> {
+    /// The jobs, one per point × method × seed (seeds 1..=`seeds.at(point)`).
+    pub fn jobs(self, seeds: Seeds) -> Vec<Job> {
         let mut v = Vec::new();
         for point in self.points() {
             for &method in &self.methods() {
-                for seed in 1..=seeds {
+                for seed in 1..=seeds.at(self, &point) {
                     v.push(Job {
                         point: point.clone(),
                         method,
@@ -358,5 +393,42 @@ mod tests {
         );
         assert!(Experiment::RobustnessLoss.methods().contains(&ft));
         assert_eq!(ft.index(), 9);
+    }
+
+    #[test]
+    fn protocol_seed_plan_gives_the_headline_scenarios_three_seeds_in_the_paper_experiments() {
+        let seeds_at = |e: Experiment| -> Vec<(String, u64)> {
+            e.points()
+                .iter()
+                .map(|p| (p.id.clone(), Seeds::Protocol.at(e, p)))
+                .collect()
+        };
+        let n = |v: &[(String, u64)]| v.iter().map(|&(_, n)| n).collect::<Vec<_>>();
+        assert_eq!(n(&seeds_at(Experiment::RewardConvergence)), [3, 3, 3, 3]);
+        assert_eq!(n(&seeds_at(Experiment::VsArea)), [1, 3, 3, 1]);
+        assert_eq!(n(&seeds_at(Experiment::VsBandwidth)), [1, 3, 1, 1, 1]);
+        assert_eq!(n(&seeds_at(Experiment::VsOverhead)), [3, 1, 1, 1, 1]);
+        assert_eq!(n(&seeds_at(Experiment::VsBurstiness)), [1; 5]);
+        assert_eq!(n(&seeds_at(Experiment::AoiPsrConvergence)), [1]);
+        assert_eq!(n(&seeds_at(Experiment::RuleReliance)), [3, 3, 1, 3, 3]);
+        // Not the robustness experiments, though their base point is a headline scenario.
+        assert_eq!(n(&seeds_at(Experiment::RobustnessGnss)), [1; 5]);
+        // The jobs follow the plan; a uniform count overrides it everywhere.
+        let jobs = Experiment::VsArea.jobs(Seeds::Protocol);
+        assert_eq!(jobs.len(), 9 * 8);
+        assert!(jobs.iter().any(|j| j.id() == "paper-k40-a1500/mappo/seed3"));
+        assert!(!jobs.iter().any(|j| j.id() == "paper-k40-a500/mappo/seed2"));
+        assert_eq!(Experiment::VsArea.jobs(Seeds::Each(2)).len(), 9 * 8);
+        assert_eq!(
+            Seeds::Each(5).at(
+                Experiment::RobustnessGnss,
+                &Experiment::RobustnessGnss.points()[0]
+            ),
+            5
+        );
+        assert_eq!(
+            (Seeds::Protocol.flag(), Seeds::Each(2).flag()),
+            (String::new(), " --seeds 2".into())
+        );
     }
 }

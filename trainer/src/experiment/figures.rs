@@ -80,7 +80,7 @@ pub fn summary(exp: Experiment, results: &Results) -> Doc {
     let figures = headline_figures(exp);
     for (point, m, rs) in results {
         if sections.last().and_then(|s| s.heading.as_deref()) != Some(point.id.as_str()) {
-            let mut cols = vec![("method", Align::Left)];
+            let mut cols = vec![("method", Align::Left), ("seeds", Align::Right)];
             cols.extend(figures.iter().map(|(_, label, _)| (*label, Align::Right)));
             sections.push(Section {
                 heading: Some(point.id.clone()),
@@ -89,7 +89,7 @@ pub fn summary(exp: Experiment, results: &Results) -> Doc {
             });
         }
         let eps = episodes(rs);
-        let mut row = vec![Cell::text(m.label())];
+        let mut row = vec![Cell::text(m.label()), Cell::Int(rs.len() as u64)];
         for (k, (_, _, f)) in figures.iter().enumerate() {
             let (mean, h) = mean_ci95(eps.iter().map(|e| f(e)));
             let p = if k == 3 || k == 4 { 3 } else { 2 };
@@ -145,7 +145,7 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
             });
         }
         let chart = Chart {
-            title: format!("{label} vs {x_label}"),
+            title: format!("{label} vs {x_label}{}", seeds_note(results)),
             x_label: x_label.into(),
             y_label: (*label).into(),
             x_categories: exp.x_categories(),
@@ -154,4 +154,30 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
         out.push(Output::png(format!("{col}.png"), chart));
     }
     out
+}
+
+/// How many seeds the points of a chart hold (the most any method has there): " (1 seed)",
+/// " (3 seeds)", or " (seeds per point: 1, 3, 3, 1)".
+fn seeds_note(results: &Results) -> String {
+    let mut per_point: Vec<(&str, usize)> = Vec::new();
+    for (point, _, rs) in results {
+        match per_point.iter_mut().find(|(id, _)| *id == point.id) {
+            Some((_, n)) => *n = (*n).max(rs.len()),
+            None => per_point.push((point.id.as_str(), rs.len())),
+        }
+    }
+    let ns: Vec<usize> = per_point.iter().map(|&(_, n)| n).collect();
+    match ns.as_slice() {
+        [] => String::new(),
+        [n, rest @ ..] if rest.iter().all(|m| m == n) => {
+            format!(" ({n} seed{})", if *n == 1 { "" } else { "s" })
+        }
+        _ => format!(
+            " (seeds per point: {})",
+            ns.iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
 }

@@ -4,7 +4,7 @@
 //! stderr, naming it, and left out.
 
 use super::define::Job;
-use super::define::{Experiment, MethodId, Point, Protocol};
+use super::define::{Experiment, MethodId, Point, Protocol, Seeds};
 use super::job::{eval_from_manifest, JobResult};
 use super::lock;
 use crate::train::{MetricsRow, HEADS};
@@ -117,7 +117,7 @@ pub type Results = Vec<(Point, MethodId, Vec<JobResult>)>;
 pub fn gather(
     exp: Experiment,
     out: &Path,
-    seeds: u64,
+    seeds: Seeds,
     proto: Protocol,
     missing: &mut Vec<String>,
 ) -> Results {
@@ -125,7 +125,7 @@ pub fn gather(
     for point in exp.points() {
         for m in exp.methods() {
             let mut rs = Vec::new();
-            for seed in 1..=seeds {
+            for seed in 1..=seeds.at(exp, &point) {
                 let job = Job {
                     point: point.clone(),
                     method: m,
@@ -148,11 +148,11 @@ pub fn gather(
 pub type Curves = HashMap<(String, &'static str), Vec<Metrics>>;
 
 /// The finished runs' `metrics.csv` of `exp`'s learned jobs under `out`.
-pub fn gather_curves(exp: Experiment, out: &Path, seeds: u64) -> Curves {
+pub fn gather_curves(exp: Experiment, out: &Path, seeds: Seeds) -> Curves {
     let mut got: Curves = HashMap::new();
     for point in exp.points() {
         for m in exp.methods().into_iter().filter(|m| m.is_learned()) {
-            for seed in 1..=seeds {
+            for seed in 1..=seeds.at(exp, &point) {
                 let job = Job {
                     point: point.clone(),
                     method: m,

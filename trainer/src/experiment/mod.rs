@@ -34,6 +34,8 @@ pub mod schedule;
 pub mod stats;
 pub mod table;
 
-pub use define::{Experiment, Job, MethodId, Override, Point, Protocol, HEADLINE};
+pub use define::{
+    Experiment, Job, MethodId, Override, Point, Protocol, Seeds, HEADLINE, HEADLINE_SEEDS,
+};
 pub use job::{eval_from_manifest, run_job, EvalEpisode, JobResult};
 pub use schedule::{emit_jobs, job_list, run_jobs};

@@ -2,7 +2,7 @@
 //! skip-if-done, and the job list and Slurm array for a cluster.
 
 use super::define::Job;
-use super::define::{Experiment, Protocol};
+use super::define::{Experiment, Protocol, Seeds};
 use super::job::{run_job, JobResult};
 use crate::error::{At, Error, Result};
 use std::path::{Path, PathBuf};
@@ -12,7 +12,7 @@ use std::sync::Mutex;
 /// The union of the jobs of `exps`, first occurrence first: heuristics (which take seconds),
 /// then the learned jobs that train (minutes), then the learned jobs that only evaluate a
 /// policy trained elsewhere under faults.
-pub fn job_list(exps: &[Experiment], seeds: u64) -> Vec<Job> {
+pub fn job_list(exps: &[Experiment], seeds: Seeds) -> Vec<Job> {
     let mut v: Vec<Job> = Vec::new();
     for e in exps {
         for j in e.jobs(seeds) {
@@ -97,17 +97,18 @@ pub fn emit_jobs(
     jobs: &[Job],
     out: &Path,
     quick: bool,
-    seeds: u64,
+    seeds: Seeds,
 ) -> Result<(PathBuf, PathBuf)> {
     std::fs::create_dir_all(out)
         .at(out)
         .map_err(|e| e.context("--out"))?;
     let o = out.display().to_string();
     let q = if quick { " --quick" } else { "" };
+    let seeds = seeds.flag();
     let mut lines = String::new();
     for j in jobs {
         lines.push_str(&format!(
-            "\"${{TRAINER:-trainer}}\" experiment {name} --out '{o}' --seeds {seeds}{q} --job '{}'\n",
+            "\"${{TRAINER:-trainer}}\" experiment {name} --out '{o}'{seeds}{q} --job '{}'\n",
             j.id()
         ));
     }
@@ -119,7 +120,7 @@ pub fn emit_jobs(
          # skips itself if its eval.json exists, so resubmitting resumes an interrupted sweep.\n\
          # Submit from the repository root after `cargo build --release -p trainer`:\n\
          #   sbatch {o}/jobs-{name}.slurm\n\
-         # then merge: target/release/trainer experiment {name} --out '{o}' --seeds {seeds}{q} --collect\n\
+         # then merge: target/release/trainer experiment {name} --out '{o}'{seeds}{q} --collect\n\
          #SBATCH --job-name=ma-head-net-{name}\n\
          #SBATCH --array=1-{n}\n\
          #SBATCH --cpus-per-task=1\n\
@@ -143,7 +144,7 @@ mod tests {
 
     #[test]
     fn all_trains_each_job_once_heuristics_first() {
-        let jobs = job_list(&Experiment::ALL, 2);
+        let jobs = job_list(&Experiment::ALL, Seeds::Each(2));
         let mut ids: Vec<String> = jobs.iter().map(Job::id).collect();
         let n = ids.len();
         ids.sort();
@@ -156,13 +157,18 @@ mod tests {
             jobs.iter().map(|j| j.point.id.as_str()).collect();
         assert_eq!(points.len(), 20);
         assert_eq!(n, 20 * 9 * 2);
+        // The protocol's plan: one seed everywhere, two more at the four headline scenarios.
+        assert_eq!(
+            job_list(&Experiment::ALL, Seeds::Protocol).len(),
+            20 * 9 + 4 * 9 * 2
+        );
     }
 
     #[test]
     fn emitted_jobs_are_one_command_per_line_and_a_matching_array() {
         let dir = std::env::temp_dir().join(format!("emit-{}", std::process::id()));
-        let jobs = Experiment::VsArea.jobs(1);
-        let (txt, slurm) = emit_jobs("vs-area", &jobs, &dir, true, 1).unwrap();
+        let jobs = Experiment::VsArea.jobs(Seeds::Each(1));
+        let (txt, slurm) = emit_jobs("vs-area", &jobs, &dir, true, Seeds::Each(1)).unwrap();
         let lines: Vec<String> = std::fs::read_to_string(txt)
             .unwrap()
             .lines()
@@ -170,7 +176,7 @@ mod tests {
             .collect();
         assert_eq!(lines.len(), 36);
         assert!(lines[0].contains("experiment vs-area") && lines[0].contains("--job"));
-        assert!(lines[0].contains("--quick"));
+        assert!(lines[0].contains("--quick") && lines[0].contains("--seeds 1"));
         let s = std::fs::read_to_string(slurm).unwrap();
         assert!(s.contains("#SBATCH --array=1-36"));
         std::fs::remove_dir_all(&dir).unwrap();

@@ -30,18 +30,20 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
             )
         })?],
     };
-    if a.seeds == 0 {
-        return Err(anyhow!("--seeds must be at least 1"));
-    }
+    let seeds = match a.seeds {
+        Some(0) => return Err(anyhow!("--seeds must be at least 1")),
+        Some(n) => ex::Seeds::Each(n),
+        None => ex::Seeds::Protocol,
+    };
     let proto = if a.quick {
         Protocol::QUICK
     } else {
         Protocol::FULL
     };
     let out = std::path::Path::new(&a.out);
-    let jobs = ex::job_list(&exps, a.seeds);
+    let jobs = ex::job_list(&exps, seeds);
     if a.emit_jobs {
-        let (txt, slurm) = ex::emit_jobs(&a.name, &jobs, out, a.quick, a.seeds)
+        let (txt, slurm) = ex::emit_jobs(&a.name, &jobs, out, a.quick, seeds)
             .map_err(|e| anyhow!("--emit-jobs: {e}"))?;
         println!(
             "{} jobs: {} and {}",
@@ -78,8 +80,8 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
     }
     let mut missing = 0;
     for e in exps {
-        let c = ex::collect::collect(e, out, a.seeds, proto)
-            .map_err(|x| anyhow!("{}: {x}", e.name()))?;
+        let c =
+            ex::collect::collect(e, out, seeds, proto).map_err(|x| anyhow!("{}: {x}", e.name()))?;
         println!(
             "{}: {} files in {}{}",
             e.name(),
