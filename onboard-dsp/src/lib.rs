@@ -1,46 +1,115 @@
 //! # onboard-dsp — four int8 dot products at two multiply-accumulates per instruction
 //!
-//! [`dot4`] computes `Σ_i w_r[i]·x[i]` for four weight rows against one int8 activation
-//! vector, the inner loop of `onboard`'s int8 layers. On ARM (built for ARMv7E-M: the
-//! `thumbv7em-*` targets, Cortex-M4 and M7) it runs the DSP-extension loop CMSIS-NN uses: one
-//! 32-bit load brings four int8 values, `SXTB16` (and `SXTB16 …, ROR #8`) sign-extends the
-//! even and the odd bytes into two int16 lanes, and `SMLAD` multiplies both lane pairs and adds
-//! them to an accumulator — two MACs per instruction, the activation word shared by four rows.
-//! Elsewhere, and for the tail of fewer than four columns, it is [`dot4_portable`].
+//! [`matvec4`] computes `acc[r] += Σ_i w_r[i]·x[i]` four weight rows at a time against one
+//! int8 activation vector, the inner loop of `onboard`'s int8 layers. The activations are first widened once
+//! per layer by [`expand`] into int16 lane pairs in the order the DSP loop consumes them
+//! ([`Expanded`], the CMSIS-NN "reordered q7 → q15" step): for each group of four inputs
+//! `(x0, x1, x2, x3)`, the words `(x0 | x2 << 16)` and `(x1 | x3 << 16)`. On ARM (built for
+//! ARMv7E-M: the `thumbv7em-*` targets, Cortex-M4 and M7) [`matvec4`] then runs the DSP-extension
+//! loop: one `LDRD` brings the four widened activations, and per row one 32-bit load brings four
+//! int8 weights, `SXTB16` (and `SXTB16 …, ROR #8`) sign-extends their even and odd bytes into
+//! the matching int16 lanes, and two `SMLAD`s multiply both lane pairs and add them to the row's
+//! accumulator — two MACs per instruction, the activation words shared by four rows, eight
+//! columns per loop turn. Elsewhere the same lanes are multiplied in portable code; the
+//! columns past the last group of four always are.
 //!
 //! **Invariants** (what makes the one `unsafe` block sound and the results exact):
-//! - the assembly reads only `x[..body]` and `w[r·stride ..][..body]` for r < 4, with
-//!   `body ≤ x.len()` a positive multiple of 4 and `3·stride + x.len() ≤ w.len()` checked
-//!   before it runs (else the portable loop does all the work); it writes only its register
-//!   operands and the condition flags, and never the stack;
+//! - the assembly reads only the lane words `[..2·groups]` and, of a chunk of exactly 4n
+//!   weight bytes, `[r·n ..][..4·groups]` for r < 4, where `1 ≤ groups`, `2·groups` ≤ the
+//!   lane words and `4·groups ≤ n` hold by construction ([`Expanded::groups`],
+//!   `chunks_exact`); it writes only its register operands and the condition flags, never
+//!   memory;
 //! - word loads may be unaligned: ARMv7-M performs unaligned `LDR` unless `CCR.UNALIGN_TRP`
 //!   is set (reset value: clear) — the same assumption the compiler makes for these targets;
-//! - the two kernels agree bit for bit: sums are taken modulo 2³² in both (`SMLAD` wraps and
-//!   only sets the sticky Q flag, which nothing reads; the portable loop uses `wrapping_add`),
-//!   and integer addition modulo 2³² does not depend on the order of the terms;
+//!   `LDRD` needs word alignment, which `[u32]` guarantees;
+//! - the kernels agree bit for bit with the scalar reference `Σ w·x` (`dot4_reference`): sums
+//!   are taken modulo 2³² everywhere (`SMLAD` wraps and only sets the sticky Q flag, which
+//!   nothing reads; the portable code uses `wrapping_add`), and integer addition modulo 2³² does
+//!   not depend on the order of the terms; the lanes hold the activations exactly (int8 fits
+//!   int16);
 //! - the instructions exist on every ARMv7E-M core; `thumbv7m`/`thumbv6m` have no DSP
 //!   extension and must not enable `onboard`'s `dsp` feature (the assembler refuses them).
 #![no_std]
 #![deny(missing_docs)]
 
-/// Rows r = 0, 1, 2, 3 of `w` start at byte `r·stride`; returns `Σ_i w_r[i]·x[i]` over
-/// `i < x.len()` for each (weights are int8 stored as bytes), modulo 2³². A row that `w` does
-/// not hold in full sums only the weights it holds.
-#[inline]
-pub fn dot4(w: &[u8], stride: usize, x: &[i8]) -> [i32; 4] {
-    #[cfg(target_arch = "arm")]
-    {
-        arm::dot4(w, stride, x)
+/// Activations widened by [`expand`]: for group g of four inputs, `words[2g]` holds inputs
+/// 4g and 4g+2 as int16 lanes (low, high), `words[2g+1]` inputs 4g+1 and 4g+3.
+#[derive(Debug)]
+pub struct Expanded<'a> {
+    words: &'a [u32],
+    x: &'a [i8],
+}
+
+impl<'a> Expanded<'a> {
+    /// Complete groups of four inputs held in lanes.
+    #[inline]
+    pub fn groups(&self) -> usize {
+        (self.words.len() / 2).min(self.x.len() / 4)
     }
-    #[cfg(not(target_arch = "arm"))]
-    {
-        dot4_portable(w, stride, x, 0)
+    /// The activations it was made from.
+    #[inline]
+    pub fn x(&self) -> &'a [i8] {
+        self.x
     }
 }
 
-/// The reference: one multiply-accumulate per term, over columns `from..x.len()`.
+/// One int16 lane pair from two int8 values (`lo` in bits 0–15, `hi` in bits 16–31).
 #[inline]
-pub fn dot4_portable(w: &[u8], stride: usize, x: &[i8], from: usize) -> [i32; 4] {
+fn lanes(lo: i8, hi: i8) -> u32 {
+    u32::from(lo as i16 as u16) | (u32::from(hi as i16 as u16) << 16)
+}
+
+/// Widens every complete group of four of `x` into `buf` (as many groups as `buf` holds
+/// pairs of words for) and returns them with `x`, ready for [`matvec4`].
+#[inline]
+pub fn expand<'a>(x: &'a [i8], buf: &'a mut [u32]) -> Expanded<'a> {
+    let mut used = 0;
+    for (pair, q) in buf.chunks_exact_mut(2).zip(x.chunks_exact(4)) {
+        if let ([e, o], [x0, x1, x2, x3]) = (pair, q) {
+            *e = lanes(*x0, *x2);
+            *o = lanes(*x1, *x3);
+            used += 2;
+        }
+    }
+    Expanded {
+        words: buf.get(..used).unwrap_or(&[]),
+        x,
+    }
+}
+
+/// `acc[r] += Σ_i w[r·n + i]·x[i]` (sums modulo 2³²) for the rows of `w` (row-major int8
+/// stored as bytes, n = `xe.x().len()` columns) in complete groups of four that `w` and `acc`
+/// both hold; returns the number of rows done, a multiple of 4 (the caller does the rest).
+#[inline]
+pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {
+    let x = xe.x;
+    let n = x.len();
+    let groups = xe.groups();
+    if n == 0 {
+        return 0;
+    }
+    let mut done = 0;
+    for (rows, a) in w.chunks_exact(4 * n).zip(acc.chunks_exact_mut(4)) {
+        if let [a0, a1, a2, a3] = a {
+            // Each chunk is exactly 4n bytes: row r's reads end at r·n + 4·groups ≤ 4n.
+            let mut s = [*a0, *a1, *a2, *a3];
+            if groups > 0 {
+                s = lanes_dot4(rows, n, xe.words, groups, s);
+            }
+            if groups * 4 < n {
+                let tail = dot4_reference(rows, n, x, 4 * groups);
+                s = core::array::from_fn(|r| s[r].wrapping_add(tail[r]));
+            }
+            [*a0, *a1, *a2, *a3] = s;
+            done += 4;
+        }
+    }
+    done
+}
+
+/// The scalar reference: one multiply-accumulate per term, over columns `from..x.len()`.
+#[inline]
+pub fn dot4_reference(w: &[u8], stride: usize, x: &[i8], from: usize) -> [i32; 4] {
     let mut s = [0i32; 4];
     for (r, acc) in s.iter_mut().enumerate() {
         let row = r
@@ -56,83 +125,117 @@ pub fn dot4_portable(w: &[u8], stride: usize, x: &[i8], from: usize) -> [i32; 4]
     s
 }
 
-#[cfg(target_arch = "arm")]
-mod arm {
-    use core::arch::asm;
+/// `init` plus the first `4·groups` columns of the four rows (row r at `r·stride`) against the
+/// lane pairs; the caller guarantees the bounds of the invariants (`1 ≤ groups`,
+/// `2·groups ≤ words.len()`, `3·stride + 4·groups ≤ w.len()`).
+#[cfg(not(target_arch = "arm"))]
+#[inline]
+fn lanes_dot4(w: &[u8], stride: usize, words: &[u32], groups: usize, init: [i32; 4]) -> [i32; 4] {
+    let lo = |v: u32| i32::from(v as u16 as i16);
+    let hi = |v: u32| i32::from((v >> 16) as u16 as i16);
+    core::array::from_fn(|r| {
+        let row = w.get(r * stride..).unwrap_or(&[]);
+        let mut acc = init[r];
+        for (q, pair) in row.chunks_exact(4).zip(words.chunks_exact(2)).take(groups) {
+            if let ([w0, w1, w2, w3], [e, o]) = (q, pair) {
+                // SMLAD semantics: both lane products added to the accumulator, modulo 2³².
+                for (wa, wb, v) in [(w0, w2, *e), (w1, w3, *o)] {
+                    acc = acc
+                        .wrapping_add(i32::from(*wa as i8) * lo(v))
+                        .wrapping_add(i32::from(*wb as i8) * hi(v));
+                }
+            }
+        }
+        acc
+    })
+}
 
-    pub(super) fn dot4(w: &[u8], stride: usize, x: &[i8]) -> [i32; 4] {
-        let n = x.len();
-        let body = n - n % 4;
-        let fits = stride
-            .checked_mul(3)
-            .and_then(|s| s.checked_add(n))
-            .is_some_and(|need| need <= w.len());
-        if body == 0 || !fits {
-            return super::dot4_portable(w, stride, x, 0);
-        }
-        let (mut a0, mut a1, mut a2, mut a3) = (0i32, 0i32, 0i32, 0i32);
-        let mut xp = x.as_ptr();
-        let mut w0 = w.as_ptr();
-        // SAFETY (of `add`): 2·stride < 3·stride + n ≤ w.len(), inside `w`.
-        let mut w2 = unsafe { w0.add(2 * stride) };
-        // SAFETY: see the crate invariants. `body ≥ 4` and `body ≤ n ≤ x.len()`: the loop runs
-        // body/4 times, each reading the next word of x and of each row (rows 1 and 3 at
-        // `stride` past rows 0 and 2); row r's reads end at r·stride + body ≤ 3·stride + n ≤
-        // w.len().
-        unsafe {
-            let xend = xp.add(body);
-            asm!(
-                "2:",
-                "ldr {xo}, [{xp}], #4",
-                "sxtb16 {xe}, {xo}",
-                "sxtb16 {xo}, {xo}, ror #8",
-                "ldr {t}, [{w0}, {s}]",
-                "sxtb16 {u}, {t}",
-                "smlad {a1}, {u}, {xe}, {a1}",
-                "sxtb16 {u}, {t}, ror #8",
-                "smlad {a1}, {u}, {xo}, {a1}",
-                "ldr {t}, [{w2}, {s}]",
-                "sxtb16 {u}, {t}",
-                "smlad {a3}, {u}, {xe}, {a3}",
-                "sxtb16 {u}, {t}, ror #8",
-                "smlad {a3}, {u}, {xo}, {a3}",
-                "ldr {t}, [{w2}], #4",
-                "sxtb16 {u}, {t}",
-                "smlad {a2}, {u}, {xe}, {a2}",
-                "sxtb16 {u}, {t}, ror #8",
-                "smlad {a2}, {u}, {xo}, {a2}",
-                "ldr {t}, [{w0}], #4",
-                "sxtb16 {u}, {t}",
-                "smlad {a0}, {u}, {xe}, {a0}",
-                "sxtb16 {u}, {t}, ror #8",
-                "smlad {a0}, {u}, {xo}, {a0}",
-                "cmp {xp}, {xend}",
-                "bne 2b",
-                xp = inout(reg) xp,
-                w0 = inout(reg) w0,
-                w2 = inout(reg) w2,
-                xend = in(reg) xend,
-                s = in(reg) stride,
-                a0 = inout(reg) a0,
-                a1 = inout(reg) a1,
-                a2 = inout(reg) a2,
-                a3 = inout(reg) a3,
-                xe = out(reg) _,
-                xo = out(reg) _,
-                t = out(reg) _,
-                u = out(reg) _,
-                options(nostack, readonly),
-            );
-        }
-        let _ = (xp, w0, w2);
-        let tail = super::dot4_portable(w, stride, x, body);
-        [
-            a0.wrapping_add(tail[0]),
-            a1.wrapping_add(tail[1]),
-            a2.wrapping_add(tail[2]),
-            a3.wrapping_add(tail[3]),
-        ]
+#[cfg(target_arch = "arm")]
+#[inline]
+fn lanes_dot4(w: &[u8], stride: usize, words: &[u32], groups: usize, init: [i32; 4]) -> [i32; 4] {
+    use core::arch::asm;
+    let [mut a0, mut a1, mut a2, mut a3] = init;
+    let mut xp = words.as_ptr();
+    let mut w0 = w.as_ptr();
+    // SAFETY (of both `add`s): 2·stride < 3·stride + 4·groups ≤ w.len(), inside `w`;
+    // 2·groups ≤ words.len(), one past the end at most.
+    let mut w2 = unsafe { w0.add(2 * stride) };
+    let xend = unsafe { xp.add(2 * groups) };
+    // An odd number of groups enters the two-group loop at its second half (`t` brings the
+    // flag in, then serves as the weight word).
+    let odd = (groups & 1) as u32;
+    // SAFETY: see the crate invariants. Each half-turn reads the next two words of `words`
+    // (LDRD, word-aligned as `[u32]` is) and the next word of each row (rows 1 and 3 at
+    // `stride` past rows 0 and 2), `groups` half-turns in all: row r's reads end at
+    // r·stride + 4·groups ≤ w.len(), the lane reads at 2·groups ≤ words.len().
+    unsafe {
+        asm!(
+            "cmp {t}, #0",
+            "bne 3f",
+            "2:",
+            "ldrd {xe}, {xo}, [{xp}], #8",
+            "ldr {t}, [{w0}, {s}]",
+            "sxtb16 {u}, {t}",
+            "smlad {a1}, {u}, {xe}, {a1}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a1}, {u}, {xo}, {a1}",
+            "ldr {t}, [{w2}, {s}]",
+            "sxtb16 {u}, {t}",
+            "smlad {a3}, {u}, {xe}, {a3}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a3}, {u}, {xo}, {a3}",
+            "ldr {t}, [{w2}], #4",
+            "sxtb16 {u}, {t}",
+            "smlad {a2}, {u}, {xe}, {a2}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a2}, {u}, {xo}, {a2}",
+            "ldr {t}, [{w0}], #4",
+            "sxtb16 {u}, {t}",
+            "smlad {a0}, {u}, {xe}, {a0}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a0}, {u}, {xo}, {a0}",
+            "3:",
+            "ldrd {xe}, {xo}, [{xp}], #8",
+            "ldr {t}, [{w0}, {s}]",
+            "sxtb16 {u}, {t}",
+            "smlad {a1}, {u}, {xe}, {a1}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a1}, {u}, {xo}, {a1}",
+            "ldr {t}, [{w2}, {s}]",
+            "sxtb16 {u}, {t}",
+            "smlad {a3}, {u}, {xe}, {a3}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a3}, {u}, {xo}, {a3}",
+            "ldr {t}, [{w2}], #4",
+            "sxtb16 {u}, {t}",
+            "smlad {a2}, {u}, {xe}, {a2}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a2}, {u}, {xo}, {a2}",
+            "ldr {t}, [{w0}], #4",
+            "sxtb16 {u}, {t}",
+            "smlad {a0}, {u}, {xe}, {a0}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a0}, {u}, {xo}, {a0}",
+            "cmp {xp}, {xend}",
+            "bne 2b",
+            xp = inout(reg) xp,
+            w0 = inout(reg) w0,
+            w2 = inout(reg) w2,
+            xend = in(reg) xend,
+            s = in(reg) stride,
+            a0 = inout(reg) a0,
+            a1 = inout(reg) a1,
+            a2 = inout(reg) a2,
+            a3 = inout(reg) a3,
+            xe = out(reg) _,
+            xo = out(reg) _,
+            t = inout(reg) odd => _,
+            u = out(reg) _,
+            options(nostack, readonly),
+        );
     }
+    let _ = (xp, w0, w2);
+    [a0, a1, a2, a3]
 }
 
 #[cfg(test)]
@@ -141,26 +244,74 @@ mod tests {
 
     #[test]
     fn by_hand() {
-        // Row r is (r, -r, 2, 127, 9) as int8 bytes, stride 5; x = (1, 2, -3, -128).
-        let w: [u8; 20] = core::array::from_fn(|i| {
+        // Rows r = 0..4 are (r, −r, 2, 127, 9) as int8 bytes (n = 5), a fifth row (1, 1, 1,
+        // 1, 1) is left to the caller; x = (1, 2, −3, −128, 4), acc starts at 10·r.
+        let mut w = [0u8; 25];
+        for (i, b) in w.iter_mut().enumerate() {
             let r = (i / 5) as i8;
-            [r, r.wrapping_neg(), 2, 127, 9][i % 5] as u8
-        });
-        let x = [1i8, 2, -3, -128];
-        // r·1 − 2r − 6 − 16256 (the fifth weight has no input).
-        let want: [i32; 4] = core::array::from_fn(|r| r as i32 - 2 * r as i32 - 6 - 16256);
-        assert_eq!(dot4(&w, 5, &x), want);
-        assert_eq!(dot4_portable(&w, 5, &x, 0), want);
-        // Columns from 2 on only.
-        assert_eq!(dot4_portable(&w, 5, &x, 2), [-6 - 16256; 4]);
-        // A short slice: row 3 holds only its first two weights.
-        let want: [i32; 4] = core::array::from_fn(|r| {
-            if r < 3 {
-                r as i32 - 2 * r as i32 - 6 - 16256
+            *b = if r == 4 {
+                1
             } else {
-                3 - 6
+                [r, r.wrapping_neg(), 2, 127, 9][i % 5] as u8
+            };
+        }
+        let x = [1i8, 2, -3, -128, 4];
+        let mut buf = [0u32; 4];
+        let xe = expand(&x, &mut buf);
+        assert_eq!(xe.groups(), 1);
+        let mut acc = [0, 10, 20, 30, 40];
+        assert_eq!(matvec4(&w, &xe, &mut acc), 4);
+        // 10r + r − 2r − 6 − 16256 + 36; the fifth accumulator untouched.
+        let want: [i32; 5] = core::array::from_fn(|r| {
+            if r < 4 {
+                9 * r as i32 - 6 - 16256 + 36
+            } else {
+                40
             }
         });
-        assert_eq!(dot4(&w[..17], 5, &x), want);
+        assert_eq!(acc, want);
+        // Lanes: (x0, x2) = (1, −3), (x1, x3) = (2, −128).
+        assert_eq!(buf[..2], [0xFFFD_0001, 0xFF80_0002]);
+        assert_eq!(dot4_reference(&w, 5, &x, 2), [-6 - 16256 + 36; 4]);
+        // Too few accumulators or weights for a group: nothing done.
+        let xe = expand(&x, &mut buf);
+        assert_eq!(matvec4(&w[..19], &xe, &mut acc), 0);
+        assert_eq!(matvec4(&w, &xe, &mut acc[..3]), 0);
+    }
+
+    /// Every group-count parity and tail length against the scalar sums, with a lane buffer
+    /// too short for all the groups too (the rest then goes through the reference).
+    #[test]
+    fn lanes_agree_with_the_reference() {
+        let mut state = 0x2545_F491u32;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state
+        };
+        for n in [1usize, 3, 4, 5, 8, 11, 12, 16, 31, 245] {
+            let mut w = [0u8; 9 * 245];
+            w.iter_mut().for_each(|b| *b = next() as u8);
+            let mut x = [0i8; 245];
+            x.iter_mut().for_each(|v| *v = next() as i8);
+            let (w, x) = (&w[..9 * n], &x[..n]);
+            for words in [2 * (n / 4), 2, 0] {
+                let mut buf = [0u32; 124];
+                let xe = expand(x, &mut buf[..words]);
+                let mut acc = [7i32; 9];
+                assert_eq!(matvec4(w, &xe, &mut acc), 8);
+                for r in 0..9 {
+                    let want = if r < 8 {
+                        x.iter().zip(&w[r * n..]).fold(7i32, |s, (&xi, &wi)| {
+                            s.wrapping_add(i32::from(xi) * i32::from(wi as i8))
+                        })
+                    } else {
+                        7
+                    };
+                    assert_eq!(acc[r], want, "n {n}, {words} words, row {r}");
+                }
+            }
+        }
     }
 }

@@ -2,9 +2,10 @@
 //! format it serves: `acc[o] += Σ_i w[o][i] · x[i]`, sums modulo 2³².
 //!
 //! [`matvec_i8_reference`] is the portable kernel, the reference every other one is checked
-//! against. With the `dsp` feature (ARMv7E-M targets: Cortex-M4/M7) [`matvec_i8`] runs four
-//! rows at a time through `onboard_dsp::dot4` (SXTB16 + SMLAD, two multiply-accumulates per
-//! instruction; the `unsafe` stays in that crate). Both give the same bits: integer addition
+//! against. With the `dsp` feature (ARMv7E-M targets: Cortex-M4/M7) [`matvec_i8`] widens the
+//! activations once (`onboard_dsp::expand`) and runs four rows at a time through
+//! `onboard_dsp::matvec4` (SXTB16 + SMLAD, two multiply-accumulates per instruction; the `unsafe`
+//! stays in that crate). Both give the same bits: integer addition
 //! modulo 2³² does not depend on the order of the terms (the firmware check runs the golden
 //! vectors with each kernel).
 
@@ -20,21 +21,24 @@ pub fn matvec_i8(w: &[u8], x: &[i8], acc: &mut [i32]) {
 /// Four rows at a time through the DSP kernel; the rows left over (fewer than four, or all
 /// that follow a short weight slice) through the reference, which thus decides every edge case.
 #[cfg(any(feature = "dsp", test))]
+use crate::config::MAX_OBS;
+
+/// Four rows at a time through the DSP kernel; the rows left over (fewer than four, or all
+/// that follow a short weight slice) through the reference, which thus decides every edge case.
+#[cfg(any(feature = "dsp", test))]
 #[inline]
 fn matvec_i8_dsp(w: &[u8], x: &[i8], acc: &mut [i32]) {
-    let n = x.len().max(1);
-    let groups = (acc.len() / 4).min(w.len() / n / 4);
-    let (Some((acc_body, acc_rest)), Some((w_body, w_rest))) = (
-        acc.split_at_mut_checked(4 * groups),
-        w.split_at_checked(4 * groups * n),
+    // The activations widened once for all the row groups (an input longer than MAX_OBS
+    // widens its first columns; the rest goes through the kernel's scalar tail).
+    let mut buf = [0u32; 2 * (MAX_OBS / 4)];
+    let xe = onboard_dsp::expand(x, &mut buf);
+    let rows = onboard_dsp::matvec4(w, &xe, acc);
+    let (Some(w_rest), Some(acc_rest)) = (
+        rows.checked_mul(x.len()).and_then(|b| w.get(b..)),
+        acc.get_mut(rows..),
     ) else {
-        return matvec_i8_reference(w, x, acc);
+        return;
     };
-    for (a, rows) in acc_body.chunks_exact_mut(4).zip(w_body.chunks_exact(4 * n)) {
-        for (d, s) in a.iter_mut().zip(onboard_dsp::dot4(rows, n, x)) {
-            *d = d.wrapping_add(s);
-        }
-    }
     matvec_i8_reference(w_rest, x, acc_rest);
 }
 

@@ -14,16 +14,20 @@ pub fn srdhm(a: i32, b: i32) -> i32 {
         return i32::MAX;
     }
     let ab = i64::from(a) * i64::from(b);
-    let nudge: i64 = if ab >= 0 { 1 << 30 } else { 1 - (1 << 30) };
-    // |ab + nudge| < 2^62 here, and the quotient fits i32 (|a·b| ≤ 2^62 − 2^31 + …).
-    ((ab + nudge) / (1i64 << 31)) as i32
+    // gemmlowp's (ab + nudge) / 2³¹ with the truncating division, nudge = 2³⁰ for ab ≥ 0 and
+    // 1 − 2³⁰ below, is floor((ab + 2³⁰) / 2³¹) in both cases: for ab ≥ 0 the dividend is
+    // non-negative; for ab < 0 it is negative and truncation adds 2³¹ − 1 before flooring.
+    // One arithmetic shift instead of a signed division (tested against the division).
+    // |ab| ≤ 2⁶² here, so no overflow, and the quotient fits i32.
+    ((ab + (1 << 30)) >> 31) as i32
 }
 
 /// Rounding arithmetic right shift by `exponent` ∈ [0, 31], round half away from zero.
 #[inline]
 pub fn rounding_divide_by_pot(x: i32, exponent: i32) -> i32 {
     let e = exponent.clamp(0, 31) as u32;
-    let mask: i32 = ((1i64 << e) - 1) as i32;
+    // 2^e − 1 in 32 bits (e ≤ 31): the same value as through i64, without a 64-bit shift.
+    let mask = (1u32 << e).wrapping_sub(1) as i32;
     let remainder = x & mask;
     let threshold = (mask >> 1) + i32::from(x < 0);
     (x >> e) + i32::from(remainder > threshold)
@@ -41,23 +45,37 @@ pub fn multiply_by_quantized_multiplier(x: i32, multiplier: i32, shift: i32) -> 
 
 /// Quantizes one input value: q = clamp(round(x / s) + z, −128, 127), round half away from
 /// zero, NaN → z. `inv_scale` is 1/s computed once.
+///
+/// Computed as truncation plus a correction on the fraction (exact for |v| ≤ 255, where
+/// `v − trunc(v)` has no rounding error), which Cortex-M4F does in a few instructions
+/// (`VCVT` truncates); `libm::roundf` there is a bit-manipulation routine. Equal to
+/// `clamp(roundf(v), −255, 255) + z` for every input (tested against it).
 #[inline]
 pub fn quantize(x: f32, inv_scale: f32, zero_point: i32) -> i8 {
-    let v = libm::roundf(x * inv_scale);
-    let q = if v.is_nan() {
-        zero_point
+    let v = x * inv_scale;
+    let r = if v.is_nan() {
+        0
     } else if v >= 255.0 {
-        255 + zero_point
+        255
     } else if v <= -255.0 {
-        -255 + zero_point
+        -255
     } else {
-        v as i32 + zero_point
+        let t = v as i32;
+        let frac = v - t as f32;
+        if frac >= 0.5 {
+            t + 1
+        } else if frac <= -0.5 {
+            t - 1
+        } else {
+            t
+        }
     };
-    q.clamp(-128, 127) as i8
+    r.saturating_add(zero_point).clamp(-128, 127) as i8
 }
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use super::*;
 
     #[test]
@@ -71,6 +89,53 @@ mod tests {
         assert_eq!(srdhm(-7, 1 << 29), -2);
         assert_eq!(srdhm(i32::MIN, i32::MIN), i32::MAX);
         assert_eq!(srdhm(i32::MIN, i32::MAX), -i32::MAX);
+    }
+
+    /// gemmlowp's formulation, with the nudge and the truncating division.
+    fn srdhm_division(a: i32, b: i32) -> i32 {
+        if a == i32::MIN && b == i32::MIN {
+            return i32::MAX;
+        }
+        let ab = i64::from(a) * i64::from(b);
+        let nudge: i64 = if ab >= 0 { 1 << 30 } else { 1 - (1 << 30) };
+        ((ab + nudge) / (1i64 << 31)) as i32
+    }
+
+    #[test]
+    fn srdhm_equals_the_division_formulation() {
+        let edges = [
+            i32::MIN,
+            i32::MIN + 1,
+            -(1 << 30) - 1,
+            -(1 << 30),
+            -3,
+            -2,
+            -1,
+            0,
+            1,
+            2,
+            3,
+            1 << 29,
+            (1 << 30) - 1,
+            1 << 30,
+            (1 << 30) + 1,
+            i32::MAX - 1,
+            i32::MAX,
+        ];
+        let mut v = std::vec::Vec::from(edges);
+        let mut x = 0x9E37_79B9u32;
+        for _ in 0..3000 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            v.push(x as i32);
+            v.push((x >> (x % 31)) as i32 * if x & 1 == 0 { 1 } else { -1 });
+        }
+        for &a in &v {
+            for &b in v.iter().step_by(7).chain(&edges) {
+                assert_eq!(srdhm(a, b), srdhm_division(a, b), "{a} {b}");
+            }
+        }
     }
 
     #[test]
@@ -90,6 +155,67 @@ mod tests {
         assert_eq!(multiply_by_quantized_multiplier(1000, q31(0.6), -4), 38); // 37.5 → 38
         assert_eq!(multiply_by_quantized_multiplier(-1000, q31(0.6), -4), -38);
         assert_eq!(multiply_by_quantized_multiplier(3, q31(0.75), 2), 9);
+    }
+
+    /// The former formulation (libm's roundf, then the ±255 clamp).
+    fn quantize_roundf(x: f32, inv_scale: f32, zero_point: i32) -> i8 {
+        let v = libm::roundf(x * inv_scale);
+        let q = if v.is_nan() {
+            zero_point
+        } else if v >= 255.0 {
+            255 + zero_point
+        } else if v <= -255.0 {
+            -255 + zero_point
+        } else {
+            v as i32 + zero_point
+        };
+        q.clamp(-128, 127) as i8
+    }
+
+    /// Every f32 whose product with the scale lands near a rounding boundary or a clamp, and
+    /// a sweep of bit patterns, against the roundf formulation.
+    #[test]
+    fn quantize_equals_roundf_everywhere() {
+        let mut inputs = std::vec::Vec::new();
+        for k in -600i32..=600 {
+            let half = k as f32 * 0.5;
+            for d in [-2i32, -1, 0, 1, 2] {
+                inputs.push(f32::from_bits((half.to_bits() as i32 + d) as u32));
+            }
+        }
+        inputs.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN,
+            f32::MAX,
+            0.0,
+            -0.0,
+        ]);
+        inputs.extend([
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            1e-45,
+            -1e-45,
+            0.49999997,
+            -0.49999997,
+        ]);
+        let mut bits = 0x1234_5679u32;
+        for _ in 0..200_000 {
+            bits ^= bits << 13;
+            bits ^= bits >> 17;
+            bits ^= bits << 5;
+            inputs.push(f32::from_bits(bits));
+        }
+        for &x in &inputs {
+            for (inv, z) in [(1.0f32, 0), (1.0, -128), (1.0, 127), (0.37, 5), (13.0, -9)] {
+                assert_eq!(
+                    quantize(x, inv, z),
+                    quantize_roundf(x, inv, z),
+                    "{x:e} {inv} {z}"
+                );
+            }
+        }
     }
 
     #[test]
