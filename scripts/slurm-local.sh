@@ -70,13 +70,15 @@ done
 echo "cluster: $(sinfo -h -o '%P %D nodes, %c CPUs, state %t')"
 
 # --- the experiment through the cluster, and directly --------------------------------------
-"$T" experiment all --quick --emit-jobs --out "$work/via-slurm" >/dev/null
+# One seed everywhere (the default plan adds two at the headline points: 72 more tasks, past
+# CI's time budget); the emitted commands then carry `--seeds 1` too.
+"$T" experiment all --quick --seeds 1 --emit-jobs --out "$work/via-slurm" >/dev/null
 start=$(date +%s)
 TRAINER="$T" sbatch --wait --quiet --output="$work/log/task-%A_%a.out" \
   --export=ALL,TRAINER="$T" "$work/via-slurm/jobs-all.slurm"
 echo "array of $(wc -l < "$work/via-slurm/jobs-all.txt") tasks done in $(( $(date +%s) - start )) s"
-"$T" experiment all --quick --collect --out "$work/via-slurm" >/dev/null
-"$T" experiment all --quick --quiet --out "$work/direct" >/dev/null
+"$T" experiment all --quick --seeds 1 --collect --out "$work/via-slurm" >/dev/null
+"$T" experiment all --quick --seeds 1 --quiet --out "$work/direct" >/dev/null
 status=0
 for f in $(cd "$work/direct" && find . -path ./jobs -prune -o \( -name '*.csv' -o -name '*.md' \) -print | sort); do
   if ! cmp -s "$work/direct/$f" "$work/via-slurm/$f"; then

@@ -36,6 +36,82 @@ pub struct Chart {
     pub x_categories: Vec<String>,
     /// The lines.
     pub series: Vec<Series>,
+    /// Draw the y axis logarithmically when the data span a decade or more and are all
+    /// positive (lower ends of the error bars included); linear otherwise.
+    pub log_y: bool,
+}
+
+/// The smallest span (largest / smallest value) drawn on a logarithmic y axis.
+const LOG_SPAN: f64 = 10.0;
+
+/// Whether `chart` is drawn with a logarithmic y axis: it asks for one, and every finite
+/// point and lower error-bar end is positive, the largest upper end at least [`LOG_SPAN`]
+/// times the smallest lower end.
+fn uses_log_y(chart: &Chart) -> bool {
+    if !chart.log_y {
+        return false;
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in &chart.series {
+        for (i, p) in s.points.iter().enumerate() {
+            if !p.1.is_finite() {
+                continue;
+            }
+            let h = s
+                .err
+                .get(i)
+                .copied()
+                .filter(|h| h.is_finite())
+                .unwrap_or(0.0);
+            lo = lo.min(p.1 - h);
+            hi = hi.max(p.1 + h);
+        }
+    }
+    lo > 0.0 && hi >= LOG_SPAN * lo
+}
+
+/// A series as drawn: points (x, f(y)) and error bars (x, f(y − h), f(y), f(y + h)).
+type Drawn = (Vec<(f64, f64)>, Vec<(f64, f64, f64, f64)>);
+
+/// Each series' points and bars mapped by `f` (log10 on a logarithmic axis; NaN points
+/// skipped).
+fn drawn(chart: &Chart, f: impl Fn(f64) -> f64) -> Vec<Drawn> {
+    chart
+        .series
+        .iter()
+        .map(|s| {
+            let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+            let pts = s
+                .points
+                .iter()
+                .filter(|p| ok(p))
+                .map(|p| (p.0, f(p.1)))
+                .collect();
+            let bars = s
+                .points
+                .iter()
+                .zip(&s.err)
+                .filter(|(p, h)| ok(p) && h.is_finite())
+                .map(|(p, h)| (p.0, f(p.1 - h), f(p.1), f(p.1 + h)))
+                .collect();
+            (pts, bars)
+        })
+        .collect()
+}
+
+/// A tick label of a logarithmic axis at exponent `e`: the value 10^e to two significant
+/// digits (thousands as `k`).
+fn log_tick(e: f64) -> String {
+    let v = 10f64.powf(e);
+    let digits = (1 - v.log10().floor() as i32).max(0) as usize;
+    if v >= 1e4 {
+        format!("{:.0}k", v / 1e3)
+    } else if v >= 100.0 {
+        let m = 10f64.powi(v.log10().floor() as i32 - 1);
+        format!("{:.0}", (v / m).round() * m)
+    } else {
+        format!("{v:.digits$}")
+    }
 }
 
 /// Tableau-10 colours.
@@ -201,15 +277,35 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
         |e: &dyn std::fmt::Display| crate::error::Error::Plot(format!("{}: {e}", path.display()));
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
-    let all = || chart.series.iter().flat_map(|s| s.points.iter());
-    let (x0, x1) = range(all().map(|p| p.0));
-    let (y0, y1) = range(chart.series.iter().flat_map(|s| {
-        s.points.iter().enumerate().flat_map(move |(i, p)| {
-            let h = s.err.get(i).copied().unwrap_or(0.0);
-            [p.1 - h, p.1 + h]
-        })
+    let log = uses_log_y(chart);
+    let f = |v: f64| if log { v.log10() } else { v };
+    let lines = drawn(chart, f);
+    let (x0, x1) = range(lines.iter().flat_map(|l| l.0.iter().map(|p| p.0)));
+    let (y0, y1) = range(lines.iter().flat_map(|(pts, bars)| {
+        pts.iter()
+            .map(|p| p.1)
+            .chain(bars.iter().flat_map(|b| [b.1, b.3]))
     }));
-    let (legend, (y0, y1)) = legend_and_range(chart, (x0, x1), (y0, y1), (width, height));
+    // The legend is placed against the lines as drawn.
+    let as_drawn = Chart {
+        series: chart
+            .series
+            .iter()
+            .zip(&lines)
+            .map(|(s, l)| Series {
+                points: l.0.clone(),
+                err: vec![],
+                ..s.clone()
+            })
+            .collect(),
+        ..chart.clone()
+    };
+    let (legend, (y0, y1)) = legend_and_range(&as_drawn, (x0, x1), (y0, y1), (width, height));
+    let y_desc = if log {
+        format!("{} (log scale)", chart.y_label)
+    } else {
+        chart.y_label.clone()
+    };
     let mut c = ChartBuilder::on(&root)
         .caption(&chart.title, ("sans-serif", 22))
         .margin(12)
@@ -219,23 +315,17 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
         .map_err(|x| e(&x))?;
     c.configure_mesh()
         .x_desc(&chart.x_label)
-        .y_desc(&chart.y_label)
+        .y_desc(&y_desc)
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(WHITE.mix(0.0))
         .x_label_formatter(&|v| x_tick(*v, x1 - x0, &chart.x_categories))
-        .y_label_formatter(&|v| tick(*v, y1 - y0))
+        .y_label_formatter(&|v| if log { log_tick(*v) } else { tick(*v, y1 - y0) })
         .draw()
         .map_err(|x| e(&x))?;
-    for s in &chart.series {
+    for (s, (pts, bars)) in chart.series.iter().zip(lines) {
         let color = PALETTE[s.color % PALETTE.len()];
         let style = ShapeStyle::from(&color).stroke_width(2);
-        let pts: Vec<(f64, f64)> = s
-            .points
-            .iter()
-            .copied()
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .collect();
         let anno = if s.dashed {
             c.draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))
                 .map_err(|x| e(&x))?
@@ -247,12 +337,9 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
             PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
         });
         if !s.err.is_empty() {
-            let bars = s
-                .points
-                .iter()
-                .zip(&s.err)
-                .filter(|(p, h)| p.0.is_finite() && p.1.is_finite() && h.is_finite())
-                .map(|(p, h)| ErrorBar::new_vertical(p.0, p.1 - h, p.1, p.1 + h, style, 6));
+            let bars = bars
+                .into_iter()
+                .map(|(x, lo, mid, hi)| ErrorBar::new_vertical(x, lo, mid, hi, style, 6));
             c.draw_series(bars).map_err(|x| e(&x))?;
             c.draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
                 .map_err(|x| e(&x))?;
@@ -298,6 +385,7 @@ mod tests {
             y_label: String::new(),
             x_categories: vec![],
             series,
+            log_y: false,
         };
         let at = |c: &Chart| corner_name(legend_corner(c, (0.0, 1.0), (0.0, 1.0), (900, 600)).0);
         // A line along the top: the legend goes to the lower right.
@@ -385,8 +473,27 @@ mod tests {
                     color: 1,
                 },
             ],
+            log_y: false,
         };
         render(&path, &chart, 320, 240).unwrap();
+        // The same asking for a log axis: a span of 3.3/0.9 < 10 stays linear; scaled to a
+        // span of a thousand it goes logarithmic, bars mapped to log10 of their ends.
+        let mut log = chart.clone();
+        log.log_y = true;
+        assert!(!uses_log_y(&log));
+        log.series[0].points[2].1 = 1000.0;
+        assert!(uses_log_y(&log));
+        let d = drawn(&log, f64::log10);
+        assert_eq!(d[0].0, vec![(0.0, 0.0), (2.0, 3.0)]);
+        assert_eq!(d[0].1[0], (0.0, 0.9f64.log10(), 0.0, 1.1f64.log10()));
+        render(&path, &log, 320, 240).unwrap();
+        // A lower bar end at or below zero keeps the axis linear.
+        log.series[0].err[0] = 1.0;
+        assert!(!uses_log_y(&log));
+        assert_eq!(
+            [0.0, 1.0, 2.0, 2.5, 3.0, 3.5, 4.5, -1.0, -0.5].map(log_tick),
+            ["1.0", "10", "100", "320", "1000", "3200", "32k", "0.10", "0.32"]
+        );
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         std::fs::remove_dir_all(&dir).unwrap();

@@ -214,6 +214,7 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
             y_label: CURVES[k].2.into(),
             x_categories: vec![],
             series,
+            log_y: false,
         };
         out.push(Output::png(file, chart));
     }
@@ -353,6 +354,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 y_label: "rule reliance (mean over UAVs and heads)".into(),
                 x_categories: vec![],
                 series: mean_series,
+                log_y: false,
             },
         ),
         Output::png(
@@ -366,6 +368,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 y_label: "rule reliance".into(),
                 x_categories: vec![],
                 series: detail_series,
+                log_y: false,
             },
         ),
     ])

@@ -150,6 +150,9 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
             y_label: (*label).into(),
             x_categories: exp.x_categories(),
             series,
+            // Objective and AoI span decades where a method breaks down (d = 500); ratios
+            // stay linear.
+            log_y: !col.starts_with("psr"),
         };
         out.push(Output::png(format!("{col}.png"), chart));
     }
