@@ -43,6 +43,22 @@ pub fn multiply_by_quantized_multiplier(x: i32, multiplier: i32, shift: i32) -> 
     rounding_divide_by_pot(srdhm(shifted, multiplier), right)
 }
 
+/// [`multiply_by_quantized_multiplier`] for the parameters a validated blob holds
+/// (`multiplier ≥ 0`, `shift` ∈ [−31, 30]): the same value, without the one saturating case
+/// of [`srdhm`] (both factors `i32::MIN`), which a non-negative multiplier cannot reach, and
+/// with the left shift only where there is one. The int8 layers' requantization.
+#[inline]
+pub fn requantize_validated(x: i32, multiplier: i32, shift: i32) -> i32 {
+    let (shifted, right) = if shift > 0 {
+        (x.saturating_mul(1i32 << shift.min(30)), 0)
+    } else {
+        (x, shift.saturating_neg())
+    };
+    // |shifted · multiplier| < 2⁶² and the quotient fits i32 (see `srdhm`).
+    let high = ((i64::from(shifted) * i64::from(multiplier) + (1 << 30)) >> 31) as i32;
+    rounding_divide_by_pot(high, right)
+}
+
 /// Quantizes one input value: q = clamp(round(x / s) + z, −128, 127), round half away from
 /// zero, NaN → z. `inv_scale` is 1/s computed once.
 ///
@@ -134,6 +150,39 @@ mod tests {
         for &a in &v {
             for &b in v.iter().step_by(7).chain(&edges) {
                 assert_eq!(srdhm(a, b), srdhm_division(a, b), "{a} {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn validated_requantization_equals_the_general_one() {
+        let mut v = 0x1357_9BDFu32;
+        let mut next = move || {
+            v ^= v << 13;
+            v ^= v >> 17;
+            v ^= v << 5;
+            v
+        };
+        let xs = [i32::MIN, i32::MIN + 1, -1, 0, 1, i32::MAX];
+        let ms = [0, 1, 1 << 30, (1 << 30) + 1, i32::MAX];
+        for shift in -31..=30 {
+            for _ in 0..400 {
+                let x = next() as i32 >> (next() % 32);
+                let m = (next() >> 1) as i32;
+                assert_eq!(
+                    requantize_validated(x, m, shift),
+                    multiply_by_quantized_multiplier(x, m, shift),
+                    "{x} {m} {shift}"
+                );
+            }
+            for &x in &xs {
+                for &m in &ms {
+                    assert_eq!(
+                        requantize_validated(x, m, shift),
+                        multiply_by_quantized_multiplier(x, m, shift),
+                        "{x} {m} {shift}"
+                    );
+                }
             }
         }
     }

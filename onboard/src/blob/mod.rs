@@ -40,7 +40,7 @@
 use crate::config::{MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV};
 use crate::mlp::{check_dims, Dims, Network};
 use crate::obs::ObsLayout;
-use crate::quant::{multiply_by_quantized_multiplier, quantize};
+use crate::quant::{quantize, requantize_validated};
 use serde::{Deserialize, Serialize};
 
 mod view;

@@ -252,7 +252,8 @@ fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32) {
         .zip(m.chunks_exact(4))
         .zip(sh.chunks_exact(4))
     {
-        let y = z_out.saturating_add(multiply_by_quantized_multiplier(a, le_i32(m), le_i32(sh)));
+        // The validator admits only m ≥ 0 and shifts in [−31, 30] (`check_actor`).
+        let y = z_out.saturating_add(requantize_validated(a, le_i32(m), le_i32(sh)));
         // ReLU in the quantized domain: the real value 0 is z_out.
         *o = y.max(z_out).min(127) as i8;
     }
