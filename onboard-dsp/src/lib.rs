@@ -150,6 +150,36 @@ fn lanes_dot4(w: &[u8], stride: usize, words: &[u32], groups: usize, init: [i32;
     })
 }
 
+/// One half-turn of the DSP loop: four activations (LDRD of two lane words) against the next
+/// word of each of the four rows, two SMLAD per row. The loop runs it twice per turn.
+#[cfg(target_arch = "arm")]
+macro_rules! half_turn {
+    () => {
+        concat!(
+            "ldrd {xe}, {xo}, [{xp}], #8\n",
+            "ldr {t}, [{w0}, {s}]\n",
+            "sxtb16 {u}, {t}\n",
+            "smlad {a1}, {u}, {xe}, {a1}\n",
+            "sxtb16 {u}, {t}, ror #8\n",
+            "smlad {a1}, {u}, {xo}, {a1}\n",
+            "ldr {t}, [{w2}, {s}]\n",
+            "sxtb16 {u}, {t}\n",
+            "smlad {a3}, {u}, {xe}, {a3}\n",
+            "sxtb16 {u}, {t}, ror #8\n",
+            "smlad {a3}, {u}, {xo}, {a3}\n",
+            "ldr {t}, [{w2}], #4\n",
+            "sxtb16 {u}, {t}\n",
+            "smlad {a2}, {u}, {xe}, {a2}\n",
+            "sxtb16 {u}, {t}, ror #8\n",
+            "smlad {a2}, {u}, {xo}, {a2}\n",
+            "ldr {t}, [{w0}], #4\n",
+            "sxtb16 {u}, {t}\n",
+            "smlad {a0}, {u}, {xe}, {a0}\n",
+            "sxtb16 {u}, {t}, ror #8\n",
+            "smlad {a0}, {u}, {xo}, {a0}\n",
+        )
+    };
+}
 #[cfg(target_arch = "arm")]
 #[inline]
 fn lanes_dot4(w: &[u8], stride: usize, words: &[u32], groups: usize, init: [i32; 4]) -> [i32; 4] {
@@ -173,49 +203,9 @@ fn lanes_dot4(w: &[u8], stride: usize, words: &[u32], groups: usize, init: [i32;
             "cmp {t}, #0",
             "bne 3f",
             "2:",
-            "ldrd {xe}, {xo}, [{xp}], #8",
-            "ldr {t}, [{w0}, {s}]",
-            "sxtb16 {u}, {t}",
-            "smlad {a1}, {u}, {xe}, {a1}",
-            "sxtb16 {u}, {t}, ror #8",
-            "smlad {a1}, {u}, {xo}, {a1}",
-            "ldr {t}, [{w2}, {s}]",
-            "sxtb16 {u}, {t}",
-            "smlad {a3}, {u}, {xe}, {a3}",
-            "sxtb16 {u}, {t}, ror #8",
-            "smlad {a3}, {u}, {xo}, {a3}",
-            "ldr {t}, [{w2}], #4",
-            "sxtb16 {u}, {t}",
-            "smlad {a2}, {u}, {xe}, {a2}",
-            "sxtb16 {u}, {t}, ror #8",
-            "smlad {a2}, {u}, {xo}, {a2}",
-            "ldr {t}, [{w0}], #4",
-            "sxtb16 {u}, {t}",
-            "smlad {a0}, {u}, {xe}, {a0}",
-            "sxtb16 {u}, {t}, ror #8",
-            "smlad {a0}, {u}, {xo}, {a0}",
+            half_turn!(),
             "3:",
-            "ldrd {xe}, {xo}, [{xp}], #8",
-            "ldr {t}, [{w0}, {s}]",
-            "sxtb16 {u}, {t}",
-            "smlad {a1}, {u}, {xe}, {a1}",
-            "sxtb16 {u}, {t}, ror #8",
-            "smlad {a1}, {u}, {xo}, {a1}",
-            "ldr {t}, [{w2}, {s}]",
-            "sxtb16 {u}, {t}",
-            "smlad {a3}, {u}, {xe}, {a3}",
-            "sxtb16 {u}, {t}, ror #8",
-            "smlad {a3}, {u}, {xo}, {a3}",
-            "ldr {t}, [{w2}], #4",
-            "sxtb16 {u}, {t}",
-            "smlad {a2}, {u}, {xe}, {a2}",
-            "sxtb16 {u}, {t}, ror #8",
-            "smlad {a2}, {u}, {xo}, {a2}",
-            "ldr {t}, [{w0}], #4",
-            "sxtb16 {u}, {t}",
-            "smlad {a0}, {u}, {xe}, {a0}",
-            "sxtb16 {u}, {t}, ror #8",
-            "smlad {a0}, {u}, {xo}, {a0}",
+            half_turn!(),
             "cmp {xp}, {xend}",
             "bne 2b",
             xp = inout(reg) xp,
