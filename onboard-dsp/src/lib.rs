@@ -46,11 +46,6 @@ impl<'a> Expanded<'a> {
     pub fn groups(&self) -> usize {
         (self.words.len() / 2).min(self.x.len() / 4)
     }
-    /// The activations it was made from.
-    #[inline]
-    pub fn x(&self) -> &'a [i8] {
-        self.x
-    }
 }
 
 /// One int16 lane pair from two int8 values (`lo` in bits 0–15, `hi` in bits 16–31).
@@ -78,7 +73,7 @@ pub fn expand<'a>(x: &'a [i8], buf: &'a mut [u32]) -> Expanded<'a> {
 }
 
 /// `acc[r] += Σ_i w[r·n + i]·x[i]` (sums modulo 2³²) for the rows of `w` (row-major int8
-/// stored as bytes, n = `xe.x().len()` columns) in complete groups of four that `w` and `acc`
+/// stored as bytes, n columns: the length of the activations `xe` was made from) in complete groups of four that `w` and `acc`
 /// both hold; returns the number of rows done, a multiple of 4 (the caller does the rest).
 #[inline]
 pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {

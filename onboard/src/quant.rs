@@ -13,12 +13,19 @@ pub fn srdhm(a: i32, b: i32) -> i32 {
     if a == i32::MIN && b == i32::MIN {
         return i32::MAX;
     }
+    doubling_high_mul(a, b)
+}
+
+/// round(a·b / 2³¹), halves up, for every pair but a = b = i32::MIN (whose quotient, 2³¹,
+/// does not fit): [`srdhm`] without its saturating case.
+#[inline]
+fn doubling_high_mul(a: i32, b: i32) -> i32 {
     let ab = i64::from(a) * i64::from(b);
     // gemmlowp's (ab + nudge) / 2³¹ with the truncating division, nudge = 2³⁰ for ab ≥ 0 and
     // 1 − 2³⁰ below, is floor((ab + 2³⁰) / 2³¹) in both cases: for ab ≥ 0 the dividend is
     // non-negative; for ab < 0 it is negative and truncation adds 2³¹ − 1 before flooring.
     // One arithmetic shift instead of a signed division (tested against the division).
-    // |ab| ≤ 2⁶² here, so no overflow, and the quotient fits i32.
+    // |ab| ≤ 2⁶², so no overflow; the quotient fits i32 unless a = b = i32::MIN.
     ((ab + (1 << 30)) >> 31) as i32
 }
 
@@ -54,9 +61,7 @@ pub fn requantize_validated(x: i32, multiplier: i32, shift: i32) -> i32 {
     } else {
         (x, shift.saturating_neg())
     };
-    // |shifted · multiplier| < 2⁶² and the quotient fits i32 (see `srdhm`).
-    let high = ((i64::from(shifted) * i64::from(multiplier) + (1 << 30)) >> 31) as i32;
-    rounding_divide_by_pot(high, right)
+    rounding_divide_by_pot(doubling_high_mul(shifted, multiplier), right)
 }
 
 /// Quantizes one input value: q = clamp(round(x / s) + z, −128, 127), round half away from
