@@ -103,13 +103,13 @@ fn drawn(chart: &Chart, f: impl Fn(f64) -> f64) -> Vec<Drawn> {
 /// digits (thousands as `k`).
 fn log_tick(e: f64) -> String {
     let v = 10f64.powf(e);
-    let digits = (1 - v.log10().floor() as i32).max(0) as usize;
     if v >= 1e4 {
         format!("{:.0}k", v / 1e3)
     } else if v >= 100.0 {
         let m = 10f64.powi(v.log10().floor() as i32 - 1);
         format!("{:.0}", (v / m).round() * m)
     } else {
+        let digits = (1 - v.log10().floor() as i32).max(0) as usize;
         format!("{v:.digits$}")
     }
 }
