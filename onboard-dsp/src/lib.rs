@@ -1,6 +1,6 @@
 //! # onboard-dsp — four int8 dot products at two multiply-accumulates per instruction
 //!
-//! [`matvec4`] computes `acc[r] += Σ_i w_r[i]·x[i]` four weight rows at a time against one
+//! [`matvec4`] computes `acc[r] = Σ_i w_r[i]·x[i]` four weight rows at a time against one
 //! int8 activation vector, the inner loop of `onboard`'s int8 layers. The activations are first widened once
 //! per layer by [`expand`] into int16 lane pairs in the order the DSP loop consumes them
 //! ([`Expanded`], the CMSIS-NN "reordered q7 → q15" step): for each group of four inputs
@@ -13,7 +13,8 @@
 //! columns per loop turn. Elsewhere the same lanes are multiplied in portable code; the
 //! columns past the last group of four always are.
 //!
-//! **Invariants** (what makes the one `unsafe` block sound and the results exact):
+//! **Invariants** (what makes the two `unsafe` blocks sound and the results exact):
+//! - [`expand`] hands out only the prefix of its (possibly uninitialized) buffer that it wrote;
 //! - the assembly reads only the lane words `[..2·groups]` and, of a chunk of exactly 4n
 //!   weight bytes, `[r·n ..][..4·groups]` for r < 4, where `1 ≤ groups`, `2·groups` ≤ the
 //!   lane words and `4·groups ≤ n` hold by construction ([`Expanded::groups`],
@@ -31,6 +32,8 @@
 //!   extension and must not enable `onboard`'s `dsp` feature (the assembler refuses them).
 #![no_std]
 #![deny(missing_docs)]
+
+use core::mem::MaybeUninit;
 
 /// Activations widened by [`expand`]: for group g of four inputs, `words[2g]` holds inputs
 /// 4g and 4g+2 as int16 lanes (low, high), `words[2g+1]` inputs 4g+1 and 4g+3.
@@ -56,23 +59,28 @@ fn lanes(lo: i8, hi: i8) -> u32 {
 
 /// Widens every complete group of four of `x` into `buf` (as many groups as `buf` holds
 /// pairs of words for) and returns them with `x`, ready for [`matvec4`].
+///
+/// `buf` may be uninitialized: only the words written here are read, so a buffer sized for the
+/// largest layer costs nothing to set up (clearing it cost more than the widening on
+/// Cortex-M4).
 #[inline]
-pub fn expand<'a>(x: &'a [i8], buf: &'a mut [u32]) -> Expanded<'a> {
+pub fn expand<'a>(x: &'a [i8], buf: &'a mut [MaybeUninit<u32>]) -> Expanded<'a> {
     let mut used = 0;
     for (pair, q) in buf.chunks_exact_mut(2).zip(x.chunks_exact(4)) {
         if let ([e, o], [x0, x1, x2, x3]) = (pair, q) {
-            *e = lanes(*x0, *x2);
-            *o = lanes(*x1, *x3);
+            e.write(lanes(*x0, *x2));
+            o.write(lanes(*x1, *x3));
             used += 2;
         }
     }
-    Expanded {
-        words: buf.get(..used).unwrap_or(&[]),
-        x,
-    }
+    // SAFETY: the loop wrote `buf[..used]` pair by pair from the start (`used` ≤ buf.len()), so
+    // that prefix is initialized; `MaybeUninit<u32>` has the layout of `u32`; the slice
+    // borrows `buf` for 'a, which this function holds exclusively.
+    let words = unsafe { core::slice::from_raw_parts(buf.as_ptr().cast::<u32>(), used) };
+    Expanded { words, x }
 }
 
-/// `acc[r] += Σ_i w[r·n + i]·x[i]` (sums modulo 2³²) for the rows of `w` (row-major int8
+/// `acc[r] = Σ_i w[r·n + i]·x[i]` (sums modulo 2³²) for the rows of `w` (row-major int8
 /// stored as bytes, n columns: the length of the activations `xe` was made from) in complete groups of four that `w` and `acc`
 /// both hold; returns the number of rows done, a multiple of 4 (the caller does the rest).
 #[inline]
@@ -87,13 +95,18 @@ pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {
     for (rows, a) in w.chunks_exact(4 * n).zip(acc.chunks_exact_mut(4)) {
         if let [a0, a1, a2, a3] = a {
             // Each chunk is exactly 4n bytes: row r's reads end at r·n + 4·groups ≤ 4n.
-            let mut s = [*a0, *a1, *a2, *a3];
+            let mut s = [0; 4];
             if groups > 0 {
                 s = lanes_dot4(rows, n, xe.words, groups, s);
             }
-            if groups * 4 < n {
-                let tail = dot4_reference(rows, n, x, 4 * groups);
-                s = core::array::from_fn(|r| s[r].wrapping_add(tail[r]));
+            // The columns past the last group of four (fewer than four), row by row.
+            let from = 4 * groups;
+            if let Some(xt) = x.get(from..).filter(|t| !t.is_empty()) {
+                for (acc, row) in s.iter_mut().zip(rows.chunks_exact(n)) {
+                    for (&wi, &xi) in row.get(from..).unwrap_or(&[]).iter().zip(xt) {
+                        *acc = acc.wrapping_add(i32::from(wi as i8) * i32::from(xi));
+                    }
+                }
             }
             [*a0, *a1, *a2, *a3] = s;
             done += 4;
@@ -230,7 +243,7 @@ mod tests {
     #[test]
     fn by_hand() {
         // Rows r = 0..4 are (r, −r, 2, 127, 9) as int8 bytes (n = 5), a fifth row (1, 1, 1,
-        // 1, 1) is left to the caller; x = (1, 2, −3, −128, 4), acc starts at 10·r.
+        // 1, 1) is left to the caller; x = (1, 2, −3, −128, 4); acc holds 10·r before.
         let mut w = [0u8; 25];
         for (i, b) in w.iter_mut().enumerate() {
             let r = (i / 5) as i8;
@@ -241,22 +254,22 @@ mod tests {
             };
         }
         let x = [1i8, 2, -3, -128, 4];
-        let mut buf = [0u32; 4];
+        let mut buf = [MaybeUninit::uninit(); 4];
         let xe = expand(&x, &mut buf);
         assert_eq!(xe.groups(), 1);
+        // Lanes: (x0, x2) = (1, −3), (x1, x3) = (2, −128); the buffer's second pair unused.
+        assert_eq!(xe.words, [0xFFFD_0001, 0xFF80_0002]);
         let mut acc = [0, 10, 20, 30, 40];
         assert_eq!(matvec4(&w, &xe, &mut acc), 4);
-        // 10r + r − 2r − 6 − 16256 + 36; the fifth accumulator untouched.
+        // r − 2r − 6 − 16256 + 36 (what acc held is overwritten); the fifth untouched.
         let want: [i32; 5] = core::array::from_fn(|r| {
             if r < 4 {
-                9 * r as i32 - 6 - 16256 + 36
+                -(r as i32) - 6 - 16256 + 36
             } else {
                 40
             }
         });
         assert_eq!(acc, want);
-        // Lanes: (x0, x2) = (1, −3), (x1, x3) = (2, −128).
-        assert_eq!(buf[..2], [0xFFFD_0001, 0xFF80_0002]);
         assert_eq!(dot4_reference(&w, 5, &x, 2), [-6 - 16256 + 36; 4]);
         // Too few accumulators or weights for a group: nothing done.
         let xe = expand(&x, &mut buf);
@@ -282,13 +295,13 @@ mod tests {
             x.iter_mut().for_each(|v| *v = next() as i8);
             let (w, x) = (&w[..9 * n], &x[..n]);
             for words in [2 * (n / 4), 2, 0] {
-                let mut buf = [0u32; 124];
+                let mut buf = [MaybeUninit::uninit(); 124];
                 let xe = expand(x, &mut buf[..words]);
                 let mut acc = [7i32; 9];
                 assert_eq!(matvec4(w, &xe, &mut acc), 8);
                 for r in 0..9 {
                     let want = if r < 8 {
-                        x.iter().zip(&w[r * n..]).fold(7i32, |s, (&xi, &wi)| {
+                        x.iter().zip(&w[r * n..]).fold(0i32, |s, (&xi, &wi)| {
                             s.wrapping_add(i32::from(xi) * i32::from(wi as i8))
                         })
                     } else {

@@ -1,9 +1,10 @@
 //! The int8 matrix–vector kernel of the quantized layers (`crate::blob`), apart from the model
-//! format it serves: `acc[o] += Σ_i w[o][i] · x[i]`, sums modulo 2³².
+//! format it serves: `acc[o] = Σ_i w[o][i] · x[i]`, sums modulo 2³² (stored, not added, so the
+//! accumulators need no clearing between layers).
 //!
 //! [`matvec_i8_reference`] is the portable kernel, the reference every other one is checked
 //! against. With the `dsp` feature (ARMv7E-M targets: Cortex-M4/M7) [`matvec_i8`] widens the
-//! activations once (`onboard_dsp::expand`) and runs four rows at a time through
+//! activations once (`onboard_dsp::expand`, into an uninitialized buffer) and runs four rows at a time through
 //! `onboard_dsp::matvec4` (SXTB16 + SMLAD, two multiply-accumulates per instruction; the `unsafe`
 //! stays in that crate). Both give the same bits: integer addition
 //! modulo 2³² does not depend on the order of the terms (the firmware check runs the golden
@@ -30,7 +31,8 @@ use crate::config::MAX_OBS;
 fn matvec_i8_dsp(w: &[u8], x: &[i8], acc: &mut [i32]) {
     // The activations widened once for all the row groups (an input longer than MAX_OBS
     // widens its first columns; the rest goes through the kernel's scalar tail).
-    let mut buf = [0u32; 2 * (MAX_OBS / 4)];
+    // Left uninitialized: `expand` hands out only the words it writes.
+    let mut buf = [core::mem::MaybeUninit::uninit(); 2 * (MAX_OBS / 4)];
     let xe = onboard_dsp::expand(x, &mut buf);
     let rows = onboard_dsp::matvec4(w, &xe, acc);
     let (Some(w_rest), Some(acc_rest)) = (
@@ -42,17 +44,25 @@ fn matvec_i8_dsp(w: &[u8], x: &[i8], acc: &mut [i32]) {
     matvec_i8_reference(w_rest, x, acc_rest);
 }
 
-/// `acc[o] += Σ_i w[o][i] · x[i]` for the rows of `w` (row-major, `x.len()` columns), two rows
+/// `acc[o] = Σ_i w[o][i] · x[i]` for the rows of `w` (row-major, `x.len()` columns), two rows
 /// at a time so that each activation load serves two multiply-accumulates (`ldrsb` + `smlabb`
-/// per MAC on Cortex-M4). Rows past `acc.len()` are ignored; no index can go out of bounds.
+/// per MAC on Cortex-M4). Rows past `acc.len()` are ignored, accumulators past the rows of `w`
+/// keep what they held; no index can go out of bounds.
 #[inline]
 pub fn matvec_i8_reference(w: &[u8], x: &[i8], acc: &mut [i32]) {
     let n = x.len().max(1);
     let mut rows = w.chunks_exact(n);
     let mut accs = acc.chunks_exact_mut(2);
     for a in accs.by_ref() {
-        let (Some(r0), Some(r1)) = (rows.next(), rows.next()) else {
-            return;
+        let (r0, r1) = match (rows.next(), rows.next()) {
+            (Some(r0), Some(r1)) => (r0, r1),
+            // The weights end inside this pair of accumulators: one row, or none, is left.
+            (r0, _) => {
+                if let (Some(row), Some(d)) = (r0, a.first_mut()) {
+                    *d = dot1(row, x);
+                }
+                return;
+            }
         };
         let (mut s0, mut s1) = (0i32, 0i32);
         let (xc, wc0, wc1) = (x.chunks_exact(4), r0.chunks_exact(4), r1.chunks_exact(4));
@@ -76,16 +86,20 @@ pub fn matvec_i8_reference(w: &[u8], x: &[i8], acc: &mut [i32]) {
             s1 = s1.wrapping_add(i32::from(a1 as i8) * xi);
         }
         for (d, s) in a.iter_mut().zip([s0, s1]) {
-            *d = d.wrapping_add(s);
+            *d = s;
         }
     }
     for (d, row) in accs.into_remainder().iter_mut().zip(rows) {
-        let mut s = 0i32;
-        for (&xi, &wi) in x.iter().zip(row) {
-            s = s.wrapping_add(i32::from(wi as i8) * i32::from(xi));
-        }
-        *d = d.wrapping_add(s);
+        *d = dot1(row, x);
     }
+}
+
+/// One row against `x`, modulo 2³².
+#[inline]
+fn dot1(row: &[u8], x: &[i8]) -> i32 {
+    x.iter().zip(row).fold(0i32, |s, (&xi, &wi)| {
+        s.wrapping_add(i32::from(wi as i8) * i32::from(xi))
+    })
 }
 
 #[cfg(test)]
@@ -129,10 +143,16 @@ mod tests {
 
     #[test]
     fn reference_by_hand() {
-        // W = [[1, -2], [127, -128], [3, 4]] as bytes, x = (5, -1), acc starts at (10, 0, -1).
+        // W = [[1, -2], [127, -128], [3, 4]] as bytes, x = (5, -1); acc held (10, 0, -1, 9).
         let w = [1u8, (-2i8) as u8, 127, 128, 3, 4];
-        let mut acc = [10, 0, -1];
+        let mut acc = [10, 0, -1, 9];
         matvec_i8_reference(&w, &[5, -1], &mut acc);
-        assert_eq!(acc, [10 + 5 + 2, 635 + 128, -1 + 15 - 4]);
+        // The sums replace what was there; the fourth accumulator has no row and keeps 9 (the
+        // third row ends the weights inside the second pair of accumulators).
+        assert_eq!(acc, [5 + 2, 635 + 128, 15 - 4, 9]);
+        // An odd number of accumulators: the third row alone.
+        let mut acc = [0, 0, 4];
+        matvec_i8_reference(&w, &[5, -1], &mut acc);
+        assert_eq!(acc, [7, 763, 11]);
     }
 }

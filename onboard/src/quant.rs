@@ -32,12 +32,7 @@ fn doubling_high_mul(a: i32, b: i32) -> i32 {
 /// Rounding arithmetic right shift by `exponent` ∈ [0, 31], round half away from zero.
 #[inline]
 pub fn rounding_divide_by_pot(x: i32, exponent: i32) -> i32 {
-    let e = exponent.clamp(0, 31) as u32;
-    // 2^e − 1 in 32 bits (e ≤ 31): the same value as through i64, without a 64-bit shift.
-    let mask = (1u32 << e).wrapping_sub(1) as i32;
-    let remainder = x & mask;
-    let threshold = (mask >> 1) + i32::from(x < 0);
-    (x >> e) + i32::from(remainder > threshold)
+    rounding_shift_right(x, exponent.clamp(0, 31) as u32)
 }
 
 /// x · M · 2^shift for a Q31 multiplier M ∈ [2³⁰, 2³¹) (or 0) and `shift` ∈ [−31, 30]:
@@ -56,42 +51,59 @@ pub fn multiply_by_quantized_multiplier(x: i32, multiplier: i32, shift: i32) -> 
 /// with the left shift only where there is one. The int8 layers' requantization.
 #[inline]
 pub fn requantize_validated(x: i32, multiplier: i32, shift: i32) -> i32 {
-    let (shifted, right) = if shift > 0 {
-        (x.saturating_mul(1i32 << shift.min(30)), 0)
+    if shift > 0 {
+        rounding_divide_by_pot(
+            doubling_high_mul(x.saturating_mul(1i32 << shift.min(30)), multiplier),
+            0,
+        )
     } else {
-        (x, shift.saturating_neg())
-    };
-    rounding_divide_by_pot(doubling_high_mul(shifted, multiplier), right)
+        // −shift ∈ [0, 31] for a validated shift, where `& 31` and the clamp of
+        // [`rounding_divide_by_pot`] are the identity; the mask keeps any other input total.
+        rounding_shift_right(
+            doubling_high_mul(x, multiplier),
+            shift.wrapping_neg() as u32 & 31,
+        )
+    }
+}
+
+/// [`rounding_divide_by_pot`] for an exponent already in [0, 31].
+#[inline]
+fn rounding_shift_right(x: i32, e: u32) -> i32 {
+    // 2^e − 1 in 32 bits (e ≤ 31): the same value as through i64, without a 64-bit shift.
+    let mask = (1u32 << (e & 31)).wrapping_sub(1) as i32;
+    let remainder = x & mask;
+    let threshold = (mask >> 1) + i32::from(x < 0);
+    (x >> (e & 31)) + i32::from(remainder > threshold)
 }
 
 /// Quantizes one input value: q = clamp(round(x / s) + z, −128, 127), round half away from
 /// zero, NaN → z. `inv_scale` is 1/s computed once.
 ///
-/// Computed as truncation plus a correction on the fraction (exact for |v| ≤ 255, where
-/// `v − trunc(v)` has no rounding error), which Cortex-M4F does in a few instructions
-/// (`VCVT` truncates); `libm::roundf` there is a bit-manipulation routine. Equal to
-/// `clamp(roundf(v), −255, 255) + z` for every input (tested against it).
+/// Computed as truncation plus a correction on the fraction, which Cortex-M4F does in a few
+/// instructions; `libm::roundf` there is a bit-manipulation routine. `v as i32` truncates,
+/// saturates and maps NaN to 0, as `VCVT` does, so no test on the float is needed:
+/// - |v| < 2²³: `v − trunc(v)` has no rounding error, and the fraction test rounds;
+/// - 2²³ ≤ |v| < 2³¹: v is an integer, the fraction is 0;
+/// - beyond, and ±∞: the truncation saturates, the correction saturates the same way, and the
+///   clamp to ±255 gives what `roundf` would;
+/// - NaN: 0, and the fraction (NaN) passes neither test.
+///
+/// Equal to `clamp(roundf(v), −255, 255) + z` for every input (tested against it).
 #[inline]
 pub fn quantize(x: f32, inv_scale: f32, zero_point: i32) -> i8 {
     let v = x * inv_scale;
-    let r = if v.is_nan() {
-        0
-    } else if v >= 255.0 {
-        255
-    } else if v <= -255.0 {
-        -255
+    let t = v as i32;
+    let frac = v - t as f32;
+    let r = if frac >= 0.5 {
+        t.saturating_add(1)
+    } else if frac <= -0.5 {
+        t.saturating_sub(1)
     } else {
-        let t = v as i32;
-        let frac = v - t as f32;
-        if frac >= 0.5 {
-            t + 1
-        } else if frac <= -0.5 {
-            t - 1
-        } else {
-            t
-        }
+        t
     };
-    r.saturating_add(zero_point).clamp(-128, 127) as i8
+    r.clamp(-255, 255)
+        .saturating_add(zero_point)
+        .clamp(-128, 127) as i8
 }
 
 #[cfg(test)]
@@ -254,6 +266,15 @@ mod tests {
             0.49999997,
             -0.49999997,
         ]);
+        // Where the fraction stops existing (2²³, 2²⁴) and where the truncation saturates
+        // (2³¹, 2³²), a few ulps either side, both signs.
+        for e in [22, 23, 24, 31, 32] {
+            let p = (1u64 << e) as f32;
+            for d in -3i32..=3 {
+                let x = f32::from_bits((p.to_bits() as i32 + d) as u32);
+                inputs.extend([x, -x, x + 0.5, -x - 0.5]);
+            }
+        }
         let mut bits = 0x1234_5679u32;
         for _ in 0..200_000 {
             bits ^= bits << 13;
@@ -262,7 +283,18 @@ mod tests {
             inputs.push(f32::from_bits(bits));
         }
         for &x in &inputs {
-            for (inv, z) in [(1.0f32, 0), (1.0, -128), (1.0, 127), (0.37, 5), (13.0, -9)] {
+            // Zero points outside int8 too: the ±255 clamp must act before the zero point.
+            for (inv, z) in [
+                (1.0f32, 0),
+                (1.0, -128),
+                (1.0, 127),
+                (0.37, 5),
+                (13.0, -9),
+                (1.0, 300),
+                (1.0, -300),
+                (0.5, 100_000),
+                (0.5, -100_000),
+            ] {
                 assert_eq!(
                     quantize(x, inv, z),
                     quantize_roundf(x, inv, z),

@@ -236,22 +236,23 @@ fn le_i32(b: &[u8]) -> i32 {
 /// One requantized int8 layer: out[o] = clamp(z + MBQM(b[o] + Σ w[o][i] x[i], M[o], s[o])),
 /// with `bmq` holding the biases, multipliers and shifts (i32 LE, `out.len()` each).
 #[inline]
-fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32) {
-    let h = out.len().min(MAX_HIDDEN);
-    let mut acc = [0i32; MAX_HIDDEN];
+fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32, acc: &mut [i32]) {
+    let h = out.len().min(acc.len());
     let acc = &mut acc[..h];
     let (b, rest) = bmq.split_at(bmq.len().min(4 * h));
     let (m, sh) = rest.split_at(rest.len().min(4 * h));
-    for (a, bias) in acc.iter_mut().zip(b.chunks_exact(4)) {
-        *a = le_i32(bias);
-    }
+    // The kernel stores the sums and the bias joins them at requantization (the same value
+    // modulo 2³²): copying the biases in first was a misaligned memcpy of 14 instructions per
+    // word, and `acc` needs no clearing between layers.
     crate::kernel::matvec_i8(w, x, acc);
-    for (((o, &a), m), sh) in out
+    for ((((o, &a), b), m), sh) in out
         .iter_mut()
         .zip(acc.iter())
+        .zip(b.chunks_exact(4))
         .zip(m.chunks_exact(4))
         .zip(sh.chunks_exact(4))
     {
+        let a = le_i32(b).wrapping_add(a);
         // The validator admits only m ≥ 0 and shifts in [−31, 30] (`check_actor`).
         let y = z_out.saturating_add(requantize_validated(a, le_i32(m), le_i32(sh)));
         // ReLU in the quantized domain: the real value 0 is z_out.
@@ -281,12 +282,15 @@ impl QActor<'_> {
         }
         let l = self.layout;
         let part = |a: usize, b: usize| s.get(a..b).unwrap_or(&[]);
+        // One accumulator buffer for both hidden layers (the kernel overwrites it).
+        let mut acc = [0i32; MAX_HIDDEN];
         dense_q8(
             part(l.w1, l.b1),
             part(l.b1, l.w2),
             &t.x[..n_in],
             &mut t.h1[..h],
             z1,
+            &mut acc,
         );
         dense_q8(
             part(l.w2, l.b2),
@@ -294,17 +298,21 @@ impl QActor<'_> {
             &t.h1[..h],
             &mut t.h2[..h],
             z2,
+            &mut acc,
         );
         let w3 = part(l.w3, l.b3);
         let b3 = part(l.b3, l.deq3);
         let deq = part(l.deq3, l.len);
         let acc = &mut t.acc3[..o];
-        for (a, b) in acc.iter_mut().zip(b3.chunks_exact(4)) {
-            *a = le_i32(b);
-        }
         crate::kernel::matvec_i8(w3, &t.h2[..h], acc);
-        for ((logit, &a), dq) in out.iter_mut().zip(acc.iter()).zip(deq.chunks_exact(4)) {
-            *logit = a as f32 * f32::from_le_bytes([dq[0], dq[1], dq[2], dq[3]]);
+        for (((logit, a), b), dq) in out
+            .iter_mut()
+            .zip(acc.iter_mut())
+            .zip(b3.chunks_exact(4))
+            .zip(deq.chunks_exact(4))
+        {
+            *a = le_i32(b).wrapping_add(*a);
+            *logit = *a as f32 * f32::from_le_bytes([dq[0], dq[1], dq[2], dq[3]]);
         }
     }
 
