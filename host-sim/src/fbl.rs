@@ -81,15 +81,56 @@ pub fn rate_bps(gamma: f64, n: f64, bandwidth_hz: f64, q_inv_eps: f64) -> f64 {
     bandwidth_hz * ((1.0 + gamma).log2() - (dispersion(gamma) / n).sqrt() * q_inv_eps * LOG2_E)
 }
 
+/// The two terms of the FBL rate that depend on γ alone: C = log₂(1+γ) and V(γ)
+/// ([`dispersion`]). A link whose SINR stays the same over a slot computes them once
+/// ([`Capacity::memo`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capacity {
+    /// The SINR they are for.
+    pub gamma: f64,
+    /// log₂(1+γ).
+    pub c: f64,
+    /// V(γ).
+    pub v: f64,
+}
+
+impl Capacity {
+    /// The terms for `gamma`.
+    #[inline]
+    pub fn of(gamma: f64) -> Self {
+        Capacity {
+            gamma,
+            c: (1.0 + gamma).log2(),
+            v: dispersion(gamma),
+        }
+    }
+
+    /// The terms for `gamma`, reusing `self` when it is for the same γ (bit for bit: the
+    /// terms are a function of γ alone, so the result is [`Capacity::of`]`(gamma)`).
+    #[inline]
+    pub fn memo(&mut self, gamma: f64) -> Self {
+        if self.gamma.to_bits() != gamma.to_bits() {
+            *self = Capacity::of(gamma);
+        }
+        *self
+    }
+}
+
 /// Bits an LP segment of duration `tau_seg_s` carries (`eq:SentBits` term R·τ_seg):
 /// n = W τ_seg, bits = n log₂(1+γ) − √(nV) Q⁻¹(ε) log₂e, and 0 where that is negative.
 #[inline]
 pub fn segment_bits(gamma: f64, tau_seg_s: f64, bandwidth_hz: f64, q_inv_eps: f64) -> f64 {
+    segment_bits_at(&Capacity::of(gamma), tau_seg_s, bandwidth_hz, q_inv_eps)
+}
+
+/// [`segment_bits`] with the γ terms given.
+#[inline]
+pub fn segment_bits_at(cap: &Capacity, tau_seg_s: f64, bandwidth_hz: f64, q_inv_eps: f64) -> f64 {
     let n = bandwidth_hz * tau_seg_s;
-    if !(n > 0.0 && gamma > 0.0) {
+    if !(n > 0.0 && cap.gamma > 0.0) {
         return 0.0;
     }
-    let bits = n * (1.0 + gamma).log2() - (n * dispersion(gamma)).sqrt() * q_inv_eps * LOG2_E;
+    let bits = n * cap.c - (n * cap.v).sqrt() * q_inv_eps * LOG2_E;
     bits.max(0.0)
 }
 
@@ -98,12 +139,17 @@ pub fn segment_bits(gamma: f64, tau_seg_s: f64, bandwidth_hz: f64, q_inv_eps: f6
 /// τ = ((√(WV) Q⁻¹ log₂e + √(WV (Q⁻¹ log₂e)² + 4 W log₂(1+γ) D)) / (2 W log₂(1+γ)))².
 /// Infinite where γ ≤ 0.
 pub fn sp_time_s(gamma: f64, bits: f64, bandwidth_hz: f64, q_inv_eps: f64) -> f64 {
-    let c = (1.0 + gamma).log2();
+    sp_time_at(&Capacity::of(gamma), bits, bandwidth_hz, q_inv_eps)
+}
+
+/// [`sp_time_s`] with the γ terms given.
+pub fn sp_time_at(cap: &Capacity, bits: f64, bandwidth_hz: f64, q_inv_eps: f64) -> f64 {
+    let c = cap.c;
     if !(c > 0.0) {
         return f64::INFINITY;
     }
     let w = bandwidth_hz;
-    let v = dispersion(gamma);
+    let v = cap.v;
     let qe = q_inv_eps * LOG2_E;
     let num = (w * v).sqrt() * qe + (w * v * qe * qe + 4.0 * w * c * bits).sqrt();
     let x = num / (2.0 * w * c);

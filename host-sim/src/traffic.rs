@@ -106,15 +106,27 @@ impl Mmpp {
 /// independent Poisson variables is Poisson), so it is exact for any mean and never
 /// underflows.
 pub fn poisson(rng: &mut Rng, mean: f64) -> u32 {
-    if !(mean > 0.0) {
-        return 0;
-    }
-    let mut remaining = mean;
+    poisson_with_limits(rng, knuth_limits(mean))
+}
+
+/// The limits e^{−chunk} of Knuth's method for `mean`, one per chunk of at most 16, in the
+/// order [`poisson`] uses them (none for a mean that is not positive).
+pub fn knuth_limits(mean: f64) -> impl Iterator<Item = f64> {
+    let mut remaining = if mean > 0.0 { mean } else { 0.0 };
+    std::iter::from_fn(move || {
+        (remaining > 0.0).then(|| {
+            let chunk = remaining.min(16.0);
+            remaining -= chunk;
+            (-chunk).exp()
+        })
+    })
+}
+
+/// [`poisson`] with its limits given ([`knuth_limits`], computed once for a mean drawn from
+/// again and again): the same draws from `rng`, the same count.
+pub fn poisson_with_limits(rng: &mut Rng, limits: impl IntoIterator<Item = f64>) -> u32 {
     let mut n = 0u32;
-    while remaining > 0.0 {
-        let chunk = remaining.min(16.0);
-        remaining -= chunk;
-        let limit = (-chunk).exp();
+    for limit in limits {
         let mut p = uniform(rng);
         while p > limit {
             n += 1;
@@ -122,6 +134,30 @@ pub fn poisson(rng: &mut Rng, mean: f64) -> u32 {
         }
     }
     n
+}
+
+/// What one slot of length τ draws from an MMPP, for each state (index: `high as usize`),
+/// computed once: the exponentials are the same every slot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PerSlot {
+    /// [`Mmpp::switch_probability`] in the low and the high state.
+    pub switch: [f64; 2],
+    /// [`knuth_limits`] of the slot's mean arrivals λτ in the low and the high state.
+    pub limits: [Vec<f64>; 2],
+}
+
+impl Mmpp {
+    /// [`PerSlot`] for slots of length `tau_s`.
+    pub fn per_slot(&self, tau_s: f64) -> PerSlot {
+        let state = |high: bool| knuth_limits(self.rate(high) * tau_s).collect();
+        PerSlot {
+            switch: [
+                self.switch_probability(false, tau_s),
+                self.switch_probability(true, tau_s),
+            ],
+            limits: [state(false), state(true)],
+        }
+    }
 }
 
 #[cfg(test)]
@@ -154,6 +190,45 @@ mod tests {
         };
         let p = s.switch_probability(false, 1.0);
         assert!(p > 0.99 && p < 1.0);
+    }
+
+    /// The precomputed draws are the direct ones: the same probabilities, and the same counts
+    /// from the same random stream (means with one chunk, several, an exact multiple of 16,
+    /// zero and NaN).
+    #[test]
+    fn per_slot_draws_are_the_direct_draws() {
+        for (low, high) in [(0.3, 1.6), (0.0, 40.0), (16.0, 32.0), (f64::NAN, 5.5)] {
+            let m = Mmpp {
+                lambda_low: low,
+                lambda_high: high,
+                beta_lh: 0.1,
+                beta_hl: 0.5,
+                p_lp: 0.5,
+            };
+            let tau = 1.0;
+            let ps = m.per_slot(tau);
+            for high in [false, true] {
+                assert_eq!(ps.switch[high as usize], m.switch_probability(high, tau));
+                let mean = m.rate(high) * tau;
+                let chunks = if mean > 0.0 {
+                    (mean / 16.0).ceil() as usize
+                } else {
+                    0
+                };
+                assert_eq!(ps.limits[high as usize].len(), chunks, "mean {mean}");
+                let (mut a, mut b) = (
+                    stream(3, 0, crate::rng::Purpose::Arrivals),
+                    stream(3, 0, crate::rng::Purpose::Arrivals),
+                );
+                for _ in 0..2000 {
+                    let direct = poisson(&mut a, mean);
+                    let planned =
+                        poisson_with_limits(&mut b, ps.limits[high as usize].iter().copied());
+                    assert_eq!(direct, planned, "mean {mean}");
+                }
+                assert_eq!(uniform(&mut a), uniform(&mut b), "same draws consumed");
+            }
+        }
     }
 
     #[test]

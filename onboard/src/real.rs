@@ -89,6 +89,20 @@ macro_rules! impl_real {
 /// FPU operations, so it is fast there and gives the same bits on every IEEE platform.
 #[inline]
 pub fn sqrt_f32(x: f32) -> f32 {
+    // Positive, normal and finite (nearly every call): straight to the iteration, with none of
+    // the special cases' tests and no scale (× 1 is exact, so the bits are those the special
+    // path would give).
+    if (f32::MIN_POSITIVE..f32::INFINITY).contains(&x) {
+        return newton_sqrt(x);
+    }
+    sqrt_special(x)
+}
+
+/// [`sqrt_f32`] for zero, subnormals, infinities, negative numbers and NaN (out of line: rare,
+/// and inlined it would copy the iteration into every caller).
+#[cold]
+#[inline(never)]
+fn sqrt_special(x: f32) -> f32 {
     if !(x > 0.0) || x == f32::INFINITY {
         // 0 → 0, −0 → −0, ∞ → ∞, negative and NaN → NaN.
         return if x == 0.0 || x == f32::INFINITY {
@@ -103,11 +117,16 @@ pub fn sqrt_f32(x: f32) -> f32 {
     } else {
         (x, 1.0)
     };
+    newton_sqrt(x) * scale
+}
+
+/// Three Newton–Raphson steps from the bit-level first guess, for a positive normal x.
+#[inline]
+fn newton_sqrt(x: f32) -> f32 {
     let mut y = f32::from_bits(0x1FBD_1DF5 + (x.to_bits() >> 1));
     y = 0.5 * (y + x / y);
     y = 0.5 * (y + x / y);
-    y = 0.5 * (y + x / y);
-    y * scale
+    0.5 * (y + x / y)
 }
 
 /// 10^x in f32 as e^(x ln 10). `libm::exp10f` computes in f64, which the Cortex-M4F FPU
@@ -139,6 +158,7 @@ impl_real!(
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use super::*;
 
     #[test]
@@ -159,6 +179,60 @@ mod tests {
         assert!(sqrt_f32(-1.0).is_nan() && sqrt_f32(f32::NAN).is_nan());
         let tiny = f32::from_bits(1);
         assert!((f64::from(sqrt_f32(tiny)) / f64::from(tiny).sqrt() - 1.0).abs() < 2e-7);
+    }
+
+    /// The former formulation: one path with the special cases tested first and the scale
+    /// applied to every result.
+    fn sqrt_f32_one_path(x: f32) -> f32 {
+        if !(x > 0.0) || x == f32::INFINITY {
+            return if x == 0.0 || x == f32::INFINITY {
+                x
+            } else {
+                f32::NAN
+            };
+        }
+        let (x, scale) = if x < f32::MIN_POSITIVE {
+            (x * 16_777_216.0, 1.0 / 4096.0)
+        } else {
+            (x, 1.0)
+        };
+        let mut y = f32::from_bits(0x1FBD_1DF5 + (x.to_bits() >> 1));
+        y = 0.5 * (y + x / y);
+        y = 0.5 * (y + x / y);
+        y = 0.5 * (y + x / y);
+        y * scale
+    }
+
+    /// The fast path gives the bits of the one-path formulation: on the class boundaries and
+    /// on 4 million bit patterns of every sign, exponent and payload.
+    #[test]
+    fn sqrt_f32_fast_path_is_bit_identical() {
+        let mut xs = std::vec![
+            0.0f32,
+            -0.0,
+            f32::MIN_POSITIVE,
+            f32::from_bits(f32::MIN_POSITIVE.to_bits() - 1),
+            f32::from_bits(f32::MIN_POSITIVE.to_bits() + 1),
+            f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::from_bits(1),
+        ];
+        let mut bits = 0x9E37_79B9u32;
+        for _ in 0..4_000_000 {
+            bits ^= bits << 13;
+            bits ^= bits >> 17;
+            bits ^= bits << 5;
+            xs.push(f32::from_bits(bits));
+        }
+        for x in xs {
+            let (got, want) = (sqrt_f32(x), sqrt_f32_one_path(x));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "sqrt({x:e}): {got:e} vs {want:e}"
+            );
+        }
     }
 
     #[test]

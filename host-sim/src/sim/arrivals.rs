@@ -4,21 +4,21 @@
 use super::state::Arrival;
 use super::Env;
 use crate::rng::{below, uniform};
-use crate::traffic::poisson;
+use crate::traffic::poisson_with_limits;
 
 impl Env {
     /// Draws the slot's MMPP switches and arrivals (sorted by mini-slot, then GT).
     pub(super) fn draw_traffic(&mut self) -> [u32; 2] {
-        let tau = self.sc.tau_s;
         self.drawn.clear();
         for g in &mut self.gts {
-            if uniform(&mut self.rng_mmpp) < g.mmpp.switch_probability(g.high, tau) {
+            if uniform(&mut self.rng_mmpp) < g.per_slot.switch[usize::from(g.high)] {
                 g.high = !g.high;
             }
         }
         let l = self.minislots as u32;
         for (i, g) in self.gts.iter().enumerate() {
-            let n = poisson(&mut self.rng_arrivals, g.mmpp.rate(g.high) * tau);
+            let limits = g.per_slot.limits[usize::from(g.high)].iter().copied();
+            let n = poisson_with_limits(&mut self.rng_arrivals, limits);
             for _ in 0..n {
                 let minislot = below(&mut self.rng_arrivals, l);
                 let lp = uniform(&mut self.rng_arrivals) < g.mmpp.p_lp;

@@ -74,6 +74,8 @@ pub struct Env {
     drawn: Vec<Arrival>,
     per_minislot: Vec<u32>,
     gain: Vec<f64>,
+    /// The FBL terms of each UAV's last link SINR (reused while it stays the same).
+    capacity: Vec<crate::fbl::Capacity>,
     /// Received power of each UAV at each GT as the onboard side computes it (f32, `[U·K]`).
     power: Vec<f32>,
     /// Covered GT indices of each UAV this slot (ascending).
@@ -145,6 +147,7 @@ impl Env {
                     x,
                     y,
                     kind,
+                    per_slot: mmpp.per_slot(sc.tau_s),
                     mmpp,
                     high,
                     lp: VecDeque::with_capacity(usize::from(sc.q_max_lp)),
@@ -205,6 +208,7 @@ impl Env {
             drawn: Vec::new(),
             per_minislot: Vec::new(),
             gain: vec![0.0; u * k],
+            capacity: vec![crate::fbl::Capacity::of(f64::NAN); u],
             power: Vec::with_capacity(u * k),
             covered: vec![Vec::with_capacity(k); u],
             service: vec![Service::default(); u],

@@ -4,7 +4,7 @@
 
 use super::state::{Flight, Lp, Segment, Sp};
 use super::Env;
-use crate::fbl::{segment_bits, sp_minislots, sp_time_s};
+use crate::fbl::{segment_bits_at, sp_minislots, sp_time_at};
 use crate::rng::uniform;
 use onboard::channel::horizontal_distance;
 
@@ -152,8 +152,9 @@ impl Env {
                     if let Some(k) = choice {
                         let sp = self.gts[k].sp.unwrap_or(Sp { g: 0.0, bits: 0.0 });
                         let gamma = self.realized_sinr(u, k);
+                        let cap = self.capacity[u].memo(gamma);
                         let need =
-                            sp_minislots(sp_time_s(gamma, sp.bits, w, self.q_inv_eps), tau_mini)
+                            sp_minislots(sp_time_at(&cap, sp.bits, w, self.q_inv_eps), tau_mini)
                                 as usize;
                         // An SP that cannot finish inside this interval is not started.
                         if need <= end - l {
@@ -176,7 +177,8 @@ impl Env {
                 s.next_cp = end;
                 if seg_s > 0.0 && !self.gts[sched].lp.is_empty() {
                     let gamma = self.realized_sinr(u, sched);
-                    let bits = segment_bits(gamma, seg_s, w, self.q_inv_eps);
+                    let cap = self.capacity[u].memo(gamma);
+                    let bits = segment_bits_at(&cap, seg_s, w, self.q_inv_eps);
                     self.service[u].seg = Some(Segment { end, bits });
                 }
             }

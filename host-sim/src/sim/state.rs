@@ -1,7 +1,7 @@
 //! The simulator's state between slots: GTs with their buffers and AoI bookkeeping, UAVs,
 //! and the per-slot scratch of arrivals and mini-slot service.
 
-use crate::traffic::{GtType, Mmpp};
+use crate::traffic::{GtType, Mmpp, PerSlot};
 use std::collections::VecDeque;
 
 /// Positions may leave the area by this much through rounding (f32 mask, f64 motion); the
@@ -27,6 +27,8 @@ pub(super) struct Gt {
     pub(super) y: f64,
     pub(super) kind: GtType,
     pub(super) mmpp: Mmpp,
+    /// `mmpp.per_slot(τ)`: the switch probabilities and Poisson limits, computed once.
+    pub(super) per_slot: PerSlot,
     pub(super) high: bool,
     pub(super) lp: VecDeque<Lp>,
     /// B^sent: decoded bits of the head LP so far.
