@@ -98,6 +98,22 @@ pub fn sqrt_f32(x: f32) -> f32 {
     sqrt_special(x)
 }
 
+/// [`sqrt_f32`] of every lane, the same bits, written so that the compiler can vectorize the
+/// iteration over the lanes (the lanes outside the fast path are redone after, one by one).
+#[inline]
+pub fn sqrt_f32_each<const N: usize>(x: [f32; N]) -> [f32; N] {
+    let mut y = [0.0f32; N];
+    for (y, &x) in y.iter_mut().zip(&x) {
+        *y = newton_sqrt(x);
+    }
+    for (y, &x) in y.iter_mut().zip(&x) {
+        if !(f32::MIN_POSITIVE..f32::INFINITY).contains(&x) {
+            *y = sqrt_special(x);
+        }
+    }
+    y
+}
+
 /// [`sqrt_f32`] for zero, subnormals, infinities, negative numbers and NaN (out of line: rare,
 /// and inlined it would copy the iteration into every caller).
 #[cold]
@@ -231,6 +247,42 @@ mod tests {
             assert!(
                 got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
                 "sqrt({x:e}): {got:e} vs {want:e}"
+            );
+        }
+    }
+
+    /// The lane version is the scalar one, lane by lane, on the same bit patterns.
+    #[test]
+    fn sqrt_f32_each_is_sqrt_f32() {
+        let mut bits = 0x2545_F491u32;
+        for _ in 0..200_000 {
+            let x: [f32; 9] = core::array::from_fn(|_| {
+                bits ^= bits << 13;
+                bits ^= bits >> 17;
+                bits ^= bits << 5;
+                f32::from_bits(bits)
+            });
+            for (got, &x) in sqrt_f32_each(x).iter().zip(&x) {
+                let want = sqrt_f32(x);
+                assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()));
+            }
+        }
+        let special = [
+            0.0f32,
+            -0.0,
+            1e-45,
+            f32::INFINITY,
+            -1.0,
+            f32::NAN,
+            4.0,
+            2.0,
+            1e30,
+        ];
+        for (got, &x) in sqrt_f32_each(special).iter().zip(&special) {
+            let want = sqrt_f32(x);
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "{x}"
             );
         }
     }

@@ -13,8 +13,10 @@ use super::{Decision, Policy, SlotContext};
 use crate::rng::Rng;
 use onboard::assign::{best_assignment, own_target};
 use onboard::channel::horizontal_distance;
+use onboard::config::N_MOVES;
 use onboard::mask::Masks;
 use onboard::moves::{next_position, DIRECTIONS, HOVER};
+use onboard::real::sqrt_f32_each;
 use onboard::view::GtStatus;
 use onboard::{LocalView, Params};
 
@@ -243,6 +245,31 @@ pub struct WiLyap {
     cell: Vec<(f32, f32, f32)>,
 }
 
+/// Σ_{k in the cell} W_k · ‖q_u + v_a τ − q_k‖ for every move a, each summed in cell order as
+/// `Iterator::sum` does (from −0.0), so the bits are those of one sum per move; the nine moves
+/// go side by side through [`sqrt_f32_each`], which the compiler vectorizes.
+fn move_costs(v: &LocalView, p: &Params, cell: &[(f32, f32, f32)]) -> [f32; N_MOVES] {
+    let mut nx = [0.0f32; N_MOVES];
+    let mut ny = [0.0f32; N_MOVES];
+    for a in 0..N_MOVES {
+        (nx[a], ny[a]) = next_position(v.x, v.y, a, p.v_max_mps, p.tau_s);
+    }
+    let mut cost = [-0.0f32; N_MOVES];
+    for &(x, y, w) in cell {
+        // horizontal_distance's arithmetic, lane by lane.
+        let mut d2 = [0.0f32; N_MOVES];
+        for a in 0..N_MOVES {
+            let (dx, dy) = (nx[a] - x, ny[a] - y);
+            d2[a] = dx * dx + dy * dy;
+        }
+        let d = sqrt_f32_each(d2);
+        for a in 0..N_MOVES {
+            cost[a] += w * d[a];
+        }
+    }
+    cost
+}
+
 impl Policy for WiLyap {
     fn name(&self) -> &str {
         "wi-lyap"
@@ -279,17 +306,8 @@ impl Policy for WiLyap {
             }
             let tra = m.tra();
             let mut best = (first_allowed(tra), f32::INFINITY);
-            for a in 0..tra.len() {
-                if !tra[a] {
-                    continue;
-                }
-                let (nx, ny) = next_position(v.x, v.y, a, p.v_max_mps, p.tau_s);
-                let cost: f32 = self
-                    .cell
-                    .iter()
-                    .map(|&(x, y, w)| w * horizontal_distance(nx, ny, x, y))
-                    .sum();
-                if cost < best.1 {
+            for (a, &cost) in move_costs(v, p, &self.cell).iter().enumerate() {
+                if tra[a] && cost < best.1 {
                     best = (a, cost);
                 }
             }
