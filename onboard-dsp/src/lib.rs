@@ -100,13 +100,8 @@ pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {
                 s = lanes_dot4(rows, n, xe.words, groups, s);
             }
             // The columns past the last group of four (fewer than four), row by row.
-            let from = 4 * groups;
-            if let Some(xt) = x.get(from..).filter(|t| !t.is_empty()) {
-                for (acc, row) in s.iter_mut().zip(rows.chunks_exact(n)) {
-                    for (&wi, &xi) in row.get(from..).unwrap_or(&[]).iter().zip(xt) {
-                        *acc = acc.wrapping_add(i32::from(wi as i8) * i32::from(xi));
-                    }
-                }
+            if groups * 4 < n {
+                s = dot4_add(rows, n, x, 4 * groups, s);
             }
             [*a0, *a1, *a2, *a3] = s;
             done += 4;
@@ -115,18 +110,23 @@ pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {
     done
 }
 
-/// The scalar reference: one multiply-accumulate per term, over columns `from..x.len()`.
+/// The scalar reference: one multiply-accumulate per term, over columns `from..` of the first
+/// four rows of `w` that it holds completely (row r is `w[r·stride..][..stride]`), against
+/// `x[from..]`.
 #[inline]
 pub fn dot4_reference(w: &[u8], stride: usize, x: &[i8], from: usize) -> [i32; 4] {
-    let mut s = [0i32; 4];
-    for (r, acc) in s.iter_mut().enumerate() {
-        let row = r
-            .checked_mul(stride)
-            .and_then(|start| start.checked_add(from))
-            .and_then(|start| w.get(start..))
-            .unwrap_or(&[]);
+    dot4_add(w, stride, x, from, [0; 4])
+}
+
+/// `init` plus [`dot4_reference`]'s sums, added in place (how [`matvec4`] does its columns
+/// past the last group of four).
+#[inline]
+fn dot4_add(w: &[u8], stride: usize, x: &[i8], from: usize, init: [i32; 4]) -> [i32; 4] {
+    let mut s = init;
+    let xt = x.get(from..).unwrap_or(&[]);
+    for (acc, row) in s.iter_mut().zip(w.chunks_exact(stride.max(1))) {
         // Row r's weight `from + j` meets input `from + j`, as many as both hold.
-        for (&wi, &xi) in row.iter().zip(x.get(from..).unwrap_or(&[])) {
+        for (&wi, &xi) in row.get(from..).unwrap_or(&[]).iter().zip(xt) {
             *acc = acc.wrapping_add(i32::from(wi as i8) * i32::from(xi));
         }
     }
