@@ -52,21 +52,20 @@ pub fn multiply_by_quantized_multiplier(x: i32, multiplier: i32, shift: i32) -> 
 #[inline]
 pub fn requantize_validated(x: i32, multiplier: i32, shift: i32) -> i32 {
     if shift > 0 {
-        rounding_divide_by_pot(
-            doubling_high_mul(x.saturating_mul(1i32 << shift.min(30)), multiplier),
-            0,
-        )
+        // A left shift: the rounding right shift by 0 that follows is the identity.
+        doubling_high_mul(x.saturating_mul(1i32 << shift.min(30)), multiplier)
     } else {
-        // −shift ∈ [0, 31] for a validated shift, where `& 31` and the clamp of
-        // [`rounding_divide_by_pot`] are the identity; the mask keeps any other input total.
+        // −shift ∈ [0, 31] for a validated shift, where the clamp of
+        // [`rounding_divide_by_pot`] is the identity.
         rounding_shift_right(
             doubling_high_mul(x, multiplier),
-            shift.wrapping_neg() as u32 & 31,
+            shift.wrapping_neg() as u32,
         )
     }
 }
 
-/// [`rounding_divide_by_pot`] for an exponent already in [0, 31].
+/// [`rounding_divide_by_pot`] for an exponent in [0, 31] (taken modulo 32, so that any input
+/// stays total).
 #[inline]
 fn rounding_shift_right(x: i32, e: u32) -> i32 {
     // 2^e − 1 in 32 bits (e ≤ 31): the same value as through i64, without a 64-bit shift.
