@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Builds the onboard test firmware for Cortex-M4F and checks it under QEMU (mps2-an386):
-#   1. trainer writes a model (K=40, U=2, hidden 128, one shared actor), its int8 blob and
-#      golden vectors (expected decisions and int8 digests computed on the host);
+#   1. trainer writes a model (K=40, U=2, hidden 128, one shared actor), its blob (int8
+#      weights, int16 activations) and golden vectors (expected decisions and digests
+#      computed on the host);
 #   2. the firmware links only if no panic path survives (see firmware/src/main.rs);
 #   3. it must reproduce every golden vector bit for bit, and must fail on a corrupted one;
 #   4. with ../shared/tools/qemu-insncount it reports instructions per decision, and it reports
 #      flash and RAM;
-#   5. steps 2-4 run twice: with the portable int8 kernel and with the DSP kernel (`dsp`).
+#   5. steps 2-4 run twice: with the portable kernel and with the DSP kernel (`dsp`).
 # Needs: qemu-system-arm, binutils-arm-none-eabi, gcc (installed by .ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -69,12 +70,12 @@ check() {
   grep -q "golden vectors bit-exact" "$log"
   if grep -q "^insncount: marker" "$log"; then
     # Markers per vector: 1 → 2 the complete decision; 3 → 4 observation, 4 → 5 masks,
-    # 5 → 6 priors, 6 → 7 the int8 network.
+    # 5 → 6 priors, 6 → 7 the network.
     awk -v macs="$macs" '
       /^insncount: marker/ { n++; gsub(/[(+]/, "", $7); m = (n - 1) % 7; d[m] += $7; c[m]++ }
       END {
         printf "decision (observation to action): %.0f instructions, %.2f per MAC (%d MACs)\n", d[1]/c[1], d[1]/c[1]/macs, macs
-        printf "  observation %.0f, masks %.0f, priors %.0f, int8 network %.0f (%.2f per MAC)\n", d[3]/c[3], d[4]/c[4], d[5]/c[5], d[6]/c[6], d[6]/c[6]/macs
+        printf "  observation %.0f, masks %.0f, priors %.0f, network %.0f (%.2f per MAC)\n", d[3]/c[3], d[4]/c[4], d[5]/c[5], d[6]/c[6], d[6]/c[6]/macs
       }' "$log"
   fi
   golden=$(stat -c %s "$fw/golden.gld")

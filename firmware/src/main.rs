@@ -2,8 +2,8 @@
 //!
 //! It embeds a quantized model and golden vectors (both written by `trainer` on the host),
 //! validates the blob, runs the complete decision (observation to action) on every vector,
-//! checks the decision and a digest of the int8 intermediates bit for bit, measures the stack
-//! high-water mark by painting, and exits through semihosting with success or failure.
+//! checks the decision and a digest of the quantized intermediates bit for bit, measures the
+//! stack high-water mark by painting, and exits through semihosting with success or failure.
 //!
 //! **Panic-freedom proof**: the panic handler calls a function that does not exist. If any
 //! panic path survives optimization anywhere in the binary — `onboard` or this harness — the

@@ -186,7 +186,7 @@ fn inspect_model(path: &str) -> Result<()> {
         let h = m.header();
         let d = h.dims();
         println!(
-            "{path}: quantized blob, format version {}",
+            "{path}: quantized blob, format version {} (int8 weights, int16 activations)",
             onboard::blob::FORMAT_VERSION
         );
         println!("method          {}", h.method.name());

@@ -1,14 +1,15 @@
-//! # onboard-dsp — four int8 dot products at two multiply-accumulates per instruction
+//! # onboard-dsp — four int8 × int16 dot products at two multiply-accumulates per instruction
 //!
-//! [`matvec4`] computes `acc[r] = Σ_i w_r[i]·x[i]` four weight rows at a time against one
-//! int8 activation vector, the inner loop of `onboard`'s int8 layers. The activations are first widened once
-//! per layer by [`expand`] into int16 lane pairs in the order the DSP loop consumes them
-//! ([`Expanded`], the CMSIS-NN "reordered q7 → q15" step): for each group of four inputs
-//! `(x0, x1, x2, x3)`, the words `(x0 | x2 << 16)` and `(x1 | x3 << 16)`. On ARM (built for
-//! ARMv7E-M: the `thumbv7em-*` targets, Cortex-M4 and M7) [`matvec4`] then runs the DSP-extension
-//! loop: one `LDRD` brings the four widened activations, and per row one 32-bit load brings four
-//! int8 weights, `SXTB16` (and `SXTB16 …, ROR #8`) sign-extends their even and odd bytes into
-//! the matching int16 lanes, and two `SMLAD`s multiply both lane pairs and add them to the row's
+//! [`matvec4`] computes `acc[r] = Σ_i w_r[i]·x[i]` four int8 weight rows at a time against one
+//! int16 activation vector, the inner loop of `onboard`'s quantized layers. The activations are
+//! first laid out once per layer by [`expand`] in int16 lane pairs in the order the DSP loop
+//! consumes them ([`Expanded`], the order of CMSIS-NN's reordered weights, applied to the
+//! activations): for each group of four inputs `(x0, x1, x2, x3)`, the words
+//! `(x0 | x2 << 16)` and `(x1 | x3 << 16)`. On ARM (built for ARMv7E-M: the `thumbv7em-*`
+//! targets, Cortex-M4 and M7) [`matvec4`] then runs the DSP-extension loop: one `LDRD` brings
+//! four activations in their lanes, and per row one 32-bit load brings four int8 weights,
+//! `SXTB16` (and `SXTB16 …, ROR #8`) sign-extends their even and odd bytes into the matching
+//! int16 lanes, and two `SMLAD`s multiply both lane pairs and add them to the row's
 //! accumulator — two MACs per instruction, the activation words shared by four rows, eight
 //! columns per loop turn. Elsewhere the same lanes are multiplied in portable code; the
 //! columns past the last group of four always are.
@@ -26,8 +27,8 @@
 //! - the kernels agree bit for bit with the scalar reference `Σ w·x` (`dot4_reference`): sums
 //!   are taken modulo 2³² everywhere (`SMLAD` wraps and only sets the sticky Q flag, which
 //!   nothing reads; the portable code uses `wrapping_add`), and integer addition modulo 2³² does
-//!   not depend on the order of the terms; the lanes hold the activations exactly (int8 fits
-//!   int16);
+//!   not depend on the order of the terms; the lanes hold the int16 activations exactly, and
+//!   `SMLAD`'s 16 × 16-bit products of them with the sign-extended int8 weights are exact;
 //! - the instructions exist on every ARMv7E-M core; `thumbv7m`/`thumbv6m` have no DSP
 //!   extension and must not enable `onboard`'s `dsp` feature (the assembler refuses them).
 #![no_std]
@@ -35,12 +36,12 @@
 
 use core::mem::MaybeUninit;
 
-/// Activations widened by [`expand`]: for group g of four inputs, `words[2g]` holds inputs
+/// Activations laid out by [`expand`]: for group g of four inputs, `words[2g]` holds inputs
 /// 4g and 4g+2 as int16 lanes (low, high), `words[2g+1]` inputs 4g+1 and 4g+3.
 #[derive(Debug)]
 pub struct Expanded<'a> {
     words: &'a [u32],
-    x: &'a [i8],
+    x: &'a [i16],
 }
 
 impl<'a> Expanded<'a> {
@@ -51,20 +52,20 @@ impl<'a> Expanded<'a> {
     }
 }
 
-/// One int16 lane pair from two int8 values (`lo` in bits 0–15, `hi` in bits 16–31).
+/// One int16 lane pair (`lo` in bits 0–15, `hi` in bits 16–31).
 #[inline]
-fn lanes(lo: i8, hi: i8) -> u32 {
-    u32::from(lo as i16 as u16) | (u32::from(hi as i16 as u16) << 16)
+fn lanes(lo: i16, hi: i16) -> u32 {
+    u32::from(lo as u16) | (u32::from(hi as u16) << 16)
 }
 
-/// Widens every complete group of four of `x` into `buf` (as many groups as `buf` holds
+/// Lays every complete group of four of `x` out in lane pairs into `buf` (as many groups as `buf` holds
 /// pairs of words for) and returns them with `x`, ready for [`matvec4`].
 ///
 /// `buf` may be uninitialized: only the words written here are read, so a buffer sized for the
-/// largest layer costs nothing to set up (clearing it cost more than the widening on
+/// largest layer costs nothing to set up (clearing it cost more than the layout on
 /// Cortex-M4).
 #[inline]
-pub fn expand<'a>(x: &'a [i8], buf: &'a mut [MaybeUninit<u32>]) -> Expanded<'a> {
+pub fn expand<'a>(x: &'a [i16], buf: &'a mut [MaybeUninit<u32>]) -> Expanded<'a> {
     let mut used = 0;
     for (pair, q) in buf.chunks_exact_mut(2).zip(x.chunks_exact(4)) {
         if let ([e, o], [x0, x1, x2, x3]) = (pair, q) {
@@ -81,8 +82,8 @@ pub fn expand<'a>(x: &'a [i8], buf: &'a mut [MaybeUninit<u32>]) -> Expanded<'a> 
 }
 
 /// `acc[r] = Σ_i w[r·n + i]·x[i]` (sums modulo 2³²) for the rows of `w` (row-major int8
-/// stored as bytes, n columns: the length of the activations `xe` was made from) in complete groups of four that `w` and `acc`
-/// both hold; returns the number of rows done, a multiple of 4 (the caller does the rest).
+/// stored as bytes, n columns: the length of the activations `xe` was made from) in complete
+/// groups of four that `w` and `acc` both hold; returns the number of rows done, a multiple of 4 (the caller does the rest).
 #[inline]
 pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {
     let x = xe.x;
@@ -114,14 +115,14 @@ pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {
 /// four rows of `w` that it holds completely (row r is `w[r·stride..][..stride]`), against
 /// `x[from..]`.
 #[inline]
-pub fn dot4_reference(w: &[u8], stride: usize, x: &[i8], from: usize) -> [i32; 4] {
+pub fn dot4_reference(w: &[u8], stride: usize, x: &[i16], from: usize) -> [i32; 4] {
     dot4_add(w, stride, x, from, [0; 4])
 }
 
 /// `init` plus [`dot4_reference`]'s sums, added in place (how [`matvec4`] does its columns
 /// past the last group of four).
 #[inline]
-fn dot4_add(w: &[u8], stride: usize, x: &[i8], from: usize, init: [i32; 4]) -> [i32; 4] {
+fn dot4_add(w: &[u8], stride: usize, x: &[i16], from: usize, init: [i32; 4]) -> [i32; 4] {
     let mut s = init;
     let xt = x.get(from..).unwrap_or(&[]);
     for (acc, row) in s.iter_mut().zip(w.chunks_exact(stride.max(1))) {
@@ -243,7 +244,7 @@ mod tests {
     #[test]
     fn by_hand() {
         // Rows r = 0..4 are (r, −r, 2, 127, 9) as int8 bytes (n = 5), a fifth row (1, 1, 1,
-        // 1, 1) is left to the caller; x = (1, 2, −3, −128, 4); acc holds 10·r before.
+        // 1, 1) is left to the caller; x = (1, 2, −3, −32768, 4); acc holds 10·r before.
         let mut w = [0u8; 25];
         for (i, b) in w.iter_mut().enumerate() {
             let r = (i / 5) as i8;
@@ -253,24 +254,24 @@ mod tests {
                 [r, r.wrapping_neg(), 2, 127, 9][i % 5] as u8
             };
         }
-        let x = [1i8, 2, -3, -128, 4];
+        let x = [1i16, 2, -3, -32768, 4];
         let mut buf = [MaybeUninit::uninit(); 4];
         let xe = expand(&x, &mut buf);
         assert_eq!(xe.groups(), 1);
-        // Lanes: (x0, x2) = (1, −3), (x1, x3) = (2, −128); the buffer's second pair unused.
-        assert_eq!(xe.words, [0xFFFD_0001, 0xFF80_0002]);
+        // Lanes: (x0, x2) = (1, −3), (x1, x3) = (2, −32768); the buffer's second pair unused.
+        assert_eq!(xe.words, [0xFFFD_0001, 0x8000_0002]);
         let mut acc = [0, 10, 20, 30, 40];
         assert_eq!(matvec4(&w, &xe, &mut acc), 4);
-        // r − 2r − 6 − 16256 + 36 (what acc held is overwritten); the fifth untouched.
+        // r − 2r − 6 − 127·32768 + 36 (what acc held is overwritten); the fifth untouched.
         let want: [i32; 5] = core::array::from_fn(|r| {
             if r < 4 {
-                -(r as i32) - 6 - 16256 + 36
+                -(r as i32) - 6 - 127 * 32768 + 36
             } else {
                 40
             }
         });
         assert_eq!(acc, want);
-        assert_eq!(dot4_reference(&w, 5, &x, 2), [-6 - 16256 + 36; 4]);
+        assert_eq!(dot4_reference(&w, 5, &x, 2), [-6 - 127 * 32768 + 36; 4]);
         // Too few accumulators or weights for a group: nothing done.
         let xe = expand(&x, &mut buf);
         assert_eq!(matvec4(&w[..19], &xe, &mut acc), 0);
@@ -291,8 +292,8 @@ mod tests {
         for n in [1usize, 3, 4, 5, 8, 11, 12, 16, 31, 245] {
             let mut w = [0u8; 9 * 245];
             w.iter_mut().for_each(|b| *b = next() as u8);
-            let mut x = [0i8; 245];
-            x.iter_mut().for_each(|v| *v = next() as i8);
+            let mut x = [0i16; 245];
+            x.iter_mut().for_each(|v| *v = next() as i16);
             let (w, x) = (&w[..9 * n], &x[..n]);
             for words in [2 * (n / 4), 2, 0] {
                 let mut buf = [MaybeUninit::uninit(); 124];

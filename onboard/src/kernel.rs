@@ -1,18 +1,19 @@
-//! The int8 matrix–vector kernel of the quantized layers (`crate::blob`), apart from the model
-//! format it serves: `acc[o] = Σ_i w[o][i] · x[i]`, sums modulo 2³² (stored, not added, so the
-//! accumulators need no clearing between layers).
+//! The matrix–vector kernel of the quantized layers (`crate::blob`): int8 weights against
+//! int16 activations, apart from the model format it serves: `acc[o] = Σ_i w[o][i] · x[i]`,
+//! sums modulo 2³² (stored, not added, so the accumulators need no clearing between layers;
+//! a validated blob keeps every true sum inside i32, so they are exact).
 //!
 //! [`matvec_i8_reference`] is the portable kernel, the reference every other one is checked
-//! against. With the `dsp` feature (ARMv7E-M targets: Cortex-M4/M7) [`matvec_i8`] widens the
-//! activations once (`onboard_dsp::expand`, into an uninitialized buffer) and runs four rows at a time through
-//! `onboard_dsp::matvec4` (SXTB16 + SMLAD, two multiply-accumulates per instruction; the `unsafe`
-//! stays in that crate). Both give the same bits: integer addition
-//! modulo 2³² does not depend on the order of the terms (the firmware check runs the golden
-//! vectors with each kernel).
+//! against. With the `dsp` feature (ARMv7E-M targets: Cortex-M4/M7) [`matvec_i8`] lays the
+//! activations out in lane pairs once (`onboard_dsp::expand`, into an uninitialized buffer)
+//! and runs four rows at a time through `onboard_dsp::matvec4` (SXTB16 + SMLAD, two
+//! multiply-accumulates per instruction; the `unsafe` stays in that crate). Both give the same
+//! bits: integer addition modulo 2³² does not depend on the order of the terms (the firmware
+//! check runs the golden vectors with each kernel).
 
 /// The layer kernel the crate is built with (see the module docs).
 #[inline]
-pub fn matvec_i8(w: &[u8], x: &[i8], acc: &mut [i32]) {
+pub fn matvec_i8(w: &[u8], x: &[i16], acc: &mut [i32]) {
     #[cfg(feature = "dsp")]
     matvec_i8_dsp(w, x, acc);
     #[cfg(not(feature = "dsp"))]
@@ -28,8 +29,8 @@ use crate::config::MAX_OBS;
 /// that follow a short weight slice) through the reference, which thus decides every edge case.
 #[cfg(any(feature = "dsp", test))]
 #[inline]
-fn matvec_i8_dsp(w: &[u8], x: &[i8], acc: &mut [i32]) {
-    // The activations widened once for all the row groups (an input longer than MAX_OBS
+fn matvec_i8_dsp(w: &[u8], x: &[i16], acc: &mut [i32]) {
+    // The activations laid out in lanes once for all the row groups (an input longer than MAX_OBS
     // widens its first columns; the rest goes through the kernel's scalar tail).
     // Left uninitialized: `expand` hands out only the words it writes.
     let mut buf = [core::mem::MaybeUninit::uninit(); 2 * (MAX_OBS / 4)];
@@ -45,11 +46,11 @@ fn matvec_i8_dsp(w: &[u8], x: &[i8], acc: &mut [i32]) {
 }
 
 /// `acc[o] = Σ_i w[o][i] · x[i]` for the rows of `w` (row-major, `x.len()` columns), two rows
-/// at a time so that each activation load serves two multiply-accumulates (`ldrsb` + `smlabb`
+/// at a time so that each activation load serves two multiply-accumulates (`ldrsh` + `smlabb`
 /// per MAC on Cortex-M4). Rows past `acc.len()` are ignored, accumulators past the rows of `w`
 /// keep what they held; no index can go out of bounds.
 #[inline]
-pub fn matvec_i8_reference(w: &[u8], x: &[i8], acc: &mut [i32]) {
+pub fn matvec_i8_reference(w: &[u8], x: &[i16], acc: &mut [i32]) {
     let n = x.len().max(1);
     let mut rows = w.chunks_exact(n);
     let mut accs = acc.chunks_exact_mut(2);
@@ -69,7 +70,7 @@ pub fn matvec_i8_reference(w: &[u8], x: &[i8], acc: &mut [i32]) {
         let (xt, t0, t1) = (xc.remainder(), wc0.remainder(), wc1.remainder());
         for ((xq, q0), q1) in xc.zip(wc0).zip(wc1) {
             if let (Ok(xq), Ok(q0), Ok(q1)) = (
-                <[i8; 4]>::try_from(xq),
+                <[i16; 4]>::try_from(xq),
                 <[u8; 4]>::try_from(q0),
                 <[u8; 4]>::try_from(q1),
             ) {
@@ -96,7 +97,7 @@ pub fn matvec_i8_reference(w: &[u8], x: &[i8], acc: &mut [i32]) {
 
 /// One row against `x`, modulo 2³².
 #[inline]
-fn dot1(row: &[u8], x: &[i8]) -> i32 {
+fn dot1(row: &[u8], x: &[i16]) -> i32 {
     x.iter().zip(row).fold(0i32, |s, (&xi, &wi)| {
         s.wrapping_add(i32::from(wi as i8) * i32::from(xi))
     })
@@ -130,7 +131,7 @@ mod tests {
             (9, 3),
         ] {
             let w: Vec<u8> = (0..rows * cols).map(|_| next() as u8).collect();
-            let x: Vec<i8> = (0..cols).map(|_| next() as i8).collect();
+            let x: Vec<i16> = (0..cols).map(|_| next() as i16).collect();
             let bias: Vec<i32> = (0..rows).map(|_| next() as i32).collect();
             for cut in [w.len(), w.len().saturating_sub(cols + 1), w.len() / 2] {
                 let (mut want, mut got) = (bias.clone(), bias.clone());
@@ -144,6 +145,7 @@ mod tests {
     #[test]
     fn reference_by_hand() {
         // W = [[1, -2], [127, -128], [3, 4]] as bytes, x = (5, -1); acc held (10, 0, -1, 9).
+        // Then x = (32767, −32768), the int16 extremes.
         let w = [1u8, (-2i8) as u8, 127, 128, 3, 4];
         let mut acc = [10, 0, -1, 9];
         matvec_i8_reference(&w, &[5, -1], &mut acc);
@@ -154,5 +156,14 @@ mod tests {
         let mut acc = [0, 0, 4];
         matvec_i8_reference(&w, &[5, -1], &mut acc);
         assert_eq!(acc, [7, 763, 11]);
+        matvec_i8_reference(&w, &[32767, -32768], &mut acc);
+        assert_eq!(
+            acc,
+            [
+                32767 + 65536,
+                127 * 32767 + 128 * 32768,
+                3 * 32767 - 4 * 32768
+            ]
+        );
     }
 }

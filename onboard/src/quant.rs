@@ -1,5 +1,6 @@
-//! Fixed-point primitives of the int8 path, with the integer semantics of TFLite Micro and
-//! CMSIS-NN (gemmlowp's `SaturatingRoundingDoublingHighMul` and `RoundingDivideByPOT`).
+//! Fixed-point primitives of the quantized path (int8 weights, int16 activations), with the
+//! integer semantics of TFLite Micro and CMSIS-NN (gemmlowp's
+//! `SaturatingRoundingDoublingHighMul` and `RoundingDivideByPOT`).
 //!
 //! Written by hand: no `no_std` crate offers these exact semantics, and bit-exactness with the
 //! std golden model depends on them. Every operation is total (saturating or wrapping), so no
@@ -48,7 +49,7 @@ pub fn multiply_by_quantized_multiplier(x: i32, multiplier: i32, shift: i32) -> 
 /// [`multiply_by_quantized_multiplier`] for the parameters a validated blob holds
 /// (`multiplier ≥ 0`, `shift` ∈ [−31, 30]): the same value, without the one saturating case
 /// of [`srdhm`] (both factors `i32::MIN`), which a non-negative multiplier cannot reach, and
-/// with the left shift only where there is one. The int8 layers' requantization.
+/// with the left shift only where there is one. The quantized layers' requantization.
 #[inline]
 pub fn requantize_validated(x: i32, multiplier: i32, shift: i32) -> i32 {
     if shift > 0 {
@@ -75,8 +76,8 @@ fn rounding_shift_right(x: i32, e: u32) -> i32 {
     (x >> (e & 31)) + i32::from(remainder > threshold)
 }
 
-/// Quantizes one input value: q = clamp(round(x / s) + z, −128, 127), round half away from
-/// zero, NaN → z. `inv_scale` is 1/s computed once.
+/// Quantizes one input value to int16, symmetric: q = clamp(round(x / s), −32768, 32767),
+/// round half away from zero, NaN → 0. `inv_scale` is 1/s computed once.
 ///
 /// Computed as truncation plus a correction on the fraction, which Cortex-M4F does in a few
 /// instructions; `libm::roundf` there is a bit-manipulation routine. `v as i32` truncates,
@@ -84,12 +85,12 @@ fn rounding_shift_right(x: i32, e: u32) -> i32 {
 /// - |v| < 2²³: `v − trunc(v)` has no rounding error, and the fraction test rounds;
 /// - 2²³ ≤ |v| < 2³¹: v is an integer, the fraction is 0;
 /// - beyond, and ±∞: the truncation saturates, the correction saturates the same way, and the
-///   clamp to ±255 gives what `roundf` would;
+///   clamp gives what `roundf` would;
 /// - NaN: 0, and the fraction (NaN) passes neither test.
 ///
-/// Equal to `clamp(roundf(v), −255, 255) + z` for every input (tested against it).
+/// Equal to `clamp(roundf(v), −32768, 32767)` for every input (tested against it).
 #[inline]
-pub fn quantize(x: f32, inv_scale: f32, zero_point: i32) -> i8 {
+pub fn quantize(x: f32, inv_scale: f32) -> i16 {
     let v = x * inv_scale;
     let t = v as i32;
     let frac = v - t as f32;
@@ -100,9 +101,7 @@ pub fn quantize(x: f32, inv_scale: f32, zero_point: i32) -> i8 {
     } else {
         t
     };
-    r.clamp(-255, 255)
-        .saturating_add(zero_point)
-        .clamp(-128, 127) as i8
+    r.clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16
 }
 
 #[cfg(test)]
@@ -222,19 +221,14 @@ mod tests {
         assert_eq!(multiply_by_quantized_multiplier(3, q31(0.75), 2), 9);
     }
 
-    /// The former formulation (libm's roundf, then the ±255 clamp).
-    fn quantize_roundf(x: f32, inv_scale: f32, zero_point: i32) -> i8 {
+    /// The plain formulation: libm's roundf, then the clamp to int16.
+    fn quantize_roundf(x: f32, inv_scale: f32) -> i16 {
         let v = libm::roundf(x * inv_scale);
-        let q = if v.is_nan() {
-            zero_point
-        } else if v >= 255.0 {
-            255 + zero_point
-        } else if v <= -255.0 {
-            -255 + zero_point
+        if v.is_nan() {
+            0
         } else {
-            v as i32 + zero_point
-        };
-        q.clamp(-128, 127) as i8
+            v.clamp(-32768.0, 32767.0) as i16
+        }
     }
 
     /// Every f32 whose product with the scale lands near a rounding boundary or a clamp, and
@@ -242,7 +236,10 @@ mod tests {
     #[test]
     fn quantize_equals_roundf_everywhere() {
         let mut inputs = std::vec::Vec::new();
-        for k in -600i32..=600 {
+        for k in (-600i32..=600)
+            .chain(65_000..=66_000)
+            .chain(-66_000..=-65_000)
+        {
             let half = k as f32 * 0.5;
             for d in [-2i32, -1, 0, 1, 2] {
                 inputs.push(f32::from_bits((half.to_bits() as i32 + d) as u32));
@@ -282,34 +279,21 @@ mod tests {
             inputs.push(f32::from_bits(bits));
         }
         for &x in &inputs {
-            // Zero points outside int8 too: the ±255 clamp must act before the zero point.
-            for (inv, z) in [
-                (1.0f32, 0),
-                (1.0, -128),
-                (1.0, 127),
-                (0.37, 5),
-                (13.0, -9),
-                (1.0, 300),
-                (1.0, -300),
-                (0.5, 100_000),
-                (0.5, -100_000),
-            ] {
-                assert_eq!(
-                    quantize(x, inv, z),
-                    quantize_roundf(x, inv, z),
-                    "{x:e} {inv} {z}"
-                );
+            for inv in [1.0f32, 0.37, 13.0, 0.5, 3276.7] {
+                assert_eq!(quantize(x, inv), quantize_roundf(x, inv), "{x:e} {inv}");
             }
         }
     }
 
     #[test]
     fn quantize_rounds_and_saturates() {
-        assert_eq!(quantize(0.5, 2.0, 0), 1);
-        assert_eq!(quantize(0.25, 2.0, 0), 1); // 0.5 → 1, half away from zero
-        assert_eq!(quantize(-0.25, 2.0, 0), -1);
-        assert_eq!(quantize(1e30, 2.0, 3), 127);
-        assert_eq!(quantize(f32::NEG_INFINITY, 2.0, 3), -128);
-        assert_eq!(quantize(f32::NAN, 2.0, -7), -7);
+        assert_eq!(quantize(0.5, 2.0), 1);
+        assert_eq!(quantize(0.25, 2.0), 1); // 0.5 → 1, half away from zero
+        assert_eq!(quantize(-0.25, 2.0), -1);
+        assert_eq!(quantize(16383.75, 2.0), 32767); // 32767.5 → 32768, saturated
+        assert_eq!(quantize(-16384.0, 2.0), -32768);
+        assert_eq!(quantize(1e30, 2.0), 32767);
+        assert_eq!(quantize(f32::NEG_INFINITY, 2.0), -32768);
+        assert_eq!(quantize(f32::NAN, 2.0), 0);
     }
 }

@@ -75,3 +75,55 @@ fn corrupt_blobs_are_typed_errors() {
         assert!(QModel::new(&g).is_err());
     }
 }
+
+/// Every layer row's sums must fit i32 for any int16 input: a bias at the headroom
+/// i32::MAX − 32768 Σ|w| is accepted, one more is refused; and a format-2 blob (int8
+/// activations) is refused with a re-export message.
+#[test]
+fn accumulator_bound_and_format_2() {
+    let s = scenario("paper-k20-a1000", &["K=6"]);
+    let (_, _, blob) = model(&s, Method::MaHeadNet, 16, true, 9);
+    let q = QModel::new(&blob).unwrap();
+    let d = q.header().dims();
+    let layout = onboard::blob::ActorLayout::new(&d).unwrap();
+    let payload = 8 + usize::from(u16::from_le_bytes([blob[6], blob[7]])) + 4;
+    let with_crc = |mut b: Vec<u8>| {
+        let body = b.len() - 4;
+        let crc = onboard::blob::crc32(&b[..body]).to_le_bytes();
+        b[body..].copy_from_slice(&crc);
+        b
+    };
+    // Row r of W1 (D columns) with b1[r], and row r of W3 (H columns) with b3[r].
+    for (w, b_at, cols, row) in [
+        (layout.w1, layout.b1, d.obs(), 3),
+        (layout.w3, layout.b3, d.hidden, 5),
+    ] {
+        let at = payload + w + row * cols;
+        let l1: i64 = blob[at..at + cols]
+            .iter()
+            .map(|&v| i64::from((v as i8).unsigned_abs()))
+            .sum();
+        let room = i64::from(i32::MAX) - 32768 * l1;
+        assert!(room > 0);
+        for (bias, ok) in [
+            (room, true),
+            (-room, true),
+            (room + 1, false),
+            (-room - 1, false),
+        ] {
+            let mut b = blob.clone();
+            let at = payload + b_at + 4 * row;
+            b[at..at + 4].copy_from_slice(&(bias as i32).to_le_bytes());
+            let r = QModel::new(with_crc(b)).map(|_| ());
+            match ok {
+                true => assert_eq!(r, Ok(()), "bias {bias} refused"),
+                false => assert_eq!(r, Err(BlobError::BadQuantParams), "bias {bias}"),
+            }
+        }
+    }
+    let mut v2 = blob.clone();
+    v2[4..6].copy_from_slice(&2u16.to_le_bytes());
+    let e = QModel::new(&with_crc(v2)).unwrap_err();
+    assert_eq!(e, BlobError::UnsupportedVersion(2));
+    assert!(e.to_string().contains("re-export"), "{e}");
+}

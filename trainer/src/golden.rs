@@ -1,6 +1,7 @@
-//! The integer golden model of the int8 path, and golden vectors for firmware.
+//! The integer golden model of the quantized path (int8 weights, int16 activations), and
+//! golden vectors for firmware.
 //!
-//! [`forward`] recomputes the int8 forward pass from the plain vectors of a [`QuantActor`] —
+//! [`forward`] recomputes the quantized forward pass from the plain vectors of a [`QuantActor`] —
 //! not from the blob bytes and not with `onboard`'s fixed-point helpers — using 128-bit
 //! products and explicit rounding, so that agreement with `onboard::blob::QActor` bit for bit
 //! is evidence for both.
@@ -17,11 +18,11 @@ use onboard::{LocalView, Params};
 #[derive(Debug, Clone, PartialEq)]
 pub struct GoldenOut {
     /// Quantized input.
-    pub x: Vec<i8>,
+    pub x: Vec<i16>,
     /// First hidden layer.
-    pub h1: Vec<i8>,
+    pub h1: Vec<i16>,
     /// Second hidden layer.
-    pub h2: Vec<i8>,
+    pub h2: Vec<i16>,
     /// Head accumulators.
     pub acc3: Vec<i32>,
     /// acc3 · deq3.
@@ -60,7 +61,8 @@ fn requantize(acc: i32, m: i32, shift: i32) -> i32 {
     shift_round(high_mul(x, m), right)
 }
 
-fn dense(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i8], z: i32) -> Vec<i8> {
+/// A hidden layer with ReLU: clamp(requantize(b + Σ w x), 0, 32767), the sum in i64.
+fn dense(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i16]) -> Vec<i16> {
     let n = x.len();
     (0..b.len())
         .map(|o| {
@@ -68,28 +70,28 @@ fn dense(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i8], z: i32) -> Vec<i8
             for i in 0..n {
                 acc += i64::from(w[o * n + i]) * i64::from(x[i]);
             }
-            let acc = acc as i32;
-            (z + requantize(acc, m[o], sh[o])).clamp(z, 127) as i8
+            let acc = i32::try_from(acc).expect("a validated blob keeps every sum inside i32");
+            requantize(acc, m[o], sh[o]).clamp(0, 32767) as i16
         })
         .collect()
 }
 
-/// The golden int8 forward pass of actor `q` with shape `dims` on `obs`.
+/// The golden quantized forward pass of actor `q` with shape `dims` on `obs`.
 pub fn forward(q: &QuantActor, dims: &Dims, obs: &[f32]) -> GoldenOut {
     let inv = 1.0f32 / q.s_in;
-    let x: Vec<i8> = obs[..dims.obs()]
+    let x: Vec<i16> = obs[..dims.obs()]
         .iter()
         .map(|&v| {
             let r = (v * inv).round();
             if r.is_nan() {
-                q.z_in.clamp(-128, 127) as i8
+                0
             } else {
-                (r.clamp(-1000.0, 1000.0) as i32 + q.z_in).clamp(-128, 127) as i8
+                r.clamp(-32768.0, 32767.0) as i16
             }
         })
         .collect();
-    let h1 = dense(&q.l1.w, &q.l1.b, &q.l1.m, &q.l1.shift, &x, q.z1);
-    let h2 = dense(&q.l2.w, &q.l2.b, &q.l2.m, &q.l2.shift, &h1, q.z2);
+    let h1 = dense(&q.l1.w, &q.l1.b, &q.l1.m, &q.l1.shift, &x);
+    let h2 = dense(&q.l2.w, &q.l2.b, &q.l2.m, &q.l2.shift, &h1);
     let h = dims.hidden;
     let acc3: Vec<i32> = (0..q.b3.len())
         .map(|o| {
@@ -97,7 +99,7 @@ pub fn forward(q: &QuantActor, dims: &Dims, obs: &[f32]) -> GoldenOut {
             for i in 0..h {
                 acc += i64::from(q.w3[o * h + i]) * i64::from(h2[i]);
             }
-            acc as i32
+            i32::try_from(acc).expect("a validated blob keeps every sum inside i32")
         })
         .collect();
     let logits = acc3
@@ -114,12 +116,12 @@ pub fn forward(q: &QuantActor, dims: &Dims, obs: &[f32]) -> GoldenOut {
     }
 }
 
-/// The digest of an int8 forward pass (see the module docs).
-pub fn digest(x: &[i8], h1: &[i8], h2: &[i8], acc3: &[i32]) -> u32 {
+/// The digest of a quantized forward pass (see the module docs).
+pub fn digest(x: &[i16], h1: &[i16], h2: &[i16], acc3: &[i32]) -> u32 {
     onboard::golden::digest(x, h1, h2, acc3)
 }
 
-/// The digest of `onboard`'s own int8 pass.
+/// The digest of `onboard`'s own quantized pass.
 pub fn onboard_digest(actor: &QActor<'_>, dims: &Dims, obs: &[f32]) -> u32 {
     let mut t = QTrace::default();
     let mut out = [0.0f32; onboard::MAX_OUT];

@@ -1,12 +1,12 @@
-//! The quantized model blob: its format (this file) and its zero-copy view with the int8
-//! inference path (`view`: [`QModel`], [`QActor`]).
+//! The quantized model blob: its format (this file) and its zero-copy view with the quantized
+//! inference path, int8 weights and int16 activations (`view`: [`QModel`], [`QActor`]).
 //!
-//! **API Boundary** — the blob format, version 2 (all integers little-endian):
+//! **API Boundary** — the blob format, version 3 (all integers little-endian):
 //!
 //! | offset | size | field |
 //! | --- | --- | --- |
 //! | 0 | 4 | magic `MHN8` |
-//! | 4 | 2 | format version = 2 |
+//! | 4 | 2 | format version = 3 |
 //! | 6 | 2 | header length `hl` |
 //! | 8 | hl | [`Header`], postcard-encoded |
 //! | 8 + hl | 4 | payload length `pl` |
@@ -14,28 +14,30 @@
 //! | 12 + hl + pl | 4 | CRC-32 (IEEE) of every byte before it (prefix, header, payload) |
 //!
 //! The CRC is checked first, before any field is decoded, so a corrupted header (a checkpoint
-//! interval, a dimension, a method) can never yield a model. Version 1 (CRC over the payload
-//! only) is refused with a "re-export" message.
+//! interval, a dimension, a method) can never yield a model. Versions 1 (CRC over the payload
+//! only) and 2 (int8 activations with zero points) are refused with a "re-export" message.
 //!
 //! Actor section (D = observation length, H = hidden width, O = head outputs):
 //!
 //! | field | type | count |
 //! | --- | --- | --- |
 //! | input scale s_in | f32 | 1 |
-//! | input zero point z_in, hidden zero points z_1, z_2 | i32 | 3 |
 //! | κ_sch, κ_tra, κ_int | f32 | 3 |
 //! | W1, b1, M1, shift1 | i8, i32, i32, i32 | H·D, H, H, H |
 //! | W2, b2, M2, shift2 | i8, i32, i32, i32 | H·H, H, H, H |
 //! | W3, b3, deq3 | i8, i32, f32 | O·H, O, O |
 //!
-//! Integer semantics (TFLite/CMSIS-NN): weights symmetric per output channel; activations
-//! per-tensor with zero point; b = round(b_f/(s_x s_w)) − z_x Σ_i w_q (the zero-point term is
-//! folded in at export); y = clamp(z_y + MBQM(acc, M, shift), z_y if ReLU else −128, 127). The
-//! head layer is not requantized: logit = acc · deq3 with deq3 = s_h2 · s_w3 per channel.
+//! Integer semantics (TFLite's 16x8 scheme, CMSIS-NN's s16 kernels): weights int8, symmetric
+//! per output channel; activations int16, symmetric per tensor (zero point 0): the input
+//! q = clamp(round(x/s_in), −32768, 32767), the hidden layers
+//! y = clamp(MBQM(b + acc, M, shift), 0, 32767) (ReLU), with b = round(b_f/(s_x s_w)); the
+//! head layer is not requantized: logit = (b + acc) · deq3 with deq3 = s_h2 · s_w3 per channel.
+//! Every sum is exact: the validator admits a row only if 32768 Σ_i |w_i| + |b| < 2³¹, the
+//! largest |b + acc| any input can give.
 //!
 //! [`QModel::new`] validates everything once (magic, version, header, capacities, exact
-//! length, CRC, zero points, shifts, finite scales); after that no accessor and no inference
-//! call can fail or panic — the view only reads bytes at offsets it has checked.
+//! length, CRC, shifts, finite scales, the accumulator bound); after that no accessor and no
+//! inference call can fail or panic — the view only reads bytes at offsets it has checked.
 
 use crate::config::{MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV};
 use crate::mlp::{check_dims, Dims, Network};
@@ -49,12 +51,12 @@ pub use view::{QActor, QModel, QTrace};
 /// Magic bytes of a blob.
 pub const MAGIC: [u8; 4] = *b"MHN8";
 /// Blob format version.
-pub const FORMAT_VERSION: u16 = 2;
+pub const FORMAT_VERSION: u16 = 3;
 /// Bytes of the trailing CRC.
 pub const CRC_LEN: usize = 4;
 /// Bytes before the header.
 pub const PREFIX_LEN: usize = 8;
-/// Bytes of the actor prelude (s_in, z_in, z_1, z_2, κ).
+/// Bytes of the actor prelude (s_in, κ).
 pub const PRELUDE_LEN: usize = prelude::KAPPA + 3 * 4;
 
 /// Which method produced the weights.
@@ -161,7 +163,8 @@ pub enum BlobError {
     BadLength,
     /// The CRC over the blob does not match.
     BadCrc,
-    /// A zero point, shift, multiplier or scale is out of range.
+    /// A shift, multiplier or scale is out of range, or a layer row whose sums could leave
+    /// i32.
     BadQuantParams,
 }
 
@@ -235,14 +238,8 @@ pub fn crc32_update(state: u32, bytes: &[u8]) -> u32 {
 pub mod prelude {
     /// Input scale s_in (f32).
     pub const S_IN: usize = 0;
-    /// Input zero point z_in (i32).
-    pub const Z_IN: usize = 4;
-    /// Zero point of the first hidden layer (i32).
-    pub const Z1: usize = 8;
-    /// Zero point of the second hidden layer (i32).
-    pub const Z2: usize = 12;
     /// κ_sch, κ_tra, κ_int (3 × f32).
-    pub const KAPPA: usize = 16;
+    pub const KAPPA: usize = 4;
 }
 
 /// Byte offsets of the parts of one actor section, relative to the section start (after the

@@ -1,6 +1,6 @@
 //! The zero-copy view of a blob: validated once by [`QModel::new`], then read at checked
-//! offsets only; the int8 inference of one actor ([`QActor`], the [`Network`] the decision
-//! pipeline runs).
+//! offsets only; the quantized inference of one actor ([`QActor`], the [`Network`] the
+//! decision pipeline runs).
 
 use super::*;
 
@@ -157,20 +157,33 @@ fn section<'p>(header: &Header, layout: &ActorLayout, payload: &'p [u8], a: usiz
     payload.get(a * len..(a + 1) * len).unwrap_or(&[])
 }
 
-/// The quantization parameters of one actor section `s`: zero points in range, scales finite
-/// and positive, multipliers non-negative, shifts in [−31, 30].
+/// The quantization parameters of one actor section `s`: scales finite and positive,
+/// multipliers non-negative, shifts in [−31, 30], and every layer row's sums inside i32
+/// ([`sums_fit`]).
 fn check_actor(header: &Header, layout: &ActorLayout, s: &[u8]) -> Result<(), BlobError> {
     let d = header.dims();
-    let zp_ok = |z: i32| (-128..=127).contains(&z);
     let s_in = rd_f32(s, prelude::S_IN);
     if !(s_in.is_finite() && s_in > 0.0 && (1.0 / s_in).is_finite()) {
         return Err(BlobError::BadQuantParams);
     }
     for i in 0..3 {
-        if !zp_ok(rd_i32(s, prelude::Z_IN + 4 * i)) {
+        if !rd_f32(s, prelude::KAPPA + 4 * i).is_finite() {
             return Err(BlobError::BadQuantParams);
         }
-        if !rd_f32(s, prelude::KAPPA + 4 * i).is_finite() {
+    }
+    let l = layout;
+    let (n_in, h, o) = (d.obs(), d.hidden, d.out());
+    for (w, b, cols, rows) in [
+        (l.w1, l.b1, n_in, h),
+        (l.w2, l.b2, h, h),
+        (l.w3, l.b3, h, o),
+    ] {
+        if !sums_fit(
+            s.get(w..).unwrap_or(&[]),
+            s.get(b..).unwrap_or(&[]),
+            cols,
+            rows,
+        ) {
             return Err(BlobError::BadQuantParams);
         }
     }
@@ -191,7 +204,29 @@ fn check_actor(header: &Header, layout: &ActorLayout, s: &[u8]) -> Result<(), Bl
     Ok(())
 }
 
-/// One validated int8 actor.
+/// Whether every row r < `rows` of the int8 weights `w` (`cols` columns) with its bias `b[r]`
+/// (i32 LE) keeps `b[r] + Σ_i w[r][i] x[i]` inside i32 for every int16 input x:
+/// |b[r]| + 32768 Σ_i |w[r][i]| ≤ i32::MAX. Then the kernels' sums modulo 2³² are the true
+/// sums, as the golden model computes them (and rows of at most 511 columns always fit the
+/// weights' part).
+fn sums_fit(w: &[u8], b: &[u8], cols: usize, rows: usize) -> bool {
+    let rows_w = w.chunks_exact(cols.max(1)).take(rows);
+    let mut n = 0;
+    for (row, bias) in rows_w.zip(b.chunks_exact(4)) {
+        let l1: i64 = row
+            .iter()
+            .map(|&v| i64::from((v as i8).unsigned_abs()))
+            .sum();
+        let bound = i64::from(le_i32(bias)).abs() + 32768 * l1;
+        if bound > i64::from(i32::MAX) {
+            return false;
+        }
+        n += 1;
+    }
+    n == rows
+}
+
+/// One validated actor (int8 weights, int16 activations).
 #[derive(Debug, Clone, Copy)]
 pub struct QActor<'a> {
     dims: Dims,
@@ -200,15 +235,15 @@ pub struct QActor<'a> {
     s: &'a [u8],
 }
 
-/// Integer intermediates of one int8 forward pass (for golden-model comparison).
+/// Integer intermediates of one quantized forward pass (for golden-model comparison).
 #[derive(Debug, Clone, PartialEq)]
 pub struct QTrace {
     /// Quantized input.
-    pub x: [i8; MAX_OBS],
+    pub x: [i16; MAX_OBS],
     /// First hidden layer.
-    pub h1: [i8; MAX_HIDDEN],
+    pub h1: [i16; MAX_HIDDEN],
     /// Second hidden layer.
-    pub h2: [i8; MAX_HIDDEN],
+    pub h2: [i16; MAX_HIDDEN],
     /// Head accumulators.
     pub acc3: [i32; MAX_OUT],
 }
@@ -233,10 +268,11 @@ fn le_i32(b: &[u8]) -> i32 {
     i32::from_le_bytes(w)
 }
 
-/// One requantized int8 layer: out[o] = clamp(z + MBQM(b[o] + Σ w[o][i] x[i], M[o], s[o])),
-/// with `bmq` holding the biases, multipliers and shifts (i32 LE, `out.len()` each).
+/// One requantized hidden layer with ReLU:
+/// out[o] = clamp(MBQM(b[o] + Σ w[o][i] x[i], M[o], s[o]), 0, 32767), with `bmq` holding the
+/// biases, multipliers and shifts (i32 LE, `out.len()` each).
 #[inline]
-fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32, acc: &mut [i32]) {
+fn dense_relu(w: &[u8], bmq: &[u8], x: &[i16], out: &mut [i16], acc: &mut [i32]) {
     let h = out.len().min(acc.len());
     let acc = &mut acc[..h];
     let (b, rest) = bmq.split_at(bmq.len().min(4 * h));
@@ -254,15 +290,15 @@ fn dense_q8(w: &[u8], bmq: &[u8], x: &[i8], out: &mut [i8], z_out: i32, acc: &mu
     {
         let a = le_i32(b).wrapping_add(a);
         // The validator admits only m ≥ 0 and shifts in [−31, 30] (`check_actor`).
-        let y = z_out.saturating_add(requantize_validated(a, le_i32(m), le_i32(sh)));
-        // ReLU in the quantized domain: the real value 0 is z_out.
-        *o = y.max(z_out).min(127) as i8;
+        let y = requantize_validated(a, le_i32(m), le_i32(sh));
+        // ReLU: the real value 0 is the integer 0 (symmetric activations).
+        *o = y.clamp(0, i32::from(i16::MAX)) as i16;
     }
 }
 
 impl QActor<'_> {
-    /// The int8 forward pass, recording the integer intermediates into `t`, and writing the
-    /// dequantized head output into `out`.
+    /// The quantized forward pass, recording the integer intermediates into `t`, and writing
+    /// the dequantized head output into `out`.
     pub fn forward_traced(&self, obs: &[f32], t: &mut QTrace, out: &mut [f32; MAX_OUT]) {
         let d = self.dims;
         let (n_in, h, o) = (
@@ -272,32 +308,25 @@ impl QActor<'_> {
         );
         let s = self.s;
         let inv = 1.0 / rd_f32(s, prelude::S_IN);
-        let (z_in, z1, z2) = (
-            rd_i32(s, prelude::Z_IN),
-            rd_i32(s, prelude::Z1),
-            rd_i32(s, prelude::Z2),
-        );
         for (q, &x) in t.x[..n_in].iter_mut().zip(obs) {
-            *q = quantize(x, inv, z_in);
+            *q = quantize(x, inv);
         }
         let l = self.layout;
         let part = |a: usize, b: usize| s.get(a..b).unwrap_or(&[]);
         // One accumulator buffer for both hidden layers (the kernel overwrites it).
         let mut acc = [0i32; MAX_HIDDEN];
-        dense_q8(
+        dense_relu(
             part(l.w1, l.b1),
             part(l.b1, l.w2),
             &t.x[..n_in],
             &mut t.h1[..h],
-            z1,
             &mut acc,
         );
-        dense_q8(
+        dense_relu(
             part(l.w2, l.b2),
             part(l.b2, l.w3),
             &t.h1[..h],
             &mut t.h2[..h],
-            z2,
             &mut acc,
         );
         let w3 = part(l.w3, l.b3);

@@ -17,8 +17,8 @@
 //! Version 1 (no `gnss_sigma`, neighbour id as u32) reads as σ = 0 and fresh reports: its
 //! u32 id is the version-2 id with zero reserved byte and age.
 //!
-//! The digest ([`digest`]) is the CRC-32 of the quantized input, both hidden layers (as bytes)
-//! and the head accumulators (i32 LE) of the int8 forward pass. The writer emits into any byte
+//! The digest ([`digest`]) is the CRC-32 of the quantized input, both hidden layers (i16 LE)
+//! and the head accumulators (i32 LE) of the quantized forward pass (blob format 3). The writer emits into any byte
 //! sink (no allocation); the reader never panics: a short or inconsistent file reads as `None`.
 
 use crate::blob::{crc32_update, QTrace};
@@ -34,12 +34,12 @@ pub const MAGIC: [u8; 4] = *b"GLD1";
 /// Format version written.
 pub const VERSION: u16 = 2;
 
-/// The CRC-32 of the int8 intermediates (see the module docs).
-pub fn digest(x: &[i8], h1: &[i8], h2: &[i8], acc3: &[i32]) -> u32 {
+/// The CRC-32 of the quantized intermediates (see the module docs).
+pub fn digest(x: &[i16], h1: &[i16], h2: &[i16], acc3: &[i32]) -> u32 {
     let mut crc = !0u32;
     for part in [x, h1, h2] {
         for &v in part {
-            crc = crc32_update(crc, &[v as u8]);
+            crc = crc32_update(crc, &v.to_le_bytes());
         }
     }
     for &a in acc3 {
@@ -48,7 +48,7 @@ pub fn digest(x: &[i8], h1: &[i8], h2: &[i8], acc3: &[i32]) -> u32 {
     !crc
 }
 
-/// [`digest`] of a traced int8 forward pass of an actor of shape `d`.
+/// [`digest`] of a traced quantized forward pass of an actor of shape `d`.
 pub fn trace_digest(t: &QTrace, d: &Dims) -> u32 {
     let take = |n: usize, len: usize| n.min(len);
     digest(

@@ -140,9 +140,14 @@ fn version_1_files_read_as_exact_positions_and_fresh_reports() {
 
 #[test]
 fn digest_is_the_crc_of_the_concatenation() {
-    let (x, h1, h2, acc) = ([1i8, -2, 3], [-128i8, 127], [0i8], [-1i32, 65_536]);
+    let (x, h1, h2, acc) = ([1i16, -2, 3], [-32768i16, 32767], [0i16], [-1i32, 65_536]);
     let mut bytes = Vec::new();
-    bytes.extend(x.iter().chain(&h1).chain(&h2).map(|&v| v as u8));
+    x.iter()
+        .chain(&h1)
+        .chain(&h2)
+        .for_each(|v| bytes.extend(v.to_le_bytes()));
+    // x = (1, −2, 3) as i16 LE, as the module docs say.
+    assert_eq!(bytes[..6], [1, 0, 0xFE, 0xFF, 3, 0]);
     acc.iter().for_each(|a| bytes.extend(a.to_le_bytes()));
     assert_eq!(digest(&x, &h1, &h2, &acc), crate::blob::crc32(&bytes));
     // The standard check value of CRC-32/ISO-HDLC.

@@ -1,15 +1,18 @@
-//! Post-training quantization of a float policy into the onboard int8 blob (format in
-//! `onboard::blob`).
+//! Post-training quantization of a float policy into the onboard blob (format 3 in
+//! `onboard::blob`): int8 weights, int16 activations (TFLite's 16x8 scheme).
 //!
-//! - Activations, per tensor: the input's range is calibrated on observations from host-sim
-//!   rollouts of the float policy itself (min/max, widened to contain 0), asymmetric with zero
-//!   point; hidden ReLU outputs use `[0, max]` with zero point −128.
+//! - Activations, int16 per tensor, symmetric (zero point 0): the scales are calibrated on
+//!   observations from host-sim rollouts of the float policy itself, s = max|x|/32767 for the
+//!   input and max/32767 for each hidden ReLU output. Measured on the shipped K=40, d=1000
+//!   model (each stage alone, in f32, 10 000 greedy decisions): int8 activations moved about
+//!   as many scheduling decisions as the int8 weights (input 30, first hidden layer 21, second
+//!   25, weights 30); with int16 activations the whole path moves what the weights alone do.
 //! - Weights, per output channel, symmetric: s_w = max|w|/127, rounded by GPTQ on the
 //!   layer's calibration inputs ([`gptq`]: each column's rounding error compensated on the
 //!   later columns), not to nearest.
 //! - Biases: first corrected for the weights' remaining error on the calibration states (the
-//!   mean of (W − Ŵ)x, Nagel et al. 2019), then round(b/(s_x s_w)) − z_x Σ_i w_q (zero-point
-//!   term folded in).
+//!   mean of (W − Ŵ)x, Nagel et al. 2019), then round(b/(s_x s_w)), within the headroom that
+//!   keeps the row's sums inside i32 (what `onboard`'s validator requires).
 //! - Requantization: M = s_x s_w / s_y as a Q31 multiplier and a power-of-two shift.
 //!
 //! This file quantizes one actor and writes the blob; `calibrate` gathers the observations and
@@ -39,12 +42,6 @@ pub struct Ranges {
 pub struct QuantActor {
     /// Input scale s_in.
     pub s_in: f32,
-    /// Input zero point.
-    pub z_in: i32,
-    /// Zero points of the two hidden layers.
-    pub z1: i32,
-    /// Zero point of the second hidden layer.
-    pub z2: i32,
     /// κ.
     pub kappa: [f32; 3],
     /// Layer 1: weights, folded biases, Q31 multipliers, shifts.
@@ -114,40 +111,30 @@ pub fn quantize_multiplier(real: f64) -> (i32, i32) {
     (m as i32, e.min(30))
 }
 
-fn fold_bias(b: &[f32], wq: &[i8], cols: usize, s_x: f64, s_w: &[f64], z_x: i32) -> Vec<i32> {
+/// round(b/(s_x s_w)) per row, clamped to the headroom i32::MAX − 32768 Σ_i |w_q| that keeps
+/// every sum of the row inside i32 for any int16 input (`onboard`'s validator admits no more).
+fn fold_bias(b: &[f32], wq: &[i8], cols: usize, s_x: f64, s_w: &[f64]) -> Vec<i32> {
     b.iter()
         .enumerate()
         .map(|(r, &bf)| {
-            let sum: i64 = wq[r * cols..(r + 1) * cols]
+            let l1: i64 = wq[r * cols..(r + 1) * cols]
                 .iter()
-                .map(|&w| i64::from(w))
+                .map(|&w| i64::from(w.unsigned_abs()))
                 .sum();
-            let v = (f64::from(bf) / (s_x * s_w[r])).round() as i64 - i64::from(z_x) * sum;
-            v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+            let room = (i64::from(i32::MAX) - 32768 * l1).max(0);
+            ((f64::from(bf) / (s_x * s_w[r])).round() as i64).clamp(-room, room) as i32
         })
         .collect()
 }
 
-fn asymmetric(lo: f32, hi: f32) -> (f32, i32) {
-    let (lo, hi) = (f64::from(lo.min(0.0)), f64::from(hi.max(0.0)));
-    let s = if hi > lo {
-        (hi - lo) / 255.0
-    } else {
-        1.0 / 255.0
-    };
-    let z = (-128.0 - lo / s).round().clamp(-128.0, 127.0) as i32;
-    (s as f32, z)
+/// The int16 scale of values in [−max_abs, max_abs] (symmetric, zero point 0).
+fn symmetric(max_abs: f32) -> f32 {
+    let m = f64::from(max_abs.abs());
+    (if m > 0.0 { m / 32767.0 } else { 1.0 / 32767.0 }) as f32
 }
 
-fn layer(
-    (wq, sw): (Vec<i8>, Vec<f64>),
-    b: &[f32],
-    cols: usize,
-    s_x: f32,
-    z_x: i32,
-    s_y: f32,
-) -> QuantLayer {
-    let bq = fold_bias(b, &wq, cols, f64::from(s_x), &sw, z_x);
+fn layer((wq, sw): (Vec<i8>, Vec<f64>), b: &[f32], cols: usize, s_x: f32, s_y: f32) -> QuantLayer {
+    let bq = fold_bias(b, &wq, cols, f64::from(s_x), &sw);
     let (m, shift): (Vec<i32>, Vec<i32>) = sw
         .iter()
         .map(|&s| quantize_multiplier(f64::from(s_x) * s / f64::from(s_y)))
@@ -202,9 +189,8 @@ pub fn quantize_actor(p: &FloatPolicy, a: usize, r: &Ranges, data: &[Vec<f32>]) 
     let d = p.dims;
     let act = &p.actors[a];
     let (h, n_in, o) = (d.hidden, d.obs(), d.out());
-    let (s_in, z_in) = asymmetric(r.input.0, r.input.1);
-    let (s1, z1) = asymmetric(0.0, r.h1_max);
-    let (s2, z2) = asymmetric(0.0, r.h2_max);
+    let s_in = symmetric(r.input.0.abs().max(r.input.1.abs()));
+    let (s1, s2) = (symmetric(r.h1_max), symmetric(r.h2_max));
     // The f32 inputs of each layer on the calibration states.
     let run = |w: &[f32], b: &[f32], xs: &[Vec<f32>]| -> Vec<Vec<f32>> {
         xs.iter()
@@ -223,16 +209,13 @@ pub fn quantize_actor(p: &FloatPolicy, a: usize, r: &Ranges, data: &[Vec<f32>]) 
     let b1 = corrected_bias(&act.w1, &q1, &act.b1, n_in, data);
     let b2 = corrected_bias(&act.w2, &q2, &act.b2, h, &h1s);
     let b3f = corrected_bias(&act.w3, &q3, &act.b3, h, &h2s);
-    let l1 = layer(q1, &b1, n_in, s_in, z_in, s1);
-    let l2 = layer(q2, &b2, h, s1, z1, s2);
+    let l1 = layer(q1, &b1, n_in, s_in, s1);
+    let l2 = layer(q2, &b2, h, s1, s2);
     let (w3, sw3) = q3;
-    let b3 = fold_bias(&b3f, &w3, h, f64::from(s2), &sw3, z2);
+    let b3 = fold_bias(&b3f, &w3, h, f64::from(s2), &sw3);
     let deq3 = sw3.iter().map(|&s| (f64::from(s2) * s) as f32).collect();
     QuantActor {
         s_in,
-        z_in,
-        z1,
-        z2,
         kappa: act.kappa,
         l1,
         l2,
@@ -275,9 +258,6 @@ impl QuantPolicy {
             let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
             let i8s = |v: &[i8]| v.iter().map(|&x| x as u8).collect::<Vec<u8>>();
             put(prelude::S_IN, f32s(&[a.s_in]));
-            put(prelude::Z_IN, i32s(&[a.z_in]));
-            put(prelude::Z1, i32s(&[a.z1]));
-            put(prelude::Z2, i32s(&[a.z2]));
             put(prelude::KAPPA, f32s(&a.kappa));
             put(layout.w1, i8s(&a.l1.w));
             put(layout.b1, i32s(&a.l1.b));
@@ -353,11 +333,17 @@ mod tests {
     }
 
     #[test]
-    fn asymmetric_contains_zero_exactly() {
-        let (s, z) = asymmetric(-1.0, 10.0);
-        assert!((s - 11.0 / 255.0).abs() < 1e-7);
-        // Real 0 maps to an integer: z = round(−128 + 1/s).
-        assert_eq!(z, (-128.0f64 + 255.0 / 11.0).round() as i32);
-        assert_eq!(asymmetric(0.0, 4.0).1, -128);
+    fn symmetric_scales_and_bias_headroom() {
+        // The observation's range [−1, 10]: 10 maps to 32767.
+        assert_eq!(symmetric(10.0), (10.0f64 / 32767.0) as f32);
+        assert_eq!(symmetric(-4.0), symmetric(4.0));
+        assert_eq!(symmetric(0.0), (1.0f64 / 32767.0) as f32);
+        // b/(s_x s_w) = 0.5/(0.01 · 0.1) = 500; a row of two weights ±127 leaves
+        // i32::MAX − 32768 · 254 for the bias, which a huge bias meets saturated, both signs.
+        let wq = [127i8, -127];
+        assert_eq!(fold_bias(&[0.5], &wq, 2, 0.01, &[0.1]), vec![500]);
+        let room = i32::MAX - 32768 * 254;
+        assert_eq!(fold_bias(&[1e9], &wq, 2, 0.01, &[0.1]), vec![room]);
+        assert_eq!(fold_bias(&[-1e9], &wq, 2, 0.01, &[0.1]), vec![-room]);
     }
 }
