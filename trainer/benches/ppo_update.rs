@@ -1,0 +1,142 @@
+//! One PPO update of MA-HEAD-Net (two actors and the critic; 4 epochs × 2 minibatches of 256
+//! over a 512-transition buffer from 2 environments, the default profile) on a synthetic
+//! buffer of the shipped shapes: the learner's share of a training run, without the
+//! environment. `scripts/bench_ppo_torch.py` times the same networks and losses in PyTorch.
+//!
+//! `RAYON_NUM_THREADS=1 cargo bench -p trainer --bench ppo_update` (one core, as a sweep
+//! job runs); a full-protocol run (1000 episodes × 1000 steps) makes 2000 such updates.
+#![allow(missing_docs)] // criterion_group! generates undocumented items.
+
+use candle_core::Device;
+use criterion::{criterion_group, criterion_main, Criterion};
+use host_sim::scenario::Scenario;
+use onboard::blob::Method;
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+use trainer::batch::ValueNorm;
+use trainer::init::float_policy;
+use trainer::net::{ActorVars, Critic, GateMode, MASKED};
+use trainer::optim::Adam;
+use trainer::ppo::{Hyper, Learner};
+use trainer::rollout::{state_dim, AgentStep, Step};
+
+fn unit(rng: &mut ChaCha8Rng) -> f32 {
+    (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32
+}
+
+/// A learner as `trainer train` builds it for MA-HEAD-Net, and the 2 × 256 transitions of one
+/// update: observations, priors and rewards uniform, a quarter of the scheduling and
+/// trajectory actions masked, actions drawn among the allowed ones.
+/// Each environment's transitions of one update, with no bootstrap value (what
+/// `Learner::prepare` takes).
+type Buffer = Vec<(Vec<Step>, Option<Vec<f32>>)>;
+
+fn setup(scenario: &str) -> (Learner, Buffer, usize) {
+    let s = Scenario::load(scenario).expect("built-in scenario");
+    let dims = onboard::mlp::Dims {
+        n_uav: s.num_uavs,
+        n_gt: s.num_gts,
+        n_int: s.intervals.len(),
+        hidden: 128,
+        layout: onboard::obs::ObsLayout::V1,
+    };
+    let hyper = Hyper::default_profile();
+    let fp =
+        float_policy(dims, Method::MaHeadNet, s.intervals.clone(), s.num_uavs, 1).expect("policy");
+    let dev = Device::Cpu;
+    let actors = fp
+        .actors
+        .iter()
+        .map(|a| ActorVars::from_float(a, dims, hyper.log_kappa, &dev).expect("actor"))
+        .collect();
+    let critic = Critic::init(state_dim(s.num_uavs, s.num_gts), 128, 1, &dev).expect("critic");
+    let mut l = Learner {
+        actors,
+        critic,
+        adam: Adam {
+            m: Vec::new(),
+            v: Vec::new(),
+            t: 0,
+        },
+        vnorm: ValueNorm::default(),
+        gates: GateMode::Learned,
+        train_gates: true,
+        train_kappa: true,
+        sequential: false,
+        hyper,
+        dev,
+    };
+    let (p, _) = l.params();
+    l.adam = Adam::new(&p).expect("adam");
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let heads = [
+        (0, dims.n_sch()),
+        (dims.tra_offset(), onboard::N_MOVES),
+        (dims.int_offset(), dims.n_int),
+    ];
+    let envs = (0..2)
+        .map(|_| {
+            let steps = (0..256)
+                .map(|t| Step {
+                    agents: (0..s.num_uavs)
+                        .map(|_| {
+                            let obs = (0..dims.obs()).map(|_| unit(&mut rng)).collect();
+                            let out = dims.out() - 3;
+                            let prior = (0..out).map(|_| unit(&mut rng)).collect();
+                            let mut mask = vec![0.0f32; out];
+                            let mut actions = [0u32; 3];
+                            for (h, (off, n)) in heads.into_iter().enumerate() {
+                                for k in 0..n {
+                                    if h < 2 && k > 0 && rng.next_u32() % 4 == 0 {
+                                        mask[off + k] = MASKED;
+                                    }
+                                }
+                                let allowed: Vec<usize> =
+                                    (0..n).filter(|&k| mask[off + k] == 0.0).collect();
+                                actions[h] =
+                                    allowed[rng.next_u32() as usize % allowed.len()] as u32;
+                            }
+                            AgentStep {
+                                obs,
+                                prior,
+                                mask,
+                                actions,
+                                logp: -3.0 - unit(&mut rng),
+                                zeta: [0.5; 3],
+                                state: (Vec::new(), Vec::new()),
+                                active: true,
+                            }
+                        })
+                        .collect(),
+                    state: (0..state_dim(s.num_uavs, s.num_gts))
+                        .map(|_| unit(&mut rng))
+                        .collect(),
+                    reward: unit(&mut rng) - 0.5,
+                    done: t == 255,
+                })
+                .collect();
+            (steps, None)
+        })
+        .collect();
+    (l, envs, s.num_uavs)
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("ppo_update");
+    g.sample_size(10);
+    for scenario in ["paper-k20-a1000", "paper-k40-a1000"] {
+        let (mut l, envs, n_uav) = setup(scenario);
+        let mut seed = 0u64;
+        g.bench_function(scenario, |b| {
+            b.iter(|| {
+                let batch = l.prepare(&envs, n_uav).expect("batch");
+                seed += 1;
+                l.update(&batch, n_uav, seed).expect("update");
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
