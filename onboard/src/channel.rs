@@ -2,7 +2,7 @@
 //!
 //! Units: distances in metres, frequencies in hertz, powers in watts, losses in dB.
 
-use crate::real::Real;
+use crate::real::{exp10_f32_each, expf_each, Real};
 
 /// Speed of light in vacuum, m/s.
 pub const SPEED_OF_LIGHT: f64 = 299_792_458.0;
@@ -99,6 +99,38 @@ impl<F: Real> Channel<F> {
     }
 }
 
+impl Channel<f32> {
+    /// [`Channel::received_w`] of every lane, the same bits: the same operations in the same
+    /// order, with the two exponentials of each lane through [`expf_each`] and
+    /// [`exp10_f32_each`] (libm's bits, vectorizable); the elevation's `atan2f` stays scalar.
+    /// The simulator's per-slot power table runs through it.
+    #[inline]
+    pub fn received_w_each<const N: usize>(&self, r_m: [f32; N]) -> [f32; N] {
+        let rad_to_deg = f32::from_f64(180.0 / core::f64::consts::PI);
+        let mut t = [0.0f32; N];
+        for (t, &r) in t.iter_mut().zip(&r_m) {
+            let theta = Real::atan2(self.height_diff_m, r) * rad_to_deg;
+            *t = -(self.b_s * (theta - self.a_s));
+        }
+        let e = expf_each(t);
+        let mut u = [0.0f32; N];
+        for (u, &e) in u.iter_mut().zip(&e) {
+            let p = 1.0 / (1.0 + self.a_s * e);
+            let excess_db = p * self.xi_los_db + (1.0 - p) * self.xi_nlos_db;
+            *u = -excess_db / 10.0;
+        }
+        let g = exp10_f32_each(u);
+        let c_over_4pif =
+            f32::from_f64(SPEED_OF_LIGHT / (4.0 * core::f64::consts::PI)) / self.carrier_hz;
+        let mut out = [0.0f32; N];
+        for ((o, &r), &g) in out.iter_mut().zip(&r_m).zip(&g) {
+            let d2 = r * r + self.height_diff_m * self.height_diff_m;
+            *o = self.tx_power_w * (c_over_4pif * c_over_4pif / d2 * g);
+        }
+        out
+    }
+}
+
 /// Horizontal distance between two points of the plane, m.
 #[inline]
 pub fn horizontal_distance<F: Real>(ax: F, ay: F, bx: F, by: F) -> F {
@@ -136,6 +168,26 @@ mod tests {
         let ch = paper();
         check(ch.elevation_deg(0.0), 90.0, 1e-12);
         check(ch.elevation_deg(50.0), 45.0, 1e-12);
+    }
+
+    /// The lane version is the scalar one bit for bit, from 0 m (straight below) past the
+    /// diagonal of the largest area, and on odd values (negative, infinite, NaN).
+    #[test]
+    fn received_w_each_is_received_w() {
+        let c = Channel::<f32>::paper();
+        let mut r = 0.0f32;
+        while r < 3000.0 {
+            let lanes: [f32; 8] = core::array::from_fn(|i| r + i as f32 * 0.37);
+            for (got, &x) in c.received_w_each(lanes).iter().zip(&lanes) {
+                assert_eq!(got.to_bits(), c.received_w(x).to_bits(), "{x}");
+            }
+            r += 2.96;
+        }
+        let odd = [-1.0f32, f32::INFINITY, f32::NAN, 1e-30];
+        for (got, &x) in c.received_w_each(odd).iter().zip(&odd) {
+            let want = c.received_w(x);
+            assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()));
+        }
     }
 
     #[test]

@@ -153,6 +153,61 @@ pub fn exp10_f32(x: f32) -> f32 {
     libm::expf(x * core::f32::consts::LN_10)
 }
 
+/// `libm::expf` of every lane, the same bits, written so that the compiler can vectorize it:
+/// libm's algorithm (FreeBSD's `e_expf.c`: k = round(x/ln 2), x − k ln 2 in two parts, a
+/// degree-2 rational correction, y · 2^k) with its three argument-reduction branches as
+/// selects: for 2⁻¹⁴ < |x| < 80 they are the one formula with k = 0, k = ±1 and
+/// k = ⌊x/ln 2 ± ½⌉, and y · 2^k is a normal number, so libm's `scalbnf` is one exact
+/// multiply. Any other lane (tiny, large, infinite or NaN) takes `libm::expf` itself, so every
+/// input gives libm's bits (tested against it).
+#[inline]
+pub fn expf_each<const N: usize>(x: [f32; N]) -> [f32; N] {
+    const LN2_HI: f32 = 6.931_457_5e-1; // 0x3f317200
+    const LN2_LO: f32 = 1.428_606_8e-6; // 0x35bfbe8e
+    const INV_LN2: f32 = 1.442_695_0; // 0x3fb8aa3b
+    const P1: f32 = 1.666_662_5e-1; // 0x3e2aaa8f
+    const P2: f32 = -2.766_733_3e-3; // 0xbb355215
+    let mut y = [0.0f32; N];
+    for (y, &x) in y.iter_mut().zip(&x) {
+        let hx = x.to_bits() & 0x7fff_ffff;
+        let negative = x.to_bits() >> 31 != 0;
+        let half = if negative { -0.5f32 } else { 0.5 };
+        let k = if hx > 0x3f85_1592 {
+            (INV_LN2 * x + half) as i32
+        } else if hx > 0x3eb1_7218 {
+            if negative {
+                -1
+            } else {
+                1
+            }
+        } else {
+            0
+        };
+        let kf = k as f32;
+        let hi = x - kf * LN2_HI;
+        let lo = kf * LN2_LO;
+        let r = hi - lo;
+        let rr = r * r;
+        let c = r - rr * (P1 + rr * P2);
+        let e = 1.0 + (r * c / (2.0 - c) - lo + hi);
+        // Wrapping: a lane outside the fast range gets garbage here, replaced below.
+        *y = e * f32::from_bits((0x7f_i32.wrapping_add(k) as u32) << 23);
+    }
+    for (y, &x) in y.iter_mut().zip(&x) {
+        let hx = x.to_bits() & 0x7fff_ffff;
+        if !(hx > 0x3900_0000 && hx < 0x42a0_0000) {
+            *y = libm::expf(x);
+        }
+    }
+    y
+}
+
+/// [`exp10_f32`] of every lane, the same bits ([`expf_each`] of x ln 10).
+#[inline]
+pub fn exp10_f32_each<const N: usize>(x: [f32; N]) -> [f32; N] {
+    expf_each(x.map(|v| v * core::f32::consts::LN_10))
+}
+
 impl_real!(
     f32,
     sqrt_f32,
@@ -248,6 +303,73 @@ mod tests {
                 got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
                 "sqrt({x:e}): {got:e} vs {want:e}"
             );
+        }
+    }
+
+    /// The lane version is libm's `expf` bit for bit: on every 61st f32 of the fast range
+    /// of both signs (about 35 million values, the boundaries of each branch among them), on
+    /// the edges of the fast range and the special values, and on random bit patterns.
+    #[test]
+    fn expf_each_is_libm_expf() {
+        let check = |x: [f32; 8]| {
+            for (got, &x) in expf_each(x).iter().zip(&x) {
+                let want = libm::expf(x);
+                assert!(
+                    got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                    "{x:e}: {got:e} vs {want:e}"
+                );
+            }
+        };
+        for sign in [0u32, 0x8000_0000] {
+            let mut lanes = [0.0f32; 8];
+            let mut n = 0;
+            let mut bits = 0x3900_0000u32;
+            while bits < 0x42a0_0000 {
+                lanes[n] = f32::from_bits(bits | sign);
+                n += 1;
+                if n == 8 {
+                    check(lanes);
+                    n = 0;
+                }
+                bits += 61;
+            }
+        }
+        let mut edges = std::vec::Vec::new();
+        for b in [
+            0x3900_0000u32,
+            0x3eb1_7218,
+            0x3f85_1592,
+            0x42a0_0000,
+            0x42ae_ac50,
+            0x42b1_7218,
+            0x42cf_f1b5,
+            0x7f80_0000,
+            0x7fc0_0000,
+            0,
+        ] {
+            for d in 0..5u32 {
+                for sign in [0u32, 0x8000_0000] {
+                    edges.push(f32::from_bits(b.wrapping_add(d).wrapping_sub(2) | sign));
+                }
+            }
+        }
+        for c in edges.chunks(8) {
+            let mut lanes = [1.0f32; 8];
+            lanes[..c.len()].copy_from_slice(c);
+            check(lanes);
+        }
+        let mut bits = 0x9E37_79B9u32;
+        for _ in 0..100_000 {
+            check(core::array::from_fn(|_| {
+                bits ^= bits << 13;
+                bits ^= bits >> 17;
+                bits ^= bits << 5;
+                f32::from_bits(bits)
+            }));
+        }
+        let x = [-5.3f32, -0.69, 1.0, 0.0];
+        for (got, &x) in exp10_f32_each(x).iter().zip(&x) {
+            assert_eq!(got.to_bits(), exp10_f32(x).to_bits());
         }
     }
 

@@ -74,9 +74,22 @@ impl Env {
     pub(super) fn compute_masks(&mut self) {
         let k_total = self.gts.len();
         self.power.clear();
+        let ch = &self.params.channel;
         for v in &self.views {
-            self.power
-                .extend((0..k_total).map(|k| mask::received_power(v, &self.params, Own, k)));
+            // `mask::received_power(v, params, Own, k)` for every k, eight GTs at a time
+            // through the lane version of the channel (the same bits, vectorized).
+            let gts = &v.gts[..v.gts.len().min(k_total)];
+            let mut groups = gts.chunks_exact(8);
+            for g in groups.by_ref() {
+                let r: [f32; 8] =
+                    core::array::from_fn(|i| horizontal_distance(v.x, v.y, g[i].x, g[i].y));
+                self.power.extend(ch.received_w_each(r));
+            }
+            for g in groups.remainder() {
+                let r = horizontal_distance(v.x, v.y, g.x, g.y);
+                self.power.push(ch.received_w(r));
+            }
+            self.power.extend((gts.len()..k_total).map(|_| 0.0));
         }
         self.masks.clear();
         let exact = self.params.gnss_sigma_m == 0.0;
