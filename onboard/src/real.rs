@@ -162,11 +162,12 @@ pub fn exp10_f32(x: f32) -> f32 {
 /// input gives libm's bits (tested against it).
 #[inline]
 pub fn expf_each<const N: usize>(x: [f32; N]) -> [f32; N] {
-    const LN2_HI: f32 = 6.931_457_5e-1; // 0x3f317200
-    const LN2_LO: f32 = 1.428_606_8e-6; // 0x35bfbe8e
-    const INV_LN2: f32 = 1.442_695_0; // 0x3fb8aa3b
-    const P1: f32 = 1.666_662_5e-1; // 0x3e2aaa8f
-    const P2: f32 = -2.766_733_3e-3; // 0xbb355215
+    // libm's constants, by their bit patterns: ln 2 in two parts, 1/ln 2, the polynomial.
+    const LN2_HI: f32 = f32::from_bits(0x3f31_7200);
+    const LN2_LO: f32 = f32::from_bits(0x35bf_be8e);
+    const INV_LN2: f32 = f32::from_bits(0x3fb8_aa3b);
+    const P1: f32 = f32::from_bits(0x3e2a_aa8f);
+    const P2: f32 = f32::from_bits(0xbb35_5215);
     let mut y = [0.0f32; N];
     for (y, &x) in y.iter_mut().zip(&x) {
         let hx = x.to_bits() & 0x7fff_ffff;
