@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Backs scripts/compare-shipped.sh (see there)."""
+"""Backs scripts/compare-shipped.sh (see there); the third table is int8 against f32 per run."""
 import json, os, subprocess, sys
 
 M = (1 << 64) - 1
@@ -62,3 +62,15 @@ for sc, per in tables:
         v = per[k]
         f = {key: sum(r[key][0] for r in v) / len(v) for key in KEYS}
         print(f"| {sc} | {k} | {f['aoi_lp']:.1f} | {f['aoi_sp']:.1f} | {f['psr_lp']:.3f} | {f['psr_sp']:.3f} |")
+print("\nint8 against f32 per run (the manifests): greedy argmax agreement per head on 10 000 "
+      "rollout decisions, and the objective P1 on the 20 evaluation episodes (int8 − f32, and "
+      "the 95 % half-width of the f32 mean for scale):\n")
+print("| scenario | seed | agreement sch / tra / int | P1 f32 | P1 int8 | int8 − f32 | ± f32 |")
+print("| --- | ---: | --- | ---: | ---: | ---: | ---: |")
+for sc in sorted(os.listdir(root)):
+    for sd in sorted(os.listdir(os.path.join(root, sc))):
+        m = json.load(open(os.path.join(root, sc, sd, "manifest.json")))
+        a = " / ".join(f"{x:.4f}" for x in m["agreement"]["argmax_agreement"])
+        f, q = m["eval_f32"]["objective"], m["eval_int8"]["objective"]
+        d = 100 * (q[0] - f[0]) / f[0]
+        print(f"| {sc} | {m['seed']} | {a} | {f[0]:.1f} | {q[0]:.1f} | {d:+.1f} % | {100 * f[1] / f[0]:.1f} % |")

@@ -97,7 +97,8 @@ pub enum Command {
         #[arg(long)]
         out: String,
     },
-    /// Calibrate on host-sim rollouts of the float policy and write the int8 blob (.q8).
+    /// Calibrate on host-sim rollouts of the float policy and write the quantized blob (.q8:
+    /// int8 weights, int16 activations).
     Quantize {
         /// The float policy (.safetensors).
         #[arg(long)]
@@ -117,7 +118,8 @@ pub enum Command {
         #[arg(long)]
         out: String,
     },
-    /// Write golden vectors (views, expected decisions and int8 digests) for the firmware test.
+    /// Write golden vectors (views, expected decisions and digests of the quantized pass) for
+    /// the firmware test.
     Golden {
         /// The int8 blob (.q8).
         #[arg(long)]
