@@ -45,12 +45,32 @@ fn matvec_i8_dsp(w: &[u8], x: &[i16], acc: &mut [i32]) {
     matvec_i8_reference(w_rest, x, acc_rest);
 }
 
-/// `acc[o] = Σ_i w[o][i] · x[i]` for the rows of `w` (row-major, `x.len()` columns), two rows
-/// at a time so that each activation load serves two multiply-accumulates (`ldrsh` + `smlabb`
-/// per MAC on Cortex-M4). Rows past `acc.len()` are ignored, accumulators past the rows of `w`
-/// keep what they held; no index can go out of bounds.
+/// `acc[o] = Σ_i w[o][i] · x[i]` for the rows of `w` (row-major, `x.len()` columns). Rows past
+/// `acc.len()` are ignored, accumulators past the rows of `w` keep what they held; no index can
+/// go out of bounds.
+///
+/// Two formulations of the same sums (integer addition modulo 2³² does not depend on the order
+/// of the terms): on ARM two rows at a time ([`two_rows`]: each activation load serves two
+/// multiply-accumulates, `ldrsh` + `smlabb` per MAC on Cortex-M4), elsewhere (the host) one
+/// row at a time as a plain fold, which the compiler vectorizes: on x86-64 the two-row loop
+/// took twice as long per decision, and the fold takes 1.3 instructions per MAC more on
+/// Cortex-M4 (`scripts/firmware-check.sh`, portable kernel). The firmware check compares the
+/// ARM one, run under QEMU, with digests the host computed with the other.
 #[inline]
 pub fn matvec_i8_reference(w: &[u8], x: &[i16], acc: &mut [i32]) {
+    #[cfg(target_arch = "arm")]
+    two_rows(w, x, acc);
+    #[cfg(not(target_arch = "arm"))]
+    for (d, row) in acc.iter_mut().zip(w.chunks_exact(x.len().max(1))) {
+        *d = dot1(row, x);
+    }
+}
+
+/// [`matvec_i8_reference`] two rows at a time (its ARM formulation; tested against the other on
+/// the host).
+#[cfg(any(target_arch = "arm", test))]
+#[inline]
+fn two_rows(w: &[u8], x: &[i16], acc: &mut [i32]) {
     let n = x.len().max(1);
     let mut rows = w.chunks_exact(n);
     let mut accs = acc.chunks_exact_mut(2);
@@ -137,6 +157,32 @@ mod tests {
                 let (mut want, mut got) = (bias.clone(), bias.clone());
                 matvec_i8_reference(&w[..cut], &x, &mut want);
                 matvec_i8_dsp(&w[..cut], &x, &mut got);
+                assert_eq!(got, want, "{rows}×{cols}, {cut} weight bytes");
+            }
+        }
+    }
+
+    /// The two formulations of the reference give the same accumulators, on every shape
+    /// class and on short weight slices (rows ending inside a pair of accumulators).
+    #[test]
+    fn two_rows_is_the_row_fold() {
+        let mut state = 0x2545_F491u32;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state
+        };
+        for &(rows, cols) in &[(1, 1), (3, 5), (4, 4), (61, 128), (128, 245), (9, 3)] {
+            let w: Vec<u8> = (0..rows * cols).map(|_| next() as u8).collect();
+            let x: Vec<i16> = (0..cols).map(|_| next() as i16).collect();
+            let held: Vec<i32> = (0..rows + 1).map(|_| next() as i32).collect();
+            for cut in [w.len(), w.len().saturating_sub(cols + 1), w.len() / 2] {
+                let (mut want, mut got) = (held.clone(), held.clone());
+                for (d, row) in want.iter_mut().zip(w[..cut].chunks_exact(cols)) {
+                    *d = dot1(row, &x);
+                }
+                two_rows(&w[..cut], &x, &mut got);
                 assert_eq!(got, want, "{rows}×{cols}, {cut} weight bytes");
             }
         }
