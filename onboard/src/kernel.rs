@@ -50,7 +50,7 @@ fn matvec_i8_dsp(w: &[u8], x: &[i16], acc: &mut [i32]) {
 /// go out of bounds.
 ///
 /// Two formulations of the same sums (integer addition modulo 2³² does not depend on the order
-/// of the terms): on ARM two rows at a time ([`two_rows`]: each activation load serves two
+/// of the terms): on ARM two rows at a time (`two_rows`: each activation load serves two
 /// multiply-accumulates, `ldrsh` + `smlabb` per MAC on Cortex-M4), elsewhere (the host) one
 /// row at a time as a plain fold, which the compiler vectorizes: on x86-64 the two-row loop
 /// took twice as long per decision, and the fold takes 1.3 instructions per MAC more on
