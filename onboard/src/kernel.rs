@@ -129,18 +129,22 @@ mod tests {
     use super::*;
     use std::vec::Vec;
 
+    /// A xorshift32 stream from `state` (the test inputs of both formulations).
+    fn xorshift(mut state: u32) -> impl FnMut() -> u32 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state
+        }
+    }
+
     /// The four-row grouping (with `onboard_dsp`'s portable loop on this host; the firmware
     /// check runs the ARM one) against the reference, on every shape class the layers meet and
     /// on short weight slices: same accumulators bit for bit.
     #[test]
     fn grouped_kernel_is_the_reference() {
-        let mut state = 0x9E37_79B9u32;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state
-        };
+        let mut next = xorshift(0x9E37_79B9);
         for &(rows, cols) in &[
             (1, 1),
             (3, 5),
@@ -166,13 +170,7 @@ mod tests {
     /// class and on short weight slices (rows ending inside a pair of accumulators).
     #[test]
     fn two_rows_is_the_row_fold() {
-        let mut state = 0x2545_F491u32;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state
-        };
+        let mut next = xorshift(0x2545_F491);
         for &(rows, cols) in &[(1, 1), (3, 5), (4, 4), (61, 128), (128, 245), (9, 3)] {
             let w: Vec<u8> = (0..rows * cols).map(|_| next() as u8).collect();
             let x: Vec<i16> = (0..cols).map(|_| next() as i16).collect();
