@@ -140,7 +140,7 @@ pub fn sigmoid(x: f32) -> f32 {
     if x.is_nan() {
         return 0.5;
     }
-    1.0 / (1.0 + libm::expf(-x))
+    1.0 / (1.0 + crate::real::expf_f32(-x))
 }
 
 /// `eq:logit_mixing`: z^final = ζ z^learn + (1 − ζ) b^rule, element-wise into `out`.
@@ -200,7 +200,7 @@ pub fn masked_softmax(logits: &[f32], mask: Option<&[bool]>, out: &mut [f32]) ->
     let mut sum = 0.0f32;
     for (i, (o, &z)) in out.iter_mut().zip(logits).enumerate() {
         *o = if allowed(i) && !z.is_nan() {
-            libm::expf(z - max)
+            crate::real::expf_f32(z - max)
         } else {
             0.0
         };

@@ -92,10 +92,18 @@ pub fn sqrt_f32(x: f32) -> f32 {
     // Positive, normal and finite (nearly every call): straight to the iteration, with none of
     // the special cases' tests and no scale (× 1 is exact, so the bits are those the special
     // path would give).
-    if (f32::MIN_POSITIVE..f32::INFINITY).contains(&x) {
+    if is_positive_normal(x) {
         return newton_sqrt(x);
     }
     sqrt_special(x)
+}
+
+/// `(f32::MIN_POSITIVE..f32::INFINITY).contains(&x)` on the bits: sign clear and an exponent
+/// field in 1..=254 (one integer compare; two float compares on Cortex-M4F take six
+/// instructions).
+#[inline]
+fn is_positive_normal(x: f32) -> bool {
+    x.to_bits().wrapping_sub(0x0080_0000) < 0x7f00_0000
 }
 
 /// [`sqrt_f32`] of every lane, the same bits, written so that the compiler can vectorize the
@@ -107,7 +115,7 @@ pub fn sqrt_f32_each<const N: usize>(x: [f32; N]) -> [f32; N] {
         *y = newton_sqrt(x);
     }
     for (y, &x) in y.iter_mut().zip(&x) {
-        if !(f32::MIN_POSITIVE..f32::INFINITY).contains(&x) {
+        if !is_positive_normal(x) {
             *y = sqrt_special(x);
         }
     }
@@ -150,53 +158,96 @@ fn newton_sqrt(x: f32) -> f32 {
 /// path-loss exponents of the channel model).
 #[inline]
 pub fn exp10_f32(x: f32) -> f32 {
-    libm::expf(x * core::f32::consts::LN_10)
+    expf_f32(x * core::f32::consts::LN_10)
 }
 
-/// `libm::expf` of every lane, the same bits, written so that the compiler can vectorize it:
-/// libm's algorithm (FreeBSD's `e_expf.c`: k = round(x/ln 2), x − k ln 2 in two parts, a
-/// degree-2 rational correction, y · 2^k) with its three argument-reduction branches as
-/// selects: for 2⁻¹⁴ < |x| < 80 they are the one formula with k = 0, k = ±1 and
-/// k = ⌊x/ln 2 ± ½⌉, and y · 2^k is a normal number, so libm's `scalbnf` is one exact
-/// multiply. Any other lane (tiny, large, infinite or NaN) takes `libm::expf` itself, so every
-/// input gives libm's bits (tested against it).
+/// `libm::expf`, the same bits: for 2⁻¹⁴ < |x| < 80 libm's algorithm inline ([`expf_fast`],
+/// with its `scalbnf` as one exact multiply), any other input through `libm::expf` itself. On
+/// Cortex-M4F this saves libm's range tests and the call to `scalbnf` (tested against libm).
 #[inline]
-pub fn expf_each<const N: usize>(x: [f32; N]) -> [f32; N] {
+pub fn expf_f32(x: f32) -> f32 {
+    if in_expf_fast_range(x) {
+        expf_fast(x)
+    } else {
+        libm::expf(x)
+    }
+}
+
+/// Whether [`expf_fast`] gives libm's bits for `x`: 2⁻¹⁴ < |x| < 80 (NaN is outside).
+#[inline]
+fn in_expf_fast_range(x: f32) -> bool {
+    let hx = x.to_bits() & 0x7fff_ffff;
+    hx > 0x3900_0000 && hx < 0x42a0_0000
+}
+
+/// libm's `expf` (FreeBSD's `e_expf.c`: k = round(x/ln 2), x − k ln 2 in two parts, a
+/// degree-2 rational correction, y · 2^k) for 2⁻¹⁴ < |x| < 80, where its three
+/// argument-reduction branches are the one formula with k = 0, k = ±1 and k = ⌊x/ln 2 ± ½⌉
+/// and y · 2^k is a normal number, so libm's `scalbnf` is one exact multiply. Outside that
+/// range the result is meaningless, for the callers to replace.
+#[inline]
+fn expf_fast(x: f32) -> f32 {
     // libm's constants, by their bit patterns: ln 2 in two parts, 1/ln 2, the polynomial.
     const LN2_HI: f32 = f32::from_bits(0x3f31_7200);
     const LN2_LO: f32 = f32::from_bits(0x35bf_be8e);
     const INV_LN2: f32 = f32::from_bits(0x3fb8_aa3b);
     const P1: f32 = f32::from_bits(0x3e2a_aa8f);
     const P2: f32 = f32::from_bits(0xbb35_5215);
+    let hx = x.to_bits() & 0x7fff_ffff;
+    let negative = x.to_bits() >> 31 != 0;
+    let half = if negative { -0.5f32 } else { 0.5 };
+    let k = if hx > 0x3f85_1592 {
+        (INV_LN2 * x + half) as i32
+    } else if hx > 0x3eb1_7218 {
+        if negative {
+            -1
+        } else {
+            1
+        }
+    } else {
+        0
+    };
+    let kf = k as f32;
+    let hi = x - kf * LN2_HI;
+    let lo = kf * LN2_LO;
+    let r = hi - lo;
+    let rr = r * r;
+    let c = r - rr * (P1 + rr * P2);
+    let e = 1.0 + (r * c / (2.0 - c) - lo + hi);
+    // Wrapping: outside the fast range k can leave the exponent field (garbage, replaced).
+    e * f32::from_bits((0x7f_i32.wrapping_add(k) as u32) << 23)
+}
+
+/// `libm::atan2f(y, x)`, the same bits: for x and y both positive and finite (normal or
+/// subnormal) with y/x below libm's 2²⁶ cut-off, libm's own answer is `atanf(y / x)` (its
+/// special cases and the quadrant corrections do not apply), which this calls directly; any
+/// other pair goes through `libm::atan2f`. The channel's elevation angle, atan2(H − z, r), is
+/// nearly always such a pair (tested against libm).
+#[inline]
+pub fn atan2_f32(y: f32, x: f32) -> f32 {
+    let (ix, iy) = (x.to_bits(), y.to_bits());
+    // Sign bits clear, not zero, below the infinity/NaN patterns; ix + 26·2²³ cannot
+    // overflow for ix < 0x7f80_0000.
+    if ix.wrapping_sub(1) < 0x7f7f_ffff && iy.wrapping_sub(1) < 0x7f7f_ffff && iy <= ix + (26 << 23)
+    {
+        libm::atanf(y / x)
+    } else {
+        libm::atan2f(y, x)
+    }
+}
+
+/// `libm::expf` of every lane, the same bits ([`expf_f32`] lane by lane), written so that the
+/// compiler can vectorize it: every lane through [`expf_fast`], whose three argument-reduction
+/// branches become selects, then the lanes outside its range (tiny, large, infinite or NaN)
+/// redone by `libm::expf` itself (tested against libm).
+#[inline]
+pub fn expf_each<const N: usize>(x: [f32; N]) -> [f32; N] {
     let mut y = [0.0f32; N];
     for (y, &x) in y.iter_mut().zip(&x) {
-        let hx = x.to_bits() & 0x7fff_ffff;
-        let negative = x.to_bits() >> 31 != 0;
-        let half = if negative { -0.5f32 } else { 0.5 };
-        let k = if hx > 0x3f85_1592 {
-            (INV_LN2 * x + half) as i32
-        } else if hx > 0x3eb1_7218 {
-            if negative {
-                -1
-            } else {
-                1
-            }
-        } else {
-            0
-        };
-        let kf = k as f32;
-        let hi = x - kf * LN2_HI;
-        let lo = kf * LN2_LO;
-        let r = hi - lo;
-        let rr = r * r;
-        let c = r - rr * (P1 + rr * P2);
-        let e = 1.0 + (r * c / (2.0 - c) - lo + hi);
-        // Wrapping: a lane outside the fast range gets garbage here, replaced below.
-        *y = e * f32::from_bits((0x7f_i32.wrapping_add(k) as u32) << 23);
+        *y = expf_fast(x);
     }
     for (y, &x) in y.iter_mut().zip(&x) {
-        let hx = x.to_bits() & 0x7fff_ffff;
-        if !(hx > 0x3900_0000 && hx < 0x42a0_0000) {
+        if !in_expf_fast_range(x) {
             *y = libm::expf(x);
         }
     }
@@ -212,10 +263,10 @@ pub fn exp10_f32_each<const N: usize>(x: [f32; N]) -> [f32; N] {
 impl_real!(
     f32,
     sqrt_f32,
-    libm::expf,
+    expf_f32,
     libm::log10f,
     exp10_f32,
-    libm::atan2f,
+    atan2_f32,
     libm::fabsf
 );
 impl_real!(
@@ -251,6 +302,35 @@ mod tests {
         assert!(sqrt_f32(-1.0).is_nan() && sqrt_f32(f32::NAN).is_nan());
         let tiny = f32::from_bits(1);
         assert!((f64::from(sqrt_f32(tiny)) / f64::from(tiny).sqrt() - 1.0).abs() < 2e-7);
+    }
+
+    /// The bit test is the range test on the class boundaries and on random patterns.
+    #[test]
+    fn is_positive_normal_is_the_range_test() {
+        let mut xs = std::vec![
+            0.0f32,
+            -0.0,
+            f32::MIN_POSITIVE,
+            f32::from_bits(f32::MIN_POSITIVE.to_bits() - 1),
+            f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            -1.0,
+            -f32::MIN_POSITIVE,
+        ];
+        let mut bits = 0x2545_F491u32;
+        for _ in 0..1_000_000 {
+            bits ^= bits << 13;
+            bits ^= bits >> 17;
+            bits ^= bits << 5;
+            xs.push(f32::from_bits(bits));
+        }
+        for x in xs {
+            let want = (f32::MIN_POSITIVE..f32::INFINITY).contains(&x);
+            assert_eq!(is_positive_normal(x), want, "{x:e} ({:#x})", x.to_bits());
+        }
     }
 
     /// The former formulation: one path with the special cases tested first and the scale
@@ -307,7 +387,7 @@ mod tests {
         }
     }
 
-    /// The lane version is libm's `expf` bit for bit: on every 61st f32 of the fast range
+    /// The lane version and the scalar one are libm's `expf` bit for bit: on every 61st f32 of the fast range
     /// of both signs (about 35 million values, the boundaries of each branch among them), on
     /// the edges of the fast range and the special values, and on random bit patterns.
     #[test]
@@ -315,9 +395,14 @@ mod tests {
         let check = |x: [f32; 8]| {
             for (got, &x) in expf_each(x).iter().zip(&x) {
                 let want = libm::expf(x);
+                let scalar = expf_f32(x);
                 assert!(
                     got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
                     "{x:e}: {got:e} vs {want:e}"
+                );
+                assert!(
+                    scalar.to_bits() == want.to_bits() || (scalar.is_nan() && want.is_nan()),
+                    "scalar {x:e}: {scalar:e} vs {want:e}"
                 );
             }
         };
@@ -371,6 +456,66 @@ mod tests {
         let x = [-5.3f32, -0.69, 1.0, 0.0];
         for (got, &x) in exp10_f32_each(x).iter().zip(&x) {
             assert_eq!(got.to_bits(), exp10_f32(x).to_bits());
+        }
+    }
+
+    /// `atan2_f32` is libm's `atan2f` bit for bit: on every 97th positive finite x against
+    /// the channel's y = 50 (the elevation angle), on pairs around the 2²⁶ cut-off, on every
+    /// sign, zero, subnormal, infinite and NaN combination, and on 2 million random pairs.
+    #[test]
+    fn atan2_f32_is_libm_atan2f() {
+        let check = |y: f32, x: f32| {
+            let (got, want) = (atan2_f32(y, x), libm::atan2f(y, x));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "atan2({y:e}, {x:e}): {got:e} vs {want:e}"
+            );
+        };
+        let mut bits = 0u32;
+        while bits < 0x7f80_0000 {
+            check(50.0, f32::from_bits(bits));
+            bits += 97;
+        }
+        let odd = [
+            0.0f32,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::from_bits(1),
+            f32::MIN_POSITIVE,
+            f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            50.0,
+            -3.5,
+        ];
+        for &y in &odd {
+            for &x in &odd {
+                check(y, x);
+            }
+        }
+        for x in [1.0f32, 3.0e-5, 7.0e12, f32::from_bits(5)] {
+            let cut = x.to_bits() + (26 << 23);
+            for d in 0..7u32 {
+                check(f32::from_bits(cut + d - 3), x);
+            }
+        }
+        let mut state = 0x9E37_79B9u32;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state
+        };
+        for _ in 0..2_000_000 {
+            let (y, x) = (next(), next());
+            check(f32::from_bits(y), f32::from_bits(x));
+            // Mostly positive finite pairs, where the fast path applies.
+            check(
+                f32::from_bits(y & 0x4fff_ffff),
+                f32::from_bits(x & 0x4fff_ffff),
+            );
         }
     }
 
