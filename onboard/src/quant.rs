@@ -65,6 +65,42 @@ pub fn requantize_validated(x: i32, multiplier: i32, shift: i32) -> i32 {
     }
 }
 
+/// `requantize_validated(x, multiplier, shift).clamp(0, 32767)`, the hidden layers'
+/// requantization with ReLU, for validated parameters (`multiplier ≥ 0`, `shift` ∈ [−31, 30]):
+/// the same value in fewer steps where the shift is a right shift (every channel of the
+/// shipped models):
+/// - a negative product x·M gives a rounded quotient ≤ 0, which the ReLU makes 0;
+/// - otherwise the two roundings, ⌊(x M + 2³⁰) / 2³¹⌋ and then the shift by e = −shift with
+///   round half up, ⌊(q + 2^(e−1)) / 2^e⌋, are one: ⌊(x M + 2³⁰ + 2^(30+e)) / 2^(31+e)⌋
+///   for e ≥ 1 (⌊⌊v⌋/n⌋ = ⌊v/n⌋ for a positive integer n, and 2^(e−1) is an integer); e = 0
+///   is the first rounding alone. Below 2⁶³: x M ≤ 2⁶², the nudges ≤ 2⁶¹ + 2³⁰.
+///
+/// Tested against the two-step form on every shift, the rounding boundaries and random
+/// inputs.
+#[inline]
+pub fn requantize_relu(x: i32, multiplier: i32, shift: i32) -> i16 {
+    const MAX: u32 = i16::MAX as u32;
+    if shift > 0 {
+        return requantize_validated(x, multiplier, shift).clamp(0, MAX as i32) as i16;
+    }
+    let ab = i64::from(x) * i64::from(multiplier);
+    if ab < 0 {
+        return 0;
+    }
+    // e = −shift ∈ [0, 31] for a validated shift (masked so that any input stays total).
+    let e = shift.wrapping_neg() as u32 & 31;
+    let v = ab as u64 + (1 << 30);
+    let y = match e {
+        0 => (v >> 31).min(u64::from(MAX)) as u32,
+        // 2^(30+e) = 2³¹: the high word of v + 2³¹.
+        1 => ((v + (1 << 31)) >> 32) as u32,
+        // 2^(30+e) = 2^(e−2) · 2³²: only the high word takes the nudge (⌊⌊v/2³²⌋ + 2^(e−2)⌋
+        // / 2^(e−1) by the same rule); below 2³¹ + 2²⁹.
+        _ => (((v >> 32) as u32) + (1 << (e - 2))) >> (e - 1),
+    };
+    y.min(MAX) as i16
+}
+
 /// [`rounding_divide_by_pot`] for an exponent in [0, 31] (taken modulo 32, so that any input
 /// stays total).
 #[inline]
@@ -197,6 +233,76 @@ mod tests {
                         multiply_by_quantized_multiplier(x, m, shift),
                         "{x} {m} {shift}"
                     );
+                }
+            }
+        }
+    }
+
+    /// The one-step ReLU requantization is the two-step one clamped, on every shift: random
+    /// inputs, the inputs around each rounding boundary of the quotient and of the clamp, and
+    /// the extremes.
+    #[test]
+    fn relu_requantization_equals_the_two_step_one() {
+        let mut v = 0x2468_ACE1u32;
+        let mut next = move || {
+            v ^= v << 13;
+            v ^= v >> 17;
+            v ^= v << 5;
+            v
+        };
+        let two_step = |x: i32, m: i32, sh: i32| {
+            requantize_validated(x, m, sh).clamp(0, i32::from(i16::MAX)) as i16
+        };
+        let xs = [
+            i32::MIN,
+            i32::MIN + 1,
+            -1,
+            0,
+            1,
+            2,
+            3,
+            i32::MAX - 1,
+            i32::MAX,
+        ];
+        let ms = [0, 1, 1 << 30, (1 << 30) + 1, i32::MAX - 1, i32::MAX];
+        for shift in -31..=30 {
+            for _ in 0..2000 {
+                let x = next() as i32 >> (next() % 32);
+                let m = (next() >> 1) as i32;
+                assert_eq!(
+                    requantize_relu(x, m, shift),
+                    two_step(x, m, shift),
+                    "{x} {m} {shift}"
+                );
+            }
+            for &x in &xs {
+                for &m in &ms {
+                    assert_eq!(
+                        requantize_relu(x, m, shift),
+                        two_step(x, m, shift),
+                        "{x} {m} {shift}"
+                    );
+                }
+            }
+            // With M = 2³⁰ (one half), x/2^(1+e) lands on every half and on the clamp: the
+            // x around k·2^(1+e) ± 2^e for small k and for k near 32767.
+            if shift <= 0 {
+                let e = -shift;
+                for k in (0i64..40).chain(32_760..32_775) {
+                    for d in -2i64..=2 {
+                        for base in [k << (1 + e), (k << (1 + e)) + (1 << e)] {
+                            let x = base + d;
+                            if let Ok(x) = i32::try_from(x) {
+                                for m in [1 << 30, (1 << 30) + 1, (1 << 30) - 1] {
+                                    assert_eq!(
+                                        requantize_relu(x, m, shift),
+                                        two_step(x, m, shift),
+                                        "{x} {m} {shift}"
+                                    );
+                                }
+                            }
+                        }
+                    }
                 }
             }
         }

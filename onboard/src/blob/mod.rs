@@ -42,7 +42,7 @@
 use crate::config::{MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV};
 use crate::mlp::{check_dims, Dims, Network};
 use crate::obs::ObsLayout;
-use crate::quant::{quantize, requantize_validated};
+use crate::quant::{quantize, requantize_relu};
 use serde::{Deserialize, Serialize};
 
 mod view;

@@ -289,10 +289,9 @@ fn dense_relu(w: &[u8], bmq: &[u8], x: &[i16], out: &mut [i16], acc: &mut [i32])
         .zip(sh.chunks_exact(4))
     {
         let a = le_i32(b).wrapping_add(a);
-        // The validator admits only m ≥ 0 and shifts in [−31, 30] (`check_actor`).
-        let y = requantize_validated(a, le_i32(m), le_i32(sh));
-        // ReLU: the real value 0 is the integer 0 (symmetric activations).
-        *o = y.clamp(0, i32::from(i16::MAX)) as i16;
+        // The validator admits only m ≥ 0 and shifts in [−31, 30] (`check_actor`); ReLU: the
+        // real value 0 is the integer 0 (symmetric activations).
+        *o = requantize_relu(a, le_i32(m), le_i32(sh));
     }
 }
 
