@@ -161,7 +161,7 @@ pub fn exp10_f32(x: f32) -> f32 {
     expf_f32(x * core::f32::consts::LN_10)
 }
 
-/// `libm::expf`, the same bits: for 2⁻¹⁴ < |x| < 80 libm's algorithm inline ([`expf_fast`],
+/// `libm::expf`, the same bits: for 2⁻¹⁴ < |x| < 80 libm's algorithm inline (`expf_fast`,
 /// with its `scalbnf` as one exact multiply), any other input through `libm::expf` itself. On
 /// Cortex-M4F this saves libm's range tests and the call to `scalbnf` (tested against libm).
 #[inline]
@@ -237,7 +237,7 @@ pub fn atan2_f32(y: f32, x: f32) -> f32 {
 }
 
 /// `libm::expf` of every lane, the same bits ([`expf_f32`] lane by lane), written so that the
-/// compiler can vectorize it: every lane through [`expf_fast`], whose three argument-reduction
+/// compiler can vectorize it: every lane through `expf_fast`, whose three argument-reduction
 /// branches become selects, then the lanes outside its range (tiny, large, infinite or NaN)
 /// redone by `libm::expf` itself (tested against libm).
 #[inline]
