@@ -13,10 +13,8 @@ use host_sim::scenario::Scenario;
 use onboard::blob::Method;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
-use trainer::batch::ValueNorm;
 use trainer::init::float_policy;
-use trainer::net::{ActorVars, Critic, GateMode, MASKED};
-use trainer::optim::Adam;
+use trainer::net::{ActorVars, Critic, MASKED};
 use trainer::ppo::{Hyper, Learner};
 use trainer::rollout::{state_dim, AgentStep, Step};
 
@@ -50,24 +48,7 @@ fn setup(scenario: &str) -> (Learner, Buffer, usize) {
         .map(|a| ActorVars::from_float(a, dims, hyper.log_kappa, &dev).expect("actor"))
         .collect();
     let critic = Critic::init(state_dim(s.num_uavs, s.num_gts), 128, 1, &dev).expect("critic");
-    let mut l = Learner {
-        actors,
-        critic,
-        adam: Adam {
-            m: Vec::new(),
-            v: Vec::new(),
-            t: 0,
-        },
-        vnorm: ValueNorm::default(),
-        gates: GateMode::Learned,
-        train_gates: true,
-        train_kappa: true,
-        sequential: false,
-        hyper,
-        dev,
-    };
-    let (p, _) = l.params();
-    l.adam = Adam::new(&p).expect("adam");
+    let l = Learner::new(actors, critic, Method::MaHeadNet, hyper, &dev).expect("learner");
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let heads = [
         (0, dims.n_sch()),

@@ -8,6 +8,7 @@ use crate::net::{
 };
 use crate::rollout::Step;
 use candle_core::{DType, Device, Result, Tensor, Var};
+use onboard::blob::Method;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
@@ -39,6 +40,44 @@ pub struct Learner {
 }
 
 impl Learner {
+    /// The learner `trainer train` starts from for `method`: its gate behaviour, which of gates
+    /// and κ are trained and whether agents update in turn (HAPPO), a fresh value normalizer,
+    /// and Adam over [`Learner::params`].
+    pub fn new(
+        actors: Vec<ActorVars>,
+        critic: Critic,
+        method: Method,
+        hyper: Hyper,
+        dev: &Device,
+    ) -> Result<Learner> {
+        let (gates, train_gates, train_kappa, sequential) = match method {
+            Method::MaHeadNet => (GateMode::Learned, true, true, false),
+            Method::FixedGate => (GateMode::Learned, false, true, false),
+            Method::Mappo => (GateMode::NoPriors, false, false, false),
+            Method::Happo => (GateMode::NoPriors, false, false, true),
+            Method::LstmMappo => (GateMode::NoPriors, false, false, false),
+        };
+        let mut l = Learner {
+            actors,
+            critic,
+            adam: Adam {
+                m: Vec::new(),
+                v: Vec::new(),
+                t: 0,
+            },
+            vnorm: ValueNorm::default(),
+            gates,
+            train_gates,
+            train_kappa,
+            sequential,
+            hyper,
+            dev: dev.clone(),
+        };
+        let (p, _) = l.params();
+        l.adam = Adam::new(&p)?;
+        Ok(l)
+    }
+
     /// Every trained parameter (shared handles) with its learning rate, in a fixed order.
     pub fn params(&self) -> (Vec<Var>, Vec<f64>) {
         let (mut p, mut lr) = (Vec::new(), Vec::new());

@@ -8,7 +8,7 @@ use crate::envs::{Chunk, EnvSlot, Finished};
 use crate::error::{At, Error, Result};
 use crate::fast::Acting;
 use crate::hyper::{Hyper, Profile};
-use crate::net::{ActorVars, Adam, Critic, GateMode, LstmWeights};
+use crate::net::{ActorVars, Critic, LstmWeights};
 use crate::ppo::Learner;
 use crate::quantize::quantize_policy;
 use crate::rollout::{state_dim, Snapshot, SnapshotPolicy};
@@ -102,19 +102,7 @@ pub fn current_identity(hyper: &Hyper, layout: ObsLayout) -> String {
     }
 }
 
-/// The gate behaviour, trained groups and update style of a method.
-fn method_setup(m: Method) -> (GateMode, bool, bool, bool) {
-    match m {
-        Method::MaHeadNet => (GateMode::Learned, true, true, false),
-        Method::FixedGate => (GateMode::Learned, false, true, false),
-        Method::Mappo => (GateMode::NoPriors, false, false, false),
-        Method::Happo => (GateMode::NoPriors, false, false, true),
-        Method::LstmMappo => (GateMode::NoPriors, false, false, false),
-    }
-}
-
 fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Learner> {
-    let (gates, train_gates, train_kappa, sequential) = method_setup(cfg.method);
     let actors = fp
         .actors
         .iter()
@@ -130,25 +118,7 @@ fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Lea
         .collect::<candle_core::Result<Vec<_>>>()?;
     let sdim = state_dim(cfg.scenario.num_uavs, cfg.scenario.num_gts);
     let critic = Critic::init(sdim, cfg.hidden, cfg.seed, dev)?;
-    let mut l = Learner {
-        actors,
-        critic,
-        adam: Adam {
-            m: Vec::new(),
-            v: Vec::new(),
-            t: 0,
-        },
-        vnorm: ValueNorm::default(),
-        gates,
-        train_gates,
-        train_kappa,
-        sequential,
-        hyper: cfg.hyper,
-        dev: dev.clone(),
-    };
-    let (p, _) = l.params();
-    l.adam = Adam::new(&p)?;
-    Ok(l)
+    Ok(Learner::new(actors, critic, cfg.method, cfg.hyper, dev)?)
 }
 
 fn snapshot(l: &Learner, template: &FloatPolicy) -> Result<Snapshot> {
