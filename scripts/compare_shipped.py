@@ -22,10 +22,13 @@ HEURISTICS = ["aoi-sto-lite", "aoi-hungarian", "wi-lyap"]
 KEYS = ["objective", "aoi_lp", "aoi_sp", "psr_lp", "psr_sp"]
 root = sys.argv[1]
 tables = []
+runs = []  # (scenario, manifest) of every run, in table order
 for sc in sorted(os.listdir(root)):
     per = {}  # method -> list of per-seed summaries
     for sd in sorted(os.listdir(os.path.join(root, sc))):
-        m = json.load(open(os.path.join(root, sc, sd, "manifest.json")))
+        with open(os.path.join(root, sc, sd, "manifest.json")) as f:
+            m = json.load(f)
+        runs.append((sc, m))
         n = m["eval_f32"]["episodes"]
         es = eval_seed(m["seed"])
         first = m["eval_f32"]["per_episode"][0]["seed"]
@@ -67,10 +70,8 @@ print("\nint8 against f32 per run (the manifests): greedy argmax agreement per h
       "the 95 % half-width of the f32 mean for scale):\n")
 print("| scenario | seed | agreement sch / tra / int | P1 f32 | P1 int8 | int8 − f32 | ± f32 |")
 print("| --- | ---: | --- | ---: | ---: | ---: | ---: |")
-for sc in sorted(os.listdir(root)):
-    for sd in sorted(os.listdir(os.path.join(root, sc))):
-        m = json.load(open(os.path.join(root, sc, sd, "manifest.json")))
-        a = " / ".join(f"{x:.4f}" for x in m["agreement"]["argmax_agreement"])
-        f, q = m["eval_f32"]["objective"], m["eval_int8"]["objective"]
-        d = 100 * (q[0] - f[0]) / f[0]
-        print(f"| {sc} | {m['seed']} | {a} | {f[0]:.1f} | {q[0]:.1f} | {d:+.1f} % | {100 * f[1] / f[0]:.1f} % |")
+for sc, m in runs:
+    a = " / ".join(f"{x:.4f}" for x in m["agreement"]["argmax_agreement"])
+    f, q = m["eval_f32"]["objective"], m["eval_int8"]["objective"]
+    d = 100 * (q[0] - f[0]) / f[0]
+    print(f"| {sc} | {m['seed']} | {a} | {f[0]:.1f} | {q[0]:.1f} | {d:+.1f} % | {100 * f[1] / f[0]:.1f} % |")
