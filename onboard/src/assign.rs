@@ -300,14 +300,9 @@ mod tests {
     #[test]
     fn matches_brute_force() {
         // Pseudo-random 3×6 score matrices against exhaustive search in lexicographic order.
-        let mut state = 0x1234_5678u32;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            // Coarse values so that ties occur.
-            (state % 5) as f32 * 0.25
-        };
+        let mut stream = crate::test_rng::xorshift(0x1234_5678);
+        // Coarse values so that ties occur.
+        let mut next = || (stream() % 5) as f32 * 0.25;
         for _ in 0..300 {
             let mut m = [[0.0f32; 6]; 3];
             for row in m.iter_mut() {

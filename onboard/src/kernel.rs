@@ -127,17 +127,8 @@ fn dot1(row: &[u8], x: &[i16]) -> i32 {
 mod tests {
     extern crate std;
     use super::*;
+    use crate::test_rng::xorshift;
     use std::vec::Vec;
-
-    /// A xorshift32 stream from `state` (the test inputs of both formulations).
-    fn xorshift(mut state: u32) -> impl FnMut() -> u32 {
-        move || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state
-        }
-    }
 
     /// The four-row grouping (with `onboard_dsp`'s portable loop on this host; the firmware
     /// check runs the ARM one) against the reference, on every shape class the layers meet and

@@ -44,6 +44,9 @@ pub mod quant;
 pub mod real;
 pub mod view;
 
+#[cfg(test)]
+mod test_rng;
+
 pub use config::{MAX_GT, MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV, N_MOVES};
 pub use decide::{decide, Decision, Outcome, Selection};
 pub use params::Params;

@@ -144,6 +144,7 @@ pub fn quantize(x: f32, inv_scale: f32) -> i16 {
 mod tests {
     extern crate std;
     use super::*;
+    use crate::test_rng::xorshift;
 
     #[test]
     fn srdhm_hand_values() {
@@ -190,11 +191,9 @@ mod tests {
             i32::MAX,
         ];
         let mut v = std::vec::Vec::from(edges);
-        let mut x = 0x9E37_79B9u32;
+        let mut next = xorshift(0x9E37_79B9);
         for _ in 0..3000 {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
+            let x = next();
             v.push(x as i32);
             v.push((x >> (x % 31)) as i32 * if x & 1 == 0 { 1 } else { -1 });
         }
@@ -207,13 +206,7 @@ mod tests {
 
     #[test]
     fn validated_requantization_equals_the_general_one() {
-        let mut v = 0x1357_9BDFu32;
-        let mut next = move || {
-            v ^= v << 13;
-            v ^= v >> 17;
-            v ^= v << 5;
-            v
-        };
+        let mut next = xorshift(0x1357_9BDF);
         let xs = [i32::MIN, i32::MIN + 1, -1, 0, 1, i32::MAX];
         let ms = [0, 1, 1 << 30, (1 << 30) + 1, i32::MAX];
         for shift in -31..=30 {
@@ -243,13 +236,7 @@ mod tests {
     /// the extremes.
     #[test]
     fn relu_requantization_equals_the_two_step_one() {
-        let mut v = 0x2468_ACE1u32;
-        let mut next = move || {
-            v ^= v << 13;
-            v ^= v >> 17;
-            v ^= v << 5;
-            v
-        };
+        let mut next = xorshift(0x2468_ACE1);
         let two_step = |x: i32, m: i32, sh: i32| {
             requantize_validated(x, m, sh).clamp(0, i32::from(i16::MAX)) as i16
         };
@@ -377,12 +364,9 @@ mod tests {
                 inputs.extend([x, -x, x + 0.5, -x - 0.5]);
             }
         }
-        let mut bits = 0x1234_5679u32;
+        let mut next = xorshift(0x1234_5679);
         for _ in 0..200_000 {
-            bits ^= bits << 13;
-            bits ^= bits >> 17;
-            bits ^= bits << 5;
-            inputs.push(f32::from_bits(bits));
+            inputs.push(f32::from_bits(next()));
         }
         for &x in &inputs {
             for inv in [1.0f32, 0.37, 13.0, 0.5, 3276.7] {

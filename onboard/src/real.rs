@@ -283,6 +283,7 @@ impl_real!(
 mod tests {
     extern crate std;
     use super::*;
+    use crate::test_rng::xorshift;
 
     #[test]
     fn sqrt_f32_is_accurate_and_handles_special_values() {
@@ -320,12 +321,9 @@ mod tests {
             -1.0,
             -f32::MIN_POSITIVE,
         ];
-        let mut bits = 0x2545_F491u32;
+        let mut next = xorshift(0x2545_F491);
         for _ in 0..1_000_000 {
-            bits ^= bits << 13;
-            bits ^= bits >> 17;
-            bits ^= bits << 5;
-            xs.push(f32::from_bits(bits));
+            xs.push(f32::from_bits(next()));
         }
         for x in xs {
             let want = (f32::MIN_POSITIVE..f32::INFINITY).contains(&x);
@@ -371,12 +369,9 @@ mod tests {
             f32::NAN,
             f32::from_bits(1),
         ];
-        let mut bits = 0x9E37_79B9u32;
+        let mut next = xorshift(0x9E37_79B9);
         for _ in 0..4_000_000 {
-            bits ^= bits << 13;
-            bits ^= bits >> 17;
-            bits ^= bits << 5;
-            xs.push(f32::from_bits(bits));
+            xs.push(f32::from_bits(next()));
         }
         for x in xs {
             let (got, want) = (sqrt_f32(x), sqrt_f32_one_path(x));
@@ -444,14 +439,9 @@ mod tests {
             lanes[..c.len()].copy_from_slice(c);
             check(lanes);
         }
-        let mut bits = 0x9E37_79B9u32;
+        let mut next = xorshift(0x9E37_79B9);
         for _ in 0..100_000 {
-            check(core::array::from_fn(|_| {
-                bits ^= bits << 13;
-                bits ^= bits >> 17;
-                bits ^= bits << 5;
-                f32::from_bits(bits)
-            }));
+            check(core::array::from_fn(|_| f32::from_bits(next())));
         }
         let x = [-5.3f32, -0.69, 1.0, 0.0];
         for (got, &x) in exp10_f32_each(x).iter().zip(&x) {
@@ -501,13 +491,7 @@ mod tests {
                 check(f32::from_bits(cut + d - 3), x);
             }
         }
-        let mut state = 0x9E37_79B9u32;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state
-        };
+        let mut next = xorshift(0x9E37_79B9);
         for _ in 0..2_000_000 {
             let (y, x) = (next(), next());
             check(f32::from_bits(y), f32::from_bits(x));
@@ -522,14 +506,9 @@ mod tests {
     /// The lane version is the scalar one, lane by lane, on the same bit patterns.
     #[test]
     fn sqrt_f32_each_is_sqrt_f32() {
-        let mut bits = 0x2545_F491u32;
+        let mut next = xorshift(0x2545_F491);
         for _ in 0..200_000 {
-            let x: [f32; 9] = core::array::from_fn(|_| {
-                bits ^= bits << 13;
-                bits ^= bits >> 17;
-                bits ^= bits << 5;
-                f32::from_bits(bits)
-            });
+            let x: [f32; 9] = core::array::from_fn(|_| f32::from_bits(next()));
             for (got, &x) in sqrt_f32_each(x).iter().zip(&x) {
                 let want = sqrt_f32(x);
                 assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()));
