@@ -204,42 +204,10 @@ mod tests {
         }
     }
 
-    #[test]
-    fn validated_requantization_equals_the_general_one() {
-        let mut next = xorshift(0x1357_9BDF);
-        let xs = [i32::MIN, i32::MIN + 1, -1, 0, 1, i32::MAX];
-        let ms = [0, 1, 1 << 30, (1 << 30) + 1, i32::MAX];
-        for shift in -31..=30 {
-            for _ in 0..400 {
-                let x = next() as i32 >> (next() % 32);
-                let m = (next() >> 1) as i32;
-                assert_eq!(
-                    requantize_validated(x, m, shift),
-                    multiply_by_quantized_multiplier(x, m, shift),
-                    "{x} {m} {shift}"
-                );
-            }
-            for &x in &xs {
-                for &m in &ms {
-                    assert_eq!(
-                        requantize_validated(x, m, shift),
-                        multiply_by_quantized_multiplier(x, m, shift),
-                        "{x} {m} {shift}"
-                    );
-                }
-            }
-        }
-    }
-
-    /// The one-step ReLU requantization is the two-step one clamped, on every shift: random
-    /// inputs, the inputs around each rounding boundary of the quotient and of the clamp, and
-    /// the extremes.
-    #[test]
-    fn relu_requantization_equals_the_two_step_one() {
-        let mut next = xorshift(0x2468_ACE1);
-        let two_step = |x: i32, m: i32, sh: i32| {
-            requantize_validated(x, m, sh).clamp(0, i32::from(i16::MAX)) as i16
-        };
+    /// Calls `check(x, M, shift)` for every shift in [−31, 30] with `n` random pairs (x of
+    /// every magnitude, M ≥ 0 as a validated blob holds) and the extreme pairs.
+    fn requantization_cases(seed: u32, n: usize, mut check: impl FnMut(i32, i32, i32)) {
+        let mut next = xorshift(seed);
         let xs = [
             i32::MIN,
             i32::MIN + 1,
@@ -253,41 +221,61 @@ mod tests {
         ];
         let ms = [0, 1, 1 << 30, (1 << 30) + 1, i32::MAX - 1, i32::MAX];
         for shift in -31..=30 {
-            for _ in 0..2000 {
+            for _ in 0..n {
                 let x = next() as i32 >> (next() % 32);
                 let m = (next() >> 1) as i32;
-                assert_eq!(
-                    requantize_relu(x, m, shift),
-                    two_step(x, m, shift),
-                    "{x} {m} {shift}"
-                );
+                check(x, m, shift);
             }
             for &x in &xs {
                 for &m in &ms {
-                    assert_eq!(
-                        requantize_relu(x, m, shift),
-                        two_step(x, m, shift),
-                        "{x} {m} {shift}"
-                    );
+                    check(x, m, shift);
                 }
             }
-            // With M = 2³⁰ (one half), x/2^(1+e) lands on every half and on the clamp: the
-            // x around k·2^(1+e) ± 2^e for small k and for k near 32767.
-            if shift <= 0 {
-                let e = -shift;
-                for k in (0i64..40).chain(32_760..32_775) {
-                    for d in -2i64..=2 {
-                        for base in [k << (1 + e), (k << (1 + e)) + (1 << e)] {
-                            let x = base + d;
-                            if let Ok(x) = i32::try_from(x) {
-                                for m in [1 << 30, (1 << 30) + 1, (1 << 30) - 1] {
-                                    assert_eq!(
-                                        requantize_relu(x, m, shift),
-                                        two_step(x, m, shift),
-                                        "{x} {m} {shift}"
-                                    );
-                                }
-                            }
+        }
+    }
+
+    #[test]
+    fn validated_requantization_equals_the_general_one() {
+        requantization_cases(0x1357_9BDF, 400, |x, m, shift| {
+            assert_eq!(
+                requantize_validated(x, m, shift),
+                multiply_by_quantized_multiplier(x, m, shift),
+                "{x} {m} {shift}"
+            );
+        });
+    }
+
+    /// The one-step ReLU requantization is the two-step one clamped, on every shift: random
+    /// inputs, the inputs around each rounding boundary of the quotient and of the clamp, and
+    /// the extremes.
+    #[test]
+    fn relu_requantization_equals_the_two_step_one() {
+        let two_step = |x: i32, m: i32, sh: i32| {
+            requantize_validated(x, m, sh).clamp(0, i32::from(i16::MAX)) as i16
+        };
+        requantization_cases(0x2468_ACE1, 2000, |x, m, shift| {
+            assert_eq!(
+                requantize_relu(x, m, shift),
+                two_step(x, m, shift),
+                "{x} {m} {shift}"
+            );
+        });
+        // With M = 2³⁰ (one half), x/2^(1+e) lands on every half and on the clamp: the x
+        // around k·2^(1+e) ± 2^e for small k and for k near 32767, for every right shift e.
+        for e in 0..=31 {
+            for k in (0i64..40).chain(32_760..32_775) {
+                for d in -2i64..=2 {
+                    for base in [k << (1 + e), (k << (1 + e)) + (1 << e)] {
+                        let Ok(x) = i32::try_from(base + d) else {
+                            continue;
+                        };
+                        for m in [1 << 30, (1 << 30) + 1, (1 << 30) - 1] {
+                            assert_eq!(
+                                requantize_relu(x, m, -e),
+                                two_step(x, m, -e),
+                                "{x} {m} {}",
+                                -e
+                            );
                         }
                     }
                 }
