@@ -285,6 +285,35 @@ mod tests {
     use super::*;
     use crate::test_rng::xorshift;
 
+    /// Equal bits, or both NaN (libm and these routines may return NaNs of other payloads).
+    fn same_bits(a: f32, b: f32) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    /// Every class boundary of f32 (both zeros, both sides of the subnormal/normal edge, the
+    /// smallest subnormal, the largest finite, both infinities, NaNs of both signs, negative
+    /// numbers), then `n` bit patterns of every sign, exponent and payload from `seed`.
+    fn class_edges_and_patterns(seed: u32, n: usize) -> std::vec::Vec<f32> {
+        let mut xs = std::vec![
+            0.0f32,
+            -0.0,
+            f32::MIN_POSITIVE,
+            f32::from_bits(f32::MIN_POSITIVE.to_bits() - 1),
+            f32::from_bits(f32::MIN_POSITIVE.to_bits() + 1),
+            f32::from_bits(1),
+            f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            -1.0,
+            -f32::MIN_POSITIVE,
+        ];
+        let mut next = xorshift(seed);
+        xs.extend((0..n).map(|_| f32::from_bits(next())));
+        xs
+    }
+
     #[test]
     fn sqrt_f32_is_accurate_and_handles_special_values() {
         let mut x = 1e-38f32;
@@ -308,24 +337,7 @@ mod tests {
     /// The bit test is the range test on the class boundaries and on random patterns.
     #[test]
     fn is_positive_normal_is_the_range_test() {
-        let mut xs = std::vec![
-            0.0f32,
-            -0.0,
-            f32::MIN_POSITIVE,
-            f32::from_bits(f32::MIN_POSITIVE.to_bits() - 1),
-            f32::MAX,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::NAN,
-            -f32::NAN,
-            -1.0,
-            -f32::MIN_POSITIVE,
-        ];
-        let mut next = xorshift(0x2545_F491);
-        for _ in 0..1_000_000 {
-            xs.push(f32::from_bits(next()));
-        }
-        for x in xs {
+        for x in class_edges_and_patterns(0x2545_F491, 1_000_000) {
             let want = (f32::MIN_POSITIVE..f32::INFINITY).contains(&x);
             assert_eq!(is_positive_normal(x), want, "{x:e} ({:#x})", x.to_bits());
         }
@@ -357,33 +369,14 @@ mod tests {
     /// on 4 million bit patterns of every sign, exponent and payload.
     #[test]
     fn sqrt_f32_fast_path_is_bit_identical() {
-        let mut xs = std::vec![
-            0.0f32,
-            -0.0,
-            f32::MIN_POSITIVE,
-            f32::from_bits(f32::MIN_POSITIVE.to_bits() - 1),
-            f32::from_bits(f32::MIN_POSITIVE.to_bits() + 1),
-            f32::MAX,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::NAN,
-            f32::from_bits(1),
-        ];
-        let mut next = xorshift(0x9E37_79B9);
-        for _ in 0..4_000_000 {
-            xs.push(f32::from_bits(next()));
-        }
-        for x in xs {
+        for x in class_edges_and_patterns(0x9E37_79B9, 4_000_000) {
             let (got, want) = (sqrt_f32(x), sqrt_f32_one_path(x));
-            assert!(
-                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
-                "sqrt({x:e}): {got:e} vs {want:e}"
-            );
+            assert!(same_bits(got, want), "sqrt({x:e}): {got:e} vs {want:e}");
         }
     }
 
-    /// The lane version and the scalar one are libm's `expf` bit for bit: on every 61st f32 of the fast range
-    /// of both signs (about 35 million values, the boundaries of each branch among them), on
+    /// The lane version and the scalar one are libm's `expf` bit for bit: on every 61st f32 of
+    /// the fast range of both signs (about 35 million values, the boundaries of each branch among them), on
     /// the edges of the fast range and the special values, and on random bit patterns.
     #[test]
     fn expf_each_is_libm_expf() {
@@ -391,12 +384,9 @@ mod tests {
             for (got, &x) in expf_each(x).iter().zip(&x) {
                 let want = libm::expf(x);
                 let scalar = expf_f32(x);
+                assert!(same_bits(*got, want), "{x:e}: {got:e} vs {want:e}");
                 assert!(
-                    got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
-                    "{x:e}: {got:e} vs {want:e}"
-                );
-                assert!(
-                    scalar.to_bits() == want.to_bits() || (scalar.is_nan() && want.is_nan()),
+                    same_bits(scalar, want),
                     "scalar {x:e}: {scalar:e} vs {want:e}"
                 );
             }
@@ -457,7 +447,7 @@ mod tests {
         let check = |y: f32, x: f32| {
             let (got, want) = (atan2_f32(y, x), libm::atan2f(y, x));
             assert!(
-                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                same_bits(got, want),
                 "atan2({y:e}, {x:e}): {got:e} vs {want:e}"
             );
         };
@@ -511,7 +501,7 @@ mod tests {
             let x: [f32; 9] = core::array::from_fn(|_| f32::from_bits(next()));
             for (got, &x) in sqrt_f32_each(x).iter().zip(&x) {
                 let want = sqrt_f32(x);
-                assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()));
+                assert!(same_bits(*got, want), "{x:e}");
             }
         }
         let special = [
@@ -527,10 +517,7 @@ mod tests {
         ];
         for (got, &x) in sqrt_f32_each(special).iter().zip(&special) {
             let want = sqrt_f32(x);
-            assert!(
-                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
-                "{x}"
-            );
+            assert!(same_bits(*got, want), "{x}");
         }
     }
 
