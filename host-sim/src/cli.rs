@@ -12,7 +12,8 @@ pub struct ScenarioArgs {
     pub scenario: String,
     /// Override a scenario field, e.g. `--set W=2e6`, `--set people.lambda_high=2`. Aliases:
     /// U, K, d (area_m), W (bandwidth_hz), rho_oh, rho_lambda (burstiness), T (slots).
-    /// Repeatable.
+    /// `--set mask.collision=paper` flies the paper's trajectory mask (which lets two UAVs that
+    /// move at once collide) instead of the collision-free default. Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
 }

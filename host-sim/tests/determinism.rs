@@ -21,8 +21,15 @@ impl Write for Shared {
 }
 
 fn trace(policy: &str, seed: u64) -> Vec<u8> {
+    trace_with(policy, seed, &[])
+}
+
+fn trace_with(policy: &str, seed: u64, set: &[&str]) -> Vec<u8> {
     let mut s = Scenario::builtin("paper-k20-a1500").unwrap();
     s.set("T=200").unwrap();
+    for kv in set {
+        s.set(kv).unwrap();
+    }
     let buf = Shared::default();
     let mut w = TraceWriter::new(Box::new(buf.clone()), &s).unwrap();
     let mut p = by_name(policy).unwrap();
@@ -116,12 +123,15 @@ fn trace_lines_follow_the_documented_format() {
     }
 }
 
-/// With every fault off, the traces are the bytes of the simulator before faults existed:
-/// the CRC-32 of each policy's trace as that simulator wrote it (`host-sim run --scenario
-/// paper-k20-a1500 --set T=200 --episodes 2 --seed 42 --policy P --trace F`). A change that
-/// moves one of them changes the paper's figures: it must be deliberate, and these updated.
+/// With every fault off and the paper's mask, the traces are the bytes of the simulator
+/// before faults existed: the CRC-32 of each policy's trace as that simulator wrote it
+/// (`host-sim run --scenario paper-k20-a1500 --set T=200 --episodes 2 --seed 42 --policy P
+/// --trace F`), once the header's `mask` entry, which that simulator did not write, is taken
+/// out. A change that moves one of them changes the paper's figures: it must be deliberate,
+/// and these updated. The default mask moves them (it changes which moves are allowed).
 #[test]
-fn faults_off_traces_are_the_pre_fault_bytes() {
+fn faults_off_traces_with_the_papers_mask_are_the_pre_fault_bytes() {
+    let entry = r#","mask":{"collision":"paper"}"#;
     for (p, crc) in [
         ("random", 0x2164_5474u32),
         ("rule-only", 0x2eae_e359),
@@ -129,6 +139,15 @@ fn faults_off_traces_are_the_pre_fault_bytes() {
         ("aoi-hungarian", 0x3d1c_4801),
         ("wi-lyap", 0xcd67_5f40),
     ] {
-        assert_eq!(onboard::blob::crc32(&trace(p, 42)), crc, "{p}");
+        let text = String::from_utf8(trace_with(p, 42, &["mask.collision=paper"])).unwrap();
+        let header = text.lines().next().unwrap();
+        assert_eq!(header.matches(entry).count(), 1, "{p}: {header}");
+        let old = text.replacen(entry, "", 1);
+        assert_eq!(onboard::blob::crc32(old.as_bytes()), crc, "{p}");
+        assert_ne!(
+            trace(p, 42),
+            text.as_bytes(),
+            "{p}: the default mask must matter"
+        );
     }
 }

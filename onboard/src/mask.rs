@@ -15,11 +15,61 @@
 //! 0 and the masks are the paper's `eq:action_masking`. Margins must not trap a UAV: from
 //! inside a margin (outside the box, or nearer a neighbour than d_safe + its margin but not
 //! nearer than d_safe) the moves that lead out of it stay allowed.
+//!
+//! # Keeping UAVs apart under simultaneous moves
+//!
+//! `eq:action_masking` keeps the next position d_safe from each neighbour's *current*
+//! position, but every UAV moves in the same slot, so two UAVs that each respect it can end
+//! closer than d_safe (`eq:uav_collision`). [`CollisionRule::Reachable`], the default, keeps
+//! the constraint by construction. Write D = q_u − q̂_n for the UAV's believed offset from
+//! neighbour n's report, m_n for [`neighbor_margin_m`] and δ_a for the displacement of move
+//! a. A move a ≠ hover is allowed against n when it is
+//!
+//! - **clear of n's reach**: ‖D + δ_a − δ_b‖ ≥ d_safe + m_n for all 9 moves b of n (each of
+//!   the positions n can reach in the slot, widened by the error of its report), or
+//! - **separating**: D · δ_a / ‖δ_a‖ ≥ m_n (for every true offset T within m_n of D,
+//!   T · δ_a ≥ 0: the move does not bring the UAV nearer any position n may be at),
+//!
+//! against every neighbour; hover is always allowed. (The area box of the paper's mask is
+//! kept as it is.) Proof that ‖T(t+1)‖ ≥ d_safe whenever ‖T(t)‖ ≥ d_safe, for the true
+//! offset T of any pair (u, n) both applying the rule, provided each true offset is within
+//! its margin of the believed one (σ = 0 and fresh reports: exactly; with faults: the
+//! margins' 3σ assumption). T(t+1) = T + δ_a − δ_b.
+//!
+//! - u's move is clear of n's reach: ‖D + δ_a − δ_b‖ ≥ d_safe + m_n for every b, and
+//!   ‖T − D‖ ≤ m_n, so ‖T + δ_a − δ_b‖ ≥ d_safe whatever n does. The same if n's move is
+//!   clear of u's reach.
+//! - Otherwise each of the two hovers or separates: T · δ_a ≥ 0 and −T · δ_b ≥ 0 (n's
+//!   offset is −T), so ‖T + δ_a − δ_b‖² = ‖T‖² + 2T·δ_a − 2T·δ_b + ‖δ_a − δ_b‖² ≥ ‖T‖².
+//!   This covers both hover (δ = 0 on both sides: nothing moves), one hovers and the other
+//!   separates, and both separate (parallel flight included: δ_a = δ_b keeps T).
+//!
+//! Every pair is covered because each UAV's move satisfies the rule against every neighbour
+//! on its own. Neighbours are every other UAV by default; with a neighbour radius, UAVs
+//! outside it must not be able to meet in one slot (the scenario requires radius ≥
+//! d_safe + 2 V_max τ).
+//!
+//! Liveness (no two UAVs stuck hovering): with σ = 0 and fresh reports, the move whose
+//! direction is nearest to D's is separating against n (D · e ≥ ‖D‖ cos 22.5° ≥ 0), and so
+//! is any move within 90° of D; for a pair in an area wider than twice their reach, at least
+//! one of the two has such a move inside the area (tested in `onboard/tests/collision.rs`).
+//! With a margin, a separating move needs ‖D‖ cos 22.5° ≥ m_n: a pair believed nearer than
+//! 1.09 m_n can certify no move and hovers until a report or position estimate separates
+//! them. No rule without more communication can do better there: u cannot tell on which
+//! side of it n is. A UAV that believes itself inside d_safe of a neighbour (a start the
+//! scenario refuses, or a fault beyond the margins) may only take the moves within 67.5° of
+//! straight away from it, ‖D‖ cos 67.5° or more along D (hover is masked, unless nothing
+//! else is left). Then neither hovers nor flies parallel to the other: (δ_a − δ_b) · T > 0,
+//! and the gap grows every slot until the pair is d_safe apart.
+//!
+//! [`CollisionRule::Paper`] keeps the paper's mask, with its escape clause for margins.
 
 use crate::channel::horizontal_distance;
 use crate::config::{MAX_GT, MAX_UAV, N_MOVES};
-use crate::moves::{next_position, HOVER};
+use crate::moves::{next_position, DIRECTIONS, HOVER};
+pub use crate::params::CollisionRule;
 use crate::params::Params;
+use crate::real::sqrt_f32;
 use crate::view::{LocalView, Neighbor};
 
 /// How many GNSS standard deviations the masks keep as a margin.
@@ -135,10 +185,12 @@ pub fn covered(view: &LocalView, p: &Params, k: usize) -> bool {
     coverage_sinr(view, p, k) >= p.gamma_th
 }
 
-/// Whether a move keeps the UAV inside [0, d_area]² and at least d_safe from every neighbour's
-/// current position (`eq:action_masking`), with the margins of the module docs; from outside
-/// the (margin-shrunk) area the moves that bring it nearer are allowed, and inside a
-/// neighbour's margin the moves that keep d_safe and take it farther.
+/// Whether a move keeps the UAV inside [0, d_area]² (from outside the margin-shrunk area, the
+/// moves that bring it nearer are allowed) and apart from every neighbour by `p.collision`:
+/// [`CollisionRule::Reachable`] as in the module docs, or [`CollisionRule::Paper`], at least
+/// d_safe from every neighbour's current position (`eq:action_masking`) with the margins of
+/// the module docs, inside a neighbour's margin the moves that keep d_safe and take it
+/// farther.
 pub fn move_allowed(view: &LocalView, p: &Params, action: usize) -> bool {
     move_allowed_keeping(view, p, action, &keep_distances(view, p))
 }
@@ -176,18 +228,76 @@ fn move_allowed_keeping(
     // Inside a neighbour's margin (but not inside d_safe) the moves that take the UAV farther
     // from it are allowed, so two UAVs that drifted into each other's margins separate
     // instead of hovering; with no margin this adds nothing.
-    (inside || excess(nx, ny) < excess(view.x, view.y))
-        && view.neighbors.iter().zip(keep).all(|(n, &k)| {
+    if !(inside || excess(nx, ny) < excess(view.x, view.y)) {
+        return false;
+    }
+    match p.collision {
+        CollisionRule::Reachable => view
+            .neighbors
+            .iter()
+            .zip(keep)
+            .all(|(n, &k)| kept_apart(view, p, action, (nx, ny), n, k)),
+        CollisionRule::Paper => view.neighbors.iter().zip(keep).all(|(n, &k)| {
             let d = horizontal_distance(nx, ny, n.x, n.y);
             d >= k || (d >= p.d_safe_m && d > horizontal_distance(view.x, view.y, n.x, n.y))
-        })
+        }),
+    }
+}
+
+/// A little below cos 67.5°: the three moves nearest to a direction (two when it lies half
+/// way between two moves) have at least this share of their length along it, with room for
+/// rounding; the perpendicular ones do not.
+const AWAY_COS: f32 = 0.38;
+
+/// [`CollisionRule::Reachable`] for move `action` (ending at `next`) against neighbour `n`
+/// kept `keep` = d_safe + its margin away: hover, a separating move, or a move clear of the
+/// neighbour's reach (module docs). A UAV that believes itself inside d_safe of `n` (only a
+/// fault or a start the scenario refuses puts it there) may take only the moves within 67.5°
+/// of straight away from it; hover is then masked, so a forced hover is the only way to
+/// stay.
+#[inline]
+fn kept_apart(
+    view: &LocalView,
+    p: &Params,
+    action: usize,
+    next: (f32, f32),
+    n: &Neighbor,
+    keep: f32,
+) -> bool {
+    let (dx, dy) = (view.x - n.x, view.y - n.y);
+    let d2 = dx * dx + dy * dy;
+    let inside = d2 < p.d_safe_m * p.d_safe_m;
+    if action == HOVER {
+        return !inside;
+    }
+    let e = DIRECTIONS.get(action).copied().unwrap_or([0.0, 0.0]);
+    let margin = keep - p.d_safe_m;
+    let away = dx * e[0] + dy * e[1];
+    if inside {
+        away >= margin.max(sqrt_f32(d2) * AWAY_COS)
+    } else {
+        away >= margin || clear_of_reach(next, n, p, keep)
+    }
+}
+
+/// Whether (`nx`, `ny`) is at least `keep` from each of the 9 positions neighbour `n` can
+/// reach from its report in one slot (squared distances: no square root).
+#[inline]
+fn clear_of_reach((nx, ny): (f32, f32), n: &Neighbor, p: &Params, keep: f32) -> bool {
+    let keep2 = keep * keep;
+    (0..N_MOVES).all(|b| {
+        let (rx, ry) = next_position(n.x, n.y, b, p.v_max_mps, p.tau_s);
+        let (dx, dy) = (nx - rx, ny - ry);
+        dx * dx + dy * dy >= keep2
+    })
 }
 
 /// Computes both masks for one UAV.
 ///
 /// - Scheduling: GT k is allowed iff γ^cov_{u,k} ≥ γ_th; "no GT" (index K) is allowed only
 ///   when no GT is covered, so exactly one of the two kinds is ever available.
-/// - Trajectory: `eq:action_masking`; if every move is masked, hover is forced.
+/// - Trajectory: `p.collision`'s rule ([`move_allowed`]); if every move is masked, hover is
+///   forced (under [`CollisionRule::Reachable`] only when hover leaves the area box).
 pub fn compute(view: &LocalView, p: &Params) -> Masks {
     build(view, p, |k| covered(view, p, k))
 }

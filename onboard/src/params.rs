@@ -41,6 +41,50 @@ pub struct Params {
     /// Standard deviation of each UAV's GNSS position error per axis, m (0: positions exact).
     /// The masks keep a margin of [`crate::mask::GNSS_K`] σ for it.
     pub gnss_sigma_m: f32,
+    /// Which trajectory mask keeps UAVs apart (`mask::compute`).
+    pub collision: CollisionRule,
+}
+
+/// How the trajectory mask keeps UAVs d_safe apart (`mask` module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum CollisionRule {
+    /// The default, a departure from the paper: a move keeps d_safe from every position a
+    /// neighbour can reach in the slot, or takes the UAV away from every position the
+    /// neighbour may be at; hover is always allowed. No two UAVs that apply it come closer
+    /// than d_safe, whatever their policies choose.
+    #[default]
+    Reachable,
+    /// The paper's `eq:action_masking`: d_safe from each neighbour's *current* position. Two
+    /// UAVs that move in the same slot can collide; kept to reproduce the paper.
+    Paper,
+}
+
+impl CollisionRule {
+    /// The rule's name in scenario files, manifests and results.
+    pub const fn name(self) -> &'static str {
+        match self {
+            CollisionRule::Reachable => "reachable",
+            CollisionRule::Paper => "paper",
+        }
+    }
+
+    /// The wire code of the golden-vector file (0 = paper, 1 = reachable).
+    pub const fn code(self) -> u16 {
+        match self {
+            CollisionRule::Paper => 0,
+            CollisionRule::Reachable => 1,
+        }
+    }
+
+    /// The rule of a wire code, `None` for an unknown one.
+    pub const fn from_code(code: u16) -> Option<CollisionRule> {
+        match code {
+            0 => Some(CollisionRule::Paper),
+            1 => Some(CollisionRule::Reachable),
+            _ => None,
+        }
+    }
 }
 
 /// Why a [`Params`] is unusable.

@@ -7,7 +7,7 @@ use common::params;
 use onboard::mask::{compute, coverage_sinr, move_allowed, neighbor_margin_m, own_margin_m};
 use onboard::prior;
 use onboard::view::{GtStatus, Neighbor};
-use onboard::LocalView;
+use onboard::{CollisionRule, LocalView, Params};
 
 const EAST: usize = 1;
 const NORTH: usize = 3;
@@ -38,8 +38,11 @@ fn margins_by_hand() {
 }
 
 #[test]
-fn a_stale_neighbour_is_kept_at_a_wider_distance() {
-    let p = params();
+fn a_stale_neighbour_is_kept_at_a_wider_distance_by_the_papers_mask() {
+    let p = Params {
+        collision: CollisionRule::Paper,
+        ..params()
+    };
     // UAV at (500, 500); a neighbour reported 50 m east. Moving east ends 30 m from the
     // report: allowed while the report is fresh (d_safe = 20 m), masked once it is one slot
     // old (20 + 20 = 40 m > 30 m). When it is 30 slots old (the neighbour may be anywhere
@@ -139,8 +142,11 @@ fn an_absent_neighbour_leaves_its_gt_to_the_uav() {
 }
 
 #[test]
-fn two_uavs_inside_each_others_margin_can_separate() {
-    let mut p = params();
+fn two_uavs_inside_each_others_margin_can_separate_under_the_papers_mask() {
+    let mut p = Params {
+        collision: CollisionRule::Paper,
+        ..params()
+    };
     p.gnss_sigma_m = 20.0; // neighbour margin 60√2 = 84.9 m: d_safe + margin = 104.9 m.
     let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
     v.neighbors.push(nb(1, 550.0, 500.0, 0)).unwrap();

@@ -7,7 +7,7 @@ use onboard::channel::Channel;
 use onboard::mask::{compute, coverage_sinr};
 use onboard::prior::{self, sch_score};
 use onboard::view::{GtStatus, Neighbor};
-use onboard::LocalView;
+use onboard::{CollisionRule, LocalView, Params};
 
 fn gt(x: f32, y: f32, aoi_lp_s: f32, q_lp: u16, q_sp: u16) -> GtStatus {
     GtStatus {
@@ -143,12 +143,24 @@ fn trajectory_mask_hand_cases() {
         })
         .unwrap();
     v.gts.push(gt(0.0, 0.0, 0.0, 0, 0)).unwrap();
-    let m = compute(&v, &p);
+    let paper = Params {
+        collision: CollisionRule::Paper,
+        ..p.clone()
+    };
+    let m = compute(&v, &paper);
     assert_eq!(
         m.tra(),
         &[true, false, true, true, false, false, false, true, true]
     );
     assert!(!m.forced_hover());
+    // The collision-free mask (the default) also masks north-east and south-east: the
+    // neighbour may fly west to (15, 500), and (19.14, 514.14) is 14.73 m from there. North
+    // and south are perpendicular to the offset (−30, 0), so separating.
+    let m = compute(&v, &p);
+    assert_eq!(
+        m.tra(),
+        &[true, false, false, true, false, false, false, true, false]
+    );
 }
 
 #[test]

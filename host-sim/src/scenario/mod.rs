@@ -97,6 +97,60 @@ impl Faults {
     }
 }
 
+/// How the trajectory mask keeps UAVs apart (`onboard::mask`): a departure from the paper,
+/// recorded in every serialized scenario (and so in every manifest).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Collision {
+    /// The default: no two UAVs come closer than d_safe, whatever the policy
+    /// (`onboard::CollisionRule::Reachable`).
+    #[default]
+    Reachable,
+    /// The paper's `eq:action_masking` (d_safe from the neighbours' current positions), which
+    /// lets two UAVs that move at once collide; for reproducing the paper.
+    Paper,
+}
+
+impl Collision {
+    /// The onboard rule.
+    pub fn rule(self) -> onboard::CollisionRule {
+        match self {
+            Collision::Reachable => onboard::CollisionRule::Reachable,
+            Collision::Paper => onboard::CollisionRule::Paper,
+        }
+    }
+
+    /// The name in scenario files and results (`reachable`, `paper`).
+    pub fn name(self) -> &'static str {
+        self.rule().name()
+    }
+}
+
+/// The action masks' choices (SPEC §3 step 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Masking {
+    /// The trajectory mask's collision rule (`mask.collision = "reachable" | "paper"`).
+    pub collision: Collision,
+}
+
+impl Default for Masking {
+    fn default() -> Self {
+        Masking {
+            collision: Collision::Reachable,
+        }
+    }
+}
+
+impl Masking {
+    /// What a scenario written before the field existed was run with: the paper's mask.
+    pub fn before_the_field() -> Self {
+        Masking {
+            collision: Collision::Paper,
+        }
+    }
+}
+
 /// Every parameter of one simulated network (SPEC §2). Defaults are the paper's Table I plus
 /// the values SPEC §2 fixes where the paper is silent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -204,6 +258,10 @@ pub struct Scenario {
     pub overhead_rho: f64,
     /// Reward coefficients.
     pub reward: RewardCoefficients,
+    /// The masks' rules; a scenario file or manifest without `mask` was written when the
+    /// paper's mask was the only one, and reads as it.
+    #[serde(default = "Masking::before_the_field")]
+    pub mask: Masking,
     /// Faults (all off by default).
     #[serde(default, skip_serializing_if = "Faults::is_off")]
     pub faults: Faults,
@@ -281,6 +339,7 @@ impl Default for Scenario {
             layout_seed: 1,
             overhead_rho: 0.0,
             reward: RewardCoefficients::default(),
+            mask: Masking::default(),
             faults: Faults::default(),
         }
     }
@@ -394,6 +453,7 @@ impl Scenario {
             intervals,
             minislots: self.minislots() as u16,
             gnss_sigma_m: self.faults.gnss_sigma_m as f32,
+            collision: self.mask.collision.rule(),
         }
     }
 }

@@ -177,6 +177,32 @@ impl Scenario {
         }
         if let Some(r) = self.neighbor_radius_m {
             positive("neighbor_radius_m", r)?;
+            // Two UAVs outside each other's radius must not meet within one slot.
+            let reach = self.d_safe_m + 2.0 * self.v_max_mps * self.tau_s;
+            if self.mask.collision == super::Collision::Reachable && r < reach {
+                return Err(ScenarioError::new(
+                    "neighbor_radius_m",
+                    format!(
+                        "{r} m is less than d_safe + 2 V_max τ = {reach} m: the collision-free mask \
+                         (mask.collision = \"reachable\") needs every UAV that can come within \
+                         d_safe in one slot to be a neighbour"
+                    ),
+                ));
+            }
+        }
+        if self.num_uavs >= 2 {
+            // Start positions: a circle of radius d/4, neighbours 2 r sin(π/U) apart.
+            let gap = self.area_m / 2.0 * (std::f64::consts::PI / self.num_uavs as f64).sin();
+            if gap < self.d_safe_m {
+                return Err(ScenarioError::new(
+                    "num_uavs",
+                    format!(
+                        "{} UAVs start {gap:.1} m apart on the circle of radius d/4, less than \
+                         d_safe = {} m",
+                        self.num_uavs, self.d_safe_m
+                    ),
+                ));
+            }
         }
         let f = &self.faults;
         match (f.loss_uav, f.loss_slot) {

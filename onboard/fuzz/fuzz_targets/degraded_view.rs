@@ -11,7 +11,7 @@ use onboard::channel::Channel;
 use onboard::decide::decide_rule_only;
 use onboard::obs::{observe, ObsLayout, AOI_CLIP};
 use onboard::view::{GtStatus, Neighbor};
-use onboard::{LocalView, Params};
+use onboard::{CollisionRule, LocalView, Params};
 
 struct Bytes<'a>(&'a [u8]);
 
@@ -29,7 +29,7 @@ impl Bytes<'_> {
     }
 }
 
-fn params(sigma: f32) -> Params {
+fn params(sigma: f32, collision: CollisionRule) -> Params {
     let mut intervals = heapless::Vec::new();
     for l in [1u16, 2, 5, 10, 20, 50, 100, 200] {
         let _ = intervals.push(l);
@@ -50,14 +50,22 @@ fn params(sigma: f32) -> Params {
         intervals,
         minislots: 200,
         gnss_sigma_m: sigma,
+        collision,
     }
 }
 
 fuzz_target!(|data: &[u8]| {
     let mut b = Bytes(data);
     // σ within the range Params::check accepts (finite, ≥ 0): its low bits pick it.
-    let sigma = f32::from(b.u8() % 64);
-    let p = params(sigma);
+    let byte = b.u8();
+    let sigma = f32::from(byte % 64);
+    // Its top bit picks the collision rule.
+    let rule = if byte & 0x80 == 0 {
+        CollisionRule::Reachable
+    } else {
+        CollisionRule::Paper
+    };
+    let p = params(sigma, rule);
     if p.check().is_err() {
         return;
     }

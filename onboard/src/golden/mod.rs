@@ -2,11 +2,12 @@
 //! and its reader (the test firmware), so the two cannot drift apart. Little-endian:
 //!
 //! ```text
-//! magic "GLD1" | version u16 = 2 | count u16
+//! magic "GLD1" | version u16 = 3 | count u16
 //! params: 18 × f32 (area, v_max, tau, d_safe, neighbor_radius, a_s, b_s, xi_los, xi_nlos,
 //!         carrier, height_diff, tx_power_w, noise_w, gamma_th, aoi_th_lp, aoi_th_sp, e_init,
 //!         gnss_sigma)
-//!         q_max_lp u16, q_max_sp u16, minislots u16, n_int u16, intervals 8 × u16
+//!         q_max_lp u16, q_max_sp u16, minislots u16, n_int u16, intervals 8 × u16,
+//!         collision u16 (0 paper, 1 reachable)
 //! count × vector:
 //!   id u8, n_neighbors u8, n_gt u16, x f32, y f32, energy f32,
 //!   n_neighbors × (id u8, reserved u8, age_slots u16, x f32, y f32),
@@ -15,7 +16,8 @@
 //! ```
 //!
 //! Version 1 (no `gnss_sigma`, neighbour id as u32) reads as σ = 0 and fresh reports: its
-//! u32 id is the version-2 id with zero reserved byte and age.
+//! u32 id is the version-2 id with zero reserved byte and age. Versions 1 and 2 (no
+//! `collision`) read as the paper's mask, the only one there was.
 //!
 //! The digest ([`digest`]) is the CRC-32 of the quantized input, both hidden layers (i16 LE)
 //! and the head accumulators (i32 LE) of the quantized forward pass (blob format 3). The writer emits into any byte
@@ -26,13 +28,13 @@ use crate::channel::Channel;
 use crate::config::MAX_INTERVALS;
 use crate::decide::Decision;
 use crate::mlp::Dims;
-use crate::params::Params;
+use crate::params::{CollisionRule, Params};
 use crate::view::{GtStatus, LocalView, Neighbor};
 
 /// File magic.
 pub const MAGIC: [u8; 4] = *b"GLD1";
 /// Format version written.
-pub const VERSION: u16 = 2;
+pub const VERSION: u16 = 3;
 
 /// The CRC-32 of the quantized intermediates (see the module docs).
 pub fn digest(x: &[i16], h1: &[i16], h2: &[i16], acc3: &[i32]) -> u32 {
@@ -102,6 +104,7 @@ pub fn write_params(p: &Params, out: &mut impl FnMut(&[u8])) {
     for i in 0..MAX_INTERVALS {
         out(&p.intervals.get(i).copied().unwrap_or(0).to_le_bytes());
     }
+    out(&p.collision.code().to_le_bytes());
 }
 
 /// One vector: the view, then the expected decision and digest.
@@ -204,6 +207,11 @@ impl<'a> Reader<'a> {
                 intervals.push(v).ok()?;
             }
         }
+        let collision = if self.version >= 3 {
+            CollisionRule::from_code(self.u16()?)?
+        } else {
+            CollisionRule::Paper
+        };
         Some(Params {
             area_m: f[0],
             v_max_mps: f[1],
@@ -229,6 +237,7 @@ impl<'a> Reader<'a> {
             intervals,
             minislots,
             gnss_sigma_m: f[17],
+            collision,
         })
     }
 

@@ -26,6 +26,7 @@ fn params() -> Params {
         intervals,
         minislots: 200,
         gnss_sigma_m: 2.5,
+        collision: CollisionRule::Reachable,
     }
 }
 
@@ -96,6 +97,7 @@ fn version_1_files_read_as_exact_positions_and_fresh_reports() {
     // A version-1 file: 17 parameters, neighbour id as u32.
     let p = Params {
         gnss_sigma_m: 0.0,
+        collision: CollisionRule::Paper,
         ..params()
     };
     let mut file = Vec::new();
@@ -105,7 +107,8 @@ fn version_1_files_read_as_exact_positions_and_fresh_reports() {
     sink(&1u16.to_le_bytes());
     let mut params = Vec::new();
     write_params(&p, &mut |b: &[u8]| params.extend_from_slice(b));
-    // Drop gnss_sigma, the 18th f32.
+    // Drop the collision rule (the last u16) and gnss_sigma, the 18th f32.
+    params.truncate(params.len() - 2);
     params.drain(17 * 4..18 * 4);
     file.extend_from_slice(&params);
     let mut v = LocalView::new(1, 1.0, 2.0, 3.0);
@@ -134,8 +137,43 @@ fn version_1_files_read_as_exact_positions_and_fresh_reports() {
     assert_eq!(r.vector(&mut back).unwrap().digest, 9);
     assert_eq!(back, v);
     // Unknown versions are refused.
-    file[4] = 3;
+    file[4] = VERSION as u8 + 1;
     assert_eq!(Reader::new(&file).header(), None);
+}
+
+#[test]
+fn version_2_files_read_as_the_papers_mask_and_unknown_rules_are_refused() {
+    let p = params();
+    let mut params_v3 = Vec::new();
+    write_params(&p, &mut |b: &[u8]| params_v3.extend_from_slice(b));
+    assert_eq!(params_v3[params_v3.len() - 2..], [1, 0], "reachable = 1");
+    let file_of = |version: u16, params: &[u8]| {
+        let mut f = Vec::new();
+        f.extend_from_slice(&MAGIC);
+        f.extend_from_slice(&version.to_le_bytes());
+        f.extend_from_slice(&0u16.to_le_bytes());
+        f.extend_from_slice(params);
+        f
+    };
+    let v2 = file_of(2, &params_v3[..params_v3.len() - 2]);
+    let mut r = Reader::new(&v2);
+    assert_eq!(r.header(), Some(0));
+    let back = r.params().unwrap();
+    assert_eq!(back.collision, CollisionRule::Paper);
+    assert_eq!(
+        Params {
+            collision: CollisionRule::Reachable,
+            ..back
+        },
+        p
+    );
+    let mut bad = params_v3.clone();
+    let n = bad.len();
+    bad[n - 2] = 7;
+    let f = file_of(3, &bad);
+    let mut r = Reader::new(&f);
+    assert_eq!(r.header(), Some(0));
+    assert_eq!(r.params(), None, "collision code 7");
 }
 
 #[test]

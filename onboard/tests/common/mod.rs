@@ -25,5 +25,6 @@ pub fn params() -> Params {
         intervals,
         minislots: 200,
         gnss_sigma_m: 0.0,
+        collision: onboard::CollisionRule::Reachable,
     }
 }

@@ -9,6 +9,7 @@ use crate::rollout::SnapshotPolicy;
 use crate::train::{eval_seed, load_snapshot, train, trainer_identity, Manifest, TrainConfig};
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
+use host_sim::scenario::{Collision, Masking};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -96,8 +97,28 @@ pub struct JobResult {
     /// `None` for a heuristic (and in results older than the field).
     #[serde(default)]
     pub trainer: Option<String>,
+    /// The trajectory mask's collision rule the episodes were flown with (`reachable`,
+    /// `paper`); results older than the field were flown with the paper's mask.
+    #[serde(default = "paper_mask")]
+    pub mask: String,
     /// The evaluation episodes.
     pub episodes: Vec<EvalEpisode>,
+}
+
+fn paper_mask() -> String {
+    Collision::Paper.name().into()
+}
+
+/// The collision rule every experiment runs with: the scenarios' default.
+pub fn experiment_mask() -> &'static str {
+    Masking::default().collision.name()
+}
+
+/// The collision rule of a manifest's scenario (the paper's where it has none).
+fn manifest_mask(manifest: &serde_json::Value) -> String {
+    manifest["scenario"]["mask"]["collision"]
+        .as_str()
+        .map_or_else(paper_mask, str::to_string)
 }
 
 mod nan_as_null {
@@ -130,6 +151,7 @@ pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult> {
         steps: 0,
         train_episodes: 0,
         trainer: Some(trainer.clone()),
+        mask: manifest_mask(&v),
         episodes: Vec::new(),
     };
     if Some(&trainer) != job.method.identity().as_ref() {
@@ -152,10 +174,12 @@ pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult> {
 impl Protocol {
     /// Whether `r` was produced for `method` under this protocol (episode length, training
     /// episodes and evaluation episodes all agree) and, for a learned method, by this trainer
-    /// (version, profile and observation layout: [`MethodId::identity`]).
+    /// (version, profile and observation layout: [`MethodId::identity`]); every result flown
+    /// with the experiments' mask ([`experiment_mask`]).
     pub fn produced(&self, r: &JobResult, method: MethodId) -> bool {
         let learned = method.is_learned();
-        r.steps == self.steps
+        r.mask == experiment_mask()
+            && r.steps == self.steps
             && r.train_episodes == if learned { self.episodes } else { 0 }
             && r.episodes.len() as u64 == self.eval_episodes
             && (!learned || r.trainer == method.identity())
@@ -179,12 +203,13 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
             Ok(())
         } else {
             Err(Error::Job(format!(
-                "{}: made with another protocol ({} steps, {} training episodes, {} evaluation episodes, trainer {}); use another --out",
+                "{}: made with another protocol ({} steps, {} training episodes, {} evaluation episodes, trainer {}, mask {}); use another --out",
                 done.display(),
                 r.steps,
                 r.train_episodes,
                 r.episodes.len(),
-                r.trainer.as_deref().unwrap_or("none")
+                r.trainer.as_deref().unwrap_or("none"),
+                r.mask
             )))
         };
     }
@@ -247,17 +272,19 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
                 steps: proto.steps,
                 train_episodes: 0,
                 trainer: None,
+                mask: scenario.mask.collision.name().into(),
                 episodes: eps,
             }
         }
     };
     if !proto.produced(&result, job.method) {
         return Err(Error::Job(format!(
-            "{}: the training run in it has another protocol ({} steps, {} episodes, trainer {}); use another --out",
+            "{}: the training run in it has another protocol ({} steps, {} episodes, trainer {}, mask {}); use another --out",
             job.id(),
             result.steps,
             result.train_episodes,
-            result.trainer.as_deref().unwrap_or("none")
+            result.trainer.as_deref().unwrap_or("none"),
+            result.mask
         )));
     }
     let text = serde_json::to_string_pretty(&result)? + "\n";
@@ -306,6 +333,7 @@ fn evaluate_under_faults(
         steps: proto.steps,
         train_episodes: base.train_episodes,
         trainer: base.trainer,
+        mask: scenario.mask.collision.name().into(),
         episodes: eps.iter().map(EvalEpisode::from).collect(),
     })
 }
@@ -326,6 +354,7 @@ mod tests {
             steps: proto.steps,
             train_episodes: proto.episodes,
             trainer: Some(current_identity(&Hyper::default(), ObsLayout::V1)),
+            mask: experiment_mask().into(),
             episodes: vec![
                 EvalEpisode {
                     seed: 9,
@@ -359,6 +388,18 @@ mod tests {
         r.train_episodes = 0;
         r.trainer = None;
         assert!(proto.produced(&r, MethodId::Heuristic("wi-lyap")));
+        // Results flown with another mask are refused, and results older than the field
+        // were flown with the paper's.
+        assert_eq!(experiment_mask(), "reachable");
+        r.mask = "paper".into();
+        assert!(!proto.produced(&r, MethodId::Heuristic("wi-lyap")));
+        let mut json = serde_json::to_value(&r).unwrap();
+        json.as_object_mut().unwrap().remove("mask");
+        let old: JobResult = serde_json::from_value(json).unwrap();
+        assert_eq!(old.mask, "paper");
+        assert_eq!(manifest_mask(&serde_json::json!({"scenario": {}})), "paper");
+        let m = serde_json::json!({"scenario": {"mask": {"collision": "reachable"}}});
+        assert_eq!(manifest_mask(&m), "reachable");
         // Manifests of the trainer before profiles are version 1.
         let old = serde_json::json!({"method": "ma-head-net", "episodes": 1000});
         assert_eq!(trainer_identity(&old), "v1/paper");
@@ -381,6 +422,7 @@ mod tests {
             steps: 3,
             train_episodes: 0,
             trainer: None,
+            mask: "reachable".into(),
             episodes: vec![EvalEpisode {
                 seed: 9,
                 ret: -1.0,

@@ -202,6 +202,10 @@ fn setup(cfg: &TrainConfig, dev: &Device) -> Result<(FloatPolicy, Learner, Strin
     if cfg.obs_layout != ObsLayout::V1 {
         fingerprint.push_str(&format!("|obs{}", cfg.obs_layout.version()));
     }
+    // The paper's mask keeps the fingerprint of the trainer before the collision-free mask.
+    if s.mask.collision != host_sim::scenario::Collision::Paper {
+        fingerprint.push_str(&format!("|mask-{}", s.mask.collision.name()));
+    }
     // The paper profile keeps the fingerprint of the trainer before profiles existed.
     if cfg.hyper != Hyper::paper() {
         fingerprint.push('|');
