@@ -52,6 +52,18 @@ struct CommonArgs {
     /// Print the result as JSON instead of a table.
     #[arg(long)]
     json: bool,
+    /// The onboard liveness monitor: `on`, as the shipped runtime flies (a UAV stalled for
+    /// monitor.stall_slots slots hands control to the rule prior for monitor.handover_slots),
+    /// or `off`, the paper's protocol (training and the experiments fly without it).
+    #[arg(long, value_enum, default_value_t = Switch::On)]
+    monitor: Switch,
+}
+
+/// A feature on or off.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Switch {
+    On,
+    Off,
 }
 
 #[derive(Args)]
@@ -81,7 +93,8 @@ struct CompareArgs {
 }
 
 fn load_scenario(a: &CommonArgs) -> Result<Scenario> {
-    let s = a.scenario.load()?;
+    let mut s = a.scenario.load()?;
+    s.monitor.enabled = a.monitor == Switch::On;
     if a.episodes == 0 {
         return Err(anyhow!("--episodes must be at least 1"));
     }
@@ -101,6 +114,20 @@ fn print_runs(runs: &[RunSummary], json: bool) -> Result<()> {
         write!(out, "{}", table(runs))?;
     }
     Ok(())
+}
+
+/// One stderr line per run with the liveness monitor on: how often it took over.
+fn report_monitor(runs: &[RunSummary], s: &Scenario) {
+    if !s.monitor.enabled {
+        return;
+    }
+    for r in runs {
+        let stalls: u64 = r.per_episode.iter().map(|e| e.monitor_stalls).sum();
+        eprintln!(
+            "{}: the liveness monitor handed {stalls} stall(s) to the rule prior in {} episode(s) (--monitor off flies without it)",
+            r.policy, r.episodes
+        );
+    }
 }
 
 fn real_main() -> Result<()> {
@@ -152,10 +179,9 @@ fn real_main() -> Result<()> {
             if let Some(t) = trace.as_mut() {
                 t.flush().context("--trace")?;
             }
-            print_runs(
-                &[RunSummary::new(policy.name(), &s.name, eps)],
-                a.common.json,
-            )?;
+            let runs = [RunSummary::new(policy.name(), &s.name, eps)];
+            print_runs(&runs, a.common.json)?;
+            report_monitor(&runs, &s);
         }
         Command::InspectModel { file } => inspect_model(&file)?,
         Command::Compare(a) => {
@@ -173,6 +199,7 @@ fn real_main() -> Result<()> {
                 runs.push(RunSummary::new(policy.name(), &s.name, eps));
             }
             print_runs(&runs, a.common.json)?;
+            report_monitor(&runs, &s);
         }
     }
     Ok(())

@@ -1,6 +1,6 @@
 //! Running episodes and summarizing them: the figures of the CLI table (SPEC §7 metrics).
 
-use crate::policy::Policy;
+use crate::policy::{Monitored, Policy};
 use crate::rng::episode_seed;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::Env;
@@ -34,6 +34,14 @@ pub fn run_episode_observed(
 ) -> Result<EpisodeSummary, RunError> {
     let mut env = Env::new(scenario, seed)?;
     policy.check_scenario(scenario).map_err(RunError::Policy)?;
+    // The liveness monitor, where the scenario turns it on, over whatever policy flies.
+    let mut monitored;
+    let policy: &mut dyn Policy = if scenario.monitor.enabled {
+        monitored = Monitored::new(policy, scenario.num_uavs);
+        &mut monitored
+    } else {
+        policy
+    };
     let decisions = trace.as_ref().is_some_and(|w| w.decisions());
     policy.record_details(decisions);
     policy.begin_episode();
@@ -41,11 +49,15 @@ pub fn run_episode_observed(
         let report = env.step(policy, trace.is_some());
         if let Some(w) = trace.as_deref_mut() {
             let details: Vec<_> = (0..scenario.num_uavs).map(|u| policy.details(u)).collect();
-            w.slot(episode, &report, &details)?;
+            let by_rule: Vec<_> = (0..scenario.num_uavs)
+                .map(|u| policy.rule_prior_decided(u))
+                .collect();
+            w.slot(episode, &report, &details, &by_rule)?;
         }
         after_slot(&env);
     }
-    let summary = EpisodeSummary::from_totals(episode, seed, env.totals());
+    let mut summary = EpisodeSummary::from_totals(episode, seed, env.totals());
+    summary.monitor_stalls = policy.monitor_stalls().map_or(0, u64::from);
     if let Some(w) = trace {
         w.episode(&summary)?;
     }

@@ -65,6 +65,9 @@ pub struct EpisodeSummary {
     pub energy_violation: bool,
     /// Decisions the masks did not allow (replaced by the safe action).
     pub mask_violations: u64,
+    /// Stalls the liveness monitor handed to the rule prior (0 with the monitor off).
+    #[serde(default)]
+    pub monitor_stalls: u64,
 }
 
 fn ratio(a: u64, b: u64) -> f64 {
@@ -100,6 +103,7 @@ impl EpisodeSummary {
             boundary: t.boundary,
             energy_violation: t.energy_violation,
             mask_violations: t.mask_violations,
+            monitor_stalls: 0,
         }
     }
 }

@@ -64,6 +64,9 @@ struct UavLine<'a> {
     believed: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     lost: Option<bool>,
+    /// With the liveness monitor on: whether its rule prior decided this slot.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rule_prior: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     decision: Option<DecisionLine<'a>>,
 }
@@ -263,12 +266,15 @@ impl TraceWriter {
     }
 
     /// Writes one slot (the report must carry details); `decisions[u]`, when given, adds the
-    /// `decision` object of UAV u (`--trace-decisions`).
+    /// `decision` object of UAV u (`--trace-decisions`); `rule_prior[u]`, when given (the
+    /// liveness monitor is on), UAV u's `rule_prior`: whether the monitor's rule prior decided
+    /// its slot.
     pub fn slot(
         &mut self,
         episode: u64,
         r: &SlotReport,
         decisions: &[Option<&DecisionDetails>],
+        rule_prior: &[Option<bool>],
     ) -> io::Result<()> {
         let line = SlotLine {
             kind: "slot",
@@ -302,6 +308,7 @@ impl TraceWriter {
                     sp_served: &u.sp_served,
                     believed: self.faults.then_some([u.believed.0, u.believed.1]),
                     lost: self.faults.then_some(u.lost),
+                    rule_prior: rule_prior.get(id).copied().flatten(),
                     decision: decisions.get(id).copied().flatten().map(DecisionLine::new),
                 })
                 .collect(),

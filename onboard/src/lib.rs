@@ -36,6 +36,7 @@ pub mod golden;
 pub mod kernel;
 pub mod mask;
 pub mod mlp;
+pub mod monitor;
 pub mod moves;
 pub mod obs;
 pub mod params;

@@ -5,6 +5,7 @@
 
 use crate::channel::Channel;
 use crate::config::MAX_INTERVALS;
+use crate::monitor::MonitorParams;
 use heapless::Vec;
 
 /// Onboard scenario constants (units in the field names).
@@ -43,6 +44,8 @@ pub struct Params {
     pub gnss_sigma_m: f32,
     /// Which trajectory mask keeps UAVs apart (`mask::compute`).
     pub collision: CollisionRule,
+    /// The liveness monitor's thresholds (`monitor`).
+    pub monitor: MonitorParams,
 }
 
 /// How the trajectory mask keeps UAVs d_safe apart (`mask` module docs).
@@ -138,6 +141,16 @@ impl Params {
         }
         if !(self.neighbor_radius_m > 0.0) {
             return Err(ParamsError::NotPositive("neighbor_radius_m"));
+        }
+        let m = &self.monitor;
+        if m.enabled && m.stall_slots == 0 {
+            return Err(ParamsError::NotPositive("monitor.stall_slots"));
+        }
+        if !(m.still_m >= 0.0 && m.still_m.is_finite()) {
+            return Err(ParamsError::NotPositive("monitor.still_m"));
+        }
+        if !(m.stale_aoi_s >= 0.0 && m.stale_aoi_s.is_finite()) {
+            return Err(ParamsError::NotPositive("monitor.stale_aoi_s"));
         }
         if self.q_max_lp == 0 {
             return Err(ParamsError::NotPositive("q_max_lp"));

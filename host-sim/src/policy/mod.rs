@@ -7,10 +7,12 @@
 //! masks allow it (see [`crate::sim`]).
 
 mod heuristics;
+mod monitored;
 mod onboard_policies;
 mod random;
 
 pub use heuristics::{AoiHungarian, AoiStoLite, WiLyap};
+pub use monitored::Monitored;
 pub use onboard_policies::{F32Policy, Q8Policy, RuleOnly};
 pub use random::RandomPolicy;
 
@@ -85,6 +87,15 @@ pub trait Policy {
     fn record_details(&mut self, _on: bool) {}
     /// Details of UAV `u`'s last decision, if the policy records them.
     fn details(&self, _u: usize) -> Option<&DecisionDetails> {
+        None
+    }
+    /// Whether the liveness monitor's rule prior decided UAV `u`'s last slot (`None`: no
+    /// monitor).
+    fn rule_prior_decided(&self, _u: usize) -> Option<bool> {
+        None
+    }
+    /// Stalls the liveness monitor handed to the rule prior this episode (`None`: no monitor).
+    fn monitor_stalls(&self) -> Option<u32> {
         None
     }
     /// Whether the policy can fly `scenario` (a model built for other dimensions cannot).

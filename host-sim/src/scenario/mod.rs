@@ -151,6 +151,55 @@ impl Masking {
     }
 }
 
+/// The onboard liveness monitor (`onboard::monitor`): off by default, as in the paper's
+/// protocol (training and the experiments); `host-sim run` and `compare` turn it on, as the
+/// shipped runtime has it. Left out of every serialized scenario while it is the default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MonitorConfig {
+    /// Whether the monitor runs.
+    pub enabled: bool,
+    /// N, slots without progress that make a stall.
+    pub stall_slots: u16,
+    /// M, slots the rule prior keeps control after a stall.
+    pub handover_slots: u16,
+    /// Displacement that counts as progress, m.
+    pub still_m: f64,
+    /// LP AoI above which an unscheduled GT makes standing still a stall, s.
+    pub stale_aoi_s: f64,
+}
+
+impl Default for MonitorConfig {
+    fn default() -> Self {
+        let m = onboard::monitor::MonitorParams::OFF;
+        MonitorConfig {
+            enabled: m.enabled,
+            stall_slots: m.stall_slots,
+            handover_slots: m.handover_slots,
+            still_m: f64::from(m.still_m),
+            stale_aoi_s: f64::from(m.stale_aoi_s),
+        }
+    }
+}
+
+impl MonitorConfig {
+    /// Whether it is the default (off, the shipped thresholds).
+    pub fn is_default(&self) -> bool {
+        *self == MonitorConfig::default()
+    }
+
+    /// The onboard thresholds.
+    pub fn params(&self) -> onboard::monitor::MonitorParams {
+        onboard::monitor::MonitorParams {
+            enabled: self.enabled,
+            stall_slots: self.stall_slots,
+            handover_slots: self.handover_slots,
+            still_m: self.still_m as f32,
+            stale_aoi_s: self.stale_aoi_s as f32,
+        }
+    }
+}
+
 /// Every parameter of one simulated network (SPEC §2). Defaults are the paper's Table I plus
 /// the values SPEC §2 fixes where the paper is silent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -262,6 +311,9 @@ pub struct Scenario {
     /// paper's mask was the only one, and reads as it.
     #[serde(default = "Masking::before_the_field")]
     pub mask: Masking,
+    /// The liveness monitor (off by default).
+    #[serde(default, skip_serializing_if = "MonitorConfig::is_default")]
+    pub monitor: MonitorConfig,
     /// Faults (all off by default).
     #[serde(default, skip_serializing_if = "Faults::is_off")]
     pub faults: Faults,
@@ -340,6 +392,7 @@ impl Default for Scenario {
             overhead_rho: 0.0,
             reward: RewardCoefficients::default(),
             mask: Masking::default(),
+            monitor: MonitorConfig::default(),
             faults: Faults::default(),
         }
     }
@@ -454,6 +507,7 @@ impl Scenario {
             minislots: self.minislots() as u16,
             gnss_sigma_m: self.faults.gnss_sigma_m as f32,
             collision: self.mask.collision.rule(),
+            monitor: self.monitor.params(),
         }
     }
 }

@@ -175,6 +175,12 @@ impl Scenario {
                     .map_err(|e| ScenarioError::new(key, e.to_string()))?;
                 t.insert("faults".into(), off);
             }
+            // So is `monitor` while it is the default.
+            if !t.contains_key("monitor") {
+                let off = toml::Value::try_from(super::MonitorConfig::default())
+                    .map_err(|e| ScenarioError::new(key, e.to_string()))?;
+                t.insert("monitor".into(), off);
+            }
         }
         let mut slot = &mut root;
         let parts: Vec<&str> = key.split('.').collect();

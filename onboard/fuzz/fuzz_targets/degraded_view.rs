@@ -51,6 +51,7 @@ fn params(sigma: f32, collision: CollisionRule) -> Params {
         minislots: 200,
         gnss_sigma_m: sigma,
         collision,
+        monitor: onboard::monitor::MonitorParams::SHIPPED,
     }
 }
 

@@ -238,6 +238,8 @@ impl<'a> Reader<'a> {
             minislots,
             gnss_sigma_m: f[17],
             collision,
+            // The vectors test `decide`, which the monitor does not touch.
+            monitor: crate::monitor::MonitorParams::OFF,
         })
     }
 

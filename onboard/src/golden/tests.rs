@@ -27,6 +27,7 @@ fn params() -> Params {
         minislots: 200,
         gnss_sigma_m: 2.5,
         collision: CollisionRule::Reachable,
+        monitor: crate::monitor::MonitorParams::OFF,
     }
 }
 

@@ -26,5 +26,6 @@ pub fn params() -> Params {
         minislots: 200,
         gnss_sigma_m: 0.0,
         collision: onboard::CollisionRule::Reachable,
+        monitor: onboard::monitor::MonitorParams::OFF,
     }
 }

@@ -1,0 +1,88 @@
+//! Any policy under the onboard liveness monitor (`onboard::monitor`), as the shipped runtime
+//! flies it: the policy decides every slot (so its own randomness is drawn as without the
+//! monitor), and where a UAV's monitor has handed control to the rule prior, Rule-Only's
+//! decision (`onboard::decide::rule_only_with_masks`) replaces the policy's for that UAV.
+
+use super::{Decision, DecisionDetails, Policy, SlotContext};
+use crate::rng::Rng;
+use crate::scenario::Scenario;
+use onboard::decide::rule_only_with_masks;
+use onboard::monitor::{Control, Monitor};
+
+/// `inner` under one [`Monitor`] per UAV.
+pub struct Monitored<'a> {
+    inner: &'a mut dyn Policy,
+    monitors: Vec<Monitor>,
+    /// Whether the rule prior decided each UAV's last slot.
+    fallback: Vec<bool>,
+}
+
+impl<'a> Monitored<'a> {
+    /// `inner` under fresh monitors for `n_uav` UAVs.
+    pub fn new(inner: &'a mut dyn Policy, n_uav: usize) -> Self {
+        Monitored {
+            inner,
+            monitors: vec![Monitor::new(); n_uav],
+            fallback: vec![false; n_uav],
+        }
+    }
+
+    /// Stalls handed to the rule prior this episode, summed over the UAVs.
+    pub fn stalls(&self) -> u32 {
+        self.monitors.iter().map(Monitor::stalls).sum()
+    }
+}
+
+impl Policy for Monitored<'_> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
+        self.inner.act(ctx, rng, out);
+        for (u, d) in out.iter_mut().enumerate() {
+            let (Some(m), Some(view), Some(masks)) =
+                (self.monitors.get_mut(u), ctx.views.get(u), ctx.masks.get(u))
+            else {
+                continue;
+            };
+            if !ctx.active.get(u).copied().unwrap_or(false) {
+                continue;
+            }
+            let by_rule = m.control() == Control::RulePrior;
+            if by_rule {
+                *d = rule_only_with_masks(view, ctx.params, masks).0;
+            }
+            if let Some(f) = self.fallback.get_mut(u) {
+                *f = by_rule;
+            }
+            m.update(view, ctx.params, d);
+        }
+    }
+
+    fn begin_episode(&mut self) {
+        self.monitors.iter_mut().for_each(|m| *m = Monitor::new());
+        self.fallback.iter_mut().for_each(|f| *f = false);
+        self.inner.begin_episode();
+    }
+
+    fn record_details(&mut self, on: bool) {
+        self.inner.record_details(on);
+    }
+
+    fn details(&self, u: usize) -> Option<&DecisionDetails> {
+        self.inner.details(u)
+    }
+
+    fn check_scenario(&self, scenario: &Scenario) -> Result<(), String> {
+        self.inner.check_scenario(scenario)
+    }
+
+    fn rule_prior_decided(&self, u: usize) -> Option<bool> {
+        self.fallback.get(u).copied()
+    }
+
+    fn monitor_stalls(&self) -> Option<u32> {
+        Some(self.stalls())
+    }
+}

@@ -1,0 +1,158 @@
+//! Whole episodes under the collision-free mask (the default): no collision for any policy
+//! that flies, heuristics and the shipped models included, where the paper's mask has them on
+//! the same episodes; and the liveness monitor through the binary.
+
+use host_sim::policy::by_name;
+use host_sim::run::run_episodes;
+use host_sim::scenario::Scenario;
+use std::process::Command;
+
+fn scenario(name: &str, collision: &str) -> Scenario {
+    let mut s = Scenario::builtin(name).unwrap();
+    s.set(&format!("mask.collision={collision}")).unwrap();
+    s.validate().unwrap();
+    s
+}
+
+fn collisions(s: &Scenario, policy: &str, episodes: u64) -> Vec<u64> {
+    let mut p = by_name(policy).unwrap();
+    run_episodes(s, p.as_mut(), episodes, 424242, None)
+        .unwrap()
+        .iter()
+        .map(|e| e.collisions)
+        .collect()
+}
+
+fn model(scenario: &str) -> String {
+    format!(
+        "model:{}/../models/{scenario}/ma-head-net/policy.q8",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn no_policy_collides_under_the_default_mask_at_k40() {
+    let mut policies: Vec<String> = [
+        "random",
+        "rule-only",
+        "aoi-sto-lite",
+        "aoi-hungarian",
+        "wi-lyap",
+    ]
+    .map(String::from)
+    .to_vec();
+    policies.push(model("paper-k40-a1000"));
+    policies.push(model("paper-k40-a1500"));
+    for sc in ["paper-k40-a500", "paper-k40-a1000"] {
+        let s = scenario(sc, "reachable");
+        for p in &policies {
+            // Two full episodes each (the first two of the held-out seed 424242).
+            assert_eq!(collisions(&s, p, 2), [0, 0], "{sc} {p}");
+        }
+    }
+    // The same episodes under the paper's mask: Rule-Only collides in both at d = 500
+    // (47 and 252 pair-slots, `results/safety/mask-cost.md`).
+    let paper = collisions(&scenario("paper-k40-a500", "paper"), "rule-only", 2);
+    assert!(paper.iter().all(|&c| c > 0), "{paper:?}");
+}
+
+#[test]
+fn a_start_inside_d_safe_and_a_short_neighbour_radius_are_refused() {
+    let mut s = Scenario::builtin("paper-k20-a1000").unwrap();
+    s.set("U=8").unwrap();
+    s.set("d=100").unwrap();
+    let e = s.validate().unwrap_err();
+    assert_eq!(e.field, "num_uavs", "{e}");
+    let mut s = Scenario::builtin("paper-k20-a1000").unwrap();
+    s.set("neighbor_radius_m=50").unwrap();
+    let e = s.validate().unwrap_err();
+    assert_eq!(e.field, "neighbor_radius_m", "{e}");
+    assert!(e.reason.contains("60 m"), "{e}");
+    // The paper's mask has no such need.
+    s.set("mask.collision=paper").unwrap();
+    s.validate().unwrap();
+    s.set("mask.collision=sideways").unwrap_err();
+}
+
+fn host_sim(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_monitor_through_the_binary_hands_a_stalled_uav_to_the_rule_prior() {
+    let dir = std::env::temp_dir().join(format!("hs-monitor-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("t.jsonl");
+    // A hair trigger (N = 2 slots within 1 km while any GT is older than 0 s) on random moves
+    // hands over at once, and the trace shows every UAV-slot the rule prior decided.
+    let common = [
+        "run",
+        "--scenario",
+        "paper-k20-a1000",
+        "--set",
+        "T=60",
+        "--episodes",
+        "1",
+        "--policy",
+        "aoi-sto-lite",
+        "--json",
+    ];
+    let mut args = common.to_vec();
+    let t = trace.to_str().unwrap();
+    args.extend([
+        "--set",
+        "monitor.stall_slots=2",
+        "--set",
+        "monitor.handover_slots=5",
+        "--set",
+        "monitor.still_m=1000",
+        "--set",
+        "monitor.stale_aoi_s=0",
+        "--trace",
+        t,
+    ]);
+    let (code, out, err) = host_sim(&args);
+    assert_eq!(code, 0, "{err}");
+    let run: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let stalls = run["per_episode"][0]["monitor_stalls"].as_u64().unwrap();
+    assert!(stalls >= 2, "{out}");
+    assert!(err.contains("liveness monitor handed"), "{err}");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines[0]["scenario"]["monitor"]["enabled"], true);
+    let mut by_rule = 0;
+    for l in lines.iter().filter(|l| l["kind"] == "slot") {
+        for u in l["uavs"].as_array().unwrap() {
+            by_rule += u64::from(u["rule_prior"].as_bool().unwrap());
+        }
+    }
+    // Each stall hands 5 slots over (the last may be cut by the episode's end).
+    assert!(
+        by_rule >= 5 * (stalls - 1) && by_rule <= 5 * stalls,
+        "{by_rule} {stalls}"
+    );
+    // Off: no stall counted, no rule_prior key, and the scenario as without the monitor.
+    let mut args = common.to_vec();
+    args.extend(["--monitor", "off", "--trace", t]);
+    let (code, out, err) = host_sim(&args);
+    assert_eq!(code, 0, "{err}");
+    let run: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(run["per_episode"][0]["monitor_stalls"], 0);
+    let text = std::fs::read_to_string(&trace).unwrap();
+    assert!(!text.contains("rule_prior") && !text.contains("\"monitor\""));
+    assert!(!err.contains("liveness monitor"));
+    let (code, _, err) = host_sim(&["run", "--monitor", "maybe"]);
+    assert_eq!(code, 2, "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,157 @@
+//! Runtime assurance for liveness, the Simplex pattern: the learned policy (unverified, high
+//! performance) flies; the rule prior (`decide::decide_rule_only`, simple and trusted) takes
+//! over when a monitor sees the UAV stalled; control returns to the policy after a fixed time.
+//! Safety never depends on it: the masks hold for both controllers.
+//!
+//! A UAV is **stalled** when, for [`MonitorParams::stall_slots`] (N) slots in a row, it stayed
+//! within [`MonitorParams::still_m`] of where the window began, scheduled no GT other than the
+//! one it had before (or none), and some other GT's LP AoI is above
+//! [`MonitorParams::stale_aoi_s`]. This is the trap of a policy whose heads disagree (the
+//! trajectory follows the prior toward one GT, the schedule another) or whose observation
+//! stopped changing (every AoI at the clip): the same action for hundreds of slots while GTs
+//! age. The rule prior then decides for [`MonitorParams::handover_slots`] (M) slots, then the
+//! policy again, from a new window.
+//!
+//! The caller keeps one [`Monitor`] per UAV (a few words, no allocation), asks
+//! [`Monitor::control`] which controller decides the slot, and reports the slot's decision with
+//! [`Monitor::update`].
+
+use crate::decide::Decision;
+use crate::params::Params;
+use crate::view::LocalView;
+
+/// The monitor's thresholds (part of [`Params`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct MonitorParams {
+    /// Whether the monitor runs (off: the policy always decides, as in the paper's protocol).
+    pub enabled: bool,
+    /// N, slots without progress that make a stall.
+    pub stall_slots: u16,
+    /// M, slots the rule prior keeps control after a stall.
+    pub handover_slots: u16,
+    /// Displacement from the window's start that counts as progress, m.
+    pub still_m: f32,
+    /// LP AoI above which an unscheduled GT makes standing still a stall, s.
+    pub stale_aoi_s: f32,
+}
+
+impl MonitorParams {
+    /// Off: the paper's protocol (training, the experiments).
+    pub const OFF: MonitorParams = MonitorParams {
+        enabled: false,
+        ..MonitorParams::SHIPPED
+    };
+    /// The shipped runtime's: N = 100 slots within 40 m (2 V_max τ of the paper) on one GT while
+    /// another GT's LP AoI is above 100 s (10 Δ_th^LP, the observation's clip), then M = 30
+    /// slots of the rule prior.
+    pub const SHIPPED: MonitorParams = MonitorParams {
+        enabled: true,
+        stall_slots: 100,
+        handover_slots: 30,
+        still_m: 40.0,
+        stale_aoi_s: 100.0,
+    };
+}
+
+/// Which controller decides a slot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Control {
+    /// The policy (the network, or whatever the caller flies).
+    Policy,
+    /// The rule prior (`decide::decide_rule_only`), after a stall.
+    RulePrior,
+}
+
+/// One UAV's monitor state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Monitor {
+    /// Where the current window began (NaN before the first slot).
+    anchor: (f32, f32),
+    /// Slots in the current window without progress.
+    still: u16,
+    /// The GT last scheduled (`None`: none yet).
+    last_gt: Option<usize>,
+    /// Slots the rule prior still decides.
+    handover_left: u16,
+    /// Stalls seen since [`Monitor::new`].
+    stalls: u32,
+}
+
+impl Default for Monitor {
+    fn default() -> Self {
+        Monitor::new()
+    }
+}
+
+impl Monitor {
+    /// A monitor before the first slot.
+    pub const fn new() -> Self {
+        Monitor {
+            anchor: (f32::NAN, f32::NAN),
+            still: 0,
+            last_gt: None,
+            handover_left: 0,
+            stalls: 0,
+        }
+    }
+
+    /// Who decides the next slot.
+    #[inline]
+    pub fn control(&self) -> Control {
+        if self.handover_left > 0 {
+            Control::RulePrior
+        } else {
+            Control::Policy
+        }
+    }
+
+    /// How many stalls the monitor has handed to the rule prior.
+    #[inline]
+    pub fn stalls(&self) -> u32 {
+        self.stalls
+    }
+
+    /// Takes the slot's view (at slot start) and the decision flown in it; returns who decides
+    /// the next slot. With the monitor off, always [`Control::Policy`].
+    pub fn update(&mut self, view: &LocalView, p: &Params, decided: &Decision) -> Control {
+        let m = &p.monitor;
+        if !m.enabled {
+            return Control::Policy;
+        }
+        let gt = (decided.gt < view.num_gts()).then_some(decided.gt);
+        if self.handover_left > 0 {
+            self.handover_left -= 1;
+            if self.handover_left == 0 {
+                self.restart(view, gt);
+            }
+            return self.control();
+        }
+        let (dx, dy) = (view.x - self.anchor.0, view.y - self.anchor.1);
+        // NaN (no window yet, or a corrupt position) counts as progress: a new window.
+        let moved = !(dx * dx + dy * dy <= m.still_m * m.still_m);
+        let new_gt = gt.is_some() && gt != self.last_gt;
+        if moved || new_gt {
+            self.restart(view, gt.or(self.last_gt));
+            return Control::Policy;
+        }
+        self.still = self.still.saturating_add(1);
+        let stale = view
+            .gts
+            .iter()
+            .enumerate()
+            .any(|(k, g)| Some(k) != gt && g.aoi_lp_s > m.stale_aoi_s);
+        if self.still >= m.stall_slots && stale && m.handover_slots > 0 {
+            self.handover_left = m.handover_slots;
+            self.stalls = self.stalls.saturating_add(1);
+        }
+        self.control()
+    }
+
+    fn restart(&mut self, view: &LocalView, gt: Option<usize>) {
+        self.anchor = (view.x, view.y);
+        self.still = 0;
+        self.last_gt = gt;
+    }
+}
