@@ -7,7 +7,8 @@
 #   3. it must reproduce every golden vector bit for bit, and must fail on a corrupted one;
 #   4. with ../shared/tools/qemu-insncount it reports instructions per decision, and it reports
 #      flash and RAM;
-#   5. steps 2-4 run twice: with the portable kernel and with the DSP kernel (`dsp`).
+#   5. steps 2-4 run twice: with the portable kernel and with the DSP kernel (`dsp`);
+#   6. the integration guide's code (feature `integration-example`) links and decides a slot.
 # Needs: qemu-system-arm, binutils-arm-none-eabi, gcc (installed by .ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -93,3 +94,9 @@ check() {
 # must hold bit for bit with each.
 check portable
 check dsp --features dsp
+
+# The integration guide's call sequence (onboard/examples/flight_controller/slot.rs) on the
+# target: it links panic-free and decides one slot.
+build "$fw/golden.gld" --features integration-example
+qemu > "$fw/run-integration.log" 2>&1 || { cat "$fw/run-integration.log"; exit 1; }
+grep "integration example:" "$fw/run-integration.log" || { echo "error: the integration example did not decide" >&2; cat "$fw/run-integration.log" >&2; exit 1; }

@@ -23,8 +23,9 @@ for line in (d / "runs").read_text().split("\n"):
     if not line:
         continue
     name, sc, eps, seed = line.split()
-    off = json.loads((d / f"{name}-off.json").read_text())
-    on = json.loads((d / f"{name}-on.json").read_text())
+    # `host-sim compare --json` writes one object for one policy, a list for several.
+    off, on = ([r] if isinstance(r, dict) else r
+               for r in (json.loads((d / f"{name}-{m}.json").read_text()) for m in ("off", "on")))
     for a, b in zip(off, on):
         assert a["policy"] == b["policy"]
         pa = [e["objective"] for e in a["per_episode"]]

@@ -69,6 +69,69 @@ fn out_u32(mut v: u32) {
     out(buf.get(i..).unwrap_or(&[]));
 }
 
+/// The integration guide's call sequence, the same file the host example compiles (feature
+/// `integration-example`; a build of its own, so the measured builds stay as they are).
+#[cfg(feature = "integration-example")]
+#[path = "../../onboard/examples/flight_controller/slot.rs"]
+mod slot;
+
+/// One slot through the integration guide's code (`docs/integration.md`): the mission's
+/// parameters, a view built from a vehicle state, the monitor and the network; prints the
+/// decision. Returns whether it decided.
+#[cfg(feature = "integration-example")]
+fn integration_example(view: &mut LocalView) -> bool {
+    let (Ok(model), Ok(params)) = (QModel::new(MODEL), slot::mission_params(1000.0)) else {
+        return false;
+    };
+    const K_MAX: usize = 64;
+    let k = model.header().dims().n_gt.min(K_MAX);
+    let mut gts = [onboard::view::GtStatus {
+        x: 0.0,
+        y: 0.0,
+        aoi_lp_s: 0.0,
+        aoi_sp_s: 0.0,
+        q_lp: 0,
+        q_sp: 0,
+    }; K_MAX];
+    for (i, g) in gts.iter_mut().enumerate().take(k) {
+        g.x = 100.0 + (i % 8) as f32 * 100.0;
+        g.y = 100.0 + (i / 8) as f32 * 150.0;
+        g.aoi_lp_s = 5.0 * (i % 4) as f32;
+        g.q_lp = (i % 2) as u16;
+    }
+    let own = slot::OwnState {
+        id: 0,
+        x_m: 750.0,
+        y_m: 500.0,
+        energy_j: 200e3,
+    };
+    let reports = [slot::Report {
+        id: 1,
+        x_m: 250.0,
+        y_m: 500.0,
+        age_slots: 0,
+    }];
+    let mut monitor = onboard::monitor::Monitor::new();
+    let decided = slot::fill_view(view, &own, &reports, gts.get(..k).unwrap_or(&[]))
+        .and_then(|()| slot::decide_slot(&model, view, &params, &mut monitor));
+    match decided {
+        Ok(d) => {
+            out(b"firmware: integration example: GT ");
+            out_u32(d.gt as u32);
+            out(b", move ");
+            out_u32(d.mv as u32);
+            out(b", interval index ");
+            out_u32(d.interval as u32);
+            out(b"\n");
+            true
+        }
+        Err(_) => {
+            out(b"firmware: integration example refused its view\n");
+            false
+        }
+    }
+}
+
 static mut VIEW: LocalView = LocalView::new(0, 0.0, 0.0, 0.0);
 static mut TRACE: QTrace = QTrace {
     x: [0; MAX_OBS],
@@ -222,6 +285,8 @@ fn main() -> ! {
         }
         None => false,
     };
+    #[cfg(feature = "integration-example")]
+    let ok = integration_example(view) && ok;
     debug::exit(if ok {
         debug::EXIT_SUCCESS
     } else {

@@ -50,5 +50,5 @@ mod test_rng;
 
 pub use config::{MAX_GT, MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV, N_MOVES};
 pub use decide::{decide, Decision, Outcome, Selection};
-pub use params::{CollisionRule, Params};
+pub use params::{CollisionRule, Params, ParamsError};
 pub use view::LocalView;

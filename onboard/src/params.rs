@@ -162,7 +162,11 @@ impl Params {
             return Err(ParamsError::NotPositive("minislots"));
         }
         let ok = !self.intervals.is_empty()
-            && self.intervals.windows(2).all(|w| w[0] < w[1])
+            // A pattern, not w[0] < w[1]: no bounds check, so no panic path in the firmware.
+            && self
+                .intervals
+                .windows(2)
+                .all(|w| matches!(w, [a, b] if a < b))
             && self
                 .intervals
                 .iter()
