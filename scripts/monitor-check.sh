@@ -11,13 +11,15 @@ OUT="${OUT:-results/safety}"
 cargo build -q --release -p host-sim
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
-run() { # name scenario episodes seed policies [--set ...]
+run() { # name scenario episodes seed policies [--set KEY=VALUE ...]
   local name="$1" sc="$2" eps="$3" seed="$4" pols="$5"; shift 5
   for m in off on; do
     ./target/release/host-sim compare --scenario "$sc" --monitor "$m" --episodes "$eps" \
       --seed "$seed" --json --policies "$pols" "$@" > "$tmp/$name-$m.json"
   done
-  echo "$name $sc $eps $seed" >> "$tmp/runs"
+  local label="$sc"
+  while [ $# -gt 0 ]; do label="$label,$2"; shift 2; done
+  echo "$name $label $eps $seed" >> "$tmp/runs"
 }
 for sc in paper-k20-a1000 paper-k20-a1500 paper-k20-a2000 paper-k40-a1000 paper-k40-a1500; do
   run "$sc" "$sc" "$EPISODES" "$SEED" "model:models/$sc/ma-head-net/policy.q8,rule-only,aoi-sto-lite,aoi-hungarian,wi-lyap"

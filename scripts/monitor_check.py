@@ -23,6 +23,7 @@ for line in (d / "runs").read_text().split("\n"):
     if not line:
         continue
     name, sc, eps, seed = line.split()
+    sc = sc.replace(",", " + ", 1).replace(",", ", ")
     # `host-sim compare --json` writes one object for one policy, a list for several.
     off, on = ([r] if isinstance(r, dict) else r
                for r in (json.loads((d / f"{name}-{m}.json").read_text()) for m in ("off", "on")))
@@ -36,7 +37,7 @@ for line in (d / "runs").read_text().split("\n"):
         with_stall = sum(1 for e in b["per_episode"] if e["monitor_stalls"] > 0)
         pol = a["policy"]
         if pol.startswith("model:"):
-            pol = pol.split("/")[-3] + " model (int8)" if pol.startswith("model:models/") else "model " + pol.split("/")[-1]
+            pol = pol.split("/")[-3] + " model (int8)" if pol.startswith("model:models/") else "model " + pol[len("model:"):]
         print(f"| {sc} | {pol} | {eps} ({seed}) | {a['objective'][0]:.0f} ± {a['objective'][1]:.0f} | "
               f"{b['objective'][0]:.0f} ± {b['objective'][1]:.0f} | {med:.0f} / {median(pb):.0f} | "
               f"{stalls} ({with_stall}) | {traps(pa)} / {traps(pb)} |")

@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
-"""Regenerates the README's result tables from the experiments' results.csv files.
+"""Regenerates the result tables of README.md and docs/results.md from the experiments'
+results.csv files.
 
-Each table sits between `<!-- table:NAME -->` and `<!-- /table -->` in README.md and is
+Each table sits between `<!-- table:NAME -->` and `<!-- /table -->` (in either file) and is
 rewritten from `results/experiments/<experiment>/results.csv` (the `seed = all` summary rows
 that `trainer experiment … --collect` writes). `--check` rewrites nothing and fails when a
-table in README.md differs from what the CSVs give (CI runs it).
+table differs from what the CSVs give (CI runs it).
 
-    python3 scripts/readme_tables.py            # rewrite README.md
-    python3 scripts/readme_tables.py --check    # exit 1 if README.md is stale
+    python3 scripts/readme_tables.py            # rewrite the tables
+    python3 scripts/readme_tables.py --check    # exit 1 if a table is stale
 """
 import csv, os, re, sys
 
@@ -114,26 +115,39 @@ def loss():
 TABLES = {"headline": headline, "robustness": robustness, "loss": loss}
 
 
+FILES = ["README.md", os.path.join("docs", "results.md")]
+
+
 def main():
     check = "--check" in sys.argv[1:]
-    path = os.path.join(ROOT, "README.md")
-    with open(path) as f:
-        text = f.read()
-    new = text
-    for name, make in TABLES.items():
-        pat = re.compile(r"(<!-- table:%s -->\n)(.*?)(<!-- /table -->)" % name, re.S)
-        if not pat.search(new):
-            sys.exit(f"README.md: no `<!-- table:{name} -->` … `<!-- /table -->` block")
-        new = pat.sub(lambda m: m.group(1) + "\n".join(make()) + "\n" + m.group(3), new)
-    if check:
+    found = set()
+    stale = []
+    for rel in FILES:
+        path = os.path.join(ROOT, rel)
+        with open(path) as f:
+            text = f.read()
+        new = text
+        for name, make in TABLES.items():
+            pat = re.compile(r"(<!-- table:%s -->\n)(.*?)(<!-- /table -->)" % name, re.S)
+            if pat.search(new):
+                found.add(name)
+                new = pat.sub(lambda m: m.group(1) + "\n".join(make()) + "\n" + m.group(3), new)
         if new != text:
-            sys.exit("README.md: result tables differ from results/experiments/*/results.csv; "
+            stale.append(rel)
+            if not check:
+                with open(path, "w") as f:
+                    f.write(new)
+    missing = sorted(set(TABLES) - found)
+    if missing:
+        sys.exit(f"no `<!-- table:NAME -->` … `<!-- /table -->` block for {', '.join(missing)} "
+                 f"in {' or '.join(FILES)}")
+    if check:
+        if stale:
+            sys.exit(f"{', '.join(stale)}: result tables differ from results/experiments/*/results.csv; "
                      "run `python3 scripts/readme_tables.py`")
-        print("README.md: result tables match results/experiments")
-    elif new != text:
-        with open(path, "w") as f:
-            f.write(new)
-        print("README.md: result tables rewritten")
+        print(f"{', '.join(FILES)}: result tables match results/experiments")
+    elif stale:
+        print(f"{', '.join(stale)}: result tables rewritten")
 
 
 if __name__ == "__main__":

@@ -116,18 +116,24 @@ fn print_runs(runs: &[RunSummary], json: bool) -> Result<()> {
     Ok(())
 }
 
-/// One stderr line per run with the liveness monitor on: how often it took over.
+/// One stderr line with the liveness monitor on: how often it took over, per policy.
 fn report_monitor(runs: &[RunSummary], s: &Scenario) {
     if !s.monitor.enabled {
         return;
     }
-    for r in runs {
-        let stalls: u64 = r.per_episode.iter().map(|e| e.monitor_stalls).sum();
-        eprintln!(
-            "{}: the liveness monitor handed {stalls} stall(s) to the rule prior in {} episode(s) (--monitor off flies without it)",
-            r.policy, r.episodes
-        );
-    }
+    let stalls: Vec<String> = runs
+        .iter()
+        .filter_map(|r| {
+            let n: u64 = r.per_episode.iter().map(|e| e.monitor_stalls).sum();
+            (n > 0).then(|| format!("{} {n} in {} episodes", r.policy, r.episodes))
+        })
+        .collect();
+    let what = if stalls.is_empty() {
+        "no stall".to_string()
+    } else {
+        format!("stalls handed to the rule prior: {}", stalls.join(", "))
+    };
+    eprintln!("liveness monitor on (--monitor off flies without it): {what}");
 }
 
 fn real_main() -> Result<()> {

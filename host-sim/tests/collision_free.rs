@@ -91,7 +91,7 @@ fn the_monitor_through_the_binary_hands_a_stalled_uav_to_the_rule_prior() {
     let dir = std::env::temp_dir().join(format!("hs-monitor-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let trace = dir.join("t.jsonl");
-    // A hair trigger (N = 2 slots within 1 km while any GT is older than 0 s) on random moves
+    // A hair trigger (N = 2 slots within 1 km serving no GT older than 20 s while one is)
     // hands over at once, and the trace shows every UAV-slot the rule prior decided.
     let common = [
         "run",
@@ -115,7 +115,7 @@ fn the_monitor_through_the_binary_hands_a_stalled_uav_to_the_rule_prior() {
         "--set",
         "monitor.still_m=1000",
         "--set",
-        "monitor.stale_aoi_s=0",
+        "monitor.stale_aoi_s=20",
         "--trace",
         t,
     ]);
@@ -124,7 +124,10 @@ fn the_monitor_through_the_binary_hands_a_stalled_uav_to_the_rule_prior() {
     let run: serde_json::Value = serde_json::from_str(&out).unwrap();
     let stalls = run["per_episode"][0]["monitor_stalls"].as_u64().unwrap();
     assert!(stalls >= 2, "{out}");
-    assert!(err.contains("liveness monitor handed"), "{err}");
+    assert!(
+        err.contains("stalls handed to the rule prior: aoi-sto-lite"),
+        "{err}"
+    );
     let text = std::fs::read_to_string(&trace).unwrap();
     let lines: Vec<serde_json::Value> = text
         .lines()

@@ -6,6 +6,48 @@
 //! definition of these steps: `host-sim` enforces exactly these masks, and the trainer's
 //! rollouts act through exactly these functions.
 //!
+//! One slot, with a shipped model (the flight-controller guide, `docs/integration.md`, walks
+//! through each step):
+//!
+//! ```
+//! use onboard::blob::QModel;
+//! use onboard::decide::{decide, GREEDY};
+//! use onboard::view::{GtStatus, Neighbor};
+//! use onboard::{CollisionRule, LocalView, Params};
+//! # fn mission() -> Params {
+//! #     let mut intervals = heapless::Vec::new();
+//! #     for l in [1u16, 2, 5, 10, 20, 50, 100, 200] { intervals.push(l).unwrap(); }
+//! #     Params {
+//! #         area_m: 1000.0, v_max_mps: 20.0, tau_s: 1.0, d_safe_m: 20.0,
+//! #         neighbor_radius_m: f32::INFINITY, channel: onboard::channel::Channel::paper(),
+//! #         gamma_th: onboard::channel::db_to_linear(5.0f32), aoi_th_lp_s: 10.0, aoi_th_sp_s: 1.0,
+//! #         e_init_j: 200e3, q_max_lp: 10, q_max_sp: 20, intervals, minislots: 200,
+//! #         gnss_sigma_m: 0.0, collision: CollisionRule::Reachable,
+//! #         monitor: onboard::monitor::MonitorParams::SHIPPED,
+//! #     }
+//! # }
+//! // Once: the mission's constants and the model (validated here, infallible afterwards).
+//! let params = mission();
+//! params.check().expect("mission parameters");
+//! let blob = std::fs::read(concat!(
+//!     env!("CARGO_MANIFEST_DIR"),
+//!     "/../models/paper-k20-a1000/ma-head-net/policy.q8"
+//! ))
+//! .unwrap();
+//! let model = QModel::new(blob.as_slice()).expect("a valid blob");
+//!
+//! // Every slot: what this UAV knows (own estimate, a neighbour's report, the GT uplink)...
+//! let mut view = LocalView::new(0, 750.0, 500.0, 200e3);
+//! view.neighbors.push(Neighbor { id: 1, x: 250.0, y: 500.0, age_slots: 0 }).unwrap();
+//! for k in 0..20 {
+//!     let g = GtStatus { x: 50.0 * k as f32, y: 300.0, aoi_lp_s: 12.0, aoi_sp_s: 0.5, q_lp: 1, q_sp: 0 };
+//!     view.gts.push(g).unwrap();
+//! }
+//! // ...and the decision: GT to serve (20 = none), move (0 = hover), checkpoint interval.
+//! let d = decide(&model.actor(0), &view, &params, GREEDY).unwrap().decision;
+//! assert!(d.gt <= 20 && d.mv < 9 && d.interval < params.intervals.len());
+//! ```
+//!
 //! Guarantees (see ARCHITECTURE.md, "Architecture Invariants"):
 //! - `#![no_std]`, no `alloc`: every buffer has a capacity fixed in [`config`].
 //! - no `unsafe`, no panicking path: capacities are checked once when a [`view::LocalView`]
@@ -21,7 +63,7 @@
 //! [`quant`] and [`blob`] (fixed-point arithmetic, the quantized model and the int8 path),
 //! [`kernel`] (the int8 matrix–vector kernel: portable reference, DSP with `dsp`),
 //! [`golden`] (the `GLD1` golden-vector codec shared by the host writer and the firmware),
-//! [`mod@decide`] (fusion, masking, selection).
+//! [`mod@decide`] (fusion, masking, selection), [`monitor`] (runtime assurance for liveness).
 #![no_std]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]

@@ -4,13 +4,14 @@
 //! Safety never depends on it: the masks hold for both controllers.
 //!
 //! A UAV is **stalled** when, for [`MonitorParams::stall_slots`] (N) slots in a row, it stayed
-//! within [`MonitorParams::still_m`] of where the window began, scheduled no GT other than the
-//! one it had before (or none), and some other GT's LP AoI is above
-//! [`MonitorParams::stale_aoi_s`]. This is the trap of a policy whose heads disagree (the
+//! within [`MonitorParams::still_m`] of where the window began and scheduled no stale GT (one
+//! whose LP AoI is above [`MonitorParams::stale_aoi_s`]) while some GT is stale. Moving on,
+//! or serving a stale GT, is progress. This is the trap of a policy whose heads disagree (the
 //! trajectory follows the prior toward one GT, the schedule another) or whose observation
 //! stopped changing (every AoI at the clip): the same action for hundreds of slots while GTs
-//! age. The rule prior then decides for [`MonitorParams::handover_slots`] (M) slots, then the
-//! policy again, from a new window.
+//! age; and the parking of a heuristic that keeps serving the fresh GTs around it while the
+//! far ones age. The rule prior then decides for [`MonitorParams::handover_slots`] (M) slots,
+//! then the policy again, from a new window.
 //!
 //! The caller keeps one [`Monitor`] per UAV (a few words, no allocation), asks
 //! [`Monitor::control`] which controller decides the slot, and reports the slot's decision with
@@ -32,7 +33,8 @@ pub struct MonitorParams {
     pub handover_slots: u16,
     /// Displacement from the window's start that counts as progress, m.
     pub still_m: f32,
-    /// LP AoI above which an unscheduled GT makes standing still a stall, s.
+    /// LP AoI above which a GT is stale, s: standing still while one is, and serving none, is a
+    /// stall.
     pub stale_aoi_s: f32,
 }
 
@@ -42,9 +44,9 @@ impl MonitorParams {
         enabled: false,
         ..MonitorParams::SHIPPED
     };
-    /// The shipped runtime's: N = 100 slots within 40 m (2 V_max τ of the paper) on one GT while
-    /// another GT's LP AoI is above 100 s (10 Δ_th^LP, the observation's clip), then M = 30
-    /// slots of the rule prior.
+    /// The shipped runtime's: N = 100 slots within 40 m (2 V_max τ of the paper) serving no GT
+    /// whose LP AoI is above 100 s (10 Δ_th^LP, the observation's clip) while one is, then
+    /// M = 30 slots of the rule prior.
     pub const SHIPPED: MonitorParams = MonitorParams {
         enabled: true,
         stall_slots: 100,
@@ -71,8 +73,6 @@ pub struct Monitor {
     anchor: (f32, f32),
     /// Slots in the current window without progress.
     still: u16,
-    /// The GT last scheduled (`None`: none yet).
-    last_gt: Option<usize>,
     /// Slots the rule prior still decides.
     handover_left: u16,
     /// Stalls seen since [`Monitor::new`].
@@ -91,7 +91,6 @@ impl Monitor {
         Monitor {
             anchor: (f32::NAN, f32::NAN),
             still: 0,
-            last_gt: None,
             handover_left: 0,
             stalls: 0,
         }
@@ -120,38 +119,33 @@ impl Monitor {
         if !m.enabled {
             return Control::Policy;
         }
-        let gt = (decided.gt < view.num_gts()).then_some(decided.gt);
         if self.handover_left > 0 {
             self.handover_left -= 1;
             if self.handover_left == 0 {
-                self.restart(view, gt);
+                self.restart(view);
             }
             return self.control();
         }
+        let stale = |aoi_lp_s: f32| aoi_lp_s > m.stale_aoi_s;
         let (dx, dy) = (view.x - self.anchor.0, view.y - self.anchor.1);
         // NaN (no window yet, or a corrupt position) counts as progress: a new window.
         let moved = !(dx * dx + dy * dy <= m.still_m * m.still_m);
-        let new_gt = gt.is_some() && gt != self.last_gt;
-        if moved || new_gt {
-            self.restart(view, gt.or(self.last_gt));
+        let serves_stale = view.gts.get(decided.gt).is_some_and(|g| stale(g.aoi_lp_s));
+        if moved || serves_stale {
+            self.restart(view);
             return Control::Policy;
         }
         self.still = self.still.saturating_add(1);
-        let stale = view
-            .gts
-            .iter()
-            .enumerate()
-            .any(|(k, g)| Some(k) != gt && g.aoi_lp_s > m.stale_aoi_s);
-        if self.still >= m.stall_slots && stale && m.handover_slots > 0 {
+        let any_stale = view.gts.iter().any(|g| stale(g.aoi_lp_s));
+        if self.still >= m.stall_slots && any_stale && m.handover_slots > 0 {
             self.handover_left = m.handover_slots;
             self.stalls = self.stalls.saturating_add(1);
         }
         self.control()
     }
 
-    fn restart(&mut self, view: &LocalView, gt: Option<usize>) {
+    fn restart(&mut self, view: &LocalView) {
         self.anchor = (view.x, view.y);
         self.still = 0;
-        self.last_gt = gt;
     }
 }

@@ -49,8 +49,8 @@ fn on(gt: usize) -> Decision {
 fn a_stall_hands_m_slots_to_the_rule_prior_then_the_policy_again() {
     let p = monitored(4, 3);
     let mut m = Monitor::new();
-    // Slot 1 opens the window (no anchor yet), then 4 slots on GT 0 within 40 m while GT 1's
-    // AoI is 150 s > 100 s: the 4th is a stall.
+    // Slot 1 opens the window (no anchor yet), then 4 slots within 40 m serving GT 0 (5 s,
+    // fresh) while GT 1 (150 s > 100 s) is stale: the 4th is a stall.
     assert_eq!(m.update(&view(500.0, 150.0), &p, &on(0)), Control::Policy);
     for (i, x) in [510.0, 520.0, 530.0].into_iter().enumerate() {
         assert_eq!(
@@ -75,17 +75,15 @@ fn a_stall_hands_m_slots_to_the_rule_prior_then_the_policy_again() {
         Control::RulePrior
     );
     assert_eq!(m.update(&view(800.0, 150.0), &p, &on(1)), Control::Policy);
-    // The new window starts at (800, 500) on GT 1: four more still slots stall again.
-    for _ in 0..3 {
+    // From the new window at (800, 500): serving the stale GT 1 is progress, however long.
+    for _ in 0..10 {
         assert_eq!(m.update(&view(800.0, 150.0), &p, &on(1)), Control::Policy);
     }
-    // GT 1 is the scheduled one now; GT 0 (5 s) is fresh: not stale, no stall.
-    assert_eq!(m.update(&view(800.0, 150.0), &p, &on(1)), Control::Policy);
     assert_eq!(m.stalls(), 1);
 }
 
 #[test]
-fn moving_or_serving_a_new_gt_is_progress() {
+fn moving_or_serving_a_stale_gt_is_progress() {
     let p = monitored(3, 5);
     let mut m = Monitor::new();
     m.update(&view(500.0, 150.0), &p, &on(0));
@@ -93,13 +91,13 @@ fn moving_or_serving_a_new_gt_is_progress() {
     m.update(&view(520.0, 150.0), &p, &on(0));
     m.update(&view(541.0, 150.0), &p, &on(0));
     m.update(&view(545.0, 150.0), &p, &on(0));
-    // A new GT: progress.
+    // Serving the stale GT: progress.
     m.update(&view(545.0, 150.0), &p, &on(1));
-    m.update(&view(545.0, 150.0), &p, &on(1));
-    m.update(&view(545.0, 150.0), &p, &on(1));
+    m.update(&view(545.0, 150.0), &p, &on(0));
+    m.update(&view(545.0, 150.0), &p, &on(0));
     assert_eq!(m.control(), Control::Policy);
-    // "No GT" (index K = 2) is not a new GT: the third still slot after GT 1 stalls (GT 0 is
-    // fresh, but GT 1 is not the scheduled one any more and is stale).
+    // Switching among fresh GTs, or "no GT" (index K = 2), is not: the third still slot
+    // after the stale GT was served stalls.
     assert_eq!(
         m.update(&view(545.0, 150.0), &p, &on(2)),
         Control::RulePrior

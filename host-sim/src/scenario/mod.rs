@@ -165,7 +165,8 @@ pub struct MonitorConfig {
     pub handover_slots: u16,
     /// Displacement that counts as progress, m.
     pub still_m: f64,
-    /// LP AoI above which an unscheduled GT makes standing still a stall, s.
+    /// LP AoI above which a GT is stale, s (standing still while one is, serving none, is a
+    /// stall).
     pub stale_aoi_s: f64,
 }
 
