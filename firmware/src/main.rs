@@ -5,11 +5,16 @@
 //! checks the decision and a digest of the quantized intermediates bit for bit, measures the
 //! stack high-water mark by painting, and exits through semihosting with success or failure.
 //!
+//! With the feature `hil` it is the hardware-in-the-loop firmware instead: it serves the
+//! simulator's requests over UART0 (`hil_loop`, protocol `onboard::hil`) for ever.
+//!
 //! **Panic-freedom proof**: the panic handler calls a function that does not exist. If any
 //! panic path survives optimization anywhere in the binary — `onboard` or this harness — the
 //! link fails with an undefined reference to `onboard_panic_path_survived`.
 #![no_std]
 #![no_main]
+// The HIL firmware uses none of the golden-vector harness.
+#![cfg_attr(feature = "hil", allow(dead_code, unused_imports))]
 
 use core::panic::PanicInfo;
 use core::sync::atomic::{AtomicU32, Ordering};
@@ -19,6 +24,11 @@ use onboard::blob::{QModel, QTrace};
 use onboard::decide::{decide, GREEDY};
 use onboard::golden;
 use onboard::{LocalView, Params, MAX_HIDDEN, MAX_OBS, MAX_OUT};
+
+#[cfg(feature = "hil")]
+mod hil_loop;
+#[cfg(feature = "hil")]
+mod uart;
 
 static MODEL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/model.q8"));
 static GOLDEN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/golden.gld"));
@@ -252,6 +262,16 @@ fn stack_high_water() -> u32 {
 
 #[entry]
 fn main() -> ! {
+    // Hardware in the loop: serve the simulator over UART0 instead of the golden vectors.
+    #[cfg(feature = "hil")]
+    hil_loop::serve(MODEL);
+    #[cfg(not(feature = "hil"))]
+    golden_main()
+}
+
+/// The golden-vector check: run every vector, report, exit through semihosting.
+#[cfg(not(feature = "hil"))]
+fn golden_main() -> ! {
     paint_stack();
     // SAFETY: single-threaded, these statics are only used here, once.
     let (view, trace) = unsafe {

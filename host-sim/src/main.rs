@@ -71,7 +71,11 @@ struct RunArgs {
     #[command(flatten)]
     common: CommonArgs,
     /// Policy: random, rule-only, aoi-sto-lite, aoi-hungarian, wi-lyap, model:FILE.q8 (the int8
-    /// onboard path) or model-f32:FILE.safetensors (the f32 onboard path).
+    /// onboard path), model-f32:FILE.safetensors (the f32 onboard path), or
+    /// hil:qemu:FIRMWARE.elf[@MODEL.q8] (hardware in the loop: the HIL firmware on an emulated
+    /// Cortex-M4 decides, over its serial port) or hil:serial:PORT[@BAUD][@MODEL.q8] (the HIL
+    /// firmware on a board, over a serial port, 115200 baud by default); @MODEL.q8 refuses a
+    /// firmware flashed with another model.
     #[arg(long, default_value = "wi-lyap")]
     policy: String,
     /// Write a JSON Lines trace of every slot (format in ARCHITECTURE.md).

@@ -47,6 +47,9 @@ pub fn run_episode_observed(
     policy.begin_episode();
     while !env.done() {
         let report = env.step(policy, trace.is_some());
+        if let Some(e) = policy.failure() {
+            return Err(RunError::Policy(e));
+        }
         if let Some(w) = trace.as_deref_mut() {
             let details: Vec<_> = (0..scenario.num_uavs).map(|u| policy.details(u)).collect();
             let by_rule: Vec<_> = (0..scenario.num_uavs)

@@ -8,7 +8,7 @@ use crate::real::{exp10_f32_each, expf_each, Real};
 pub const SPEED_OF_LIGHT: f64 = 299_792_458.0;
 
 /// Parameters of the probabilistic LoS/NLoS channel (paper Table I).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Channel<F> {
     /// Environment constant a_s of the LoS probability (11.95).
     pub a_s: F,

@@ -21,7 +21,7 @@ use crate::view::LocalView;
 use rand_core::RngCore;
 
 /// One UAV's decision a_u(t) = (k_u, v_u, L^int_u) as action indices.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Decision {
     /// Scheduled GT index, or K for "no GT".

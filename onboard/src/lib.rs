@@ -75,6 +75,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod decide;
 pub mod golden;
+pub mod hil;
 pub mod kernel;
 pub mod mask;
 pub mod mlp;

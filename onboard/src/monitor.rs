@@ -22,7 +22,7 @@ use crate::params::Params;
 use crate::view::LocalView;
 
 /// The monitor's thresholds (part of [`Params`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct MonitorParams {
     /// Whether the monitor runs (off: the policy always decides, as in the paper's protocol).

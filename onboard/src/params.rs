@@ -9,7 +9,7 @@ use crate::monitor::MonitorParams;
 use heapless::Vec;
 
 /// Onboard scenario constants (units in the field names).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Params {
     /// Side d_area of the square area, m.
     pub area_m: f32,
@@ -49,7 +49,7 @@ pub struct Params {
 }
 
 /// How the trajectory mask keeps UAVs d_safe apart (`mask` module docs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum CollisionRule {
     /// The default, a departure from the paper: a move keeps d_safe from every position a

@@ -9,7 +9,7 @@ use heapless::Vec;
 
 /// A neighbour UAV j ∈ 𝒩_u as seen by UAV u: the position j last reported (its own GNSS
 /// estimate) and how old that report is. A neighbour that left the network is not in the view.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Neighbor {
     /// The neighbour's UAV id (orders the joint assignment).
@@ -25,7 +25,7 @@ pub struct Neighbor {
 }
 
 /// Status of one GT k as known to the UAV.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct GtStatus {
     /// Position x_k, m.
@@ -43,7 +43,7 @@ pub struct GtStatus {
 }
 
 /// The local view of UAV `id`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LocalView {
     /// This UAV's id.
     pub id: u8,

@@ -7,11 +7,13 @@
 //! masks allow it (see [`crate::sim`]).
 
 mod heuristics;
+mod hil;
 mod monitored;
 mod onboard_policies;
 mod random;
 
 pub use heuristics::{AoiHungarian, AoiStoLite, WiLyap};
+pub use hil::HilPolicy;
 pub use monitored::Monitored;
 pub use onboard_policies::{F32Policy, Q8Policy, RuleOnly};
 pub use random::RandomPolicy;
@@ -98,6 +100,11 @@ pub trait Policy {
     fn monitor_stalls(&self) -> Option<u32> {
         None
     }
+    /// Why the policy cannot go on (a HIL link that failed): the run stops after the slot
+    /// with this message.
+    fn failure(&self) -> Option<String> {
+        None
+    }
     /// Whether the policy can fly `scenario` (a model built for other dimensions cannot).
     fn check_scenario(&self, _scenario: &Scenario) -> Result<(), String> {
         Ok(())
@@ -122,6 +129,36 @@ pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
             .map_err(|e| format!("model file {path}: {e}"))?;
         return Ok(Box::new(p));
     }
+    if let Some(rest) = name.strip_prefix("hil:qemu:") {
+        let (fw, model) = match rest.split_once('@') {
+            Some((f, m)) => (f, Some(m)),
+            None => (rest, None),
+        };
+        return Ok(Box::new(HilPolicy::qemu(name.to_string(), fw, model)?));
+    }
+    if let Some(rest) = name.strip_prefix("hil:serial:") {
+        // PORT[@BAUD][@MODEL.q8]: a number after the first @ is the baud rate.
+        let mut parts = rest.splitn(3, '@');
+        let port = parts.next().unwrap_or_default();
+        let (mut baud, mut model) = (115_200, None);
+        for part in parts {
+            match part.parse::<u32>() {
+                Ok(b) if model.is_none() => baud = b,
+                _ => model = Some(part),
+            }
+        }
+        return Ok(Box::new(HilPolicy::serial(
+            name.to_string(),
+            port,
+            baud,
+            model,
+        )?));
+    }
+    if name.starts_with("hil:") {
+        return Err(format!(
+            "unknown HIL link `{name}`: hil:qemu:FIRMWARE.elf[@MODEL.q8] or hil:serial:PORT[@BAUD][@MODEL.q8]"
+        ));
+    }
     if let Some(path) = name.strip_prefix("model-f32:") {
         let bytes = std::fs::read(path).map_err(|e| format!("model file {path}: {e}"))?;
         let fp = crate::model::FloatPolicy::from_safetensors(&bytes)
@@ -135,7 +172,7 @@ pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
         "aoi-hungarian" => Ok(Box::new(AoiHungarian)),
         "wi-lyap" => Ok(Box::new(WiLyap::default())),
         _ => Err(format!(
-            "unknown policy `{name}` (known: {}, model:FILE.q8, model-f32:FILE.safetensors)",
+            "unknown policy `{name}` (known: {}, model:FILE.q8, model-f32:FILE.safetensors, hil:qemu:FIRMWARE.elf[@MODEL.q8], hil:serial:PORT[@BAUD][@MODEL.q8])",
             POLICY_NAMES.join(", ")
         )),
     }

@@ -82,6 +82,10 @@ impl Policy for Monitored<'_> {
         self.fallback.get(u).copied()
     }
 
+    fn failure(&self) -> Option<String> {
+        self.inner.failure()
+    }
+
     fn monitor_stalls(&self) -> Option<u32> {
         Some(self.stalls())
     }

@@ -1,0 +1,358 @@
+//! Hardware in the loop: `hil:qemu:FIRMWARE.elf[@MODEL.q8]` starts QEMU (`mps2-an386`,
+//! Cortex-M4) with the HIL firmware (`firmware/`, feature `hil`), its UART0 on QEMU's
+//! stdin/stdout; `hil:serial:PORT[@BAUD][@MODEL.q8]` talks to a board (or anything that
+//! speaks the protocol, e.g. QEMU with `-serial pty`) over a serial port. Either way the
+//! simulator flies whatever the firmware answers, lock-step: each slot, each flying UAV's
+//! view goes out as a `Request::Decide` and the simulator waits for the reply (protocol
+//! `onboard::hil`).
+//!
+//! Before the first slot a hello exchange checks the protocol version and the model the
+//! firmware was flashed with against the scenario (U, K, |𝓛^int|) and, with `@MODEL.q8`,
+//! against that file's CRC-32: a mismatch is refused naming both sides. A reply that fails its
+//! frame check is asked for again (at most [`RETRIES`] times), then refused; no reply within
+//! [`TIMEOUT`] ends the run. Either way the run stops with one line naming the UAV and slot
+//! ([`Policy::failure`]); nothing that did not pass its CRC is ever flown.
+
+use super::{Decision, Policy, SlotContext};
+use crate::rng::Rng;
+use crate::scenario::Scenario;
+use onboard::hil::{decode, encode, Reply, Request, MAX_FRAME, PROTOCOL_VERSION};
+use std::cell::RefCell;
+use std::io::{Read, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+/// How long the simulator waits for one reply.
+pub const TIMEOUT: Duration = Duration::from_secs(10);
+/// How often a reply that failed its frame check is asked for again.
+pub const RETRIES: u32 = 3;
+
+/// Frames the firmware sent, or how the link ended.
+enum Incoming {
+    Frame(Vec<u8>),
+    /// The firmware's side closed (QEMU exited) or overflowed a frame.
+    Closed(String),
+}
+
+struct Link {
+    /// QEMU, when the policy started it.
+    child: Option<Child>,
+    to_fw: Box<dyn Write + Send>,
+    from_fw: Receiver<Incoming>,
+    /// The model the firmware reported at hello.
+    model: Option<(u32, [u16; 4], u8)>,
+    /// Replies that failed their frame check and were asked for again.
+    bad_replies: u32,
+    /// Wall time spent waiting for decisions, and how many.
+    waited: Duration,
+    decisions: u64,
+}
+
+/// The HIL policy.
+pub struct HilPolicy {
+    name: String,
+    expect_crc: Option<u32>,
+    link: RefCell<Link>,
+    failure: Option<String>,
+}
+
+impl HilPolicy {
+    /// Starts `qemu-system-arm` with `firmware`; `expect_model`, when given, is the blob the
+    /// firmware must have been flashed with.
+    pub fn qemu(name: String, firmware: &str, expect_model: Option<&str>) -> Result<Self, String> {
+        if !std::path::Path::new(firmware).is_file() {
+            return Err(format!("firmware {firmware}: no such file"));
+        }
+        let expect_crc = expected_crc(expect_model)?;
+        let mut child = Command::new("qemu-system-arm")
+            .args(["-M", "mps2-an386", "-cpu", "cortex-m4", "-display", "none"])
+            .args(["-monitor", "none", "-serial", "stdio", "-kernel", firmware])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| {
+                format!("cannot start qemu-system-arm ({e}); install it (Debian: qemu-system-arm)")
+            })?;
+        let to_fw: ChildStdin = child.stdin.take().ok_or("qemu: no stdin")?;
+        let from_fw = child.stdout.take().ok_or("qemu: no stdout")?;
+        Self::over(
+            name,
+            Box::new(to_fw),
+            Box::new(from_fw),
+            Some(child),
+            expect_crc,
+        )
+    }
+
+    /// Opens serial port `port` at `baud` (8N1, no flow control).
+    pub fn serial(
+        name: String,
+        port: &str,
+        baud: u32,
+        expect_model: Option<&str>,
+    ) -> Result<Self, String> {
+        let expect_crc = expected_crc(expect_model)?;
+        let p = serialport::new(port, baud)
+            .timeout(Duration::from_millis(200))
+            .open()
+            .map_err(|e| format!("serial port {port}: {e}"))?;
+        let reader = p
+            .try_clone()
+            .map_err(|e| format!("serial port {port}: {e}"))?;
+        Self::over(
+            name,
+            Box::new(p),
+            Box::new(PortReader(reader)),
+            None,
+            expect_crc,
+        )
+    }
+
+    fn over(
+        name: String,
+        to_fw: Box<dyn Write + Send>,
+        mut from_fw: Box<dyn Read + Send>,
+        child: Option<Child>,
+        expect_crc: Option<u32>,
+    ) -> Result<Self, String> {
+        let (tx, rx) = channel();
+        std::thread::spawn(move || {
+            let mut frame = Vec::new();
+            let mut buf = [0u8; 4096];
+            loop {
+                match from_fw.read(&mut buf) {
+                    Ok(0) | Err(_) => {
+                        let _ = tx.send(Incoming::Closed(
+                            "the firmware's serial link closed (QEMU exited, or the port went away)".into(),
+                        ));
+                        return;
+                    }
+                    Ok(n) => {
+                        for &b in &buf[..n] {
+                            if b == 0 {
+                                if tx
+                                    .send(Incoming::Frame(std::mem::take(&mut frame)))
+                                    .is_err()
+                                {
+                                    return;
+                                }
+                            } else if frame.len() < MAX_FRAME {
+                                frame.push(b);
+                            } else {
+                                let _ =
+                                    tx.send(Incoming::Closed("a reply longer than a frame".into()));
+                                return;
+                            }
+                        }
+                    }
+                }
+            }
+        });
+        Ok(HilPolicy {
+            name,
+            expect_crc,
+            link: RefCell::new(Link {
+                child,
+                to_fw,
+                from_fw: rx,
+                model: None,
+                bad_replies: 0,
+                waited: Duration::ZERO,
+                decisions: 0,
+            }),
+            failure: None,
+        })
+    }
+
+    /// Replies that failed their frame check (and were asked for again), decisions made, and
+    /// the mean wall time per decision round trip.
+    pub fn link_stats(&self) -> (u32, u64, Duration) {
+        let l = self.link.borrow();
+        let per = if l.decisions > 0 {
+            l.waited / l.decisions as u32
+        } else {
+            Duration::ZERO
+        };
+        (l.bad_replies, l.decisions, per)
+    }
+}
+
+impl Link {
+    fn send(&mut self, req: &Request) -> Result<(), String> {
+        let (mut scratch, mut out) = (vec![0u8; MAX_FRAME], vec![0u8; MAX_FRAME]);
+        let n =
+            encode(req, &mut scratch, &mut out).map_err(|e| format!("request too large: {e:?}"))?;
+        self.to_fw
+            .write_all(&out[..n])
+            .and_then(|()| self.to_fw.flush())
+            .map_err(|_| "the firmware's serial link closed (QEMU exited)".to_string())
+    }
+
+    /// One request, one reply: a reply that fails its frame check is asked for again.
+    fn exchange(&mut self, req: &Request) -> Result<Reply, String> {
+        for _ in 0..=RETRIES {
+            self.send(req)?;
+            let start = Instant::now();
+            let got = self.from_fw.recv_timeout(TIMEOUT);
+            self.waited += start.elapsed();
+            match got {
+                Ok(Incoming::Frame(mut f)) => match decode::<Reply>(&mut f) {
+                    Ok(r) => return Ok(r),
+                    Err(_) => self.bad_replies += 1,
+                },
+                Ok(Incoming::Closed(why)) => return Err(why),
+                Err(RecvTimeoutError::Timeout) => {
+                    return Err(format!("no reply within {} s", TIMEOUT.as_secs()))
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err("the firmware's serial link closed (QEMU exited)".into())
+                }
+            }
+        }
+        Err(format!(
+            "{} replies in a row failed their frame check",
+            RETRIES + 1
+        ))
+    }
+}
+
+/// The model CRC the firmware must report, from the model file given.
+fn expected_crc(model: Option<&str>) -> Result<Option<u32>, String> {
+    model
+        .map(|m| {
+            let bytes = std::fs::read(m).map_err(|e| format!("model file {m}: {e}"))?;
+            Ok(onboard::hil::model_crc(&bytes))
+        })
+        .transpose()
+}
+
+/// A serial port read side that waits: its read timeout (so that a clone can be dropped) is
+/// not the end of the link.
+struct PortReader(Box<dyn serialport::SerialPort>);
+
+impl Read for PortReader {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        loop {
+            match self.0.read(buf) {
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
+                r => return r,
+            }
+        }
+    }
+}
+
+impl Drop for HilPolicy {
+    fn drop(&mut self) {
+        if let Some(c) = self.link.get_mut().child.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Policy for HilPolicy {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn check_scenario(&self, scenario: &Scenario) -> Result<(), String> {
+        let mut l = self.link.borrow_mut();
+        let want = [
+            scenario.num_uavs as u16,
+            scenario.num_gts as u16,
+            scenario.intervals.len() as u16,
+        ];
+        let (crc, dims, layout) = match l.model {
+            Some(m) => m,
+            None => {
+                let hello = Request::Hello {
+                    version: PROTOCOL_VERSION,
+                    params: scenario.onboard_params(),
+                };
+                match l.exchange(&hello).map_err(|e| format!("hil: at hello: {e}"))? {
+                    Reply::Hello { version, .. } if version != PROTOCOL_VERSION => {
+                        return Err(format!(
+                            "hil: the firmware speaks protocol version {version}, this host {PROTOCOL_VERSION}"
+                        ))
+                    }
+                    Reply::Hello {
+                        model_crc,
+                        n_uav,
+                        n_gt,
+                        n_int,
+                        hidden,
+                        obs_layout,
+                        ..
+                    } => {
+                        l.model = Some((model_crc, [n_uav, n_gt, n_int, hidden], obs_layout));
+                        (model_crc, [n_uav, n_gt, n_int, hidden], obs_layout)
+                    }
+                    Reply::Error { code } => {
+                        return Err(format!("hil: the firmware refused the hello: {code:?}"))
+                    }
+                    other => return Err(format!("hil: unexpected reply to hello: {other:?}")),
+                }
+            }
+        };
+        if let Some(e) = self.expect_crc.filter(|&e| e != crc) {
+            return Err(format!(
+                "hil: the firmware was flashed with the model of CRC {crc:08x}, the model file has {e:08x}"
+            ));
+        }
+        if dims[..3] != want {
+            return Err(format!(
+                "hil: the firmware's model has U={}, K={}, {} intervals (hidden {}, observation layout {layout}); the scenario has U={}, K={}, {} intervals",
+                dims[0], dims[1], dims[2], dims[3], want[0], want[1], want[2]
+            ));
+        }
+        Ok(())
+    }
+
+    fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {
+        if self.failure.is_some() {
+            return;
+        }
+        let l = self.link.get_mut();
+        for (u, d) in out.iter_mut().enumerate() {
+            if !ctx.active.get(u).copied().unwrap_or(false) {
+                continue;
+            }
+            let Some(view) = ctx.views.get(u) else {
+                continue;
+            };
+            let req = Request::Decide {
+                slot: ctx.t as u32,
+                view: view.clone(),
+            };
+            let fail = |e: String| format!("hil: UAV {u} at slot {}: {e}", ctx.t);
+            match l.exchange(&req) {
+                Ok(Reply::Decision {
+                    slot,
+                    uav,
+                    decision,
+                }) if slot as usize == ctx.t && usize::from(uav) == u => {
+                    l.decisions += 1;
+                    *d = decision;
+                }
+                Ok(Reply::Error { code }) => {
+                    self.failure = Some(fail(format!("the firmware refused the view: {code:?}")));
+                    return;
+                }
+                Ok(other) => {
+                    self.failure = Some(fail(format!("unexpected reply {other:?}")));
+                    return;
+                }
+                Err(e) => {
+                    self.failure = Some(fail(e));
+                    return;
+                }
+            }
+        }
+    }
+
+    fn failure(&self) -> Option<String> {
+        self.failure.clone()
+    }
+}
