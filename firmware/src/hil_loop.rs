@@ -3,6 +3,7 @@
 //! reply, a frame the firmware cannot act on an error reply, never silence.
 
 use crate::uart;
+use cortex_m::peripheral::DWT;
 use onboard::blob::QModel;
 use onboard::decide::{decide, GREEDY};
 use onboard::hil::{
@@ -13,6 +14,20 @@ use onboard::Params;
 static mut RX: [u8; MAX_FRAME] = [0; MAX_FRAME];
 static mut SCRATCH: [u8; MAX_FRAME] = [0; MAX_FRAME];
 static mut TX: [u8; MAX_FRAME] = [0; MAX_FRAME];
+
+/// The DWT cycle counter, started, where the core has one (real Cortex-M3/M4/M7). QEMU models
+/// no DWT (its control register reads as zero, or as having no cycle counter), so under QEMU
+/// the decisions report none and the host says so; `scripts/firmware-check.sh` counts the
+/// instructions there instead.
+fn cycle_counter() -> Option<cortex_m::peripheral::DWT> {
+    let mut p = cortex_m::Peripherals::take()?;
+    p.DCB.enable_trace();
+    if p.DWT.ctrl.read() == 0 || !cortex_m::peripheral::DWT::has_cycle_counter() {
+        return None;
+    }
+    p.DWT.enable_cycle_counter();
+    Some(p.DWT)
+}
 
 /// Reads bytes up to the next 0x00 into `rx`; returns the frame's length, or `None` when it
 /// was longer than the buffer (its bytes up to the delimiter are dropped).
@@ -46,6 +61,7 @@ fn send(reply: &Reply, scratch: &mut [u8], tx: &mut [u8]) {
 /// Serves requests for ever with the embedded model.
 pub fn serve(model_bytes: &'static [u8]) -> ! {
     uart::init();
+    let counter = cycle_counter();
     // SAFETY: single-threaded, no interrupts use these buffers, and this function never
     // returns, so these are the only references to them.
     let (rx, scratch, tx) = unsafe {
@@ -93,11 +109,15 @@ pub fn serve(model_bytes: &'static [u8]) -> ! {
                 Ok(Request::Decide { slot, view }) => match (&model, &params) {
                     (Some(m), Some(p)) => {
                         let actor = m.actor(usize::from(view.id));
-                        match decide(&actor, &view, p, GREEDY) {
+                        let start = counter.as_ref().map(|_| DWT::cycle_count());
+                        let decided = decide(&actor, &view, p, GREEDY);
+                        let cycles = start.map(|s| DWT::cycle_count().wrapping_sub(s));
+                        match decided {
                             Ok(o) => Reply::Decision {
                                 slot,
                                 uav: view.id,
                                 decision: o.decision,
+                                cycles,
                             },
                             Err(_) => Reply::Error {
                                 code: ErrorCode::View,

@@ -192,6 +192,9 @@ fn real_main() -> Result<()> {
             let runs = [RunSummary::new(policy.name(), &s.name, eps)];
             print_runs(&runs, a.common.json)?;
             report_monitor(&runs, &s);
+            if let Some(line) = policy.link_report() {
+                eprintln!("{line}");
+            }
         }
         Command::InspectModel { file } => inspect_model(&file)?,
         Command::Compare(a) => {
@@ -206,6 +209,9 @@ fn real_main() -> Result<()> {
                 let mut policy = by_name(n).map_err(|e| anyhow!("--policies: {e}"))?;
                 let eps =
                     run_episodes(&s, policy.as_mut(), a.common.episodes, a.common.seed, None)?;
+                if let Some(line) = policy.link_report() {
+                    eprintln!("{line}");
+                }
                 runs.push(RunSummary::new(policy.name(), &s.name, eps));
             }
             print_runs(&runs, a.common.json)?;

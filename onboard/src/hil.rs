@@ -90,6 +90,10 @@ pub enum Reply {
         uav: u8,
         /// GT, move, interval index.
         decision: Decision,
+        /// CPU cycles the decision took, where the target counts them (the DWT cycle counter
+        /// of a Cortex-M3/M4/M7); `None` where it has none (QEMU: count instructions with
+        /// `../shared/tools/qemu-insncount`, as `scripts/firmware-check.sh` does).
+        cycles: Option<u32>,
     },
     /// The request could not be acted on.
     Error {

@@ -77,6 +77,7 @@ fn requests_and_replies_round_trip_and_a_full_view_fits() {
             mv: 8,
             interval: 3,
         },
+        cycles: Some(1_234_567),
     };
     let f = frame_of(&reply);
     let mut body = f[..f.len() - 1].to_vec();

@@ -47,6 +47,8 @@ struct Link {
     /// Wall time spent waiting for decisions, and how many.
     waited: Duration,
     decisions: u64,
+    /// The cycles each decision took, where the firmware counts them.
+    cycles: Vec<u32>,
 }
 
 /// The HIL policy.
@@ -161,6 +163,7 @@ impl HilPolicy {
                 bad_replies: 0,
                 waited: Duration::ZERO,
                 decisions: 0,
+                cycles: Vec::new(),
             }),
             failure: None,
         })
@@ -332,8 +335,12 @@ impl Policy for HilPolicy {
                     slot,
                     uav,
                     decision,
+                    cycles,
                 }) if slot as usize == ctx.t && usize::from(uav) == u => {
                     l.decisions += 1;
+                    if let Some(c) = cycles {
+                        l.cycles.push(c);
+                    }
                     *d = decision;
                 }
                 Ok(Reply::Error { code }) => {
@@ -354,5 +361,22 @@ impl Policy for HilPolicy {
 
     fn failure(&self) -> Option<String> {
         self.failure.clone()
+    }
+
+    fn link_report(&self) -> Option<String> {
+        let (bad, n, per) = self.link_stats();
+        let l = self.link.borrow();
+        let mut c = l.cycles.clone();
+        c.sort_unstable();
+        let cycles = match (c.get(c.len() / 2), c.last()) {
+            (Some(median), Some(max)) => {
+                format!("{median} cycles per decision (median; max {max})")
+            }
+            _ => "the target counts no cycles".to_string(),
+        };
+        Some(format!(
+            "hil: {n} decisions by the firmware, {:.1} ms each (round trip), {cycles}; {bad} replies failed their frame check and were asked for again",
+            per.as_secs_f64() * 1e3
+        ))
     }
 }

@@ -100,6 +100,11 @@ pub trait Policy {
     fn monitor_stalls(&self) -> Option<u32> {
         None
     }
+    /// One line about the policy's link after a run (a HIL policy: decisions, replies that
+    /// failed their frame check, wall time per decision); `None` for a policy without one.
+    fn link_report(&self) -> Option<String> {
+        None
+    }
     /// Why the policy cannot go on (a HIL link that failed): the run stops after the slot
     /// with this message.
     fn failure(&self) -> Option<String> {
