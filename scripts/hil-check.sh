@@ -40,7 +40,7 @@ equal() {
   fi
   printf 'hil: %s %s, %s x %s slots: traces byte-identical, sha256 %s, %.1f ms per slot (HIL run incl. QEMU start)\n' \
     "$sc" "$*" "$eps" "$slots" "$(sha256sum < "$out/$tag.hil.jsonl" | cut -c1-16)" \
-    "$(echo "($t1 - $t0) * 1000 / ($eps * $slots)" | bc -l)"
+    "$(awk -v a="$t0" -v b="$t1" -v n="$((eps * slots))" 'BEGIN { print (b - a) * 1000 / n }')"
 }
 
 # refused EXPECTED-TEXT ARGS...: host-sim must exit 2 with one line containing the text.
