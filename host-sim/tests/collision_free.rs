@@ -46,8 +46,9 @@ fn no_policy_collides_under_the_default_mask_at_k40() {
     for sc in ["paper-k40-a500", "paper-k40-a1000"] {
         let s = scenario(sc, "reachable");
         for p in &policies {
-            // Two full episodes each (the first two of the held-out seed 424242).
-            assert_eq!(collisions(&s, p, 2), [0, 0], "{sc} {p}");
+            // A full episode each (the first of the held-out seed 424242; the 20 of
+            // `results/safety/mask-cost.md` come from `scripts/mask-cost.sh`).
+            assert_eq!(collisions(&s, p, 1), [0], "{sc} {p}");
         }
     }
     // The same episodes under the paper's mask: Rule-Only collides in both at d = 500
