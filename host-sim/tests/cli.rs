@@ -1,33 +1,7 @@
 //! Bad input ends with one line naming the culprit and exit code 2, never a panic (SPEC §8).
 
-use std::process::Command;
-
-fn host_sim(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn check_rejected(args: &[&str], needle: &str) {
-    let (code, _, err) = host_sim(args);
-    assert_eq!(code, 2, "{args:?}: {err}");
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{args:?}: not one line: {err}"
-    );
-    assert!(
-        err.contains(needle),
-        "{args:?}: `{err}` does not name `{needle}`"
-    );
-}
+mod common;
+use common::{check_rejected, host_sim};
 
 #[test]
 fn bad_scenario_values_name_the_field() {

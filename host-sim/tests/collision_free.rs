@@ -2,10 +2,11 @@
 //! that flies, heuristics and the shipped models included, where the paper's mask has them on
 //! the same episodes; and the liveness monitor through the binary.
 
+mod common;
+use common::host_sim;
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
 use host_sim::scenario::Scenario;
-use std::process::Command;
 
 fn scenario(name: &str, collision: &str) -> Scenario {
     let mut s = Scenario::builtin(name).unwrap();
@@ -73,18 +74,6 @@ fn a_start_inside_d_safe_and_a_short_neighbour_radius_are_refused() {
     s.set("mask.collision=paper").unwrap();
     s.validate().unwrap();
     s.set("mask.collision=sideways").unwrap_err();
-}
-
-fn host_sim(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

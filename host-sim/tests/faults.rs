@@ -3,11 +3,12 @@
 //! its view), no masked action is executed, a lost UAV stops and leaves every view; the
 //! fields are read from `--set` by the binary and written to the trace only when on.
 
+mod common;
+use common::host_sim;
 use host_sim::policy::{by_name, Decision, Policy, SlotContext};
 use host_sim::rng::Rng;
 use host_sim::scenario::Scenario;
 use host_sim::sim::Env;
-use std::process::Command;
 
 /// Checks, before the policy decides, what every view holds: no lost UAV, report ages at most
 /// the slot, and fresh reports when reports cannot be lost.
@@ -187,18 +188,6 @@ fn faults_are_seeded() {
         states
     };
     assert_eq!(run(), run());
-}
-
-fn host_sim(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -2,17 +2,14 @@
 //! firmware, an unknown link, a missing serial port, a missing model file — one line, exit 2.
 //! (The links themselves run in `scripts/hil-check.sh`, a CI step: they need QEMU.)
 
-use std::process::Command;
+mod common;
+use common::check_rejected;
 
 fn refused(policy: &str, want: &str) {
-    let out = Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        .args(["run", "--set", "T=5", "--episodes", "1", "--policy", policy])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{policy}: {err}");
-    assert_eq!(err.lines().count(), 1, "{policy}: {err}");
-    assert!(err.contains(want), "{policy}: {err}");
+    check_rejected(
+        &["run", "--set", "T=5", "--episodes", "1", "--policy", policy],
+        want,
+    );
 }
 
 #[test]

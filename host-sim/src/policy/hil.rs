@@ -49,6 +49,9 @@ struct Link {
     decisions: u64,
     /// The cycles each decision took, where the firmware counts them.
     cycles: Vec<u32>,
+    /// The encoder's buffers, allocated once: the payload before COBS, and the frame.
+    scratch: Vec<u8>,
+    frame: Vec<u8>,
 }
 
 /// The HIL policy.
@@ -164,6 +167,8 @@ impl HilPolicy {
                 waited: Duration::ZERO,
                 decisions: 0,
                 cycles: Vec::new(),
+                scratch: vec![0u8; MAX_FRAME],
+                frame: vec![0u8; MAX_FRAME],
             }),
             failure: None,
         })
@@ -184,11 +189,10 @@ impl HilPolicy {
 
 impl Link {
     fn send(&mut self, req: &Request) -> Result<(), String> {
-        let (mut scratch, mut out) = (vec![0u8; MAX_FRAME], vec![0u8; MAX_FRAME]);
-        let n =
-            encode(req, &mut scratch, &mut out).map_err(|e| format!("request too large: {e:?}"))?;
+        let n = encode(req, &mut self.scratch, &mut self.frame)
+            .map_err(|e| format!("request too large: {e:?}"))?;
         self.to_fw
-            .write_all(&out[..n])
+            .write_all(&self.frame[..n])
             .and_then(|()| self.to_fw.flush())
             .map_err(|_| "the firmware's serial link closed (QEMU exited)".to_string())
     }
