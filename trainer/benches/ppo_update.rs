@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use trainer::init::float_policy;
 use trainer::net::{ActorVars, Critic, MASKED};
-use trainer::ppo::{Hyper, Learner};
+use trainer::ppo::{Hyper, Learner, UpdateEngine};
 use trainer::rollout::{state_dim, AgentStep, Step};
 
 fn unit(rng: &mut ChaCha8Rng) -> f32 {
@@ -106,15 +106,22 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("ppo_update");
     g.sample_size(10);
     for scenario in ["paper-k20-a1000", "paper-k40-a1000"] {
-        let (mut l, envs, n_uav) = setup(scenario);
-        let mut seed = 0u64;
-        g.bench_function(scenario, |b| {
-            b.iter(|| {
-                let batch = l.prepare(&envs, n_uav).expect("batch");
-                seed += 1;
-                l.update(&batch, n_uav, seed).expect("update");
-            })
-        });
+        for engine in [UpdateEngine::Fused, UpdateEngine::Autodiff] {
+            let (mut l, envs, n_uav) = setup(scenario);
+            l.engine = engine;
+            let mut seed = 0u64;
+            let name = match engine {
+                UpdateEngine::Fused => "fused",
+                UpdateEngine::Autodiff => "autodiff",
+            };
+            g.bench_function(format!("{name}/{scenario}"), |b| {
+                b.iter(|| {
+                    let batch = l.prepare(&envs, n_uav).expect("batch");
+                    seed += 1;
+                    l.update(&batch, n_uav, seed).expect("update");
+                })
+            });
+        }
     }
     g.finish();
 }

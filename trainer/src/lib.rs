@@ -5,7 +5,7 @@
 //!
 //! Modules: [`error`] (the one error type), [`rollout`] (rollouts through `onboard::decide`, parallel environments),
 //! [`fast`] (the rollouts' f32 networks, input-major, bit-identical to onboard's),
-//! [`init`] (orthogonal initialisation), [`net`] (the gradient side in candle: actors, critic, Adam), [`hyper`] (the training profiles and their values), [`batch`] (an update's rows, advantages and targets), [`ppo`] (GAE, MAPPO and HAPPO
+//! [`init`] (orthogonal initialisation), [`net`] (the gradient side in candle: actors, critic, Adam), [`fused`] (the feed-forward PPO update by hand, candle's autodiff its reference), [`hyper`] (the training profiles and their values), [`batch`] (an update's rows, advantages and targets), [`ppo`] (GAE, MAPPO and HAPPO
 //! updates), [`train`] (the run: metrics, checkpoints, resume, export), [`quantize`]
 //! (calibration, per-channel int8, the `.q8` writer), [`golden`] (the independent integer model
 //! and firmware golden vectors), [`compare`] (f32 vs int8 agreement), [`experiment`] (the
@@ -18,6 +18,7 @@ pub mod envs;
 pub mod error;
 pub mod experiment;
 pub mod fast;
+pub mod fused;
 pub mod golden;
 pub mod hyper;
 pub mod init;

@@ -15,6 +15,34 @@ use rand_core::{RngCore, SeedableRng};
 pub use crate::batch::{gae, normalize_advantages, row_layout, AgentTensors, Batch, ValueNorm};
 pub use crate::hyper::{CriticInput, EntropyOn, Hyper, Profile};
 
+/// How an update computes its gradients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UpdateEngine {
+    /// By hand over flat buffers ([`crate::fused`]); LSTM-MAPPO falls back to autodiff.
+    Fused,
+    /// candle's autodiff on the loss graph (the reference).
+    Autodiff,
+}
+
+/// A loss of the update, for the gradient comparison between the two engines.
+#[derive(Debug, Clone)]
+pub enum Loss {
+    /// c_v · value loss + every agent's policy loss (MAPPO's one step per minibatch).
+    Joint {
+        /// Agents.
+        n_uav: usize,
+    },
+    /// c_v · value loss (HAPPO's critic steps).
+    Value,
+    /// Agent `u`'s policy loss, its advantage scaled by HAPPO's factor M (per row).
+    Actor {
+        /// The agent.
+        u: usize,
+        /// M per row of the batch, or none (M ≡ 1).
+        factor: Option<Vec<f32>>,
+    },
+}
+
 /// The learner: actors (one per UAV or one shared), critic, optimizer, value normalizer.
 pub struct Learner {
     /// Actors.
@@ -37,6 +65,10 @@ pub struct Learner {
     pub hyper: Hyper,
     /// Device.
     pub dev: Device,
+    /// Which engine [`Learner::update`] uses.
+    pub engine: UpdateEngine,
+    /// The hand-written engine's buffers, kept between updates (built at the first one).
+    pub fused: Option<Box<crate::fused::Engine>>,
 }
 
 impl Learner {
@@ -72,6 +104,8 @@ impl Learner {
             sequential,
             hyper,
             dev: dev.clone(),
+            engine: UpdateEngine::Fused,
+            fused: None,
         };
         let (p, _) = l.params();
         l.adam = Adam::new(&p)?;
@@ -234,7 +268,7 @@ impl Learner {
 
     /// Shuffled minibatches of units of `b` (`batch` transitions each, rounded down to whole
     /// units).
-    fn minibatches(&self, b: &Batch, seed: u64) -> Vec<Tensor> {
+    pub fn minibatch_rows(&self, b: &Batch, seed: u64) -> Vec<Vec<u32>> {
         let n = b.units;
         let mut idx: Vec<u32> = (0..n as u32).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -243,12 +277,81 @@ impl Learner {
             idx.swap(i, j);
         }
         idx.chunks((self.hyper.batch / b.chunk).max(1))
+            .map(<[u32]>::to_vec)
+            .collect()
+    }
+
+    fn minibatches(&self, b: &Batch, seed: u64) -> Vec<Tensor> {
+        self.minibatch_rows(b, seed)
+            .iter()
             .filter_map(|c| Tensor::from_slice(c, c.len(), &Device::Cpu).ok())
             .collect()
     }
 
-    /// One PPO update on `b`; `seed` fixes minibatch order and (HAPPO) agent order.
+    /// HAPPO's agent order for the update of `seed`.
+    pub fn happo_order(&self, n_uav: usize, seed: u64) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..n_uav).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(host_sim::rng::mix(seed ^ 0xA5A5));
+        for i in (1..order.len()).rev() {
+            let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+            order.swap(i, j);
+        }
+        order
+    }
+
+    /// `loss` on the units `units` of `b` as a candle scalar (its graph reaches every
+    /// parameter; the gradient test's reference).
+    pub fn loss(&self, b: &Batch, loss: &Loss, units: &[u32]) -> Result<Tensor> {
+        let idx = Tensor::from_slice(units, units.len(), &self.dev)?;
+        match loss {
+            Loss::Joint { n_uav } => {
+                let mut l = (self.value_loss(b, &idx)? * self.hyper.value)?;
+                for u in 0..*n_uav {
+                    l = (l + self.actor_loss(b, u, &idx, None)?)?;
+                }
+                Ok(l)
+            }
+            Loss::Value => self.value_loss(b, &idx)? * self.hyper.value,
+            Loss::Actor { u, factor } => {
+                let m = factor
+                    .as_ref()
+                    .map(|f| Tensor::from_slice(f, f.len(), &self.dev))
+                    .transpose()?;
+                self.actor_loss(b, *u, &idx, m.as_ref())
+            }
+        }
+    }
+
+    /// The gradient of `loss` per trained parameter in [`Learner::params`] order (zero where
+    /// the loss does not reach it), by autodiff.
+    pub fn autodiff_gradient(&self, b: &Batch, loss: &Loss, units: &[u32]) -> Result<Vec<Vec<f32>>> {
+        let grads = self.loss(b, loss, units)?.backward()?;
+        self.params()
+            .0
+            .iter()
+            .map(|p| match grads.get(p.as_tensor()) {
+                Some(g) => g.flatten_all()?.to_vec1::<f32>(),
+                None => Ok(vec![0.0; p.as_tensor().elem_count()]),
+            })
+            .collect()
+    }
+
+    /// One PPO update on `b`; `seed` fixes minibatch order and (HAPPO) agent order. The
+    /// [`UpdateEngine`] decides how the gradients are computed; the schedule is the same.
     pub fn update(&mut self, b: &Batch, n_uav: usize, seed: u64) -> Result<()> {
+        if self.engine == UpdateEngine::Fused && crate::fused::supports(self) {
+            let mut e = match self.fused.take() {
+                Some(e) => e,
+                None => Box::new(crate::fused::Engine::new(self)?),
+            };
+            let r = e.update(self, b, n_uav, seed);
+            self.fused = Some(e);
+            return r;
+        }
+        self.update_autodiff(b, n_uav, seed)
+    }
+
+    fn update_autodiff(&mut self, b: &Batch, n_uav: usize, seed: u64) -> Result<()> {
         let h = self.hyper;
         if !self.sequential {
             for epoch in 0..h.epochs {
@@ -270,12 +373,7 @@ impl Learner {
                 self.apply(&loss)?;
             }
         }
-        let mut order: Vec<usize> = (0..n_uav).collect();
-        let mut rng = ChaCha8Rng::seed_from_u64(host_sim::rng::mix(seed ^ 0xA5A5));
-        for i in (1..order.len()).rev() {
-            let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-            order.swap(i, j);
-        }
+        let order = self.happo_order(n_uav, seed);
         let mut m = Tensor::ones(b.n, DType::F32, &self.dev)?;
         for &u in &order {
             for epoch in 0..h.epochs {

@@ -1,0 +1,219 @@
+//! Where each parameter lives in the update's one flat parameter vector θ, and which ranges of
+//! it are trained (in [`crate::ppo::Learner::params`] order, so that Adam's moments map one to
+//! one onto the learner's).
+
+use crate::net::ActorVars;
+use crate::ppo::Learner;
+use candle_core::{Result, Tensor};
+use std::ops::Range;
+
+/// One actor's ranges in θ: the head layer's policy rows and gate rows are adjacent
+/// (`w3` = policy rows then gate rows, as in [`host_sim::model::FloatActor`]), so the head
+/// layer is one matrix product.
+#[derive(Debug, Clone)]
+pub struct ActorAt {
+    /// Observation length.
+    pub obs: usize,
+    /// Hidden width.
+    pub hidden: usize,
+    /// Policy logits (K + 1 + 9 + |𝓛|).
+    pub logits: usize,
+    /// W₁, b₁.
+    pub w1: Range<usize>,
+    /// b₁.
+    pub b1: Range<usize>,
+    /// W₂.
+    pub w2: Range<usize>,
+    /// b₂.
+    pub b2: Range<usize>,
+    /// Head layer: policy rows then the 3 gate rows.
+    pub w3: Range<usize>,
+    /// Head biases: policy then gates.
+    pub b3: Range<usize>,
+    /// κ's trained variable (κ itself or ln κ).
+    pub kappa: Range<usize>,
+}
+
+/// The critic's ranges in θ.
+#[derive(Debug, Clone)]
+pub struct CriticAt {
+    /// State length.
+    pub sdim: usize,
+    /// Hidden width.
+    pub hidden: usize,
+    /// Weights of the three layers.
+    pub w: [Range<usize>; 3],
+    /// Biases of the three layers.
+    pub b: [Range<usize>; 3],
+}
+
+/// A trained range with its learning rate.
+#[derive(Debug, Clone)]
+pub struct Trained {
+    /// Its range in θ.
+    pub range: Range<usize>,
+    /// Learning rate.
+    pub lr: f32,
+    /// Whether it is the critic's (clipped apart with `critic_max_grad_norm`).
+    pub critic: bool,
+}
+
+/// θ's layout for one learner.
+#[derive(Debug, Clone)]
+pub struct Layout {
+    /// Per actor.
+    pub actors: Vec<ActorAt>,
+    /// The critic.
+    pub critic: CriticAt,
+    /// Trained ranges in [`Learner::params`] order.
+    pub trained: Vec<Trained>,
+    /// θ's length.
+    pub len: usize,
+}
+
+fn flat(t: &Tensor) -> Result<Vec<f32>> {
+    t.flatten_all()?.to_vec1::<f32>()
+}
+
+impl Layout {
+    /// The layout of `l`'s parameters, and θ filled from them.
+    pub fn of(l: &Learner) -> Result<(Layout, Vec<f32>)> {
+        let mut theta: Vec<f32> = Vec::new();
+        let mut push = |t: &Tensor| -> Result<Range<usize>> {
+            let v = flat(t)?;
+            let r = theta.len()..theta.len() + v.len();
+            theta.extend(v);
+            Ok(r)
+        };
+        let mut actors = Vec::new();
+        let mut trained = Vec::new();
+        let h = &l.hyper;
+        for a in &l.actors {
+            let d = a.dims;
+            let w1 = push(a.w1.as_tensor())?;
+            let b1 = push(a.b1.as_tensor())?;
+            let w2 = push(a.w2.as_tensor())?;
+            let b2 = push(a.b2.as_tensor())?;
+            let wh = push(a.wh.as_tensor())?;
+            let wg = push(a.wg.as_tensor())?;
+            let bh = push(a.bh.as_tensor())?;
+            let bg = push(a.bg.as_tensor())?;
+            let kappa = push(a.kappa.as_tensor())?;
+            let base = |r: &Range<usize>| Trained {
+                range: r.clone(),
+                lr: h.lr as f32,
+                critic: false,
+            };
+            let gate = |r: &Range<usize>| Trained {
+                range: r.clone(),
+                lr: h.gate_lr as f32,
+                critic: false,
+            };
+            trained.extend([&w1, &b1, &w2, &b2, &wh, &bh].map(base));
+            if l.train_gates {
+                trained.extend([gate(&wg), gate(&bg)]);
+            }
+            if l.train_kappa {
+                trained.push(gate(&kappa));
+            }
+            actors.push(ActorAt {
+                obs: d.obs(),
+                hidden: d.hidden,
+                logits: d.gate_offset(),
+                w1,
+                b1,
+                w2,
+                b2,
+                w3: wh.start..wg.end,
+                b3: bh.start..bg.end,
+                kappa,
+            });
+        }
+        let mut w = Vec::new();
+        let mut b = Vec::new();
+        for (wv, bv) in &l.critic.layers {
+            let (wr, br) = (push(wv.as_tensor())?, push(bv.as_tensor())?);
+            trained.push(Trained {
+                range: wr.clone(),
+                lr: h.critic_lr as f32,
+                critic: true,
+            });
+            trained.push(Trained {
+                range: br.clone(),
+                lr: h.critic_lr as f32,
+                critic: true,
+            });
+            w.push(wr);
+            b.push(br);
+        }
+        let (hidden, sdim) = l.critic.layers[0].0.as_tensor().dims2()?;
+        let critic = CriticAt {
+            sdim,
+            hidden,
+            w: [w[0].clone(), w[1].clone(), w[2].clone()],
+            b: [b[0].clone(), b[1].clone(), b[2].clone()],
+        };
+        let len = theta.len();
+        Ok((
+            Layout {
+                actors,
+                critic,
+                trained,
+                len,
+            },
+            theta,
+        ))
+    }
+
+    /// Writes θ and Adam's moments back into the learner's variables and tensors.
+    pub fn store(&self, l: &mut Learner, theta: &[f32], m: &[f32], v: &[f32]) -> Result<()> {
+        let set = |var: &candle_core::Var, r: &Range<usize>| -> Result<()> {
+            let shape = var.as_tensor().shape().clone();
+            var.set(&Tensor::from_slice(&theta[r.clone()], shape, &l.dev)?)
+        };
+        for (a, at) in l.actors.iter().zip(&self.actors) {
+            store_actor(a, at, &set)?;
+        }
+        for ((wv, bv), (wr, br)) in l.critic.layers.iter().zip(self.critic.w.iter().zip(&self.critic.b)) {
+            set(wv, wr)?;
+            set(bv, br)?;
+        }
+        for (i, t) in self.trained.iter().enumerate() {
+            let shape = l.adam.m[i].shape().clone();
+            l.adam.m[i] = Tensor::from_slice(&m[t.range.clone()], shape.clone(), &l.dev)?;
+            l.adam.v[i] = Tensor::from_slice(&v[t.range.clone()], shape, &l.dev)?;
+        }
+        Ok(())
+    }
+
+    /// Adam's moments laid out as θ (zero outside the trained ranges).
+    pub fn moments(&self, l: &Learner) -> Result<(Vec<f32>, Vec<f32>)> {
+        let (mut m, mut v) = (vec![0.0f32; self.len], vec![0.0f32; self.len]);
+        for (i, t) in self.trained.iter().enumerate() {
+            m[t.range.clone()].copy_from_slice(&flat(&l.adam.m[i])?);
+            v[t.range.clone()].copy_from_slice(&flat(&l.adam.v[i])?);
+        }
+        Ok((m, v))
+    }
+}
+
+fn store_actor(
+    a: &ActorVars,
+    at: &ActorAt,
+    set: &dyn Fn(&candle_core::Var, &Range<usize>) -> Result<()>,
+) -> Result<()> {
+    let h = at.hidden;
+    let wh = at.w3.start..at.w3.start + at.logits * h;
+    let wg = wh.end..at.w3.end;
+    let bh = at.b3.start..at.b3.start + at.logits;
+    let bg = bh.end..at.b3.end;
+    set(&a.w1, &at.w1)?;
+    set(&a.b1, &at.b1)?;
+    set(&a.w2, &at.w2)?;
+    set(&a.b2, &at.b2)?;
+    set(&a.wh, &wh)?;
+    set(&a.wg, &wg)?;
+    set(&a.bh, &bh)?;
+    set(&a.bg, &bg)?;
+    set(&a.kappa, &at.kappa)
+}

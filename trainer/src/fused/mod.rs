@@ -1,0 +1,369 @@
+//! The PPO update of the feed-forward methods (MA-HEAD-Net, Fixed-Gate, MAPPO, HAPPO) without
+//! autodiff: each minibatch's forward and backward pass written out by hand over preallocated
+//! buffers, the matrix products through [`gemm`], then the same clipping and Adam step as
+//! [`crate::optim`] — no tensor, no allocation per minibatch.
+//!
+//! Why by hand: the update is many small operations on 256-row tensors (the performance issue
+//! measured 41 % element-wise work, 19 % allocation and copies in candle's graph, and only 29 %
+//! in matrix kernels); a custom op per layer would keep the graph and its allocations. The
+//! networks are fixed (two hidden layers, three heads, a gated fusion), so their derivatives
+//! are short and each is stated next to its code ([`actor`], [`critic`]).
+//!
+//! candle's autodiff ([`crate::ppo::Learner`] with [`crate::ppo::Engine::Autodiff`]) stays the
+//! reference: `trainer/tests/fused_update.rs` compares every parameter's gradient and the
+//! parameters after whole updates, for all four methods and both profiles. LSTM-MAPPO keeps
+//! the autodiff path.
+//!
+//! Parameters live in candle variables between updates (checkpoints, export and the rollout
+//! snapshot read them there); an update copies them into one flat vector θ with Adam's
+//! moments ([`layout`]), runs every epoch and minibatch on θ, and writes θ and the moments
+//! back.
+
+pub mod actor;
+pub mod critic;
+pub mod gemm;
+pub mod layout;
+
+use crate::batch::Batch;
+use crate::hyper::Hyper;
+use crate::net::GateMode;
+use crate::ppo::{Learner, Loss};
+use actor::{ActorWork, AgentRows, Heads, LossCfg};
+use candle_core::{Result, Tensor};
+use critic::{CriticWork, ValueRows};
+use layout::Layout;
+
+/// An update's batch as flat rows (copied out of the batch's tensors once per update).
+#[derive(Debug, Default)]
+struct FlatBatch {
+    obs: Vec<Vec<f32>>,
+    prior: Vec<Vec<f32>>,
+    mask: Vec<Vec<f32>>,
+    actions: Vec<Vec<u32>>,
+    logp_old: Vec<Vec<f32>>,
+    agent_valid: Vec<Option<Vec<f32>>>,
+    valid: Option<Vec<f32>>,
+    states: Vec<f32>,
+    adv: Vec<f32>,
+    targets: Vec<f32>,
+}
+
+fn flat(t: &Tensor) -> Result<Vec<f32>> {
+    t.flatten_all()?.to_vec1::<f32>()
+}
+
+impl FlatBatch {
+    fn of(b: &Batch) -> Result<Self> {
+        let mut f = FlatBatch::default();
+        for (o, p, m, a, lp, _) in &b.agents {
+            f.obs.push(flat(o)?);
+            f.prior.push(flat(p)?);
+            f.mask.push(flat(m)?);
+            f.actions.push(a.flatten_all()?.to_vec1::<u32>()?);
+            f.logp_old.push(flat(lp)?);
+        }
+        f.agent_valid = b
+            .agent_valid
+            .iter()
+            .map(|w| w.as_ref().map(flat).transpose())
+            .collect::<Result<_>>()?;
+        f.valid = b.valid.as_ref().map(flat).transpose()?;
+        f.states = flat(&b.states)?;
+        f.adv = flat(&b.adv)?;
+        f.targets = flat(&b.targets)?;
+        Ok(f)
+    }
+
+    fn agent(&self, u: usize) -> AgentRows<'_> {
+        AgentRows {
+            obs: &self.obs[u],
+            prior: &self.prior[u],
+            mask: &self.mask[u],
+            actions: &self.actions[u],
+            logp_old: &self.logp_old[u],
+            weight: self
+                .agent_valid
+                .get(u)
+                .and_then(Option::as_deref)
+                .or(self.valid.as_deref()),
+        }
+    }
+
+    fn value(&self) -> ValueRows<'_> {
+        ValueRows {
+            states: &self.states,
+            targets: &self.targets,
+            valid: self.valid.as_deref(),
+            rows: &[],
+        }
+    }
+}
+
+/// The hand-written update's state: θ, its gradient, Adam's moments and every buffer, sized
+/// once for the learner's shapes and the minibatch size.
+#[derive(Debug)]
+pub struct Engine {
+    layout: Layout,
+    theta: Vec<f32>,
+    grad: Vec<f32>,
+    m: Vec<f32>,
+    v: Vec<f32>,
+    actor_work: ActorWork,
+    critic_work: CriticWork,
+    cap: usize,
+    heads: Heads,
+    /// HAPPO's factor M per row, and the advantage it scales.
+    factor: Vec<f32>,
+    adv: Vec<f32>,
+    logp: Vec<f32>,
+}
+
+fn loss_cfg(l: &Learner) -> LossCfg {
+    let h = &l.hyper;
+    LossCfg {
+        gates: l.gates,
+        entropy_on: h.entropy_on,
+        entropy: h.entropy as f32,
+        clip: ((1.0 - h.clip) as f32, (1.0 + h.clip) as f32),
+        log_kappa: l.actors[0].log_kappa,
+    }
+}
+
+impl Engine {
+    /// An engine for `l` (feed-forward actors only), with θ and the moments loaded.
+    pub fn new(l: &Learner) -> Result<Engine> {
+        if l.actors.iter().any(|a| a.lstm.is_some()) {
+            candle_core::bail!("the hand-written update has no recurrent cell (LSTM-MAPPO uses autodiff)");
+        }
+        let (layout, theta) = Layout::of(l)?;
+        let (m, v) = layout.moments(l)?;
+        let cap = l.hyper.batch.max(1);
+        let d = l.actors[0].dims;
+        let heads = [
+            (0, d.n_sch()),
+            (d.tra_offset(), onboard::N_MOVES),
+            (d.int_offset(), d.n_int),
+        ];
+        Ok(Engine {
+            actor_work: ActorWork::new(cap, &layout.actors[0]),
+            critic_work: CriticWork::new(cap, layout.critic.sdim, layout.critic.hidden),
+            grad: vec![0.0; layout.len],
+            layout,
+            theta,
+            m,
+            v,
+            cap,
+            heads,
+            factor: Vec::new(),
+            adv: Vec::new(),
+            logp: Vec::new(),
+        })
+    }
+
+    /// Reloads θ and the moments from `l` (its variables may have been changed: a checkpoint
+    /// restored, a test's edit).
+    pub fn reload(&mut self, l: &Learner) -> Result<()> {
+        let (layout, theta) = Layout::of(l)?;
+        let (m, v) = layout.moments(l)?;
+        (self.layout, self.theta, self.m, self.v) = (layout, theta, m, v);
+        Ok(())
+    }
+
+    fn actor_index(&self, u: usize) -> usize {
+        if self.layout.actors.len() > u {
+            u
+        } else {
+            0
+        }
+    }
+
+    /// Adds the gradient of `loss` on the batch rows `rows` to `self.grad`.
+    fn accumulate(&mut self, l: &Learner, fb: &FlatBatch, loss: &Loss, rows: &[u32]) {
+        let cfg = loss_cfg(l);
+        let value = |e: &mut Engine| {
+            let vr = ValueRows {
+                rows,
+                ..fb.value()
+            };
+            critic::value_pass(
+                &e.theta,
+                &mut e.grad,
+                &e.layout.critic,
+                &mut e.critic_work,
+                &vr,
+                l.hyper.value as f32,
+            );
+        };
+        match loss {
+            Loss::Joint { n_uav } => {
+                value(self);
+                for u in 0..*n_uav {
+                    let at = &self.layout.actors[self.actor_index(u)];
+                    actor::policy_pass(
+                        &self.theta,
+                        &mut self.grad,
+                        at,
+                        &mut self.actor_work,
+                        &fb.agent(u),
+                        &fb.adv,
+                        rows,
+                        &self.heads,
+                        &cfg,
+                    );
+                }
+            }
+            Loss::Value => value(self),
+            Loss::Actor { u, .. } => {
+                let at = &self.layout.actors[self.actor_index(*u)];
+                actor::policy_pass(
+                    &self.theta,
+                    &mut self.grad,
+                    at,
+                    &mut self.actor_work,
+                    &fb.agent(*u),
+                    &self.adv,
+                    rows,
+                    &self.heads,
+                    &cfg,
+                );
+            }
+        }
+    }
+
+    /// Clips the gradient (globally, or actors and critic apart) and takes one Adam step.
+    fn apply(&mut self, h: &Hyper, t: &mut u64) {
+        let norm = |e: &Engine, critic: bool| -> f64 {
+            e.layout
+                .trained
+                .iter()
+                .filter(|s| s.critic == critic)
+                .map(|s| f64::from(e.grad[s.range.clone()].iter().map(|g| g * g).sum::<f32>()))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let scale = |n: f64, max: f64| if n > max { (max / (n + 1e-6)) as f32 } else { 1.0 };
+        let (sa, sc) = match h.critic_max_grad_norm {
+            None => {
+                let all: f64 = self
+                    .layout
+                    .trained
+                    .iter()
+                    .map(|s| f64::from(self.grad[s.range.clone()].iter().map(|g| g * g).sum::<f32>()))
+                    .sum::<f64>()
+                    .sqrt();
+                let s = scale(all, h.max_grad_norm);
+                (s, s)
+            }
+            Some(cn) => (scale(norm(self, false), h.max_grad_norm), scale(norm(self, true), cn)),
+        };
+        let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-5f32);
+        *t += 1;
+        let c1 = (1.0 / (1.0 - b1.powi(*t as i32))) as f32;
+        let c2 = (1.0 / (1.0 - b2.powi(*t as i32))) as f32;
+        let (b1, b2) = (b1 as f32, b2 as f32);
+        let (nb1, nb2) = ((1.0 - 0.9f64) as f32, (1.0 - 0.999f64) as f32);
+        for s in &self.layout.trained {
+            let sg = if s.critic { sc } else { sa };
+            for i in s.range.clone() {
+                let g = if sg == 1.0 { self.grad[i] } else { self.grad[i] * sg };
+                self.m[i] = self.m[i] * b1 + g * nb1;
+                self.v[i] = self.v[i] * b2 + g * g * nb2;
+                let upd = (self.m[i] * c1) / ((self.v[i] * c2).sqrt() + eps);
+                self.theta[i] -= upd * s.lr;
+            }
+        }
+    }
+
+    /// ∂loss/∂θ on the rows `rows`, per trained parameter in [`Learner::params`] order (the
+    /// gradient test's view; the update never leaves θ).
+    pub fn gradient(&mut self, l: &Learner, b: &Batch, loss: &Loss, rows: &[u32]) -> Result<Vec<Vec<f32>>> {
+        self.reload(l)?;
+        let fb = FlatBatch::of(b)?;
+        self.set_factor(&fb, loss);
+        self.grad.fill(0.0);
+        for c in rows.chunks(self.cap) {
+            self.accumulate(l, &fb, loss, c);
+        }
+        Ok(self
+            .layout
+            .trained
+            .iter()
+            .map(|s| self.grad[s.range.clone()].to_vec())
+            .collect())
+    }
+
+    fn set_factor(&mut self, fb: &FlatBatch, loss: &Loss) {
+        self.adv.clear();
+        match loss {
+            Loss::Actor { factor: Some(m), .. } => {
+                self.adv.extend(fb.adv.iter().zip(m).map(|(a, m)| a * m));
+            }
+            _ => self.adv.extend(&fb.adv),
+        }
+    }
+
+    /// One PPO update of `l` on `b`, exactly the schedule of the autodiff path
+    /// ([`Learner::update`]): the same minibatches, the same HAPPO agent order.
+    pub fn update(&mut self, l: &mut Learner, b: &Batch, n_uav: usize, seed: u64) -> Result<()> {
+        self.reload(l)?;
+        let fb = FlatBatch::of(b)?;
+        let h = l.hyper;
+        let mut t = l.adam.t;
+        if !l.sequential {
+            self.set_factor(&fb, &Loss::Value);
+            for epoch in 0..h.epochs {
+                for idx in l.minibatch_rows(b, host_sim::rng::mix(seed ^ epoch as u64)) {
+                    self.grad.fill(0.0);
+                    self.accumulate(l, &fb, &Loss::Joint { n_uav }, &idx);
+                    self.apply(&h, &mut t);
+                }
+            }
+        } else {
+            for epoch in 0..h.epochs {
+                for idx in l.minibatch_rows(b, host_sim::rng::mix(seed ^ epoch as u64)) {
+                    self.grad.fill(0.0);
+                    self.accumulate(l, &fb, &Loss::Value, &idx);
+                    self.apply(&h, &mut t);
+                }
+            }
+            self.factor.clear();
+            self.factor.resize(b.n, 1.0);
+            let cfg = loss_cfg(l);
+            for u in l.happo_order(n_uav, seed) {
+                self.adv.clear();
+                self.adv.extend(fb.adv.iter().zip(&self.factor).map(|(a, m)| a * m));
+                for epoch in 0..h.epochs {
+                    for idx in l.minibatch_rows(b, host_sim::rng::mix(seed ^ (epoch as u64) << 8 ^ u as u64)) {
+                        self.grad.fill(0.0);
+                        self.accumulate(l, &fb, &Loss::Actor { u, factor: None }, &idx);
+                        self.apply(&h, &mut t);
+                    }
+                }
+                // M ← M · ρ_u over every row (a lost UAV's rows keep their factor).
+                let all: Vec<u32> = (0..b.n as u32).collect();
+                self.logp.resize(self.cap, 0.0);
+                let ai = self.actor_index(u);
+                let rows = fb.agent(u);
+                let w = fb.agent_valid.get(u).and_then(Option::as_deref);
+                for c in all.chunks(self.cap) {
+                    actor::logp(&self.theta, &self.layout.actors[ai], &mut self.actor_work, &rows, c, &self.heads, &cfg, &mut self.logp);
+                    for (k, &i) in c.iter().enumerate() {
+                        let i = i as usize;
+                        let mut r = (self.logp[k] - rows.logp_old[i]).exp();
+                        if let Some(w) = w {
+                            r = r * w[i] + (1.0 - w[i]);
+                        }
+                        self.factor[i] *= r;
+                    }
+                }
+            }
+        }
+        l.adam.t = t;
+        self.layout.store(l, &self.theta, &self.m, &self.v)
+    }
+}
+
+/// Whether the update of `gates` can run by hand (every method but LSTM-MAPPO).
+pub fn supports(l: &Learner) -> bool {
+    l.actors.iter().all(|a| a.lstm.is_none()) && matches!(l.gates, GateMode::Learned | GateMode::NoPriors)
+}
