@@ -124,6 +124,78 @@ fn bench(c: &mut Criterion) {
         }
     }
     g.finish();
+    let mut g = c.benchmark_group("gemm_floor");
+    g.sample_size(10);
+    for scenario in ["paper-k20-a1000", "paper-k40-a1000"] {
+        let (l, _, _) = setup(scenario);
+        let d = l.actors[0].dims;
+        let sdim = l.critic.layers[0].0.as_tensor().dims2().expect("2-D").1;
+        let mut f = Floor::new(d.obs(), sdim, 128, d.out());
+        g.bench_function(scenario, |b| b.iter(|| f.update(256, 8)));
+    }
+    g.finish();
+}
+
+/// Only the matrix products of one update, on the same shapes through the same calls: the
+/// floor the rest of the hand-written update is measured against (and, with the FLOP count,
+/// the machine's single-core GEMM rate on these shapes).
+struct Floor {
+    dims: (usize, usize, usize, usize),
+    w: [Vec<f32>; 5],
+    x: Vec<f32>,
+    a: [Vec<f32>; 4],
+    g: [Vec<f32>; 5],
+}
+
+impl Floor {
+    fn new(obs: usize, sdim: usize, h: usize, out: usize) -> Floor {
+        let v = |n: usize| {
+            (0..n)
+                .map(|i| ((i % 17) as f32 - 8.0) * 0.01)
+                .collect::<Vec<f32>>()
+        };
+        let rows = 512;
+        Floor {
+            dims: (obs, sdim, h, out),
+            w: [v(h * obs), v(h * h), v(out * h), v(h * sdim), v(h * h)],
+            x: v(rows * obs.max(sdim)),
+            a: [v(rows * h), v(rows * h), v(rows * out), v(rows * h)],
+            g: [v(h * obs), v(h * h), v(out * h), v(h * sdim), v(h * h)],
+        }
+    }
+
+    /// One update's products: per minibatch two actors (3 layers forward, 3 weight and 2 input
+    /// gradients) and the critic (2 layers forward, 2 weight and 1 input gradient); FLOPs
+    /// returned.
+    fn update(&mut self, rows: usize, steps: usize) -> u64 {
+        use trainer::fused::gemm::{forward, input_grad, weight_grad};
+        let (obs, sdim, h, out) = self.dims;
+        let (bh, bo) = (vec![0.0f32; h], vec![0.0f32; out]);
+        let (mut dbh, mut dbo) = (vec![0.0f32; h], vec![0.0f32; out]);
+        let [a0, a1, a2, a3] = &mut self.a;
+        let [g0, g1, g2, g3, g4] = &mut self.g;
+        let [w0, w1, w2, w3, w4] = &self.w;
+        for _ in 0..steps {
+            for _ in 0..2 {
+                forward(&self.x, w0, &bh, a0, rows);
+                forward(a0, w1, &bh, a1, rows);
+                forward(a1, w2, &bo, a2, rows);
+                weight_grad(a2, a1, g2, &mut dbo, rows);
+                input_grad(a2, w2, a3, rows, out);
+                weight_grad(a3, a0, g1, &mut dbh, rows);
+                input_grad(a3, w1, a1, rows, h);
+                weight_grad(a1, &self.x, g0, &mut dbh, rows);
+            }
+            forward(&self.x, w3, &bh, a0, rows);
+            forward(a0, w4, &bh, a1, rows);
+            weight_grad(a1, a0, g4, &mut dbh, rows);
+            input_grad(a1, w4, a3, rows, h);
+            weight_grad(a3, &self.x, g3, &mut dbh, rows);
+        }
+        let actor = 2 * (3 * (obs * h + h * h + h * out) - obs * h);
+        let critic = 3 * (sdim * h + h * h) - sdim * h;
+        (2 * rows * steps * (actor + critic)) as u64
+    }
 }
 
 criterion_group!(benches, bench);

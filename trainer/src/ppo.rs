@@ -324,7 +324,12 @@ impl Learner {
 
     /// The gradient of `loss` per trained parameter in [`Learner::params`] order (zero where
     /// the loss does not reach it), by autodiff.
-    pub fn autodiff_gradient(&self, b: &Batch, loss: &Loss, units: &[u32]) -> Result<Vec<Vec<f32>>> {
+    pub fn autodiff_gradient(
+        &self,
+        b: &Batch,
+        loss: &Loss,
+        units: &[u32],
+    ) -> Result<Vec<Vec<f32>>> {
         let grads = self.loss(b, loss, units)?.backward()?;
         self.params()
             .0

@@ -53,7 +53,11 @@ fn learner(method: Method, hyper: Hyper, shared: bool) -> Learner {
 fn buffer(l: &Learner, seed: u64) -> Buffer {
     let d = l.actors[0].dims;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let heads = [(0, d.n_sch()), (d.tra_offset(), onboard::N_MOVES), (d.int_offset(), d.n_int)];
+    let heads = [
+        (0, d.n_sch()),
+        (d.tra_offset(), onboard::N_MOVES),
+        (d.int_offset(), d.n_int),
+    ];
     let out = d.gate_offset();
     (0..2)
         .map(|e| {
@@ -71,7 +75,8 @@ fn buffer(l: &Learner, seed: u64) -> Buffer {
                                         mask[off + k] = MASKED;
                                     }
                                 }
-                                let ok: Vec<usize> = (0..n).filter(|&k| mask[off + k] == 0.0).collect();
+                                let ok: Vec<usize> =
+                                    (0..n).filter(|&k| mask[off + k] == 0.0).collect();
                                 actions[h] = ok[rng.next_u32() as usize % ok.len()] as u32;
                             }
                             AgentStep {
@@ -86,7 +91,9 @@ fn buffer(l: &Learner, seed: u64) -> Buffer {
                             }
                         })
                         .collect(),
-                    state: (0..state_dim(d.n_uav, d.n_gt)).map(|_| unit(&mut rng)).collect(),
+                    state: (0..state_dim(d.n_uav, d.n_gt))
+                        .map(|_| unit(&mut rng))
+                        .collect(),
                     reward: unit(&mut rng) - 0.5,
                     done: t == 149,
                 })
@@ -158,7 +165,10 @@ fn method_of(l: &Learner) -> Method {
 }
 
 fn norm(v: &[f32]) -> f64 {
-    v.iter().map(|&x| f64::from(x) * f64::from(x)).sum::<f64>().sqrt()
+    v.iter()
+        .map(|&x| f64::from(x) * f64::from(x))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// ‖g_fused − g_autodiff‖ ≤ 1e-4 ‖g_autodiff‖ + 1e-7 for every parameter (f32 sums in
@@ -170,7 +180,10 @@ fn assert_close(what: &str, fused: &[Vec<f32>], auto: &[Vec<f32>]) {
         let diff: Vec<f32> = f.iter().zip(a).map(|(x, y)| x - y).collect();
         let (e, n) = (norm(&diff), norm(a));
         if std::env::var("FUSED_REPORT").is_ok() {
-            eprintln!("{what}: parameter {i}: relative error {:.1e}", e / n.max(1e-30));
+            eprintln!(
+                "{what}: parameter {i}: relative error {:.1e}",
+                e / n.max(1e-30)
+            );
         }
         assert!(
             e <= 1e-4 * n + 1e-7,
@@ -179,7 +192,12 @@ fn assert_close(what: &str, fused: &[Vec<f32>], auto: &[Vec<f32>]) {
     }
 }
 
-const METHODS: [Method; 4] = [Method::MaHeadNet, Method::FixedGate, Method::Mappo, Method::Happo];
+const METHODS: [Method; 4] = [
+    Method::MaHeadNet,
+    Method::FixedGate,
+    Method::Mappo,
+    Method::Happo,
+];
 
 #[test]
 fn gradients_match_autodiff_for_every_method_and_profile() {
@@ -190,7 +208,10 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
         let heavy = profiles.map(|h| Hyper { entropy: 2.0, ..h });
         for hyper in profiles.into_iter().chain(heavy) {
             for shared in [false, true] {
-                let what = format!("{method:?} {:?} entropy {} shared={shared}", hyper.profile, hyper.entropy);
+                let what = format!(
+                    "{method:?} {:?} entropy {} shared={shared}",
+                    hyper.profile, hyper.entropy
+                );
                 let mut l = learner(method, hyper, shared);
                 let b = batch(&mut l, 11);
                 let mut e = trainer::fused::Engine::new(&l).unwrap();
@@ -199,13 +220,22 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
                 let losses = [
                     ("joint", Loss::Joint { n_uav: 2 }),
                     ("value", Loss::Value),
-                    ("actor 1 with factor", Loss::Actor { u: 1, factor: Some(factor) }),
+                    (
+                        "actor 1 with factor",
+                        Loss::Actor {
+                            u: 1,
+                            factor: Some(factor),
+                        },
+                    ),
                     ("actor 0", Loss::Actor { u: 0, factor: None }),
                 ];
                 for (name, loss) in &losses {
                     let g_auto = l.autodiff_gradient(&b, loss, &units).unwrap();
                     let g_fused = e.gradient(&l, &b, loss, &units).unwrap();
-                    assert!(g_auto.iter().any(|g| norm(g) > 1e-3), "{what} {name}: a zero gradient proves nothing");
+                    assert!(
+                        g_auto.iter().any(|g| norm(g) > 1e-3),
+                        "{what} {name}: a zero gradient proves nothing"
+                    );
                     assert_close(&format!("{what} {name}"), &g_fused, &g_auto);
                 }
             }
@@ -219,13 +249,28 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
 fn one_update_moves_the_parameters_as_autodiff_does() {
     for method in METHODS {
         for hyper in [Hyper::default_profile(), Hyper::paper()] {
-            let hyper = Hyper { batch: 100, epochs: 2, ..hyper };
+            let hyper = Hyper {
+                batch: 100,
+                epochs: 2,
+                ..hyper
+            };
             let mut a = learner(method, hyper, false);
             let b = batch(&mut a, 5);
             let mut f = learner_like(&a);
             a.engine = UpdateEngine::Autodiff;
             f.engine = UpdateEngine::Fused;
-            let before = a.params().0.iter().map(|p| p.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect::<Vec<_>>();
+            let before = a
+                .params()
+                .0
+                .iter()
+                .map(|p| {
+                    p.as_tensor()
+                        .flatten_all()
+                        .unwrap()
+                        .to_vec1::<f32>()
+                        .unwrap()
+                })
+                .collect::<Vec<_>>();
             a.update(&b, 2, 9).unwrap();
             f.update(&b, 2, 9).unwrap();
             assert_eq!(a.adam.t, f.adam.t);
@@ -233,8 +278,18 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
             let (pf, _) = f.params();
             let mut moved = 0usize;
             for (i, ((x, y), lr)) in pa.iter().zip(&pf).zip(&lrs).enumerate() {
-                let x = x.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
-                let y = y.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+                let x = x
+                    .as_tensor()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap();
+                let y = y
+                    .as_tensor()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap();
                 for k in 0..x.len() {
                     let step = (x[k] - before[i][k]).abs();
                     moved += usize::from(step > 0.5 * *lr as f32);
@@ -248,7 +303,10 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
                     );
                 }
             }
-            assert!(moved > 1000, "{method:?}: the update moved only {moved} entries by half a step");
+            assert!(
+                moved > 1000,
+                "{method:?}: the update moved only {moved} entries by half a step"
+            );
         }
     }
 }

@@ -35,7 +35,9 @@ pub struct ActorWork {
     g2: Vec<f32>,
     g1: Vec<f32>,
     lsm: Vec<f32>,
+    prob: Vec<f32>,
     lsm_learned: Vec<f32>,
+    prob_learned: Vec<f32>,
     logp: Vec<f32>,
     ent: Vec<[f32; 3]>,
     ent_learned: Vec<[f32; 3]>,
@@ -58,7 +60,9 @@ impl ActorWork {
             g2: m(h),
             g1: m(h),
             lsm: m(at.logits),
+            prob: m(at.logits),
             lsm_learned: m(at.logits),
+            prob_learned: m(at.logits),
             logp: m(1),
             ent: vec![[0.0; 3]; cap],
             ent_learned: vec![[0.0; 3]; cap],
@@ -96,28 +100,69 @@ pub struct LossCfg {
     pub clip: (f32, f32),
     /// κ = exp(s) (s trained) or κ itself.
     pub log_kappa: bool,
+    /// The heads' places in the logits.
+    pub heads: Heads,
 }
 
 fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
 
-/// `lsm = log_softmax(x)` over one head's entries; returns its entropy −Σ p lsm.
-fn log_softmax(x: &[f32], lsm: &mut [f32]) -> f32 {
+/// e^x over a slice in place, in a form the compiler vectorizes (libm's `expf` is one call
+/// per entry, and was a tenth of the update): Cody–Waite reduction x = n ln 2 + r, Cephes'
+/// degree-6 polynomial for e^r (relative error ≈ 1e-7, the f32 rounding), 2ⁿ from the
+/// exponent bits. Below −87.3 (a masked entry sits near −10⁹) the result is exactly 0, as the
+/// masked probability must be.
+fn exp_in_place(xs: &mut [f32]) {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    const ROUND: f32 = 12_582_912.0; // 1.5 · 2²³: adding it rounds to an integer.
+    for x in xs.iter_mut() {
+        let v = x.clamp(-87.336_55, 88.722_83);
+        let n = (v * LOG2E + ROUND) - ROUND;
+        let r = v - n * LN2_HI - n * LN2_LO;
+        let mut p = 1.987_569_1e-4f32;
+        p = p * r + 1.398_199_9e-3;
+        p = p * r + 8.333_452e-3;
+        p = p * r + 4.166_579_6e-2;
+        p = p * r + 1.666_666_5e-1;
+        p = p * r + 0.5;
+        let e = p * r * r + r + 1.0;
+        let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+        *x = if *x < -87.336_55 { 0.0 } else { e * scale };
+    }
+}
+
+/// `lsm = log_softmax(x)` and `prob = exp(lsm)` over one head's entries; returns its entropy
+/// −Σ p lsm.
+fn log_softmax(x: &[f32], lsm: &mut [f32], prob: &mut [f32]) -> f32 {
     let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let sum: f32 = x.iter().map(|v| (v - max).exp()).sum();
-    let ln = sum.ln();
+    for (p, v) in prob.iter_mut().zip(x) {
+        *p = v - max;
+    }
+    exp_in_place(prob);
+    let sum: f32 = prob.iter().sum();
+    let (ln, inv) = (sum.ln(), 1.0 / sum);
     let mut h = 0.0f32;
-    for (l, v) in lsm.iter_mut().zip(x) {
+    for ((l, p), v) in lsm.iter_mut().zip(prob.iter_mut()).zip(x) {
         *l = (v - max) - ln;
-        h -= l.exp() * *l;
+        *p *= inv;
+        h -= *p * *l;
     }
     h
 }
 
 /// The forward pass over `rows` (gathered into the buffers): logits, gates, each head's
 /// log-softmax and entropies, and log π of the chosen joint action per row.
-fn forward(theta: &[f32], at: &ActorAt, w: &mut ActorWork, d: &AgentRows<'_>, rows: &[u32], heads: &Heads, cfg: &LossCfg) {
+fn forward(
+    theta: &[f32],
+    at: &ActorAt,
+    w: &mut ActorWork,
+    d: &AgentRows<'_>,
+    rows: &[u32],
+    cfg: &LossCfg,
+) {
     let n = rows.len();
     let (dim, h, p, o) = (at.obs, at.hidden, at.logits, at.logits + 3);
     for (r, &i) in rows.iter().enumerate() {
@@ -138,27 +183,46 @@ fn forward(theta: &[f32], at: &ActorAt, w: &mut ActorWork, d: &AgentRows<'_>, ro
         let prior = &d.prior[i * p..(i + 1) * p];
         let mask = &d.mask[i * p..(i + 1) * p];
         let mut lp = 0.0f32;
-        for (k, &(off, len)) in heads.iter().enumerate() {
+        for (k, &(off, len)) in cfg.heads.iter().enumerate() {
             let zeta = match cfg.gates {
                 GateMode::Learned => sigmoid(w.out[r * o + p + k]),
                 GateMode::NoPriors => 1.0,
             };
             w.zeta[r][k] = zeta;
-            for j in off..off + len {
-                f[j] = match cfg.gates {
-                    GateMode::Learned => z[j] * zeta + prior[j] * kappa[k] * (1.0 - zeta),
-                    GateMode::NoPriors => z[j],
-                } + mask[j];
+            let head = off..off + len;
+            match cfg.gates {
+                GateMode::Learned => {
+                    let rule = kappa[k] * (1.0 - zeta);
+                    for (((f, z), b), m) in f[head.clone()]
+                        .iter_mut()
+                        .zip(&z[head.clone()])
+                        .zip(&prior[head.clone()])
+                        .zip(&mask[head])
+                    {
+                        *f = z * zeta + b * rule + m;
+                    }
+                }
+                GateMode::NoPriors => {
+                    for ((f, z), m) in f[head.clone()]
+                        .iter_mut()
+                        .zip(&z[head.clone()])
+                        .zip(&mask[head])
+                    {
+                        *f = z + m;
+                    }
+                }
             }
-            let lsm = &mut w.lsm[r * p + off..r * p + off + len];
-            w.ent[r][k] = log_softmax(&f[off..off + len], lsm);
+            let at_row = r * p + off..r * p + off + len;
+            let lsm = &mut w.lsm[at_row.clone()];
+            w.ent[r][k] = log_softmax(&f[off..off + len], lsm, &mut w.prob[at_row.clone()]);
             lp += lsm[d.actions[i * 3 + k] as usize];
             if cfg.gates == GateMode::Learned && cfg.entropy_on == EntropyOn::Learned {
                 for j in off..off + len {
                     f[j] = z[j] + mask[j];
                 }
-                let lsm = &mut w.lsm_learned[r * p + off..r * p + off + len];
-                w.ent_learned[r][k] = log_softmax(&f[off..off + len], lsm);
+                let lsm = &mut w.lsm_learned[at_row.clone()];
+                w.ent_learned[r][k] =
+                    log_softmax(&f[off..off + len], lsm, &mut w.prob_learned[at_row]);
             }
         }
         w.logp[r] = lp;
@@ -172,8 +236,16 @@ fn kappa_of(theta: &[f32], at: &ActorAt, log: bool) -> [f32; 3] {
 }
 
 /// log π(a | o) of the chosen joint action on `rows`, into `out` (no gradient).
-pub fn logp(theta: &[f32], at: &ActorAt, w: &mut ActorWork, d: &AgentRows<'_>, rows: &[u32], heads: &Heads, cfg: &LossCfg, out: &mut [f32]) {
-    forward(theta, at, w, d, rows, heads, cfg);
+pub fn logp(
+    theta: &[f32],
+    at: &ActorAt,
+    w: &mut ActorWork,
+    d: &AgentRows<'_>,
+    rows: &[u32],
+    cfg: &LossCfg,
+    out: &mut [f32],
+) {
+    forward(theta, at, w, d, rows, cfg);
     out[..rows.len()].copy_from_slice(&w.logp[..rows.len()]);
 }
 
@@ -189,10 +261,9 @@ pub fn policy_pass(
     d: &AgentRows<'_>,
     adv: &[f32],
     rows: &[u32],
-    heads: &Heads,
     cfg: &LossCfg,
 ) {
-    forward(theta, at, w, d, rows, heads, cfg);
+    forward(theta, at, w, d, rows, cfg);
     let n = rows.len();
     let (h, p, o) = (at.hidden, at.logits, at.logits + 3);
     let denom = match d.weight {
@@ -208,7 +279,15 @@ pub fn policy_pass(
         let a = adv[i];
         let ratio = (w.logp[r] - d.logp_old[i]).exp();
         // clip(ρ) = min(max(ρ, lo), hi) and min(ρA, clip(ρ)A), each tie split in halves.
-        let half = |lhs: bool, tie: bool| if tie { 0.5 } else if lhs { 1.0 } else { 0.0 };
+        let half = |lhs: bool, tie: bool| {
+            if tie {
+                0.5
+            } else if lhs {
+                1.0
+            } else {
+                0.0
+            }
+        };
         let m = ratio.max(lo);
         let d_clip = half(ratio > lo, ratio == lo) * half(m < hi, m == hi);
         let clipped = m.min(hi);
@@ -220,15 +299,16 @@ pub fn policy_pass(
         let z = &w.out[r * o..r * o + p];
         let prior = &d.prior[i * p..(i + 1) * p];
         let g = &mut w.g_out[r * o..(r + 1) * o];
-        for (k, &(off, len)) in heads.iter().enumerate() {
+        for (k, &(off, len)) in cfg.heads.iter().enumerate() {
             let act = off + d.actions[i * 3 + k] as usize;
             let lsm = &w.lsm[r * p..(r + 1) * p];
+            let prob = &w.prob[r * p..(r + 1) * p];
             let fused_ent = cfg.gates == GateMode::NoPriors || cfg.entropy_on == EntropyOn::Fused;
             let hk = w.ent[r][k];
             let zeta = w.zeta[r][k];
             let mut g_zeta = 0.0f32;
             for j in off..off + len {
-                let pj = lsm[j].exp();
+                let pj = prob[j];
                 let mut gf = g_logp * (f32::from(u8::from(j == act)) - pj);
                 if fused_ent {
                     gf += g_ent * (-pj * (lsm[j] + hk));
@@ -244,9 +324,10 @@ pub fn policy_pass(
             }
             if cfg.gates == GateMode::Learned && !fused_ent {
                 let lsm = &w.lsm_learned[r * p..(r + 1) * p];
+                let prob = &w.prob_learned[r * p..(r + 1) * p];
                 let hk = w.ent_learned[r][k];
                 for j in off..off + len {
-                    let qj = lsm[j].exp();
+                    let qj = prob[j];
                     g[j] += g_ent * (-qj * (lsm[j] + hk));
                 }
             }
@@ -273,4 +354,27 @@ pub fn policy_pass(
     gemm::relu_grad(&w.a1[..n * h], &mut w.g1[..n * h]);
     let (gw, gb) = split_wb(grad, &at.w1, &at.b1);
     gemm::weight_grad(&w.g1, &w.x, gw, gb, n);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::exp_in_place;
+
+    #[test]
+    fn exp_is_within_two_ulps_of_libm_and_zero_below_the_range() {
+        let mut worst = 0.0f64;
+        let xs: Vec<f32> = (-87_000..88_000)
+            .map(|i| i as f32 * 1e-3 + 0.000_37)
+            .collect();
+        let mut ys = xs.clone();
+        exp_in_place(&mut ys);
+        for (&x, &y) in xs.iter().zip(&ys) {
+            let want = f64::from(x).exp();
+            worst = worst.max(((f64::from(y) - want) / want).abs());
+        }
+        assert!(worst < 2.5e-7, "worst relative error {worst:e}");
+        let mut m = [-1e9f32, -88.0, f32::NEG_INFINITY, 0.0];
+        exp_in_place(&mut m);
+        assert_eq!(m, [0.0, 0.0, 0.0, 1.0]);
+    }
 }

@@ -75,20 +75,22 @@ pub fn value_pass(
     };
     for (r, &i) in d.rows.iter().enumerate() {
         let h2 = &w.h2[r * h..(r + 1) * h];
-        let v = h2.iter().zip(w3).map(|(a, b)| a * b).sum::<f32>() + b3;
+        let v = gemm::dot(h2, w3) + b3;
         let weight = d.valid.map_or(1.0, |vw| vw[i as usize]);
         w.gv[r] = coef * weight / denom * 2.0 * (v - d.targets[i as usize]);
     }
     // Output layer: dw₃ = Σ g_v h₂, db₃ = Σ g_v, dh₂ = g_v w₃.
-    let gw3 = at.w[2].clone();
-    for r in 0..n {
-        let g = w.gv[r];
-        let h2 = &w.h2[r * h..(r + 1) * h];
-        for (dw, &x) in grad[gw3.clone()].iter_mut().zip(h2) {
+    let (gw3, gb3) = split_wb(grad, &at.w[2], &at.b[2]);
+    for ((&g, h2), dh) in w.gv[..n]
+        .iter()
+        .zip(w.h2.chunks_exact(h))
+        .zip(w.g2.chunks_exact_mut(h))
+    {
+        for (dw, &x) in gw3.iter_mut().zip(h2) {
             *dw += g * x;
         }
-        grad[at.b[2].start] += g;
-        for (dh, &wk) in w.g2[r * h..(r + 1) * h].iter_mut().zip(w3) {
+        gb3[0] += g;
+        for (dh, &wk) in dh.iter_mut().zip(w3) {
             *dh = g * wk;
         }
     }

@@ -174,7 +174,12 @@ impl Layout {
         for (a, at) in l.actors.iter().zip(&self.actors) {
             store_actor(a, at, &set)?;
         }
-        for ((wv, bv), (wr, br)) in l.critic.layers.iter().zip(self.critic.w.iter().zip(&self.critic.b)) {
+        for ((wv, bv), (wr, br)) in l
+            .critic
+            .layers
+            .iter()
+            .zip(self.critic.w.iter().zip(&self.critic.b))
+        {
             set(wv, wr)?;
             set(bv, br)?;
         }

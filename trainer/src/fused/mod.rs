@@ -28,7 +28,7 @@ use crate::batch::Batch;
 use crate::hyper::Hyper;
 use crate::net::GateMode;
 use crate::ppo::{Learner, Loss};
-use actor::{ActorWork, AgentRows, Heads, LossCfg};
+use actor::{ActorWork, AgentRows, LossCfg};
 use candle_core::{Result, Tensor};
 use critic::{CriticWork, ValueRows};
 use layout::Layout;
@@ -111,7 +111,6 @@ pub struct Engine {
     actor_work: ActorWork,
     critic_work: CriticWork,
     cap: usize,
-    heads: Heads,
     /// HAPPO's factor M per row, and the advantage it scales.
     factor: Vec<f32>,
     adv: Vec<f32>,
@@ -126,6 +125,14 @@ fn loss_cfg(l: &Learner) -> LossCfg {
         entropy: h.entropy as f32,
         clip: ((1.0 - h.clip) as f32, (1.0 + h.clip) as f32),
         log_kappa: l.actors[0].log_kappa,
+        heads: {
+            let d = l.actors[0].dims;
+            [
+                (0, d.n_sch()),
+                (d.tra_offset(), onboard::N_MOVES),
+                (d.int_offset(), d.n_int),
+            ]
+        },
     }
 }
 
@@ -133,17 +140,13 @@ impl Engine {
     /// An engine for `l` (feed-forward actors only), with θ and the moments loaded.
     pub fn new(l: &Learner) -> Result<Engine> {
         if l.actors.iter().any(|a| a.lstm.is_some()) {
-            candle_core::bail!("the hand-written update has no recurrent cell (LSTM-MAPPO uses autodiff)");
+            candle_core::bail!(
+                "the hand-written update has no recurrent cell (LSTM-MAPPO uses autodiff)"
+            );
         }
         let (layout, theta) = Layout::of(l)?;
         let (m, v) = layout.moments(l)?;
         let cap = l.hyper.batch.max(1);
-        let d = l.actors[0].dims;
-        let heads = [
-            (0, d.n_sch()),
-            (d.tra_offset(), onboard::N_MOVES),
-            (d.int_offset(), d.n_int),
-        ];
         Ok(Engine {
             actor_work: ActorWork::new(cap, &layout.actors[0]),
             critic_work: CriticWork::new(cap, layout.critic.sdim, layout.critic.hidden),
@@ -153,7 +156,6 @@ impl Engine {
             m,
             v,
             cap,
-            heads,
             factor: Vec::new(),
             adv: Vec::new(),
             logp: Vec::new(),
@@ -181,10 +183,7 @@ impl Engine {
     fn accumulate(&mut self, l: &Learner, fb: &FlatBatch, loss: &Loss, rows: &[u32]) {
         let cfg = loss_cfg(l);
         let value = |e: &mut Engine| {
-            let vr = ValueRows {
-                rows,
-                ..fb.value()
-            };
+            let vr = ValueRows { rows, ..fb.value() };
             critic::value_pass(
                 &e.theta,
                 &mut e.grad,
@@ -207,7 +206,6 @@ impl Engine {
                         &fb.agent(u),
                         &fb.adv,
                         rows,
-                        &self.heads,
                         &cfg,
                     );
                 }
@@ -223,7 +221,6 @@ impl Engine {
                     &fb.agent(*u),
                     &self.adv,
                     rows,
-                    &self.heads,
                     &cfg,
                 );
             }
@@ -237,24 +234,43 @@ impl Engine {
                 .trained
                 .iter()
                 .filter(|s| s.critic == critic)
-                .map(|s| f64::from(e.grad[s.range.clone()].iter().map(|g| g * g).sum::<f32>()))
+                .map(|s| {
+                    f64::from(gemm::dot(
+                        &e.grad[s.range.clone()],
+                        &e.grad[s.range.clone()],
+                    ))
+                })
                 .sum::<f64>()
                 .sqrt()
         };
-        let scale = |n: f64, max: f64| if n > max { (max / (n + 1e-6)) as f32 } else { 1.0 };
+        let scale = |n: f64, max: f64| {
+            if n > max {
+                (max / (n + 1e-6)) as f32
+            } else {
+                1.0
+            }
+        };
         let (sa, sc) = match h.critic_max_grad_norm {
             None => {
                 let all: f64 = self
                     .layout
                     .trained
                     .iter()
-                    .map(|s| f64::from(self.grad[s.range.clone()].iter().map(|g| g * g).sum::<f32>()))
+                    .map(|s| {
+                        f64::from(gemm::dot(
+                            &self.grad[s.range.clone()],
+                            &self.grad[s.range.clone()],
+                        ))
+                    })
                     .sum::<f64>()
                     .sqrt();
                 let s = scale(all, h.max_grad_norm);
                 (s, s)
             }
-            Some(cn) => (scale(norm(self, false), h.max_grad_norm), scale(norm(self, true), cn)),
+            Some(cn) => (
+                scale(norm(self, false), h.max_grad_norm),
+                scale(norm(self, true), cn),
+            ),
         };
         let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-5f32);
         *t += 1;
@@ -264,19 +280,31 @@ impl Engine {
         let (nb1, nb2) = ((1.0 - 0.9f64) as f32, (1.0 - 0.999f64) as f32);
         for s in &self.layout.trained {
             let sg = if s.critic { sc } else { sa };
-            for i in s.range.clone() {
-                let g = if sg == 1.0 { self.grad[i] } else { self.grad[i] * sg };
-                self.m[i] = self.m[i] * b1 + g * nb1;
-                self.v[i] = self.v[i] * b2 + g * g * nb2;
-                let upd = (self.m[i] * c1) / ((self.v[i] * c2).sqrt() + eps);
-                self.theta[i] -= upd * s.lr;
+            let r = s.range.clone();
+            let (lr, theta) = (s.lr, &mut self.theta[r.clone()]);
+            let (m, v, grad) = (
+                &mut self.m[r.clone()],
+                &mut self.v[r.clone()],
+                &self.grad[r],
+            );
+            for (((th, m), v), &g) in theta.iter_mut().zip(m).zip(v).zip(grad) {
+                let g = g * sg;
+                *m = *m * b1 + g * nb1;
+                *v = *v * b2 + g * g * nb2;
+                *th -= (*m * c1) / ((*v * c2).sqrt() + eps) * lr;
             }
         }
     }
 
     /// ∂loss/∂θ on the rows `rows`, per trained parameter in [`Learner::params`] order (the
     /// gradient test's view; the update never leaves θ).
-    pub fn gradient(&mut self, l: &Learner, b: &Batch, loss: &Loss, rows: &[u32]) -> Result<Vec<Vec<f32>>> {
+    pub fn gradient(
+        &mut self,
+        l: &Learner,
+        b: &Batch,
+        loss: &Loss,
+        rows: &[u32],
+    ) -> Result<Vec<Vec<f32>>> {
         self.reload(l)?;
         let fb = FlatBatch::of(b)?;
         self.set_factor(&fb, loss);
@@ -295,7 +323,9 @@ impl Engine {
     fn set_factor(&mut self, fb: &FlatBatch, loss: &Loss) {
         self.adv.clear();
         match loss {
-            Loss::Actor { factor: Some(m), .. } => {
+            Loss::Actor {
+                factor: Some(m), ..
+            } => {
                 self.adv.extend(fb.adv.iter().zip(m).map(|(a, m)| a * m));
             }
             _ => self.adv.extend(&fb.adv),
@@ -331,9 +361,13 @@ impl Engine {
             let cfg = loss_cfg(l);
             for u in l.happo_order(n_uav, seed) {
                 self.adv.clear();
-                self.adv.extend(fb.adv.iter().zip(&self.factor).map(|(a, m)| a * m));
+                self.adv
+                    .extend(fb.adv.iter().zip(&self.factor).map(|(a, m)| a * m));
                 for epoch in 0..h.epochs {
-                    for idx in l.minibatch_rows(b, host_sim::rng::mix(seed ^ (epoch as u64) << 8 ^ u as u64)) {
+                    for idx in l.minibatch_rows(
+                        b,
+                        host_sim::rng::mix(seed ^ (epoch as u64) << 8 ^ u as u64),
+                    ) {
                         self.grad.fill(0.0);
                         self.accumulate(l, &fb, &Loss::Actor { u, factor: None }, &idx);
                         self.apply(&h, &mut t);
@@ -346,7 +380,15 @@ impl Engine {
                 let rows = fb.agent(u);
                 let w = fb.agent_valid.get(u).and_then(Option::as_deref);
                 for c in all.chunks(self.cap) {
-                    actor::logp(&self.theta, &self.layout.actors[ai], &mut self.actor_work, &rows, c, &self.heads, &cfg, &mut self.logp);
+                    actor::logp(
+                        &self.theta,
+                        &self.layout.actors[ai],
+                        &mut self.actor_work,
+                        &rows,
+                        c,
+                        &cfg,
+                        &mut self.logp,
+                    );
                     for (k, &i) in c.iter().enumerate() {
                         let i = i as usize;
                         let mut r = (self.logp[k] - rows.logp_old[i]).exp();
@@ -365,5 +407,6 @@ impl Engine {
 
 /// Whether the update of `gates` can run by hand (every method but LSTM-MAPPO).
 pub fn supports(l: &Learner) -> bool {
-    l.actors.iter().all(|a| a.lstm.is_none()) && matches!(l.gates, GateMode::Learned | GateMode::NoPriors)
+    l.actors.iter().all(|a| a.lstm.is_none())
+        && matches!(l.gates, GateMode::Learned | GateMode::NoPriors)
 }
