@@ -259,7 +259,7 @@ pub fn decide<N: Network, R: RngCore>(
     net: &N,
     view: &LocalView,
     params: &Params,
-    mut sel: Selection<'_, R>,
+    sel: Selection<'_, R>,
 ) -> Result<Outcome, DecideError> {
     let dims = net.dims();
     if view.num_gts() != dims.n_gt {
@@ -271,12 +271,36 @@ pub fn decide<N: Network, R: RngCore>(
     let mut obs = [0.0f32; MAX_OBS];
     let n_obs = observe(view, params, dims.layout, dims.n_uav, &mut obs);
     let masks = mask::compute(view, params);
-    let uses_priors = net.uses_priors();
-    let kappa = if uses_priors { net.kappa() } else { [0.0; 3] };
+    let kappa = if net.uses_priors() {
+        net.kappa()
+    } else {
+        [0.0; 3]
+    };
     let priors = prior::compute(view, params, kappa);
+    Ok(decide_with(
+        net,
+        obs.get(..n_obs).unwrap_or(&obs),
+        masks,
+        priors,
+        sel,
+    ))
+}
 
+/// The network's part of [`decide`] on inputs already computed: the observation `obs`, the
+/// masks, and the priors at the network's strengths κ (`prior::compute(view, params, κ)`, or
+/// zeros for a network without priors). [`decide`] is exactly this after computing them; a
+/// caller that needs them anyway (the trainer records them) computes them once.
+pub fn decide_with<N: Network, R: RngCore>(
+    net: &N,
+    obs: &[f32],
+    masks: Masks,
+    priors: Priors,
+    mut sel: Selection<'_, R>,
+) -> Outcome {
+    let dims = net.dims();
+    let uses_priors = net.uses_priors();
     let mut raw = [0.0f32; MAX_OUT];
-    net.forward(obs.get(..n_obs).unwrap_or(&obs), &mut raw);
+    net.forward(obs, &mut raw);
     let mut learned = HeadLogits::zero(dims);
     let g = dims.gate_offset();
     for (l, r) in learned.values.iter_mut().zip(raw.iter()).take(g) {
@@ -300,14 +324,14 @@ pub fn decide<N: Network, R: RngCore>(
     let gt = select(fused.sch(), Some(sch_mask), &mut sel).unwrap_or(masks.no_gt());
     let mv = select(fused.tra(), Some(masks.tra()), &mut sel).unwrap_or(HOVER);
     let interval = select(fused.int(), None, &mut sel).unwrap_or(dims.n_int.saturating_sub(1));
-    Ok(Outcome {
+    Outcome {
         decision: Decision { gt, mv, interval },
         masks,
         priors,
         learned,
         gates,
         fused,
-    })
+    }
 }
 
 /// The `rule-only` baseline: argmax of the masked rule priors (κ = 1 for every head).

@@ -44,6 +44,25 @@ impl Priors {
     pub fn target(&self) -> Option<usize> {
         self.target
     }
+
+    /// These priors, computed at unit strengths κ = (1, 1, 1), at strengths `kappa`: bit for
+    /// bit what [`compute`] gives for `kappa` (each entry of [`compute`] is one product κ·v,
+    /// or a literal 0 where v is 0 on the scheduling and trajectory heads), for any κ,
+    /// negative or not finite included.
+    pub fn scaled(&self, kappa: [f32; 3]) -> Priors {
+        let mut p = self.clone();
+        let keep_zero = |v: f32, k: f32| if v == 0.0 { 0.0 } else { k * v };
+        for b in p.sch.iter_mut() {
+            *b = keep_zero(*b, kappa[0]);
+        }
+        for b in p.tra.iter_mut() {
+            *b = keep_zero(*b, kappa[1]);
+        }
+        for b in p.int.iter_mut() {
+            *b = kappa[2] * *b;
+        }
+        p
+    }
 }
 
 /// Scheduling score C^sch of GT `g` for a UAV at (`x`, `y`).

@@ -188,6 +188,20 @@ proptest! {
         prop_assert!(m.sch()[d.gt] && m.tra()[d.mv] && d.interval < 8);
     }
 
+    /// Unit priors scaled to κ are the priors at κ, bit for bit (the trainer computes the unit
+    /// ones once per step and scales them for the network), for any κ: negative, zero, ±∞, NaN.
+    #[test]
+    fn unit_priors_scaled_are_the_priors_at_kappa(view in any_view(), kappa in [any_f32(), any_f32(), any_f32()]) {
+        let p = params();
+        let scaled = onboard::prior::compute(&view, &p, [1.0; 3]).scaled(kappa);
+        let direct = onboard::prior::compute(&view, &p, kappa);
+        let bits = |pr: &onboard::prior::Priors| -> Vec<u32> {
+            pr.sch().iter().chain(pr.tra()).chain(pr.int()).map(|v| v.to_bits()).collect()
+        };
+        prop_assert_eq!(bits(&scaled), bits(&direct));
+        prop_assert_eq!(scaled.target(), direct.target());
+    }
+
     #[test]
     fn observations_are_finite_and_in_range(view in any_view()) {
         let p = params();

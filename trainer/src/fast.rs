@@ -32,11 +32,17 @@ impl Snapshot {
     }
 }
 
+/// Outputs per register block of [`Dense::apply`].
+const BLOCK: usize = 32;
+
 /// A dense layer `out = b + W·x`, W stored input-major.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dense {
     /// `W^T`, `[in][out]`.
     cols: Vec<f32>,
+    /// The same weights for the full blocks of [`BLOCK`] outputs, each block's `[in][BLOCK]`
+    /// contiguous (one sequential stream per block).
+    blocks: Vec<f32>,
     /// Bias `[out]`.
     bias: Vec<f32>,
 }
@@ -52,8 +58,16 @@ impl Dense {
                 cols[j * n_out + o] = v;
             }
         }
+        let full = n_out - n_out % BLOCK;
+        let mut blocks = Vec::with_capacity(full * n_in);
+        for o0 in (0..full).step_by(BLOCK) {
+            for j in 0..n_in {
+                blocks.extend_from_slice(&cols[j * n_out + o0..j * n_out + o0 + BLOCK]);
+            }
+        }
         Dense {
             cols,
+            blocks,
             bias: b.to_vec(),
         }
     }
@@ -66,9 +80,27 @@ impl Dense {
         let Some(out) = out.get_mut(..n) else {
             return;
         };
-        out.copy_from_slice(&self.bias);
+        // Outputs in blocks of BLOCK whose sums stay in registers over the whole input (eight
+        // 4-lane registers on the baseline x86-64 target), the rest one by one: for every
+        // output the same additions in the same order as before, so still the reference's
+        // bits, with one load per weight instead of a load and a store of the sum as well.
+        let full = n - n % BLOCK;
+        let n_in = self.cols.len() / n.max(1);
+        for (k, o0) in (0..full).step_by(BLOCK).enumerate() {
+            let mut acc = [0.0f32; BLOCK];
+            acc.copy_from_slice(&self.bias[o0..o0 + BLOCK]);
+            let block = &self.blocks[k * n_in * BLOCK..(k + 1) * n_in * BLOCK];
+            for (w, &xj) in block.chunks_exact(BLOCK).zip(x) {
+                for (a, &w) in acc.iter_mut().zip(w) {
+                    *a += w * xj;
+                }
+            }
+            out[o0..o0 + BLOCK].copy_from_slice(&acc);
+        }
+        let tail = &mut out[full..];
+        tail.copy_from_slice(&self.bias[full..]);
         for (col, &xj) in self.cols.chunks_exact(n.max(1)).zip(x) {
-            for (o, &w) in out.iter_mut().zip(col) {
+            for (o, &w) in tail.iter_mut().zip(&col[full..]) {
                 *o += w * xj;
             }
         }
@@ -202,7 +234,15 @@ mod tests {
     #[test]
     fn dense_is_the_reference_bit_for_bit() {
         let mut rng = host_sim::rng::stream(7, 0, host_sim::rng::Purpose::Policy);
-        for &(n_out, n_in) in &[(1, 1), (3, 7), (128, 150), (41, 128), (512, 128)] {
+        for &(n_out, n_in) in &[
+            (1, 1),
+            (3, 7),
+            (32, 5),
+            (128, 150),
+            (41, 128),
+            (61, 128),
+            (512, 128),
+        ] {
             let w = values(&mut rng, n_out * n_in);
             let b = values(&mut rng, n_out);
             let x = values(&mut rng, n_in);

@@ -8,7 +8,7 @@ use crate::hyper::CriticInput;
 use crate::net::MASKED;
 use host_sim::policy::{Decision, Policy, SlotContext};
 use host_sim::rng::Rng;
-use onboard::decide::{decide, Selection};
+use onboard::decide::{decide_with, Selection};
 use onboard::mlp::Network;
 use onboard::obs::{clean, gt_features, observe, own_features};
 use onboard::{LocalView, Params};
@@ -210,14 +210,24 @@ impl Policy for RolloutPolicy<'_> {
             } else {
                 Selection::Sample(&mut *rng)
             };
-            let Ok(o) = decide(actor, view, ctx.params, sel) else {
-                continue;
-            };
-            *d = o.decision;
+            if view.num_gts() != dims.n_gt || ctx.params.intervals.len() != dims.n_int {
+                continue; // what `decide` refuses
+            }
+            // Observation, masks and unit priors once per agent-step: the record needs them,
+            // and `decide_with` on them (the priors scaled to κ bit for bit, see
+            // `Priors::scaled`) is exactly `decide`.
             let mut obs = vec![0.0f32; onboard::MAX_OBS];
             let n = observe(view, ctx.params, dims.layout, dims.n_uav, &mut obs);
             obs.truncate(n);
             let unit = onboard::prior::compute(view, ctx.params, [1.0; 3]);
+            let kappa = if actor.uses_priors() {
+                actor.kappa()
+            } else {
+                [0.0; 3]
+            };
+            let masks = onboard::mask::compute(view, ctx.params);
+            let o = decide_with(actor, &obs, masks, unit.scaled(kappa), sel);
+            *d = o.decision;
             let mut prior = unit.sch().to_vec();
             prior.extend_from_slice(unit.tra());
             prior.extend_from_slice(unit.int());
@@ -297,6 +307,38 @@ mod tests {
     use super::*;
     use host_sim::scenario::Scenario;
     use onboard::view::GtStatus;
+
+    /// The trainer's greedy rollout (observation, masks and priors once per step, the fast
+    /// network, `decide_with`) flies the same episodes as host-sim's `model-f32` policy
+    /// (`onboard::decide` on `F32Actor`), slot for slot, for a network with priors and one
+    /// without, with learned logits as large as the priors, so that both decide.
+    #[test]
+    fn greedy_rollout_is_onboard_decide() {
+        let mut s = Scenario::builtin("paper-k20-a1000").unwrap();
+        s.set("T=120").unwrap();
+        for method in [
+            onboard::blob::Method::MaHeadNet,
+            onboard::blob::Method::Mappo,
+        ] {
+            let dims = s.dims(32);
+            let mut fp =
+                crate::init::float_policy(dims, method, s.intervals.clone(), s.num_uavs, 4)
+                    .unwrap();
+            // Policy rows scaled so that learned logits and priors weigh alike; the gates stay
+            // near ½, so the fused logits depend on both.
+            let g = dims.gate_offset() * 32;
+            for a in fp.actors.iter_mut() {
+                a.w3[..g].iter_mut().for_each(|w| *w *= 40.0);
+                a.kappa = [3.0, 0.7, 1.9];
+            }
+            let snap = Snapshot::mlp(fp.clone());
+            let mut ours = SnapshotPolicy::new("ours".into(), &snap, true);
+            let mut theirs = host_sim::policy::F32Policy::new("theirs".into(), fp);
+            let a = host_sim::run::run_episodes(&s, &mut ours, 3, 17, None).unwrap();
+            let b = host_sim::run::run_episodes(&s, &mut theirs, 3, 17, None).unwrap();
+            assert_eq!(a, b, "{method:?}");
+        }
+    }
 
     #[test]
     fn global_state_is_the_own_and_absolute_gt_features() {

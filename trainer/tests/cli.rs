@@ -392,7 +392,7 @@ fn observation_layout_2_through_the_binary() {
     assert_eq!(m.obs_layout, 2);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(trainer_identity(&v), "v2/default/obs2");
+    assert_eq!(trainer_identity(&v), "v3/default/obs2");
     let blob = std::fs::read(dir.join("policy.q8")).unwrap();
     let q = onboard::blob::QModel::new(&blob).unwrap();
     assert_eq!(q.header().obs_layout, 2);

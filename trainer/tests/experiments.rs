@@ -252,7 +252,7 @@ fn robustness_through_the_binary() {
         result("paper-k20-a1000__sigma_gnss-10/ma-head-net-faults/seed1")
             .trainer
             .as_deref(),
-        Some("v2/default/obs2")
+        Some("v3/default/obs2")
     );
     // ... and trains its own (layout-2) model where there are none: not the plain one's.
     let free = out.join("jobs/paper-k20-a1000/ma-head-net-faults/seed1");

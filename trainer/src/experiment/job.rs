@@ -374,12 +374,13 @@ mod tests {
         assert!(proto.produced(&r, mhn));
         // The fault-trained variant reads layout 2: a layout-1 result is not its.
         assert!(!proto.produced(&r, faults));
-        r.trainer = Some("v2/default/obs2".into());
+        r.trainer = Some("v3/default/obs2".into());
         assert!(proto.produced(&r, faults) && !proto.produced(&r, mhn));
         for other in [
             None,
             Some("v1/paper".to_string()),
             Some("v2/paper".to_string()),
+            Some("v2/default".to_string()),
         ] {
             r.trainer = other;
             assert!(!proto.produced(&r, mhn), "{:?}", r.trainer);

@@ -74,8 +74,10 @@ pub struct TrainConfig {
 /// The version of the training algorithm: bumped whenever a change alters what a run of the
 /// same configuration learns, so that results of different trainers are never mixed (the
 /// experiment jobs compare it, with the profile, through [`trainer_identity`]). 1: the
-/// trainer before profiles; 2: profiles, κ = exp(s), best-validation export, BPTT chunks.
-pub const TRAINER_VERSION: u32 = 2;
+/// trainer before profiles; 2: profiles, κ = exp(s), best-validation export, BPTT chunks;
+/// 3: the feed-forward update by hand ([`crate::fused`]: the same losses and schedule in
+/// another floating-point order).
+pub const TRAINER_VERSION: u32 = 3;
 
 /// `v<version>/<profile>`, and `/obs<n>` for an observation layout other than 1: what
 /// produced a run, from its manifest as JSON (a manifest without `trainer_version` is version 2
