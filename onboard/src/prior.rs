@@ -59,7 +59,7 @@ impl Priors {
             *b = keep_zero(*b, kappa[1]);
         }
         for b in p.int.iter_mut() {
-            *b = kappa[2] * *b;
+            *b *= kappa[2];
         }
         p
     }
