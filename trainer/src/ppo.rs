@@ -18,7 +18,7 @@ pub use crate::hyper::{CriticInput, EntropyOn, Hyper, Profile};
 /// How an update computes its gradients.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum UpdateEngine {
-    /// By hand over flat buffers ([`crate::fused`]); LSTM-MAPPO falls back to autodiff.
+    /// By hand over flat buffers ([`crate::fused`]).
     Fused,
     /// candle's autodiff on the loss graph (the reference).
     Autodiff,

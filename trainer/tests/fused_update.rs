@@ -10,7 +10,7 @@ use onboard::blob::Method;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use trainer::init::float_policy;
-use trainer::net::{ActorVars, Critic, MASKED};
+use trainer::net::{ActorVars, Critic, LstmWeights, MASKED};
 use trainer::ppo::{Batch, Hyper, Learner, Loss, UpdateEngine};
 use trainer::rollout::{state_dim, AgentStep, Step};
 
@@ -41,15 +41,25 @@ fn learner(method: Method, hyper: Hyper, shared: bool) -> Learner {
     let n = if shared { 1 } else { fp.actors.len() };
     let actors = fp.actors[..n]
         .iter()
-        .map(|a| ActorVars::from_float(a, dims, hyper.log_kappa, &dev).unwrap())
+        .enumerate()
+        .map(|(i, a)| {
+            let v = ActorVars::from_float(a, dims, hyper.log_kappa, &dev).unwrap();
+            if method == Method::LstmMappo {
+                v.with_lstm(&LstmWeights::init(HIDDEN, 3, i as u64), &dev)
+                    .unwrap()
+            } else {
+                v
+            }
+        })
         .collect();
     let critic = Critic::init(state_dim(s.num_uavs, s.num_gts), HIDDEN, 1, &dev).unwrap();
     Learner::new(actors, critic, method, hyper, &dev).unwrap()
 }
 
-/// Two environments of 150 transitions: uniform observations, priors and states, a quarter of
-/// the scheduling and trajectory actions masked, actions among the allowed ones; UAV 1 is
-/// lost for the last 40 transitions of the second environment.
+/// Two environments of 150 and 143 transitions (the second's last BPTT chunk padded): uniform
+/// observations, priors, states and recurrent states, a quarter of the scheduling and
+/// trajectory actions masked, actions among the allowed ones; UAV 1 is lost for the last 33
+/// transitions of the second environment.
 fn buffer(l: &Learner, seed: u64) -> Buffer {
     let d = l.actors[0].dims;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -59,9 +69,11 @@ fn buffer(l: &Learner, seed: u64) -> Buffer {
         (d.int_offset(), d.n_int),
     ];
     let out = d.gate_offset();
+    let recurrent = l.actors[0].lstm.is_some();
     (0..2)
         .map(|e| {
-            let steps = (0..150)
+            let len = if e == 0 { 150 } else { 143 };
+            let steps = (0..len)
                 .map(|t| Step {
                     agents: (0..d.n_uav)
                         .map(|u| {
@@ -86,7 +98,14 @@ fn buffer(l: &Learner, seed: u64) -> Buffer {
                                 actions,
                                 logp: 0.0,
                                 zeta: [0.5; 3],
-                                state: (Vec::new(), Vec::new()),
+                                state: if recurrent {
+                                    (
+                                        (0..HIDDEN).map(|_| unit(&mut rng) - 0.5).collect(),
+                                        (0..HIDDEN).map(|_| 2.0 * unit(&mut rng) - 1.0).collect(),
+                                    )
+                                } else {
+                                    (Vec::new(), Vec::new())
+                                },
                                 active: !(e == 1 && u == 1 && t >= 110),
                             }
                         })
@@ -95,7 +114,7 @@ fn buffer(l: &Learner, seed: u64) -> Buffer {
                         .map(|_| unit(&mut rng))
                         .collect(),
                     reward: unit(&mut rng) - 0.5,
-                    done: t == 149,
+                    done: t + 1 == len,
                 })
                 .collect();
             (steps, None)
@@ -130,7 +149,12 @@ fn learner_like(l: &Learner) -> Learner {
         l.actors
             .iter()
             .map(|a| {
-                ActorVars::from_float(&a.to_float().unwrap(), a.dims, a.log_kappa, &l.dev).unwrap()
+                let v = ActorVars::from_float(&a.to_float().unwrap(), a.dims, a.log_kappa, &l.dev)
+                    .unwrap();
+                match a.lstm_weights().unwrap() {
+                    Some(w) => v.with_lstm(&w, &l.dev).unwrap(),
+                    None => v,
+                }
             })
             .collect(),
         Critic {
@@ -156,6 +180,9 @@ fn learner_like(l: &Learner) -> Learner {
 }
 
 fn method_of(l: &Learner) -> Method {
+    if l.actors[0].lstm.is_some() {
+        return Method::LstmMappo;
+    }
     match (l.gates, l.train_gates, l.sequential) {
         (trainer::net::GateMode::Learned, true, _) => Method::MaHeadNet,
         (trainer::net::GateMode::Learned, false, _) => Method::FixedGate,
@@ -192,11 +219,12 @@ fn assert_close(what: &str, fused: &[Vec<f32>], auto: &[Vec<f32>]) {
     }
 }
 
-const METHODS: [Method; 4] = [
+const METHODS: [Method; 5] = [
     Method::MaHeadNet,
     Method::FixedGate,
     Method::Mappo,
     Method::Happo,
+    Method::LstmMappo,
 ];
 
 #[test]

@@ -15,6 +15,7 @@
 use super::critic::split_wb;
 use super::gemm;
 use super::layout::ActorAt;
+use super::lstm::{self, Chunks, LstmWork};
 use crate::hyper::EntropyOn;
 use crate::net::GateMode;
 
@@ -42,6 +43,10 @@ pub struct ActorWork {
     ent: Vec<[f32; 3]>,
     ent_learned: Vec<[f32; 3]>,
     zeta: Vec<[f32; 3]>,
+    /// The LSTM cell's outputs and the gradient reaching them (LSTM-MAPPO).
+    hseq: Vec<f32>,
+    g_seq: Vec<f32>,
+    cell: Option<LstmWork>,
 }
 
 impl ActorWork {
@@ -67,6 +72,9 @@ impl ActorWork {
             ent: vec![[0.0; 3]; cap],
             ent_learned: vec![[0.0; 3]; cap],
             zeta: vec![[1.0; 3]; cap],
+            hseq: if at.lstm.is_some() { m(h) } else { Vec::new() },
+            g_seq: if at.lstm.is_some() { m(h) } else { Vec::new() },
+            cell: at.lstm.as_ref().map(|_| LstmWork::new(cap, h)),
         }
     }
 }
@@ -85,6 +93,30 @@ pub struct AgentRows<'a> {
     pub logp_old: &'a [f32],
     /// Row weights of the agent's mean `[N]` (`None`: every row counts 1).
     pub weight: Option<&'a [f32]>,
+    /// The recurrent state (h, c) at each unit's start, `[units × H]` each (LSTM actors).
+    pub state: Option<(&'a [f32], &'a [f32])>,
+    /// Rows per unit (the BPTT chunk; 1 for feed-forward actors).
+    pub chunk: usize,
+}
+
+/// The rows of one pass: its units (BPTT chunks) and their rows, unit-major.
+#[derive(Clone, Copy)]
+pub struct Rows<'a> {
+    /// Units, in row order.
+    pub units: &'a [u32],
+    /// Rows (`units` expanded by the chunk length).
+    pub rows: &'a [u32],
+}
+
+impl Rows<'_> {
+    fn chunks<'b>(&'b self, d: &'b AgentRows<'b>) -> Option<Chunks<'b>> {
+        d.state.map(|(h0, c0)| Chunks {
+            units: self.units,
+            chunk: d.chunk,
+            h0,
+            c0,
+        })
+    }
 }
 
 /// The loss's settings.
@@ -160,9 +192,10 @@ fn forward(
     at: &ActorAt,
     w: &mut ActorWork,
     d: &AgentRows<'_>,
-    rows: &[u32],
+    mb: &Rows<'_>,
     cfg: &LossCfg,
 ) {
+    let rows = mb.rows;
     let n = rows.len();
     let (dim, h, p, o) = (at.obs, at.hidden, at.logits, at.logits + 3);
     for (r, &i) in rows.iter().enumerate() {
@@ -172,7 +205,14 @@ fn forward(
     let t = |r: &std::ops::Range<usize>| &theta[r.clone()];
     gemm::forward(&w.x, t(&at.w1), t(&at.b1), &mut w.a1, n);
     gemm::relu(&w.a1[..n * h], &mut w.h1[..n * h]);
-    gemm::forward(&w.h1, t(&at.w2), t(&at.b2), &mut w.a2, n);
+    let x2 = match (&at.lstm, &mut w.cell, mb.chunks(d)) {
+        (Some(la), Some(cell), Some(ch)) => {
+            lstm::forward(theta, la, cell, &w.h1, &ch, &mut w.hseq);
+            &w.hseq
+        }
+        _ => &w.h1,
+    };
+    gemm::forward(x2, t(&at.w2), t(&at.b2), &mut w.a2, n);
     gemm::relu(&w.a2[..n * h], &mut w.h2[..n * h]);
     gemm::forward(&w.h2, t(&at.w3), t(&at.b3), &mut w.out, n);
     let kappa = kappa_of(theta, at, cfg.log_kappa);
@@ -241,12 +281,13 @@ pub fn logp(
     at: &ActorAt,
     w: &mut ActorWork,
     d: &AgentRows<'_>,
-    rows: &[u32],
+    mb: &Rows<'_>,
     cfg: &LossCfg,
     out: &mut [f32],
 ) {
-    forward(theta, at, w, d, rows, cfg);
-    out[..rows.len()].copy_from_slice(&w.logp[..rows.len()]);
+    forward(theta, at, w, d, mb, cfg);
+    let n = mb.rows.len();
+    out[..n].copy_from_slice(&w.logp[..n]);
 }
 
 /// Adds ∂L/∂θ of this agent's policy loss
@@ -260,10 +301,11 @@ pub fn policy_pass(
     w: &mut ActorWork,
     d: &AgentRows<'_>,
     adv: &[f32],
-    rows: &[u32],
+    mb: &Rows<'_>,
     cfg: &LossCfg,
 ) {
-    forward(theta, at, w, d, rows, cfg);
+    forward(theta, at, w, d, mb, cfg);
+    let rows = mb.rows;
     let n = rows.len();
     let (h, p, o) = (at.hidden, at.logits, at.logits + 3);
     let denom = match d.weight {
@@ -349,8 +391,17 @@ pub fn policy_pass(
     gemm::input_grad(&w.g_out, t(&at.w3), &mut w.g2, n, o);
     gemm::relu_grad(&w.a2[..n * h], &mut w.g2[..n * h]);
     let (gw, gb) = split_wb(grad, &at.w2, &at.b2);
-    gemm::weight_grad(&w.g2, &w.h1, gw, gb, n);
-    gemm::input_grad(&w.g2, t(&at.w2), &mut w.g1, n, h);
+    match (&at.lstm, &mut w.cell, mb.chunks(d)) {
+        (Some(la), Some(cell), Some(ch)) => {
+            gemm::weight_grad(&w.g2, &w.hseq, gw, gb, n);
+            gemm::input_grad(&w.g2, t(&at.w2), &mut w.g_seq, n, h);
+            lstm::backward(theta, grad, la, cell, &w.h1, &ch, &w.g_seq, &mut w.g1);
+        }
+        _ => {
+            gemm::weight_grad(&w.g2, &w.h1, gw, gb, n);
+            gemm::input_grad(&w.g2, t(&at.w2), &mut w.g1, n, h);
+        }
+    }
     gemm::relu_grad(&w.a1[..n * h], &mut w.g1[..n * h]);
     let (gw, gb) = split_wb(grad, &at.w1, &at.b1);
     gemm::weight_grad(&w.g1, &w.x, gw, gb, n);

@@ -176,6 +176,20 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     acc.iter().sum::<f32>() + tail
 }
 
+/// `dw[out × in] += dyᵀ · x` without a bias (the LSTM's recurrent weights).
+pub fn weight_grad_only(dy: &[f32], x: &[f32], dw: &mut [f32], rows: usize, out: usize) {
+    let inp = dw.len() / out.max(1);
+    product(
+        dw,
+        Strided::rows(out, inp),
+        dy,
+        Strided::transposed(out, rows),
+        x,
+        Strided::rows(rows, inp),
+        true,
+    );
+}
+
 /// ReLU in place, keeping the pre-activation: `h = max(a, 0)`.
 pub fn relu(a: &[f32], h: &mut [f32]) {
     for (h, &a) in h.iter_mut().zip(a) {

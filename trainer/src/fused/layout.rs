@@ -32,6 +32,22 @@ pub struct ActorAt {
     pub b3: Range<usize>,
     /// κ's trained variable (κ itself or ln κ).
     pub kappa: Range<usize>,
+    /// The LSTM cell between the hidden layers (LSTM-MAPPO).
+    pub lstm: Option<LstmAt>,
+}
+
+/// An LSTM cell's ranges in θ (`b` right after `w_ih`, so that they take one weight-gradient
+/// call).
+#[derive(Debug, Clone)]
+pub struct LstmAt {
+    /// Width H.
+    pub hidden: usize,
+    /// W_ih `[4H × H]`.
+    pub w_ih: Range<usize>,
+    /// b `[4H]`.
+    pub b: Range<usize>,
+    /// W_hh `[4H × H]`.
+    pub w_hh: Range<usize>,
 }
 
 /// The critic's ranges in θ.
@@ -99,6 +115,20 @@ impl Layout {
             let bh = push(a.bh.as_tensor())?;
             let bg = push(a.bg.as_tensor())?;
             let kappa = push(a.kappa.as_tensor())?;
+            let lstm = match &a.lstm {
+                Some(c) => {
+                    let w_ih = push(c.w_ih.as_tensor())?;
+                    let b = push(c.b.as_tensor())?;
+                    let w_hh = push(c.w_hh.as_tensor())?;
+                    Some(LstmAt {
+                        hidden: d.hidden,
+                        w_ih,
+                        b,
+                        w_hh,
+                    })
+                }
+                None => None,
+            };
             let base = |r: &Range<usize>| Trained {
                 range: r.clone(),
                 lr: h.lr as f32,
@@ -110,6 +140,9 @@ impl Layout {
                 critic: false,
             };
             trained.extend([&w1, &b1, &w2, &b2, &wh, &bh].map(base));
+            if let Some(c) = &lstm {
+                trained.extend([&c.w_ih, &c.w_hh, &c.b].map(base));
+            }
             if l.train_gates {
                 trained.extend([gate(&wg), gate(&bg)]);
             }
@@ -127,6 +160,7 @@ impl Layout {
                 w3: wh.start..wg.end,
                 b3: bh.start..bg.end,
                 kappa,
+                lstm,
             });
         }
         let mut w = Vec::new();
@@ -220,5 +254,10 @@ fn store_actor(
     set(&a.wg, &wg)?;
     set(&a.bh, &bh)?;
     set(&a.bg, &bg)?;
+    if let (Some(c), Some(r)) = (&a.lstm, &at.lstm) {
+        set(&c.w_ih, &r.w_ih)?;
+        set(&c.w_hh, &r.w_hh)?;
+        set(&c.b, &r.b)?;
+    }
     set(&a.kappa, &at.kappa)
 }

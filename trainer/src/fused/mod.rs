@@ -1,4 +1,4 @@
-//! The PPO update of the feed-forward methods (MA-HEAD-Net, Fixed-Gate, MAPPO, HAPPO) without
+//! The PPO update of every method (MA-HEAD-Net, Fixed-Gate, MAPPO, HAPPO, LSTM-MAPPO) without
 //! autodiff: each minibatch's forward and backward pass written out by hand over preallocated
 //! buffers, the matrix products through [`gemm`], then the same clipping and Adam step as
 //! [`crate::optim`] — no tensor, no allocation per minibatch.
@@ -11,8 +11,9 @@
 //!
 //! candle's autodiff ([`crate::ppo::Learner`] with [`crate::ppo::Engine::Autodiff`]) stays the
 //! reference: `trainer/tests/fused_update.rs` compares every parameter's gradient and the
-//! parameters after whole updates, for all four methods and both profiles. LSTM-MAPPO keeps
-//! the autodiff path.
+//! parameters after whole updates, for all five methods and both profiles. LSTM-MAPPO's cell
+//! runs through each BPTT chunk, every chunk of a minibatch in one product per step
+//! ([`lstm`]).
 //!
 //! Parameters live in candle variables between updates (checkpoints, export and the rollout
 //! snapshot read them there); an update copies them into one flat vector θ with Adam's
@@ -23,6 +24,7 @@ pub mod actor;
 pub mod critic;
 pub mod gemm;
 pub mod layout;
+pub mod lstm;
 
 use crate::batch::Batch;
 use crate::hyper::Hyper;
@@ -46,6 +48,9 @@ struct FlatBatch {
     states: Vec<f32>,
     adv: Vec<f32>,
     targets: Vec<f32>,
+    /// Per agent: (h, c) at each unit's start (LSTM actors).
+    state: Vec<Option<(Vec<f32>, Vec<f32>)>>,
+    chunk: usize,
 }
 
 fn flat(t: &Tensor) -> Result<Vec<f32>> {
@@ -54,8 +59,15 @@ fn flat(t: &Tensor) -> Result<Vec<f32>> {
 
 impl FlatBatch {
     fn of(b: &Batch) -> Result<Self> {
-        let mut f = FlatBatch::default();
-        for (o, p, m, a, lp, _) in &b.agents {
+        let mut f = FlatBatch {
+            chunk: b.chunk,
+            ..FlatBatch::default()
+        };
+        for (o, p, m, a, lp, st) in &b.agents {
+            f.state.push(match st {
+                Some((h, c)) => Some((flat(h)?, flat(c)?)),
+                None => None,
+            });
             f.obs.push(flat(o)?);
             f.prior.push(flat(p)?);
             f.mask.push(flat(m)?);
@@ -86,6 +98,10 @@ impl FlatBatch {
                 .get(u)
                 .and_then(Option::as_deref)
                 .or(self.valid.as_deref()),
+            state: self.state[u]
+                .as_ref()
+                .map(|(h, c)| (h.as_slice(), c.as_slice())),
+            chunk: self.chunk,
         }
     }
 
@@ -115,6 +131,8 @@ pub struct Engine {
     factor: Vec<f32>,
     adv: Vec<f32>,
     logp: Vec<f32>,
+    /// The current minibatch's rows (its units expanded by the chunk length).
+    rows: Vec<u32>,
 }
 
 fn loss_cfg(l: &Learner) -> LossCfg {
@@ -137,12 +155,10 @@ fn loss_cfg(l: &Learner) -> LossCfg {
 }
 
 impl Engine {
-    /// An engine for `l` (feed-forward actors only), with θ and the moments loaded.
+    /// An engine for `l`, with θ and the moments loaded.
     pub fn new(l: &Learner) -> Result<Engine> {
-        if l.actors.iter().any(|a| a.lstm.is_some()) {
-            candle_core::bail!(
-                "the hand-written update has no recurrent cell (LSTM-MAPPO uses autodiff)"
-            );
+        if !supports(l) {
+            candle_core::bail!("the hand-written update has no sequential (HAPPO) recurrent actor");
         }
         let (layout, theta) = Layout::of(l)?;
         let (m, v) = layout.moments(l)?;
@@ -159,6 +175,7 @@ impl Engine {
             factor: Vec::new(),
             adv: Vec::new(),
             logp: Vec::new(),
+            rows: Vec::new(),
         })
     }
 
@@ -179,9 +196,27 @@ impl Engine {
         }
     }
 
-    /// Adds the gradient of `loss` on the batch rows `rows` to `self.grad`.
-    fn accumulate(&mut self, l: &Learner, fb: &FlatBatch, loss: &Loss, rows: &[u32]) {
+    /// Adds the gradient of `loss` on the batch units `units` to `self.grad`.
+    fn accumulate(&mut self, l: &Learner, fb: &FlatBatch, loss: &Loss, units: &[u32]) {
         let cfg = loss_cfg(l);
+        let mut rows = std::mem::take(&mut self.rows);
+        rows.clear();
+        let c = fb.chunk as u32;
+        rows.extend(units.iter().flat_map(|&k| (0..c).map(move |t| k * c + t)));
+        let mb = actor::Rows { units, rows: &rows };
+        self.accumulate_rows(l, fb, loss, &mb, &cfg);
+        self.rows = rows;
+    }
+
+    fn accumulate_rows(
+        &mut self,
+        l: &Learner,
+        fb: &FlatBatch,
+        loss: &Loss,
+        mb: &actor::Rows<'_>,
+        cfg: &LossCfg,
+    ) {
+        let rows = mb.rows;
         let value = |e: &mut Engine| {
             let vr = ValueRows { rows, ..fb.value() };
             critic::value_pass(
@@ -205,8 +240,8 @@ impl Engine {
                         &mut self.actor_work,
                         &fb.agent(u),
                         &fb.adv,
-                        rows,
-                        &cfg,
+                        mb,
+                        cfg,
                     );
                 }
             }
@@ -220,8 +255,8 @@ impl Engine {
                     &mut self.actor_work,
                     &fb.agent(*u),
                     &self.adv,
-                    rows,
-                    &cfg,
+                    mb,
+                    cfg,
                 );
             }
         }
@@ -296,20 +331,20 @@ impl Engine {
         }
     }
 
-    /// ∂loss/∂θ on the rows `rows`, per trained parameter in [`Learner::params`] order (the
-    /// gradient test's view; the update never leaves θ).
+    /// ∂loss/∂θ on the units `units` (rows for feed-forward actors), per trained parameter in
+    /// [`Learner::params`] order (the gradient test's view; the update never leaves θ).
     pub fn gradient(
         &mut self,
         l: &Learner,
         b: &Batch,
         loss: &Loss,
-        rows: &[u32],
+        units: &[u32],
     ) -> Result<Vec<Vec<f32>>> {
         self.reload(l)?;
         let fb = FlatBatch::of(b)?;
         self.set_factor(&fb, loss);
         self.grad.fill(0.0);
-        for c in rows.chunks(self.cap) {
+        for c in units.chunks((self.cap / fb.chunk).max(1)) {
             self.accumulate(l, &fb, loss, c);
         }
         Ok(self
@@ -385,7 +420,7 @@ impl Engine {
                         &self.layout.actors[ai],
                         &mut self.actor_work,
                         &rows,
-                        c,
+                        &actor::Rows { units: c, rows: c },
                         &cfg,
                         &mut self.logp,
                     );
@@ -405,8 +440,9 @@ impl Engine {
     }
 }
 
-/// Whether the update of `gates` can run by hand (every method but LSTM-MAPPO).
+/// Whether the update of `l` can run by hand: every method (a recurrent actor updated in
+/// HAPPO's sequence, which no method is, would need the cell in the factor pass).
 pub fn supports(l: &Learner) -> bool {
-    l.actors.iter().all(|a| a.lstm.is_none())
+    !(l.sequential && l.actors.iter().any(|a| a.lstm.is_some()))
         && matches!(l.gates, GateMode::Learned | GateMode::NoPriors)
 }
