@@ -2,6 +2,8 @@
 //! over a 512-transition buffer from 2 environments, the default profile) on a synthetic
 //! buffer of the shipped shapes: the learner's share of a training run, without the
 //! environment. `scripts/bench_ppo_torch.py` times the same networks and losses in PyTorch.
+//! Each case by hand (`fused/…`) and by candle's autodiff (`autodiff/…`), LSTM-MAPPO at K=40
+//! too, and the products alone (`gemm_floor/…`, the floor of the hand-written update).
 //!
 //! `RAYON_NUM_THREADS=1 cargo bench -p trainer --bench ppo_update` (one core, as a sweep
 //! job runs); a full-protocol run (1000 episodes × 1000 steps) makes 2000 such updates.
@@ -14,7 +16,7 @@ use onboard::blob::Method;
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use trainer::init::float_policy;
-use trainer::net::{ActorVars, Critic, MASKED};
+use trainer::net::{ActorVars, Critic, LstmWeights, MASKED};
 use trainer::ppo::{Hyper, Learner, UpdateEngine};
 use trainer::rollout::{state_dim, AgentStep, Step};
 
@@ -29,7 +31,7 @@ fn unit(rng: &mut ChaCha8Rng) -> f32 {
 /// `Learner::prepare` takes).
 type Buffer = Vec<(Vec<Step>, Option<Vec<f32>>)>;
 
-fn setup(scenario: &str) -> (Learner, Buffer, usize) {
+fn setup(scenario: &str, method: Method) -> (Learner, Buffer, usize) {
     let s = Scenario::load(scenario).expect("built-in scenario");
     let dims = onboard::mlp::Dims {
         n_uav: s.num_uavs,
@@ -39,16 +41,24 @@ fn setup(scenario: &str) -> (Learner, Buffer, usize) {
         layout: onboard::obs::ObsLayout::V1,
     };
     let hyper = Hyper::default_profile();
-    let fp =
-        float_policy(dims, Method::MaHeadNet, s.intervals.clone(), s.num_uavs, 1).expect("policy");
+    let fp = float_policy(dims, method, s.intervals.clone(), s.num_uavs, 1).expect("policy");
     let dev = Device::Cpu;
     let actors = fp
         .actors
         .iter()
-        .map(|a| ActorVars::from_float(a, dims, hyper.log_kappa, &dev).expect("actor"))
+        .enumerate()
+        .map(|(i, a)| {
+            let v = ActorVars::from_float(a, dims, hyper.log_kappa, &dev).expect("actor");
+            if method == Method::LstmMappo {
+                v.with_lstm(&LstmWeights::init(128, 1, i as u64), &dev)
+                    .expect("cell")
+            } else {
+                v
+            }
+        })
         .collect();
     let critic = Critic::init(state_dim(s.num_uavs, s.num_gts), 128, 1, &dev).expect("critic");
-    let l = Learner::new(actors, critic, Method::MaHeadNet, hyper, &dev).expect("learner");
+    let l = Learner::new(actors, critic, method, hyper, &dev).expect("learner");
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let heads = [
         (0, dims.n_sch()),
@@ -84,7 +94,11 @@ fn setup(scenario: &str) -> (Learner, Buffer, usize) {
                                 actions,
                                 logp: -3.0 - unit(&mut rng),
                                 zeta: [0.5; 3],
-                                state: (Vec::new(), Vec::new()),
+                                state: if method == Method::LstmMappo {
+                                    (vec![0.1; 128], vec![-0.2; 128])
+                                } else {
+                                    (Vec::new(), Vec::new())
+                                },
                                 active: true,
                             }
                         })
@@ -105,16 +119,26 @@ fn setup(scenario: &str) -> (Learner, Buffer, usize) {
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("ppo_update");
     g.sample_size(10);
-    for scenario in ["paper-k20-a1000", "paper-k40-a1000"] {
+    let cases = [
+        ("paper-k20-a1000", Method::MaHeadNet),
+        ("paper-k40-a1000", Method::MaHeadNet),
+        ("paper-k40-a1000", Method::LstmMappo),
+    ];
+    for (scenario, method) in cases {
         for engine in [UpdateEngine::Fused, UpdateEngine::Autodiff] {
-            let (mut l, envs, n_uav) = setup(scenario);
+            let (mut l, envs, n_uav) = setup(scenario, method);
             l.engine = engine;
             let mut seed = 0u64;
             let name = match engine {
                 UpdateEngine::Fused => "fused",
                 UpdateEngine::Autodiff => "autodiff",
             };
-            g.bench_function(format!("{name}/{scenario}"), |b| {
+            let tag = if method == Method::LstmMappo {
+                "/lstm-mappo"
+            } else {
+                ""
+            };
+            g.bench_function(format!("{name}/{scenario}{tag}"), |b| {
                 b.iter(|| {
                     let batch = l.prepare(&envs, n_uav).expect("batch");
                     seed += 1;
@@ -127,7 +151,7 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("gemm_floor");
     g.sample_size(10);
     for scenario in ["paper-k20-a1000", "paper-k40-a1000"] {
-        let (l, _, _) = setup(scenario);
+        let (l, _, _) = setup(scenario, Method::MaHeadNet);
         let d = l.actors[0].dims;
         let sdim = l.critic.layers[0].0.as_tensor().dims2().expect("2-D").1;
         let mut f = Floor::new(d.obs(), sdim, 128, d.out());

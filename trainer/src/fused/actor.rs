@@ -145,7 +145,7 @@ fn sigmoid(x: f32) -> f32 {
 /// degree-6 polynomial for e^r (relative error ≈ 1e-7, the f32 rounding), 2ⁿ from the
 /// exponent bits. Below −87.3 (a masked entry sits near −10⁹) the result is exactly 0, as the
 /// masked probability must be.
-fn exp_in_place(xs: &mut [f32]) {
+pub(crate) fn exp_in_place(xs: &mut [f32]) {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;

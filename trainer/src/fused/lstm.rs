@@ -10,6 +10,7 @@
 //! do = dh·tanh c, di = dc·g, df = dc·c_{t−1}, dg = dc·i, dc_{t} ← dc·f; the pre-activation
 //! gradients are those times σ' = s(1 − s) or tanh' = 1 − g²; dh_{t−1} = dG·W_hh.
 
+use super::actor::exp_in_place;
 use super::gemm;
 use super::layout::LstmAt;
 
@@ -67,8 +68,27 @@ impl LstmWork {
     }
 }
 
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
+/// σ(x) = 1 / (1 + e^−x) in place, through the vectorizable exp ([`exp_in_place`]; libm's
+/// `expm1f`, `tanhf` and `expf` were a sixth of LSTM-MAPPO's update).
+fn sigmoid_in_place(xs: &mut [f32]) {
+    for x in xs.iter_mut() {
+        *x = -*x;
+    }
+    exp_in_place(xs);
+    for x in xs.iter_mut() {
+        *x = 1.0 / (1.0 + *x);
+    }
+}
+
+/// tanh x = 2 σ(2x) − 1 in place (exactly ±1 at the extremes; absolute error about 1e-7).
+fn tanh_in_place(xs: &mut [f32]) {
+    for x in xs.iter_mut() {
+        *x *= 2.0;
+    }
+    sigmoid_in_place(xs);
+    for x in xs.iter_mut() {
+        *x = 2.0 * *x - 1.0;
+    }
 }
 
 /// `out[k·T + t]` = h_t of chunk k, for the rows' cell inputs `x` `[n × H]`.
@@ -109,21 +129,22 @@ pub fn forward(
             let xg = &w.xg[row * 4 * h..(row + 1) * 4 * h];
             let r = &w.step_r[k * 4 * h..(k + 1) * 4 * h];
             let gates = &mut w.gates[row * 4 * h..(row + 1) * 4 * h];
-            for j in 0..4 * h {
-                let g = xg[j] + r[j];
-                gates[j] = if (2 * h..3 * h).contains(&j) {
-                    g.tanh()
-                } else {
-                    sigmoid(g)
-                };
+            for ((g, &a), &b) in gates.iter_mut().zip(xg).zip(r) {
+                *g = a + b;
             }
+            sigmoid_in_place(&mut gates[..2 * h]);
+            tanh_in_place(&mut gates[2 * h..3 * h]);
+            sigmoid_in_place(&mut gates[3 * h..]);
+            let c = &mut w.c[row * h..(row + 1) * h];
+            let cp = &w.c_prev[row * h..(row + 1) * h];
             for j in 0..h {
-                let (i, f, g, o) = (gates[j], gates[h + j], gates[2 * h + j], gates[3 * h + j]);
-                let c = f * w.c_prev[row * h + j] + i * g;
-                let tc = c.tanh();
-                w.c[row * h + j] = c;
-                w.tc[row * h + j] = tc;
-                out[row * h + j] = o * tc;
+                c[j] = gates[h + j] * cp[j] + gates[j] * gates[2 * h + j];
+            }
+            let tc = &mut w.tc[row * h..(row + 1) * h];
+            tc.copy_from_slice(c);
+            tanh_in_place(tc);
+            for j in 0..h {
+                out[row * h + j] = gates[3 * h + j] * tc[j];
             }
         }
     }
