@@ -81,22 +81,24 @@ impl Dense {
             return;
         };
         // Outputs in blocks of BLOCK whose sums stay in registers over the whole input (eight
-        // 4-lane registers on the baseline x86-64 target), the rest one by one: for every
-        // output the same additions in the same order as before, so still the reference's
-        // bits, with one load per weight instead of a load and a store of the sum as well.
+        // 4-lane registers on the baseline x86-64 target, four 8-lane ones with AVX), the rest
+        // one by one: for every output the same additions in the same order as before, so
+        // still the reference's bits, with one load per weight instead of a load and a store
+        // of the sum as well.
         let full = n - n % BLOCK;
-        let n_in = self.cols.len() / n.max(1);
-        for (k, o0) in (0..full).step_by(BLOCK).enumerate() {
-            let mut acc = [0.0f32; BLOCK];
-            acc.copy_from_slice(&self.bias[o0..o0 + BLOCK]);
-            let block = &self.blocks[k * n_in * BLOCK..(k + 1) * n_in * BLOCK];
-            for (w, &xj) in block.chunks_exact(BLOCK).zip(x) {
-                for (a, &w) in acc.iter_mut().zip(w) {
-                    *a += w * xj;
-                }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above), the one requirement of a
+            // `#[target_feature(enable = "avx")]` function; the body is safe code.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.blocks_avx(x, &mut out[..full]);
             }
-            out[o0..o0 + BLOCK].copy_from_slice(&acc);
+        } else {
+            self.blocks_portable(x, &mut out[..full]);
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.blocks_portable(x, &mut out[..full]);
         let tail = &mut out[full..];
         tail.copy_from_slice(&self.bias[full..]);
         for (col, &xj) in self.cols.chunks_exact(n.max(1)).zip(x) {
@@ -111,6 +113,38 @@ impl Dense {
                 }
             }
         }
+    }
+}
+
+impl Dense {
+    /// The full blocks of outputs, `out` = their `full` outputs.
+    #[inline(always)]
+    fn blocks(&self, x: &[f32], out: &mut [f32]) {
+        let n_in = self.cols.len() / self.bias.len().max(1);
+        for (k, o0) in (0..out.len()).step_by(BLOCK).enumerate() {
+            let mut acc = [0.0f32; BLOCK];
+            acc.copy_from_slice(&self.bias[o0..o0 + BLOCK]);
+            let block = &self.blocks[k * n_in * BLOCK..(k + 1) * n_in * BLOCK];
+            for (w, &xj) in block.chunks_exact(BLOCK).zip(x) {
+                for (a, &w) in acc.iter_mut().zip(w) {
+                    *a += w * xj;
+                }
+            }
+            out[o0..o0 + BLOCK].copy_from_slice(&acc);
+        }
+    }
+
+    fn blocks_portable(&self, x: &[f32], out: &mut [f32]) {
+        self.blocks(x, out);
+    }
+
+    /// [`Dense::blocks`] compiled for AVX: 8-lane multiplies and adds, still one multiply and
+    /// one add per weight (AVX alone has no fused multiply-add, and Rust never fuses), so
+    /// the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn blocks_avx(&self, x: &[f32], out: &mut [f32]) {
+        self.blocks(x, out);
     }
 }
 

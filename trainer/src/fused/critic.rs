@@ -1,6 +1,6 @@
 //! The centralized critic's value loss on a minibatch, forward and backward by hand:
 //! V(s) = w₃·ReLU(W₂ ReLU(W₁ s + b₁) + b₂) + b₃, loss = c_v · mean_w (V − target)²
-//! (`eq:value_loss`, the weights excluding padding as [`crate::batch::Batch::mean`] does).
+//! (`eq:value_loss`, the weights excluding padding as `Batch::mean` does).
 
 use super::gemm;
 use super::layout::CriticAt;

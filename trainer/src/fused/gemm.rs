@@ -4,7 +4,7 @@
 //! kernels chosen at run time, AVX2/FMA on x86-64) on strided views of our own buffers: no
 //! copy, no allocation. On this update's shapes (256 rows, 41–246 columns) it ran 70–89
 //! GFLOP/s on one core against 57–77 for `matrixmultiply`. Its entry point is `unsafe` (raw
-//! pointers and strides); [`product`] is the one place that calls it, after checking every
+//! pointers and strides); `product` is the one place that calls it, after checking every
 //! extent against the slices, so the rest of the crate stays safe. A layer's weights are
 //! row-major `[out][in]` as everywhere in the project; a batch of activations is row-major
 //! `[rows][features]`.

@@ -9,7 +9,7 @@
 //! networks are fixed (two hidden layers, three heads, a gated fusion), so their derivatives
 //! are short and each is stated next to its code ([`actor`], [`critic`]).
 //!
-//! candle's autodiff ([`crate::ppo::Learner`] with [`crate::ppo::Engine::Autodiff`]) stays the
+//! candle's autodiff ([`crate::ppo::Learner`] with [`crate::ppo::UpdateEngine::Autodiff`]) stays the
 //! reference: `trainer/tests/fused_update.rs` compares every parameter's gradient and the
 //! parameters after whole updates, for all five methods and both profiles. LSTM-MAPPO's cell
 //! runs through each BPTT chunk, every chunk of a minibatch in one product per step
