@@ -95,10 +95,10 @@ impl Dense {
                 self.blocks_avx(x, &mut out[..full]);
             }
         } else {
-            self.blocks_portable(x, &mut out[..full]);
+            self.blocks(x, &mut out[..full]);
         }
         #[cfg(not(target_arch = "x86_64"))]
-        self.blocks_portable(x, &mut out[..full]);
+        self.blocks(x, &mut out[..full]);
         let tail = &mut out[full..];
         tail.copy_from_slice(&self.bias[full..]);
         for (col, &xj) in self.cols.chunks_exact(n.max(1)).zip(x) {
@@ -132,10 +132,6 @@ impl Dense {
             }
             out[o0..o0 + BLOCK].copy_from_slice(&acc);
         }
-    }
-
-    fn blocks_portable(&self, x: &[f32], out: &mut [f32]) {
-        self.blocks(x, out);
     }
 
     /// [`Dense::blocks`] compiled for AVX: 8-lane multiplies and adds, still one multiply and

@@ -141,16 +141,8 @@ pub fn input_grad(dy: &[f32], w: &[f32], dx: &mut [f32], rows: usize, out: usize
 /// `dw[out × in] += dyᵀ · x` and `db[out] += Σ_rows dy`: the weight and bias gradients
 /// (accumulated, so that a shared actor sums its agents' terms).
 pub fn weight_grad(dy: &[f32], x: &[f32], dw: &mut [f32], db: &mut [f32], rows: usize) {
-    let (out, inp) = (db.len(), dw.len() / db.len().max(1));
-    product(
-        dw,
-        Strided::rows(out, inp),
-        dy,
-        Strided::transposed(out, rows),
-        x,
-        Strided::rows(rows, inp),
-        true,
-    );
+    let out = db.len();
+    weight_grad_only(dy, x, dw, rows, out);
     for r in dy[..rows * out].chunks_exact(out) {
         for (d, g) in db.iter_mut().zip(r) {
             *d += g;

@@ -264,16 +264,16 @@ impl Engine {
 
     /// Clips the gradient (globally, or actors and critic apart) and takes one Adam step.
     fn apply(&mut self, h: &Hyper, t: &mut u64) {
-        let norm = |e: &Engine, critic: bool| -> f64 {
-            e.layout
+        // The gradient norm over the trained ranges `keep` selects, each range's sum of
+        // squares in f32 and their total in f64 (as `optim::clip_global_norm`).
+        let norm = |keep: &dyn Fn(&layout::Trained) -> bool| -> f64 {
+            self.layout
                 .trained
                 .iter()
-                .filter(|s| s.critic == critic)
+                .filter(|s| keep(s))
                 .map(|s| {
-                    f64::from(gemm::dot(
-                        &e.grad[s.range.clone()],
-                        &e.grad[s.range.clone()],
-                    ))
+                    let g = &self.grad[s.range.clone()];
+                    f64::from(gemm::dot(g, g))
                 })
                 .sum::<f64>()
                 .sqrt()
@@ -287,24 +287,12 @@ impl Engine {
         };
         let (sa, sc) = match h.critic_max_grad_norm {
             None => {
-                let all: f64 = self
-                    .layout
-                    .trained
-                    .iter()
-                    .map(|s| {
-                        f64::from(gemm::dot(
-                            &self.grad[s.range.clone()],
-                            &self.grad[s.range.clone()],
-                        ))
-                    })
-                    .sum::<f64>()
-                    .sqrt();
-                let s = scale(all, h.max_grad_norm);
+                let s = scale(norm(&|_| true), h.max_grad_norm);
                 (s, s)
             }
             Some(cn) => (
-                scale(norm(self, false), h.max_grad_norm),
-                scale(norm(self, true), cn),
+                scale(norm(&|s| !s.critic), h.max_grad_norm),
+                scale(norm(&|s| s.critic), cn),
             ),
         };
         let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-5f32);
