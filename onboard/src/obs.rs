@@ -1,22 +1,28 @@
 //! The normalized local observation o_{u,t} (paper Section IV-A-2), the one definition shared
 //! by trainer, simulator and firmware.
 //!
-//! Two layouts ([`ObsLayout`]); the model blob records the one its model was trained on, and
-//! the runtime reads both. For a model built for U UAVs and K GTs, length
-//! 3 + n(U − 1) + 6K with n = 2 (layout 1) or 4 (layout 2):
+//! Three layouts ([`ObsLayout`]); the model blob records the one its model was trained on, and
+//! the runtime reads all three. For a model built for U UAVs and K GTs, length
+//! 3 + n(U − 1) + 6K with n = 2 (layout 1) or 4 (layouts 2 and 3):
 //!
 //! | entries | value | range |
 //! | --- | --- | --- |
 //! | 0, 1 | own x/d, y/d | [0, 1] |
 //! | 2 | own E/E_init | [0, 1] |
 //! | 3 + nj, 4 + nj | neighbour j (id order): (x_j − x_u)/d, (y_j − y_u)/d; zeros for an empty slot | [−1, 1] |
-//! | 5 + nj, 6 + nj (layout 2) | neighbour j present (1) or absent (0); age of its report a_j/[`AGE_CLIP`] (1 for an empty slot) | {0, 1}, [0, 1] |
-//! | then per GT k, 6 entries | (x_k − x_u)/d, (y_k − y_u)/d, Δ^LP_k/Δ^LP_th, Δ^SP_k/Δ^SP_th, Q^LP_k/Q_max, Q^SP_k | [−1, 1]², [0, 10]², [0, 1]² |
+//! | 5 + nj, 6 + nj (layouts 2, 3) | neighbour j present (1) or absent (0); age of its report a_j/[`AGE_CLIP`] (1 for an empty slot) | {0, 1}, [0, 1] |
+//! | then per GT k, 6 entries (layouts 1, 2) | (x_k − x_u)/d, (y_k − y_u)/d, Δ^LP_k/Δ^LP_th, Δ^SP_k/Δ^SP_th, Q^LP_k/Q_max, Q^SP_k | [−1, 1]², [0, 10]², [0, 1]² |
+//! | then per GT k, 6 entries (layout 3) | (x_k − x_u)/d, (y_k − y_u)/d, ln(1 + Δ^LP_k/Δ^LP_th), ln(1 + Δ^SP_k/Δ^SP_th), Q^LP_k/Q_max, Q^SP_k | [−1, 1]², [0, ln 1001]², [0, 1]² |
 //!
 //! Layout 1 is the paper's: it cannot tell an absent neighbour from one at the UAV's own
 //! position, nor a fresh report from a stale one. Layout 2 adds both, for models trained with
 //! faults (a lost UAV, lost reports); with every neighbour present and fresh its extra entries
-//! are constant (1, 0).
+//! are constant (1, 0). Layout 3, the trainer's default, is layout 2 with the AoI entries
+//! log-scaled instead of clipped at 10 Δ_th: a GT whose age keeps growing keeps changing the
+//! input (in layouts 1 and 2 most AoI entries of a stalled episode sit at the clip, so the
+//! observation, and the greedy action, stop changing); ln(1 + 1000) is reached only at
+//! 1000 thresholds, the age of a GT never served in a whole episode of the defaults
+//! (T = 1000 slots of 1 s, Δ_th ≥ 1 s).
 //!
 //! Heights are constant (H, z_k) and therefore left out. Sanitizing rule (SPEC §8): every entry
 //! is clamped to its range, and NaN becomes 0, so any view, however corrupt, gives a finite
@@ -29,7 +35,10 @@ use crate::view::{GtStatus, LocalView};
 /// Largest normalized AoI in the observation (AoI beyond 10 thresholds reads as 10).
 pub const AOI_CLIP: f32 = 10.0;
 
-/// Report age (slots) that reads as 1 in layout 2; older reports read as 1 too.
+/// Largest log-scaled AoI of layout 3: ln(1 + 1000) (AoI beyond 1000 thresholds reads as it).
+pub const LOG_AOI_CLIP: f32 = 6.908_755;
+
+/// Report age (slots) that reads as 1 in layouts 2 and 3; older reports read as 1 too.
 pub const AGE_CLIP: f32 = 10.0;
 
 /// An observation layout: what a model's input entries mean (module docs).
@@ -41,6 +50,9 @@ pub enum ObsLayout {
     V1,
     /// Layout 2: each neighbour slot adds presence and report age.
     V2,
+    /// Layout 3: layout 2 with the AoI entries ln(1 + Δ/Δ_th), clipped only at
+    /// [`LOG_AOI_CLIP`].
+    V3,
 }
 
 impl ObsLayout {
@@ -49,6 +61,7 @@ impl ObsLayout {
         match v {
             1 => Some(ObsLayout::V1),
             2 => Some(ObsLayout::V2),
+            3 => Some(ObsLayout::V3),
             _ => None,
         }
     }
@@ -58,6 +71,7 @@ impl ObsLayout {
         match self {
             ObsLayout::V1 => 1,
             ObsLayout::V2 => 2,
+            ObsLayout::V3 => 3,
         }
     }
 
@@ -65,7 +79,20 @@ impl ObsLayout {
     pub const fn neighbor_features(self) -> usize {
         match self {
             ObsLayout::V1 => 2,
-            ObsLayout::V2 => 4,
+            ObsLayout::V2 | ObsLayout::V3 => 4,
+        }
+    }
+
+    /// Whether neighbour slots carry presence and report age.
+    pub const fn has_neighbor_status(self) -> bool {
+        !matches!(self, ObsLayout::V1)
+    }
+
+    /// The largest AoI entry: [`AOI_CLIP`] (AoI / Δ_th), or [`LOG_AOI_CLIP`] (layout 3).
+    pub const fn aoi_max(self) -> f32 {
+        match self {
+            ObsLayout::V3 => LOG_AOI_CLIP,
+            ObsLayout::V1 | ObsLayout::V2 => AOI_CLIP,
         }
     }
 
@@ -124,7 +151,7 @@ pub fn observe(
                 w.push(0.0);
             }
         }
-        if layout == ObsLayout::V2 {
+        if layout.has_neighbor_status() {
             match nb {
                 Some(nb) => {
                     w.push(1.0);
@@ -138,7 +165,12 @@ pub fn observe(
         }
     }
     for g in &view.gts {
-        for v in gt_features(g, p, view.x, view.y) {
+        let mut f = gt_features(g, p, view.x, view.y);
+        if layout == ObsLayout::V3 {
+            f[2] = log_aoi(g.aoi_lp_s, p.aoi_th_lp_s);
+            f[3] = log_aoi(g.aoi_sp_s, p.aoi_th_sp_s);
+        }
+        for v in f {
             w.push(v);
         }
     }
@@ -169,6 +201,13 @@ pub fn gt_features(g: &GtStatus, p: &Params, x0: f32, y0: f32) -> [f32; GT_FEATU
         clean(f32::from(g.q_lp) / f32::from(p.q_max_lp), 0.0, 1.0),
         clean(f32::from(g.q_sp), 0.0, 1.0),
     ]
+}
+
+/// Layout 3's AoI entry: ln(1 + Δ/Δ_th) (`log1pf`), clamped to [0, [`LOG_AOI_CLIP`]], NaN → 0.
+#[inline]
+pub fn log_aoi(aoi_s: f32, threshold_s: f32) -> f32 {
+    let r = clean(aoi_s / threshold_s, 0.0, f32::MAX);
+    clean(libm::log1pf(r), 0.0, LOG_AOI_CLIP)
 }
 
 struct Writer<'a> {

@@ -220,5 +220,61 @@ fn observation_layout_2_by_hand() {
     observe(&v, &p, ObsLayout::V2, 3, &mut o);
     assert_eq!(o[6], 1.0);
     assert_eq!(ObsLayout::from_version(2), Some(ObsLayout::V2));
-    assert_eq!(ObsLayout::from_version(3), None);
+    assert_eq!(ObsLayout::from_version(3), Some(ObsLayout::V3));
+    assert_eq!(ObsLayout::from_version(4), None);
+}
+
+/// Layout 3 by hand: layout 2's entries with the AoI ones ln(1 + Δ/Δ_th). A GT 1 000 s old
+/// reads ln(1 + 1000/Δ_th), not the clip at 10 thresholds that layouts 1 and 2 give.
+#[test]
+fn layout_three_reads_log_aoi_unclipped() {
+    use onboard::obs::{observe, ObsLayout, AGE_CLIP, AOI_CLIP, LOG_AOI_CLIP};
+    let p = params();
+    let d = p.area_m;
+    let mut v = LocalView::new(0, 100.0, 200.0, p.e_init_j / 2.0);
+    v.neighbors.push(nb(2, 300.0, 150.0, 3)).unwrap();
+    v.gts
+        .push(GtStatus {
+            x: 100.0,
+            y: 200.0 + d / 4.0,
+            aoi_lp_s: 1000.0,
+            aoi_sp_s: 1000.0,
+            q_lp: 1,
+            q_sp: 1,
+        })
+        .unwrap();
+    let mut o = [0.0f32; onboard::MAX_OBS];
+    let n = observe(&v, &p, ObsLayout::V3, 2, &mut o);
+    assert_eq!(n, ObsLayout::V3.dim(2, 1));
+    assert_eq!(n, 3 + 4 + 6);
+    // Δ_th^LP = 10 s, Δ_th^SP = 1 s: ln(101) = 4.61512, ln(1001) = 6.90875.
+    assert_eq!((p.aoi_th_lp_s, p.aoi_th_sp_s), (10.0, 1.0));
+    let want = [
+        100.0 / d,
+        200.0 / d,
+        0.5,
+        200.0 / d,
+        -50.0 / d,
+        1.0,
+        3.0 / AGE_CLIP,
+        0.0,
+        0.25,
+        101.0f32.ln(),
+        1001.0f32.ln(),
+        1.0 / f32::from(p.q_max_lp),
+        1.0,
+    ];
+    for (i, (got, want)) in o[..n].iter().zip(want).enumerate() {
+        assert!((got - want).abs() <= 1e-6, "entry {i}: {got} vs {want}");
+    }
+    assert!((o[9] - 4.615_121).abs() < 1e-5 && (o[10] - 6.908_755).abs() < 1e-5);
+    // Layout 2 of the same view clips both at 10 thresholds.
+    observe(&v, &p, ObsLayout::V2, 2, &mut o);
+    assert_eq!((o[9], o[10]), (AOI_CLIP, AOI_CLIP));
+    // Beyond 1000 thresholds, and for NaN or negative ages: the clip, 0, 0.
+    for (aoi, want) in [(1e9, LOG_AOI_CLIP), (f32::NAN, 0.0), (-5.0, 0.0)] {
+        v.gts[0].aoi_sp_s = aoi;
+        observe(&v, &p, ObsLayout::V3, 2, &mut o);
+        assert_eq!(o[10], want, "SP AoI {aoi}");
+    }
 }

@@ -84,11 +84,11 @@ impl Net {
             n_gt,
             n_int: 8,
             hidden: 8,
-            // Both observation layouts go through the pipeline.
-            layout: if seed.is_multiple_of(2) {
-                ObsLayout::V1
-            } else {
-                ObsLayout::V2
+            // Every observation layout goes through the pipeline.
+            layout: match seed % 3 {
+                0 => ObsLayout::V1,
+                1 => ObsLayout::V2,
+                _ => ObsLayout::V3,
             },
         };
         let mut s = seed | 1;
@@ -206,7 +206,7 @@ proptest! {
     fn observations_are_finite_and_in_range(view in any_view()) {
         let p = params();
         let mut o = [0.0f32; onboard::MAX_OBS];
-        for layout in [ObsLayout::V1, ObsLayout::V2] {
+        for layout in [ObsLayout::V1, ObsLayout::V2, ObsLayout::V3] {
             let n = observe(&view, &p, layout, 3, &mut o);
             prop_assert_eq!(n, layout.dim(3, view.num_gts()));
             for &x in &o[..n] {

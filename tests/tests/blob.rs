@@ -62,13 +62,13 @@ fn corrupt_blobs_are_typed_errors() {
     // CRC made right) is refused, naming the layouts it reads.
     assert_eq!(blob[8], 1, "layout 1 is the header's first (varint) byte");
     let mut b = blob.clone();
-    b[8] = 3;
+    b[8] = 4;
     let body = b.len() - 4;
     let crc = onboard::blob::crc32(&b[..body]).to_le_bytes();
     b[body..].copy_from_slice(&crc);
     let e = QModel::new(&b).unwrap_err();
-    assert_eq!(e, BlobError::ObsLayoutMismatch(3));
-    assert!(e.to_string().contains("layouts 1 and 2"), "{e}");
+    assert_eq!(e, BlobError::ObsLayoutMismatch(4));
+    assert!(e.to_string().contains("layouts 1, 2 and 3"), "{e}");
     // Random garbage.
     for n in [0usize, 3, 8, 16, 64, 1000] {
         let g: Vec<u8> = (0..n).map(|_| rng.next_u64() as u8).collect();

@@ -6,13 +6,41 @@ use crate::fast::Acting;
 use crate::hyper::{CriticInput, Hyper};
 use crate::rollout::{global_state, RolloutPolicy, Step};
 use host_sim::run::EpisodeSummary;
-use host_sim::scenario::Scenario;
+use host_sim::scenario::{Faults, Scenario};
 use host_sim::sim::Env;
 use onboard::mlp::Network;
 
 /// What one environment returns from a collection: transitions, the bootstrap state (if the
 /// episode goes on) and the finished episode (if it ended).
 pub type Chunk = (Vec<Step>, Option<Vec<f32>>, Option<Finished>);
+
+/// The faults of the training episode seeded `episode_seed` under fault randomization
+/// ([`Hyper::fault_randomization`]; domain randomization over the fault fields, so that a
+/// policy meets a lost partner, GNSS error and lost reports in training): each kind
+/// independently with probability `p`: one UAV (uniform) lost at slot 1 (a quarter of
+/// the losses: the UAV flies alone) or at a uniform slot of the episode; a GNSS error σ
+/// uniform in [0, 10] m; reports delivered with a probability uniform in [0.5, 1]. Every draw
+/// is made whatever the outcome, from the episode's fault stream, so the faults of an episode
+/// depend on its seed alone.
+pub fn randomized_faults(scenario: &Scenario, episode_seed: u64, p: f64) -> Faults {
+    use host_sim::rng::{below, stream, uniform, Purpose};
+    let mut rng = stream(episode_seed, 0xFA17, Purpose::Faults);
+    let u: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng));
+    let uav = below(&mut rng, scenario.num_uavs.max(1) as u32) as usize;
+    let slot = 1 + below(&mut rng, scenario.slots.max(1) as u32) as usize;
+    let mut f = Faults::default();
+    if u[0] < p && scenario.num_uavs > 1 {
+        f.loss_uav = Some(uav);
+        f.loss_slot = Some(if u[1] < 0.25 { 1 } else { slot });
+    }
+    if u[2] < p {
+        f.gnss_sigma_m = 10.0 * u[3];
+    }
+    if u[4] < p {
+        f.report_p = 0.5 + 0.5 * u[5];
+    }
+    f
+}
 
 /// One environment of the parallel set, with its episode bookkeeping.
 pub struct EnvSlot {
@@ -50,7 +78,14 @@ impl EnvSlot {
         episode: u64,
         hyper: &Hyper,
     ) -> crate::error::Result<Self> {
-        let env = Env::new(scenario, host_sim::rng::episode_seed(run_seed, episode))?;
+        let seed = host_sim::rng::episode_seed(run_seed, episode);
+        let env = if hyper.fault_randomization > 0.0 && scenario.faults.is_off() {
+            let mut s = scenario.clone();
+            s.faults = randomized_faults(scenario, seed, hyper.fault_randomization);
+            Env::new(&s, seed)?
+        } else {
+            Env::new(scenario, seed)?
+        };
         Ok(EnvSlot {
             env,
             episode,
@@ -119,5 +154,62 @@ impl EnvSlot {
     fn state_now(&mut self) -> Vec<f32> {
         let p = self.env.params().clone();
         global_state(self.env.current_views(), &p, self.critic_input)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Over 4 000 episodes each fault kind comes up at its rate (binomial, ±4σ), every draw is
+    /// a valid scenario, a quarter of the losses are from slot 1, and the same seed gives the
+    /// same faults.
+    #[test]
+    fn randomized_faults_have_their_rates_and_are_valid() {
+        let s = Scenario::load("paper-k20-a1000").unwrap();
+        let (n, p) = (4000u64, 0.2);
+        let (mut loss, mut first, mut gnss, mut reports) = (0u64, 0u64, 0u64, 0u64);
+        for e in 0..n {
+            let seed = host_sim::rng::episode_seed(7, e);
+            let f = randomized_faults(&s, seed, p);
+            assert_eq!(f, randomized_faults(&s, seed, p));
+            assert!(randomized_faults(&s, seed, 0.0).is_off());
+            let mut t = s.clone();
+            t.faults = f;
+            t.validate().unwrap();
+            if let (Some(u), Some(slot)) = (f.loss_uav, f.loss_slot) {
+                assert!(u < s.num_uavs && (1..=s.slots).contains(&slot));
+                loss += 1;
+                first += u64::from(slot == 1);
+            }
+            if f.gnss_sigma_m > 0.0 {
+                assert!(f.gnss_sigma_m <= 10.0);
+                gnss += 1;
+            }
+            if f.report_p < 1.0 {
+                assert!(f.report_p >= 0.5);
+                reports += 1;
+            }
+        }
+        let sd = (n as f64 * p * (1.0 - p)).sqrt();
+        for (what, k) in [("loss", loss), ("gnss", gnss), ("reports", reports)] {
+            let z = (k as f64 - n as f64 * p) / sd;
+            assert!(z.abs() < 4.0, "{what}: {k} of {n}");
+        }
+        let q = first as f64 / loss as f64;
+        assert!((0.18..0.32).contains(&q), "slot-1 losses {first} of {loss}");
+    }
+
+    /// A scenario with its own faults trains at them: randomization only fills a fault-free one.
+    #[test]
+    fn a_scenario_with_faults_keeps_them() {
+        let mut s = Scenario::load("paper-k20-a1000").unwrap();
+        s.faults.gnss_sigma_m = 3.0;
+        let h = Hyper::default_profile();
+        assert!(h.fault_randomization > 0.0);
+        for e in 0..50 {
+            let slot = EnvSlot::new(&s, 1, e, &h).unwrap();
+            assert_eq!(slot.env.scenario().faults, s.faults);
+        }
     }
 }

@@ -80,6 +80,12 @@ pub struct Hyper {
     pub clip: f64,
     /// Entropy coefficient.
     pub entropy: f64,
+    /// Coefficient c_g of the gate prior c_g mean Σ_i g_i² on the gate logits (a Gaussian
+    /// prior on g, i.e. a logit-normal one on ζ centred at ½): its gradient 2 c_g g grows with
+    /// |g|, so a gate can never saturate beyond recall (ARCHITECTURE.md, "The gate prior").
+    /// 0 turns it off; only trained gates (MA-HEAD-Net) have it.
+    #[serde(default)]
+    pub gate_prior: f64,
     /// What the entropy bonus is taken on.
     pub entropy_on: EntropyOn,
     /// Value-loss coefficient.
@@ -111,6 +117,12 @@ pub struct Hyper {
     pub validate_every: u64,
     /// Validation episodes (their own seed stream, apart from training and evaluation).
     pub validation_episodes: u64,
+    /// Domain randomization over the fault fields in training episodes: the probability of
+    /// each fault kind (a lost UAV, GNSS error, lost reports;
+    /// [`crate::envs::randomized_faults`]) in an episode of a scenario that has none; 0 turns
+    /// it off. Validation and evaluation episodes keep the scenario's faults.
+    #[serde(default)]
+    pub fault_randomization: f64,
     /// Truncated-BPTT chunk length of recurrent actors (the MAPPO reference's
     /// `data_chunk_length`).
     pub bptt_chunk: usize,
@@ -128,6 +140,7 @@ impl Hyper {
             lambda: 0.95,
             clip: 0.1,
             entropy: 0.05,
+            gate_prior: 0.0,
             entropy_on: EntropyOn::Fused,
             value: 0.5,
             epochs: 4,
@@ -142,6 +155,7 @@ impl Hyper {
             select_best: false,
             validate_every: 50,
             validation_episodes: 4,
+            fault_randomization: 0.0,
             bptt_chunk: 10,
         }
     }
@@ -162,6 +176,8 @@ impl Hyper {
             critic_input: CriticInput::LogAoi,
             bootstrap_time_limit: true,
             select_best: true,
+            gate_prior: 0.03,
+            fault_randomization: 0.1,
             ..Self::paper()
         }
     }
@@ -225,12 +241,20 @@ impl Hyper {
                 self.kappa0
             )));
         }
-        for (k, v) in [("gamma", self.gamma), ("lambda", self.lambda)] {
+        for (k, v) in [
+            ("gamma", self.gamma),
+            ("lambda", self.lambda),
+            ("fault_randomization", self.fault_randomization),
+        ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(Error::Config(format!("`{k}` = {v}: must be in [0, 1]")));
             }
         }
-        for (k, v) in [("entropy", self.entropy), ("value", self.value)] {
+        for (k, v) in [
+            ("entropy", self.entropy),
+            ("value", self.value),
+            ("gate_prior", self.gate_prior),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::Config(format!(
                     "`{k}` = {v}: must be a non-negative number"
@@ -258,6 +282,24 @@ impl Hyper {
         match profile {
             Profile::Paper => Self::paper(),
             Profile::Default => Self::default_profile(),
+        }
+    }
+
+    /// The values of a profile for `method`: the paper profile is the same for every method;
+    /// the default one carries each method's own knobs as chosen on validation episodes with
+    /// the same budget for every method (`scripts/tune.sh`, `results/tuning/table.md`).
+    pub fn for_method(profile: Profile, method: onboard::blob::Method) -> Self {
+        use onboard::blob::Method;
+        let base = Self::of(profile);
+        if profile == Profile::Paper {
+            return base;
+        }
+        match method {
+            Method::MaHeadNet
+            | Method::FixedGate
+            | Method::Mappo
+            | Method::Happo
+            | Method::LstmMappo => base,
         }
     }
 }

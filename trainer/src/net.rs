@@ -300,6 +300,8 @@ pub struct PolicyTerms {
     pub entropy: Option<Tensor>,
     /// Gates ζ `[B, 3]`.
     pub zeta: Tensor,
+    /// Gate logits g `[B, 3]` (ζ = σ(g) with learned gates).
+    pub gate_logits: Tensor,
 }
 
 /// Entropy of a row-wise log-softmax.
@@ -372,6 +374,7 @@ pub fn policy_terms(
         logp: logp.expect("three heads"),
         entropy: ent.map(|e| e.affine(1.0 / 3.0, 0.0)).transpose()?,
         zeta,
+        gate_logits: gl,
     })
 }
 

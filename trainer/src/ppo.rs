@@ -229,7 +229,22 @@ impl Learner {
         let ratio = (lp - lp_old)?.exp()?;
         let clipped = ratio.clamp(1.0 - self.hyper.clip, 1.0 + self.hyper.clip)?;
         let surr = (ratio * &adv)?.minimum(&(clipped * &adv)?)?;
-        b.mean_for(u, &surr, &rows)?.neg()? - (b.mean_for(u, &ent, &rows)? * self.hyper.entropy)?
+        let loss = (b.mean_for(u, &surr, &rows)?.neg()?
+            - (b.mean_for(u, &ent, &rows)? * self.hyper.entropy)?)?;
+        match self.gate_prior() {
+            0.0 => Ok(loss),
+            c => loss + (b.mean_for(u, &terms.gate_logits.sqr()?.sum(1)?, &rows)? * c)?,
+        }
+    }
+
+    /// The gate prior's coefficient c_g of this learner: [`Hyper::gate_prior`] where gates are
+    /// trained, else 0 (Fixed-Gate's logits are the constant 0; no gates without priors).
+    pub fn gate_prior(&self) -> f64 {
+        if self.train_gates {
+            self.hyper.gate_prior
+        } else {
+            0.0
+        }
     }
 
     fn value_loss(&self, b: &Batch, units: &Tensor) -> Result<Tensor> {

@@ -331,11 +331,12 @@ fn readers_refuse_damaged_copies(dir: &std::path::Path) {
     std::fs::remove_file(&bad).unwrap();
 }
 
-/// `--obs-layout 2` through the binary: the manifest, the blob header and the safetensors
-/// metadata record it, the run's identity says so, the int8 model flies a lost-UAV scenario
-/// without breaking a mask, and `init` writes it too; an unknown layout is refused.
+/// Observation layouts through the binary: `train` without `--obs-layout` trains layout 3 (the
+/// manifest, the blob header and the safetensors metadata record it, the run's identity says
+/// so, the int8 model flies a lost-UAV scenario without breaking a mask); `init` writes
+/// layouts 1 and 2 when asked; an unknown layout is refused.
 #[test]
-fn observation_layout_2_through_the_binary() {
+fn observation_layouts_through_the_binary() {
     use host_sim::model::FloatPolicy;
     use host_sim::policy::Q8Policy;
     use host_sim::run::run_episodes;
@@ -366,15 +367,8 @@ fn observation_layout_2_through_the_binary() {
             String::from_utf8_lossy(&out.stderr)
         );
     };
-    let mut args = vec![
-        "train",
-        "--obs-layout",
-        "2",
-        "--steps",
-        "20",
-        "--episodes",
-        "2",
-    ];
+    // No --obs-layout: layout 3, the default.
+    let mut args = vec!["train", "--steps", "20", "--episodes", "2"];
     args.extend([
         "--hidden",
         "16",
@@ -389,17 +383,17 @@ fn observation_layout_2_through_the_binary() {
     args.extend(set);
     run(&args);
     let m = Manifest::read(&dir.join("manifest.json")).unwrap();
-    assert_eq!(m.obs_layout, 2);
+    assert_eq!(m.obs_layout, 3);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(trainer_identity(&v), "v3/default/obs2");
+    assert_eq!(trainer_identity(&v), "v4/default/obs3");
     let blob = std::fs::read(dir.join("policy.q8")).unwrap();
     let q = onboard::blob::QModel::new(&blob).unwrap();
-    assert_eq!(q.header().obs_layout, 2);
-    assert_eq!(q.header().dims().obs(), ObsLayout::V2.dim(3, 6));
+    assert_eq!(q.header().obs_layout, 3);
+    assert_eq!(q.header().dims().obs(), ObsLayout::V3.dim(3, 6));
     let fp = FloatPolicy::from_safetensors(&std::fs::read(dir.join("policy.safetensors")).unwrap())
         .unwrap();
-    assert_eq!(fp.dims.layout, ObsLayout::V2);
+    assert_eq!(fp.dims.layout, ObsLayout::V3);
     let mut s = m.scenario.clone();
     s.slots = 40;
     let mut pol = Q8Policy::new("obs2".into(), blob).unwrap();
@@ -407,21 +401,23 @@ fn observation_layout_2_through_the_binary() {
     assert!(eps.iter().all(|e| e.mask_violations == 0 && e.slots == 40));
     // `init` with the flag.
     let init = dir.join("init.safetensors");
-    run(&[
-        "init",
-        "--obs-layout",
-        "2",
-        "--hidden",
-        "8",
-        "--set",
-        "U=3",
-        "--out",
-        init.to_str().unwrap(),
-    ]);
-    let p = FloatPolicy::from_safetensors(&std::fs::read(&init).unwrap()).unwrap();
-    assert_eq!(p.dims.layout, ObsLayout::V2);
+    for (flag, layout) in [("1", ObsLayout::V1), ("2", ObsLayout::V2)] {
+        run(&[
+            "init",
+            "--obs-layout",
+            flag,
+            "--hidden",
+            "8",
+            "--set",
+            "U=3",
+            "--out",
+            init.to_str().unwrap(),
+        ]);
+        let p = FloatPolicy::from_safetensors(&std::fs::read(&init).unwrap()).unwrap();
+        assert_eq!(p.dims.layout, layout);
+    }
     check_rejected(
-        &["train", "--obs-layout", "3", "--out", dir.to_str().unwrap()],
+        &["train", "--obs-layout", "4", "--out", dir.to_str().unwrap()],
         "--obs-layout",
     );
 }

@@ -240,25 +240,27 @@ fn robustness_through_the_binary() {
         "the faults change the evaluation"
     );
     // The fault-trained variant trains at the fault point, with the faults, reading
-    // observation layout 2 ...
+    // observation layout 3 as every learned method ...
     let ft = out.join("jobs/paper-k20-a1000__sigma_gnss-10/ma-head-net-faults/seed1");
     let m = trainer::train::Manifest::read(&ft.join("manifest.json")).unwrap();
     assert_eq!(m.scenario.faults.gnss_sigma_m, 10.0);
-    assert_eq!(m.obs_layout, 2);
+    assert_eq!(m.obs_layout, 3);
     let blob = std::fs::read(ft.join("policy.q8")).unwrap();
     let q = onboard::blob::QModel::new(&blob).unwrap();
-    assert_eq!(q.header().obs_layout, 2);
+    assert_eq!(q.header().obs_layout, 3);
     assert_eq!(
         result("paper-k20-a1000__sigma_gnss-10/ma-head-net-faults/seed1")
             .trainer
             .as_deref(),
-        Some("v3/default/obs2")
+        Some("v4/default/obs3")
     );
-    // ... and trains its own (layout-2) model where there are none: not the plain one's.
+    // ... and where there are none it trains as the plain method does (layout 3, faults
+    // randomized in training, trainer version 4): the same model, the same figures.
     let free = out.join("jobs/paper-k20-a1000/ma-head-net-faults/seed1");
     let m = trainer::train::Manifest::read(&free.join("manifest.json")).unwrap();
-    assert_eq!((m.obs_layout, m.scenario.faults.gnss_sigma_m), (2, 0.0));
-    assert_ne!(
+    assert_eq!((m.obs_layout, m.scenario.faults.gnss_sigma_m), (3, 0.0));
+    assert!(m.hyper.fault_randomization > 0.0);
+    assert_eq!(
         result("paper-k20-a1000/ma-head-net-faults/seed1").episodes,
         base.episodes
     );

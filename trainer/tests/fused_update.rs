@@ -233,12 +233,17 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
         // Each profile, and each with an entropy bonus that weighs as much as the surrogate
         // (at 0.01 and 0.05 an error in its gradient would hide under the rounding).
         let profiles = [Hyper::default_profile(), Hyper::paper()];
-        let heavy = profiles.map(|h| Hyper { entropy: 2.0, ..h });
+        // The heavy variants weigh the gate prior as much too.
+        let heavy = profiles.map(|h| Hyper {
+            entropy: 2.0,
+            gate_prior: 0.5,
+            ..h
+        });
         for hyper in profiles.into_iter().chain(heavy) {
             for shared in [false, true] {
                 let what = format!(
-                    "{method:?} {:?} entropy {} shared={shared}",
-                    hyper.profile, hyper.entropy
+                    "{method:?} {:?} entropy {} gate prior {} shared={shared}",
+                    hyper.profile, hyper.entropy, hyper.gate_prior
                 );
                 let mut l = learner(method, hyper, shared);
                 let b = batch(&mut l, 11);
@@ -335,6 +340,50 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
                 moved > 1000,
                 "{method:?}: the update moved only {moved} entries by half a step"
             );
+        }
+    }
+}
+
+/// Gate logits driven to ±50 saturate ζ = σ(g) (1 or 0 in f32): the surrogate's gradient into
+/// the gate is then exactly 0 (the gate is dead), and the gate prior c_g mean Σ g² still pulls
+/// it back with 2 c_g g on each gate bias, in the fused update and in autodiff alike.
+#[test]
+fn a_saturated_gate_is_pulled_back_by_the_gate_prior() {
+    for sign in [1.0f32, -1.0] {
+        for c in [0.0, 0.1] {
+            let hyper = Hyper {
+                gate_prior: c,
+                ..Hyper::default_profile()
+            };
+            // One actor per UAV: actor 0's loss is its own rows' mean.
+            let mut l = learner(Method::MaHeadNet, hyper, false);
+            let a = &l.actors[0];
+            a.wg.set(&a.wg.zeros_like().unwrap()).unwrap();
+            let bias = candle_core::Tensor::new(&[50.0 * sign; 3], &candle_core::Device::Cpu);
+            a.bg.set(&bias.unwrap()).unwrap();
+            let b = batch(&mut l, 3);
+            // One minibatch's worth of rows (as the other tests: half the batch).
+            let units: Vec<u32> = (0..b.units as u32).step_by(2).collect();
+            let at = l
+                .params()
+                .0
+                .iter()
+                .position(|p| p.as_tensor().id() == l.actors[0].bg.as_tensor().id())
+                .expect("the gate biases are trained");
+            let loss = Loss::Actor { u: 0, factor: None };
+            let mut e = trainer::fused::Engine::new(&l).unwrap();
+            let fused = e.gradient(&l, &b, &loss, &units).unwrap();
+            let auto = l.autodiff_gradient(&b, &loss, &units).unwrap();
+            let want = 2.0 * c as f32 * 50.0 * sign;
+            for g in [&fused[at], &auto[at]] {
+                for (k, &gk) in g.iter().enumerate() {
+                    assert!(
+                        (gk - want).abs() <= 1e-4 * want.abs().max(1.0),
+                        "c_g {c}, g = {}: ∂L/∂b_g[{k}] = {gk}, want {want}",
+                        50.0 * sign
+                    );
+                }
+            }
         }
     }
 }

@@ -98,7 +98,7 @@ fuzz_target!(|data: &[u8]| {
     assert!(m.tra()[d.mv], "masked move chosen");
     assert!(d.interval < p.intervals.len());
     let mut obs = [0.0f32; onboard::MAX_OBS];
-    for layout in [ObsLayout::V1, ObsLayout::V2] {
+    for layout in [ObsLayout::V1, ObsLayout::V2, ObsLayout::V3] {
         let n = observe(&v, &p, layout, 8, &mut obs);
         for &x in &obs[..n] {
             assert!(

@@ -112,7 +112,7 @@ impl Method {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Header {
-    /// Observation layout version ([`ObsLayout::version`]: 1 or 2).
+    /// Observation layout version ([`ObsLayout::version`]: 1, 2 or 3).
     pub obs_layout: u16,
     /// Method.
     pub method: Method,
@@ -183,7 +183,7 @@ impl core::fmt::Display for BlobError {
             BlobError::ObsLayoutMismatch(v) => {
                 write!(
                     f,
-                    "blob was built for observation layout {v}; this runtime reads layouts 1 and 2"
+                    "blob was built for observation layout {v}; this runtime reads layouts 1, 2 and 3"
                 )
             }
             BlobError::BadDims => {

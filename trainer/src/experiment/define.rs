@@ -384,9 +384,9 @@ mod tests {
         };
         assert_eq!(at(&g[3], ft).trained_by(), None);
         assert_eq!(at(&g[0], ft).trained_by(), None);
-        assert_eq!(ft.obs_layout(), onboard::obs::ObsLayout::V2);
+        assert_eq!(ft.obs_layout(), onboard::obs::ObsLayout::V3);
         let plain = MethodId::Learned(Method::MaHeadNet);
-        assert_eq!(plain.obs_layout(), onboard::obs::ObsLayout::V1);
+        assert_eq!(plain.obs_layout(), onboard::obs::ObsLayout::V3);
         assert_eq!(
             at(&g[3], plain).trained_by().unwrap().id(),
             "paper-k20-a1000/ma-head-net/seed1"

@@ -245,7 +245,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
                     threads: 1,
                     hidden: 128,
                     obs_layout: job.method.obs_layout(),
-                    hyper: Hyper::default(),
+                    hyper: Hyper::for_method(crate::hyper::Profile::Default, method),
                     progress: false,
                     eval_episodes: proto.eval_episodes,
                     stop_after_rounds: None,
@@ -353,7 +353,7 @@ mod tests {
             seed: 1,
             steps: proto.steps,
             train_episodes: proto.episodes,
-            trainer: Some(current_identity(&Hyper::default(), ObsLayout::V1)),
+            trainer: Some(current_identity(&Hyper::default(), ObsLayout::V3)),
             mask: experiment_mask().into(),
             episodes: vec![
                 EvalEpisode {
@@ -371,19 +371,22 @@ mod tests {
         };
         let mhn = MethodId::Learned(Method::MaHeadNet);
         let faults = MethodId::TrainedWithFaults(Method::MaHeadNet);
-        assert!(proto.produced(&r, mhn));
-        // The fault-trained variant reads layout 2: a layout-1 result is not its.
-        assert!(!proto.produced(&r, faults));
-        r.trainer = Some("v3/default/obs2".into());
-        assert!(proto.produced(&r, faults) && !proto.produced(&r, mhn));
+        // Every learned method reads layout 3, the fault-trained variant too.
+        assert!(proto.produced(&r, mhn) && proto.produced(&r, faults));
+        assert_eq!(r.trainer.as_deref(), Some("v4/default/obs3"));
         for other in [
             None,
             Some("v1/paper".to_string()),
             Some("v2/paper".to_string()),
             Some("v2/default".to_string()),
+            Some("v3/default".to_string()),
+            Some("v3/default/obs2".to_string()),
+            Some("v4/default".to_string()),
+            Some("v4/default/obs2".to_string()),
         ] {
             r.trainer = other;
             assert!(!proto.produced(&r, mhn), "{:?}", r.trainer);
+            assert!(!proto.produced(&r, faults), "{:?}", r.trainer);
         }
         // A heuristic has no trainer.
         r.train_episodes = 0;

@@ -84,13 +84,11 @@ impl MethodId {
         }
     }
 
-    /// The observation layout its actors read: 2 for the fault-trained variant, else the
-    /// paper's 1.
+    /// The observation layout its actors read: layout 3 for every learned method (a shared
+    /// input, so the comparison stays fair; it has layout 2's neighbour presence and report
+    /// age that the fault-trained variant needs); heuristics read views, not observations.
     pub fn obs_layout(self) -> ObsLayout {
-        match self {
-            MethodId::TrainedWithFaults(_) => ObsLayout::V2,
-            _ => ObsLayout::V1,
-        }
+        ObsLayout::V3
     }
 
     /// The trainer identity its results must carry ([`crate::train::trainer_identity`]);

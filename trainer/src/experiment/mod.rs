@@ -16,6 +16,7 @@
 //! | [`lock`] | one process per job |
 //! | [`load`] | reading results and training curves back |
 //! | [`stats`] | smoothing windows, intervals, episodes to 90 % |
+//! | [`rliable`] | IQM, probability of improvement, bootstrap intervals |
 //! | [`figures`] | each figure as a table, document or chart: final figures |
 //! | [`curves`] | … training curves and rule reliance |
 //! | [`table`] | tables and the CSV / markdown / PNG writers |
@@ -30,6 +31,7 @@ pub mod load;
 pub mod lock;
 pub mod method;
 pub mod point;
+pub mod rliable;
 pub mod schedule;
 pub mod stats;
 pub mod table;

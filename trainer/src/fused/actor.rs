@@ -128,6 +128,8 @@ pub struct LossCfg {
     pub entropy_on: EntropyOn,
     /// Entropy coefficient c_e.
     pub entropy: f32,
+    /// The gate prior's coefficient c_g (0 without trained gates).
+    pub gate_prior: f32,
     /// The clip range [1 − ε, 1 + ε] (computed in f64 and rounded, as the autodiff path does).
     pub clip: (f32, f32),
     /// κ = exp(s) (s trained) or κ itself.
@@ -373,8 +375,11 @@ pub fn policy_pass(
                     g[j] += g_ent * (-qj * (lsm[j] + hk));
                 }
             }
+            // The gate prior c_g mean_w Σ_k g_k² adds 2 c_g g_k per row (times its weight).
             g[p + k] = match cfg.gates {
-                GateMode::Learned => g_zeta * zeta * (1.0 - zeta),
+                GateMode::Learned => {
+                    g_zeta * zeta * (1.0 - zeta) + 2.0 * cfg.gate_prior * c * w.out[r * o + p + k]
+                }
                 GateMode::NoPriors => 0.0,
             };
         }

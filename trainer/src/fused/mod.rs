@@ -141,6 +141,7 @@ fn loss_cfg(l: &Learner) -> LossCfg {
         gates: l.gates,
         entropy_on: h.entropy_on,
         entropy: h.entropy as f32,
+        gate_prior: l.gate_prior() as f32,
         clip: ((1.0 - h.clip) as f32, (1.0 + h.clip) as f32),
         log_kappa: l.actors[0].log_kappa,
         heads: {

@@ -76,8 +76,9 @@ pub struct TrainConfig {
 /// experiment jobs compare it, with the profile, through [`trainer_identity`]). 1: the
 /// trainer before profiles; 2: profiles, κ = exp(s), best-validation export, BPTT chunks;
 /// 3: the feed-forward update by hand ([`crate::fused`]: the same losses and schedule in
-/// another floating-point order).
-pub const TRAINER_VERSION: u32 = 3;
+/// another floating-point order); 4: the gate prior ([`Hyper::gate_prior`]), observation
+/// layout 3 by default and fault randomization in training ([`Hyper::fault_randomization`]).
+pub const TRAINER_VERSION: u32 = 4;
 
 /// `v<version>/<profile>`, and `/obs<n>` for an observation layout other than 1: what
 /// produced a run, from its manifest as JSON (a manifest without `trainer_version` is version 2

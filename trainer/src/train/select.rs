@@ -94,3 +94,31 @@ pub(super) fn choose_export(
         },
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    /// The validation, held-out evaluation and training episodes of run seeds 1–20 never share
+    /// an episode seed (200 validation and evaluation episodes per run, 1 000 training ones):
+    /// choices made on validation episodes never see a test episode.
+    #[test]
+    fn validation_evaluation_and_training_seeds_never_overlap() {
+        use host_sim::rng::episode_seed;
+        let (mut val, mut test, mut train) = (HashSet::new(), HashSet::new(), HashSet::new());
+        for run in 1..=20u64 {
+            for e in 0..200 {
+                val.insert(episode_seed(validation_seed(run), e));
+                test.insert(episode_seed(eval_seed(run), e));
+            }
+            for e in 0..1000 {
+                train.insert(episode_seed(run, e));
+            }
+        }
+        assert_eq!((val.len(), test.len(), train.len()), (4000, 4000, 20000));
+        assert!(val.is_disjoint(&test));
+        assert!(val.is_disjoint(&train));
+        assert!(test.is_disjoint(&train));
+    }
+}

@@ -217,9 +217,10 @@ pub struct PolicyArgs {
     #[arg(long, default_value_t = 128)]
     pub hidden: usize,
     /// Observation layout of the actor's input: 1 (the paper's: neighbours as relative
-    /// positions) or 2 (each neighbour also present/absent and the age of its report, for
-    /// training with faults). The exported blob records it; the runtime reads both.
-    #[arg(long, default_value_t = 1)]
+    /// positions, AoI / Δ_th clipped at 10), 2 (each neighbour also present/absent and the age
+    /// of its report) or 3 (layout 2 with the AoI entries ln(1 + Δ/Δ_th), unclipped up to
+    /// 1000 thresholds; the default). The exported blob records it; the runtime reads all three.
+    #[arg(long, default_value_t = 3)]
     pub obs_layout: u16,
 }
 
@@ -237,6 +238,6 @@ impl PolicyArgs {
     /// The observation layout (the error names the flag and the known layouts).
     pub fn layout(&self) -> Result<ObsLayout> {
         ObsLayout::from_version(self.obs_layout)
-            .ok_or_else(|| anyhow!("--obs-layout: unknown layout {} (1, 2)", self.obs_layout))
+            .ok_or_else(|| anyhow!("--obs-layout: unknown layout {} (1, 2, 3)", self.obs_layout))
     }
 }

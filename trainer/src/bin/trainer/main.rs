@@ -133,7 +133,7 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
             a.profile
         )
     })?;
-    let mut hyper = trainer::ppo::Hyper::of(profile);
+    let mut hyper = trainer::ppo::Hyper::for_method(profile, method);
     if let Some(k) = a.kappa0 {
         if !(k.is_finite() && k > 0.0) {
             return Err(anyhow!("--kappa0 {k}: must be a positive number"));
