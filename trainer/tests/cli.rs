@@ -421,3 +421,100 @@ fn observation_layouts_through_the_binary() {
         "--obs-layout",
     );
 }
+
+/// `trainer stats` through the binary and the files it reads: two methods' `eval.json` of two
+/// seeds each, the figures computed by hand. MA-HEAD-Net P1 {1, 2 | 3, 4}: mean 2.5, IQM
+/// mean(2, 3) = 2.5. WI-Lyap {2, 3 | 4, 100}: mean 27.25, IQM mean(3, 4) = 3.5, one trap
+/// (100 > 3 × median 3.5); MA-HEAD-Net − WI-Lyap = −24.75; P(MA-HEAD-Net better) over the 16
+/// pairs = (4 + 3.5 + 2.5 + 1.5)/16 = 0.71875.
+#[test]
+fn stats_through_the_binary() {
+    use trainer::experiment::{EvalEpisode, JobResult};
+    let dir = std::env::temp_dir().join(format!("trainer-stats-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let point = "paper-k20-a1000";
+    for (method, runs) in [
+        ("ma-head-net", [[1.0, 2.0], [3.0, 4.0]]),
+        ("wi-lyap", [[2.0, 3.0], [4.0, 100.0]]),
+    ] {
+        for (s, eps) in runs.iter().enumerate() {
+            let seed = s as u64 + 1;
+            let d = dir.join(format!("{point}/{method}/seed{seed}"));
+            std::fs::create_dir_all(&d).unwrap();
+            let r = JobResult {
+                job: format!("{point}/{method}/seed{seed}"),
+                method: method.into(),
+                seed,
+                steps: 1000,
+                train_episodes: 0,
+                trainer: None,
+                mask: "reachable".into(),
+                episodes: eps
+                    .iter()
+                    .enumerate()
+                    .map(|(e, &objective)| EvalEpisode {
+                        seed: e as u64,
+                        ret: -objective,
+                        objective,
+                        aoi_lp: 1.0,
+                        aoi_sp: 1.0,
+                        psr_lp: 1.0,
+                        psr_sp: 1.0,
+                        collisions: 0.0,
+                    })
+                    .collect(),
+            };
+            std::fs::write(d.join("eval.json"), serde_json::to_string(&r).unwrap()).unwrap();
+        }
+    }
+    let md = dir.join("stats.md");
+    let out = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["stats", "--jobs", dir.to_str().unwrap(), "--point", point])
+        .args(["--out", md.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&md).unwrap();
+    let row = |m: &str| {
+        text.lines()
+            .find(|l| l.starts_with(&format!("| {m} |")))
+            .unwrap_or_else(|| panic!("no row {m}: {text}"))
+            .split('|')
+            .map(str::trim)
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    let (mhn, wi) = (row("ma-head-net"), row("wi-lyap"));
+    assert_eq!(mhn[3], "2 × 2");
+    assert!(
+        mhn[4].starts_with("2.5 [") && mhn[5].starts_with("2.5 ["),
+        "{mhn:?}"
+    );
+    assert_eq!((mhn[6].as_str(), mhn[7].as_str()), ("0", "—"));
+    assert!(
+        wi[4].starts_with("27.2 [") && wi[5].starts_with("3.5 ["),
+        "{wi:?}"
+    );
+    assert_eq!(wi[6], "1");
+    assert!(wi[7].starts_with("-24.8 ["), "{wi:?}");
+    assert!(wi[8].starts_with("0.72 ["), "{wi:?}");
+    // An unknown reference and a missing point are errors naming them.
+    for (args, needle) in [
+        (vec!["--point", point, "--reference", "nope"], "nope"),
+        (vec!["--point", "no-such-point"], "no-such-point"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(["stats", "--jobs", dir.to_str().unwrap()])
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(needle), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -344,9 +344,10 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
     }
 }
 
-/// Gate logits driven to ±50 saturate ζ = σ(g) (1 or 0 in f32): the surrogate's gradient into
-/// the gate is then exactly 0 (the gate is dead), and the gate prior c_g mean Σ g² still pulls
-/// it back with 2 c_g g on each gate bias, in the fused update and in autodiff alike.
+/// Gate logits driven to ±50 saturate ζ = σ(g) (1, or 2·10⁻²² in f32): the surrogate's
+/// gradient into the gate then vanishes (the gate is dead), and the gate prior c_g mean Σ g²
+/// still pulls it back with 2 c_g g on each gate bias, in the fused update and in autodiff
+/// alike.
 #[test]
 fn a_saturated_gate_is_pulled_back_by_the_gate_prior() {
     for sign in [1.0f32, -1.0] {

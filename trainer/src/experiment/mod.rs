@@ -17,6 +17,7 @@
 //! | [`load`] | reading results and training curves back |
 //! | [`stats`] | smoothing windows, intervals, episodes to 90 % |
 //! | [`rliable`] | IQM, probability of improvement, bootstrap intervals |
+//! | [`intervals`] | `trainer stats`: every method at a point with those intervals |
 //! | [`figures`] | each figure as a table, document or chart: final figures |
 //! | [`curves`] | … training curves and rule reliance |
 //! | [`table`] | tables and the CSV / markdown / PNG writers |
@@ -26,6 +27,7 @@ pub mod collect;
 pub mod curves;
 pub mod define;
 pub mod figures;
+pub mod intervals;
 pub mod job;
 pub mod load;
 pub mod lock;

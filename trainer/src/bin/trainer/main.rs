@@ -214,6 +214,30 @@ fn real_main() -> Result<()> {
     });
     match cli.command {
         Command::Experiment(a) => experiment(&a)?,
+        Command::Stats {
+            jobs,
+            points,
+            reference,
+            f32,
+            seed,
+            out,
+        } => {
+            use trainer::experiment::intervals::{load_point, markdown, rows};
+            let mut md = String::new();
+            for p in &points {
+                let scores = load_point(std::path::Path::new(&jobs), p, f32)
+                    .map_err(|e| anyhow!("stats: {e}"))?;
+                if !scores.iter().any(|m| m.method == reference) {
+                    return Err(anyhow!("stats: {p}: no results of --reference {reference}"));
+                }
+                md.push_str(&markdown(p, &reference, &rows(&scores, &reference, seed)));
+                md.push('\n');
+            }
+            match out {
+                Some(path) => std::fs::write(&path, &md).map_err(|e| anyhow!("{path}: {e}"))?,
+                None => print!("{md}"),
+            }
+        }
         Command::Train(a) => {
             let cfg = train_config(&a)?;
             let m = trainer::train::train(&cfg).map_err(|e| anyhow!("train: {e}"))?;
