@@ -101,6 +101,9 @@ pub fn load_point(jobs: &Path, point: &str, f32: bool) -> Result<Vec<MethodScore
     Ok(out)
 }
 
+/// An estimate and its 95 % interval (value, low, high).
+pub type Estimate = (f64, f64, f64);
+
 /// One row of the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
@@ -113,15 +116,15 @@ pub struct Row {
     /// Episodes over all seeds.
     pub episodes: usize,
     /// Mean P1 and its interval.
-    pub mean: (f64, f64, f64),
+    pub mean: Estimate,
     /// IQM of P1 and its interval.
-    pub iqm: (f64, f64, f64),
+    pub iqm: Estimate,
     /// Episodes above [`TRAP_FACTOR`] × the method's median.
     pub traps: usize,
     /// Against the reference: mean(reference) − mean(this) and its interval (negative: the
     /// reference is better), and P(reference better than this) and its interval; `None` on
     /// the reference's own row.
-    pub vs_reference: Option<((f64, f64, f64), (f64, f64, f64))>,
+    pub vs_reference: Option<(Estimate, Estimate)>,
 }
 
 /// The rows of a point: every method's estimates, and each against `reference`. Seeded
@@ -170,8 +173,8 @@ pub fn rows(scores: &[MethodScores], reference: &str, seed: u64) -> Vec<Row> {
 
 /// The markdown table of a point.
 pub fn markdown(point: &str, reference: &str, rows: &[Row]) -> String {
-    let f = |(v, lo, hi): (f64, f64, f64)| format!("{v:.1} [{lo:.1}, {hi:.1}]");
-    let p = |(v, lo, hi): (f64, f64, f64)| format!("{v:.2} [{lo:.2}, {hi:.2}]");
+    let f = |(v, lo, hi): Estimate| format!("{v:.1} [{lo:.1}, {hi:.1}]");
+    let p = |(v, lo, hi): Estimate| format!("{v:.2} [{lo:.2}, {hi:.2}]");
     let mut s = format!(
         "### {point}\n\n| method | path | seeds × episodes | mean P1 [95 % CI] | IQM P1 [95 % CI] \
          | traps (> {TRAP_FACTOR}× median) | {reference} − method, mean [95 % CI] \
