@@ -16,6 +16,29 @@ mkdir -p "$OUT" runs
 # Its own copy of the binary: a rebuild while the jobs go on cannot change them.
 [ -x runs/headline-trainer ] || cp target/release/trainer runs/headline-trainer
 export TRAINER="$PWD/runs/headline-trainer"
+# The tuning ran each method's chosen configuration at paper-k20-a1000 with the same flags,
+# seeds and binary as these jobs: its runs are these jobs' training (TUNE_RUNS, default
+# runs/tune; results/tuning/choice.json names the configurations), copied in, not trained
+# again. MA-HEAD-Net's seed 1 is trained again anyway, and its metrics.csv must equal the
+# tuning run's byte for byte.
+TUNE_RUNS="${TUNE_RUNS:-runs/tune}"
+if [ -f results/tuning/choice.json ] && [ -d "$TUNE_RUNS" ]; then
+  python3 - "$TUNE_RUNS" "$OUT/jobs/paper-k20-a1000" <<'PY'
+import json, os, shutil, sys
+runs, jobs = sys.argv[1:]
+for method, c in json.load(open("results/tuning/choice.json")).items():
+    for s in range(1, c["seeds"] + 1):
+        src, dst = f"{runs}/{method}/{c['config']}/seed{s}", f"{jobs}/{method}/seed{s}"
+        if (method, s) == ("ma-head-net", 1) or not os.path.exists(f"{src}/manifest.json"):
+            continue
+        if not os.path.exists(f"{dst}/manifest.json"):
+            os.makedirs(dst, exist_ok=True)
+            for f in os.listdir(src):
+                if f.endswith((".json", ".csv", ".safetensors", ".q8")) and not f.startswith("checkpoint"):
+                    shutil.copy(f"{src}/{f}", dst)
+            print(f"reused {src} -> {dst}")
+PY
+fi
 "$TRAINER" experiment reward-convergence --seeds "$SEEDS" --out "$OUT" --emit-jobs
 list="$OUT/jobs-reward-convergence.txt"
 {
@@ -27,6 +50,11 @@ list="$OUT/jobs-reward-convergence.txt"
   done
 } > "$OUT/jobs-ordered.txt"
 xargs -P "${JOBS:-2}" -d '\n' -I{} bash -c '{} --quiet' < "$OUT/jobs-ordered.txt"
+c=$(python3 -c 'import json; print(json.load(open("results/tuning/choice.json"))["ma-head-net"]["config"])' 2>/dev/null || true)
+if [ -n "$c" ] && [ -f "$TUNE_RUNS/ma-head-net/$c/seed1/metrics.csv" ]; then
+  cmp "$TUNE_RUNS/ma-head-net/$c/seed1/metrics.csv" "$OUT/jobs/paper-k20-a1000/ma-head-net/seed1/metrics.csv" \
+    && echo "reproduced: the job's training equals the tuning run's byte for byte"
+fi
 "$TRAINER" experiment reward-convergence --seeds "$SEEDS" --out "$OUT" --collect --quiet
 mkdir -p results/learning-v2
 "$TRAINER" stats --jobs "$OUT/jobs" --point paper-k20-a1000 --point paper-k20-a1500 \

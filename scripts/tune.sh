@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The tuning of issue 24, decided on validation episodes only: every learned method gets the
-# same number of tried configurations of its own knobs (3), each trained with the full
+# same number of tried configurations of its own knobs (4), each trained with the full
 # protocol (EPISODES=1000, default profile, observation layout 3) at SCENARIO for SEEDS, JOBS at
-# a time, one thread each, into RUNS_DIR/<method>/<config>/seed<s>/. Two shared checks come
-# beside them (MA-HEAD-Net without fault randomization, and with layout 1). Then
+# a time, one thread each, into RUNS_DIR/<method>/<config>/seed<s>/. Three shared checks come
+# beside them (MA-HEAD-Net without fault randomization, and with layouts 1 and 2). Then
 # scripts/tune_summary.py reads only the runs' validation.csv (never the
 # held-out evaluation in manifest.json) and writes results/tuning/{table.md,choice.json}.
 # Resumable: finished runs (manifest.json present) are skipped, the others resume from their

@@ -35,6 +35,9 @@ def main(runs, out):
                 method, name, *flags = line.split()
                 configs[(method, name)] = " ".join(flags)
                 order.append((method, name))
+    # Each method's candidates together (in file order), the shared checks last.
+    methods = list(dict.fromkeys(m for m, _ in order))
+    order = sorted(order, key=lambda k: (k[1].startswith("check-"), methods.index(k[0])))
     table, choice = [], {}
     for method, name in order:
         d = os.path.join(runs, method, name)

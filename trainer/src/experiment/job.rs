@@ -34,14 +34,10 @@ pub struct EvalEpisode {
     /// SP PSR.
     #[serde(with = "nan_as_null")]
     pub psr_sp: f64,
-    /// Collisions (UAV pairs closer than d_safe, summed over the slots); NaN in results older
-    /// than the field.
-    #[serde(default = "nan", with = "nan_as_null")]
+    /// Collisions (UAV pairs closer than d_safe, summed over the slots). Required: a result
+    /// without it (older than the field) is refused, so no table can mix in a missing count.
+    #[serde(with = "nan_as_null")]
     pub collisions: f64,
-}
-
-fn nan() -> f64 {
-    f64::NAN
 }
 
 impl From<&host_sim::run::EpisodeSummary> for EvalEpisode {
@@ -443,11 +439,10 @@ mod tests {
         let back: JobResult = serde_json::from_str(&t).unwrap();
         assert!(back.episodes[0].psr_lp.is_nan());
         assert!(back.episodes[0].collisions.is_nan());
-        // Results older than the collisions field read it as NaN.
+        // A result without the collisions field (older than it) is refused, naming it.
         let old = t.replace(",\"collisions\":null", "");
         assert_ne!(old, t);
-        let back: JobResult = serde_json::from_str(&old).unwrap();
-        assert!(back.episodes[0].collisions.is_nan());
-        assert_eq!(back.episodes[0].psr_sp, 1.0);
+        let e = serde_json::from_str::<JobResult>(&old).unwrap_err();
+        assert!(e.to_string().contains("collisions"), "{e}");
     }
 }
