@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The tuning of issue 24, decided on validation episodes only: every learned method gets the
-# same number of tried configurations of its own knobs (4), each trained with the full
+# same number of tried configurations of its own knobs (5), each trained with the full
 # protocol (EPISODES=1000, default profile, observation layout 3) at SCENARIO for SEEDS, JOBS at
 # a time, one thread each, into RUNS_DIR/<method>/<config>/seed<s>/. Three shared checks come
 # beside them (MA-HEAD-Net without fault randomization, and with layouts 1 and 2). Then

@@ -86,6 +86,11 @@ pub struct Hyper {
     /// 0 turns it off; only trained gates (MA-HEAD-Net) have it.
     #[serde(default)]
     pub gate_prior: f64,
+    /// The gate heads read the actor's last hidden layer detached: their loss (surrogate
+    /// through ζ, gate prior) trains the gate weights only, not the trunk the policy heads
+    /// share. Only trained gates (MA-HEAD-Net) have it.
+    #[serde(default)]
+    pub gate_detach: bool,
     /// What the entropy bonus is taken on.
     pub entropy_on: EntropyOn,
     /// Value-loss coefficient.
@@ -141,6 +146,7 @@ impl Hyper {
             clip: 0.1,
             entropy: 0.05,
             gate_prior: 0.0,
+            gate_detach: false,
             entropy_on: EntropyOn::Fused,
             value: 0.5,
             epochs: 4,

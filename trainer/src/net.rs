@@ -52,6 +52,9 @@ pub struct ActorVars {
     pub log_kappa: bool,
     /// LSTM cell between the two hidden layers (LSTM-MAPPO only).
     pub lstm: Option<LstmVars>,
+    /// The gate heads read the second hidden layer without passing gradient back into it
+    /// ([`crate::hyper::Hyper::gate_detach`]); the forward pass is the same.
+    pub detach_gate: bool,
 }
 
 /// An LSTM cell of width H: gates = W_ih x + W_hh h + b in the order (i, f, g, o).
@@ -139,6 +142,7 @@ impl ActorVars {
             kappa: var(&kappa, &[3], dev)?,
             log_kappa,
             lstm: None,
+            detach_gate: false,
         })
     }
 
@@ -246,9 +250,14 @@ impl ActorVars {
             };
         }
         let h2 = linear(&h1, &self.w2, &self.b2)?.relu()?;
+        let gate_in = if self.detach_gate {
+            h2.detach()
+        } else {
+            h2.clone()
+        };
         Ok((
             linear(&h2, &self.wh, &self.bh)?,
-            linear(&h2, &self.wg, &self.bg)?,
+            linear(&gate_in, &self.wg, &self.bg)?,
         ))
     }
 }

@@ -89,6 +89,10 @@ impl Learner {
             Method::Happo => (GateMode::NoPriors, false, false, true),
             Method::LstmMappo => (GateMode::NoPriors, false, false, false),
         };
+        let mut actors = actors;
+        for a in &mut actors {
+            a.detach_gate = train_gates && hyper.gate_detach;
+        }
         let mut l = Learner {
             actors,
             critic,

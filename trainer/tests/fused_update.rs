@@ -233,17 +233,18 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
         // Each profile, and each with an entropy bonus that weighs as much as the surrogate
         // (at 0.01 and 0.05 an error in its gradient would hide under the rounding).
         let profiles = [Hyper::default_profile(), Hyper::paper()];
-        // The heavy variants weigh the gate prior as much too.
+        // The heavy variants weigh the gate prior as much too, with the gate input detached.
         let heavy = profiles.map(|h| Hyper {
             entropy: 2.0,
             gate_prior: 0.5,
+            gate_detach: true,
             ..h
         });
         for hyper in profiles.into_iter().chain(heavy) {
             for shared in [false, true] {
                 let what = format!(
-                    "{method:?} {:?} entropy {} gate prior {} shared={shared}",
-                    hyper.profile, hyper.entropy, hyper.gate_prior
+                    "{method:?} {:?} entropy {} gate prior {} detached {} shared={shared}",
+                    hyper.profile, hyper.entropy, hyper.gate_prior, hyper.gate_detach
                 );
                 let mut l = learner(method, hyper, shared);
                 let b = batch(&mut l, 11);
@@ -385,6 +386,46 @@ fn a_saturated_gate_is_pulled_back_by_the_gate_prior() {
                     );
                 }
             }
+        }
+    }
+}
+
+/// With the gate input detached, the gate weights' and the policy heads' gradients are those of
+/// the attached network, and the trunk's (first two layers) change: the gate's loss no longer
+/// reaches them. Both engines agree on both.
+#[test]
+fn a_detached_gate_leaves_the_trunk_to_the_policy_heads() {
+    let grads = |detach: bool| {
+        let hyper = Hyper {
+            gate_prior: 0.5,
+            gate_detach: detach,
+            ..Hyper::default_profile()
+        };
+        let mut l = learner(Method::MaHeadNet, hyper, false);
+        let b = batch(&mut l, 7);
+        let units: Vec<u32> = (0..b.units as u32).step_by(2).collect();
+        let loss = Loss::Actor { u: 0, factor: None };
+        let mut e = trainer::fused::Engine::new(&l).unwrap();
+        let fused = e.gradient(&l, &b, &loss, &units).unwrap();
+        let auto = l.autodiff_gradient(&b, &loss, &units).unwrap();
+        assert_close(&format!("detached {detach}"), &fused, &auto);
+        fused
+    };
+    let (attached, detached) = (grads(false), grads(true));
+    // Actor 0's parameters in Learner::params order: w1 b1 w2 b2 wh bh, then wg bg κ.
+    for (i, (a, d)) in attached.iter().zip(&detached).enumerate().take(9) {
+        let diff = a
+            .iter()
+            .zip(d)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        if i < 4 {
+            assert!(
+                diff > 1e-6,
+                "parameter {i}: the trunk's gradient must change"
+            );
+        } else {
+            assert_eq!(a, d, "parameter {i}: heads, gates and κ see the same h2");
         }
     }
 }

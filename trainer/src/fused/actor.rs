@@ -130,6 +130,8 @@ pub struct LossCfg {
     pub entropy: f32,
     /// The gate prior's coefficient c_g (0 without trained gates).
     pub gate_prior: f32,
+    /// The gate logits' gradient stops at the gate weights (detached gate input).
+    pub detach_gate: bool,
     /// The clip range [1 − ε, 1 + ε] (computed in f64 and rounded, as the autodiff path does).
     pub clip: (f32, f32),
     /// κ = exp(s) (s trained) or κ itself.
@@ -393,6 +395,12 @@ pub fn policy_pass(
     let t = |r: &std::ops::Range<usize>| &theta[r.clone()];
     let (gw, gb) = split_wb(grad, &at.w3, &at.b3);
     gemm::weight_grad(&w.g_out, &w.h2, gw, gb, n);
+    if cfg.detach_gate {
+        // h2 → gate logits is cut: the gate rows add nothing to ∂L/∂h2.
+        for r in 0..n {
+            w.g_out[r * o + p..(r + 1) * o].fill(0.0);
+        }
+    }
     gemm::input_grad(&w.g_out, t(&at.w3), &mut w.g2, n, o);
     gemm::relu_grad(&w.a2[..n * h], &mut w.g2[..n * h]);
     let (gw, gb) = split_wb(grad, &at.w2, &at.b2);

@@ -142,6 +142,7 @@ fn loss_cfg(l: &Learner) -> LossCfg {
         entropy_on: h.entropy_on,
         entropy: h.entropy as f32,
         gate_prior: l.gate_prior() as f32,
+        detach_gate: l.actors[0].detach_gate,
         clip: ((1.0 - h.clip) as f32, (1.0 + h.clip) as f32),
         log_kappa: l.actors[0].log_kappa,
         heads: {
