@@ -39,15 +39,15 @@ def main():
     for arg in sys.argv[3:]:
         label, dirs = arg.split("=", 1)
         configs.append((label, [load(d) for d in dirs.split(",")]))
-    PW, PH, L, T, G = 300, 170, 50, 50, 40
+    PW, PH, L, T, G = 300, 170, 50, 72, 40
     W, H = L + 3 * (PW + G), T + 2 * (PH + G) + 30
     parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="11">',
              f'<rect width="{W}" height="{H}" fill="white"/>',
              f'<text x="{W/2}" y="18" text-anchor="middle" font-size="14">{title}</text>']
     for k, (label, _) in enumerate(configs):
-        x = L + 160 * k
-        parts.append(f'<line x1="{x}" y1="34" x2="{x+24}" y2="34" stroke="{COLORS[k]}" stroke-width="2"/>')
-        parts.append(f'<text x="{x+30}" y="38">{label}</text>')
+        x = L + 200 * k
+        parts.append(f'<line x1="{x}" y1="40" x2="{x+24}" y2="40" stroke="{COLORS[k]}" stroke-width="2"/>')
+        parts.append(f'<text x="{x+30}" y="44">{label}</text>')
     for u in (0, 1):
         for j, h in enumerate(HEADS):
             x0, y0 = L + j * (PW + G), T + u * (PH + G)
