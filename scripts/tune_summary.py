@@ -7,8 +7,8 @@ and OUT/choice.json. A configuration's score is the mean over its seeds of the m
 objective P1 of the last five validations (episodes 800-1000: 20 episodes per seed, and a
 configuration that learns and then collapses, as a saturating gate does, is not rescued by one
 lucky early validation); the best single validation (what the export picks) is shown beside
-it. Per method the candidate with the lowest score is chosen; `check-` configurations are
-reported, never chosen. manifest.json is not read: it holds the held-out evaluation.
+it. Per method the candidate with the lowest score among those with every seed is chosen;
+`check-` configurations are reported, never chosen. manifest.json is not read: it holds the held-out evaluation.
 Usage: scripts/tune_summary.py RUNS OUT
 """
 import csv
@@ -56,11 +56,15 @@ def main(runs, out):
             continue
         score = sum(last) / n
         table.append((method, name, n, score, sum(best) / n, last, configs[(method, name)]))
-        if not name.startswith("check-"):
-            c = choice.get(method)
-            if c is None or score < c["score"]:
-                choice[method] = {"config": name, "flags": configs[(method, name)],
-                                  "score": score, "seeds": n}
+    # Per method, the best of the candidates with every seed (an unfinished one is not chosen).
+    for method, name, n, score, _, _, flags in table:
+        full = max((t[2] for t in table if t[0] == method and not t[1].startswith("check-")),
+                   default=0)
+        if name.startswith("check-") or score is None or n < full:
+            continue
+        c = choice.get(method)
+        if c is None or score < c["score"]:
+            choice[method] = {"config": name, "flags": flags, "score": score, "seeds": n}
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "choice.json"), "w") as f:
         json.dump(choice, f, indent=2, sort_keys=True)

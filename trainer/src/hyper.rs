@@ -301,11 +301,26 @@ impl Hyper {
             return base;
         }
         match method {
-            Method::MaHeadNet
-            | Method::FixedGate
-            | Method::Mappo
-            | Method::Happo
-            | Method::LstmMappo => base,
+            Method::MaHeadNet => Hyper {
+                gate_prior: 0.01,
+                gate_detach: true,
+                ..base
+            },
+            Method::FixedGate => Hyper {
+                kappa0: 4.0,
+                lr: 3e-4,
+                ..base
+            },
+            Method::Mappo => Hyper {
+                lr: 3e-4,
+                entropy: 0.03,
+                ..base
+            },
+            Method::Happo => Hyper {
+                entropy: 0.03,
+                ..base
+            },
+            Method::LstmMappo => base,
         }
     }
 }
@@ -313,5 +328,34 @@ impl Hyper {
 impl Default for Hyper {
     fn default() -> Self {
         Self::default_profile()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use onboard::blob::Method;
+
+    /// The default profile of each method is its tuning choice: the flags of
+    /// `results/tuning/choice.json` (written by `scripts/tune_summary.py` from validation
+    /// episodes only) applied to the shared default profile give `Hyper::for_method`.
+    #[test]
+    fn the_default_profile_per_method_is_the_tuning_choice() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../results/tuning/choice.json");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        for m in Method::ALL {
+            let flags = v[m.name()]["flags"]
+                .as_str()
+                .unwrap_or_else(|| panic!("{path}: no choice for {}", m.name()));
+            let mut h = Hyper::default_profile();
+            let mut it = flags.split_whitespace();
+            while let Some(f) = it.next() {
+                assert_eq!(f, "--hyper", "{}: only --hyper flags are knobs", m.name());
+                h = Hyper::with_override(&h, it.next().unwrap()).unwrap();
+            }
+            assert_eq!(Hyper::for_method(Profile::Default, m), h, "{}", m.name());
+            assert_eq!(Hyper::for_method(Profile::Paper, m), Hyper::paper());
+        }
     }
 }
