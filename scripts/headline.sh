@@ -19,8 +19,8 @@ export TRAINER="$PWD/runs/headline-trainer"
 # The tuning ran each method's chosen configuration at paper-k20-a1000 with the same flags,
 # seeds and binary as these jobs: its runs are these jobs' training (TUNE_RUNS, default
 # runs/tune; results/tuning/choice.json names the configurations), copied in, not trained
-# again. MA-HEAD-Net's seed 1 is trained again anyway, and its metrics.csv must equal the
-# tuning run's byte for byte.
+# again. MA-HEAD-Net's seed 1 is trained again anyway, and its metrics.csv (but the wall-clock
+# column) and policy.q8 must equal the tuning run's byte for byte.
 TUNE_RUNS="${TUNE_RUNS:-runs/tune}"
 if [ -f results/tuning/choice.json ] && [ -d "$TUNE_RUNS" ]; then
   python3 - "$TUNE_RUNS" "$OUT/jobs/paper-k20-a1000" <<'PY'
@@ -52,8 +52,12 @@ list="$OUT/jobs-reward-convergence.txt"
 xargs -P "${JOBS:-2}" -d '\n' -I{} bash -c '{} --quiet' < "$OUT/jobs-ordered.txt"
 c=$(python3 -c 'import json; print(json.load(open("results/tuning/choice.json"))["ma-head-net"]["config"])' 2>/dev/null || true)
 if [ -n "$c" ] && [ -f "$TUNE_RUNS/ma-head-net/$c/seed1/metrics.csv" ]; then
-  cmp "$TUNE_RUNS/ma-head-net/$c/seed1/metrics.csv" "$OUT/jobs/paper-k20-a1000/ma-head-net/seed1/metrics.csv" \
-    && echo "reproduced: the job's training equals the tuning run's byte for byte"
+  # Every column but the last (wall_s, the wall clock), and the exported policy.
+  diff <(rev "$TUNE_RUNS/ma-head-net/$c/seed1/metrics.csv" | cut -d, -f2- | rev) \
+    <(rev "$OUT/jobs/paper-k20-a1000/ma-head-net/seed1/metrics.csv" | cut -d, -f2- | rev) >/dev/null \
+    && cmp -s "$TUNE_RUNS/ma-head-net/$c/seed1/policy.q8" "$OUT/jobs/paper-k20-a1000/ma-head-net/seed1/policy.q8" \
+    && echo "reproduced: the job's training and policy equal the tuning run's byte for byte" \
+    || echo "NOT reproduced: the job's training differs from the tuning run's"
 fi
 "$TRAINER" experiment reward-convergence --seeds "$SEEDS" --out "$OUT" --collect --quiet
 mkdir -p results/learning-v2
