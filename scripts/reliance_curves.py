@@ -9,19 +9,11 @@ Usage: scripts/reliance_curves.py OUT.svg TITLE LABEL=DIR[,DIR...] [LABEL=DIR...
 import csv
 import sys
 
+from distribution_check import smooth  # the 50-episode moving mean
+
 HEADS = ["sch", "tra", "int"]
 NAMES = {"sch": "scheduling", "tra": "trajectory", "int": "interval"}
 COLORS = ["#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd"]
-
-
-def smooth(ys, w=50):
-    out, acc = [], 0.0
-    for i, y in enumerate(ys):
-        acc += y
-        if i >= w:
-            acc -= ys[i - w]
-        out.append(acc / min(i + 1, w))
-    return out
 
 
 def load(d):

@@ -17,19 +17,7 @@ import statistics
 import subprocess
 import sys
 
-M = (1 << 64) - 1
-
-
-def mix(z):
-    z = (z + 0x9E3779B97F4A7C15) & M
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & M
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & M
-    return z ^ (z >> 31)
-
-
-def eval_seed(seed):
-    """trainer::train::eval_seed: the run seed of the held-out evaluation episodes."""
-    return mix(seed ^ 0xE7A15EED)
+from seeds import eval_seed  # the trainer's seed streams
 
 
 def run(scenario, policy, seed, episodes, sets):
