@@ -112,7 +112,57 @@ def loss():
     return out
 
 
-TABLES = {"headline": headline, "robustness": robustness, "loss": loss}
+RESULTS_V2 = os.path.join(ROOT, "results", "experiments-v2")
+POINTS = [("paper-k20-a1000", "K=20, d=1000"), ("paper-k20-a1500", "K=20, d=1500"),
+          ("paper-k40-a1000", "K=40, d=1000"), ("paper-k40-a1500", "K=40, d=1500")]
+
+
+def stats_v2(experiment):
+    """(point, method) -> the objective row of results/experiments-v2/<experiment>/stats.csv."""
+    path = os.path.join(RESULTS_V2, experiment, "stats.csv")
+    if not os.path.exists(path):
+        return {}
+    with open(path, newline="") as f:
+        return {(r["point"], r["method"]): r for r in csv.DictReader(f) if r["figure"] == "objective"}
+
+
+def headline_v2():
+    """P1 at the four headline points from the second round (trainer version 4, the
+    collision-free mask): mean [bootstrap 95 %] over every episode of every seed, the best
+    mean in bold, seeds in parentheses where fewer than 5; then P(MA-HEAD-Net better)."""
+    s = stats_v2("reward-convergence")
+    out = ["| point | " + " | ".join(LABEL[m] for m in PAPER) + " |",
+           "| --- |" + " ---: |" * len(PAPER)]
+    poi = ["| P(MA-HEAD-Net better) | " + " | ".join(LABEL[m] for m in PAPER[1:]) + " |",
+           "| --- |" + " ---: |" * (len(PAPER) - 1)]
+    for p, name in POINTS:
+        rows = {m: s.get((p, m)) for m in PAPER}
+        done = [float(r["mean"]) for r in rows.values() if r]
+        best = min(done) if done else None
+        cells = []
+        for m in PAPER:
+            r = rows[m]
+            if not r:
+                cells.append("–")
+                continue
+            v = float(r["mean"])
+            c = f"{v:.0f} [{float(r['mean_lo']):.0f}, {float(r['mean_hi']):.0f}]"
+            if v == best:
+                c = f"**{c}**"
+            if int(r["seeds"]) < 5:
+                c += f" ({r['seeds']})"
+            cells.append(c)
+        out.append(f"| {name} | " + " | ".join(cells) + " |")
+        pc = []
+        for m in PAPER[1:]:
+            r = rows[m]
+            pc.append(f"{float(r['p_ma_head_net_better']):.2f} [{float(r['p_lo']):.2f}, "
+                      f"{float(r['p_hi']):.2f}]" if r and rows["ma-head-net"] else "–")
+        poi.append(f"| {name} | " + " | ".join(pc) + " |")
+    return out + [""] + poi
+
+
+TABLES = {"headline": headline, "headline-v2": headline_v2, "robustness": robustness, "loss": loss}
 
 
 FILES = ["README.md", os.path.join("docs", "results.md")]

@@ -1,5 +1,5 @@
 //! PNG figures of the experiments: line charts with a legend, axis labels and optional 95 %
-//! error bars, drawn with plotters' bitmap backend. Text uses DejaVu Sans embedded from the
+//! interval bars (any interval: symmetric or a bootstrap's), drawn with plotters' bitmap backend. Text uses DejaVu Sans embedded from the
 //! `dejavu` crate, so a figure renders the same on every machine (no system font lookup).
 
 use plotters::prelude::*;
@@ -14,8 +14,8 @@ pub struct Series {
     pub name: String,
     /// (x, y) points in x order; NaN points are skipped.
     pub points: Vec<(f64, f64)>,
-    /// Half-width of the 95 % interval at each point (empty: no error bars).
-    pub err: Vec<f64>,
+    /// The 95 % interval (low, high) at each point (empty: no error bars).
+    pub err: Vec<(f64, f64)>,
     /// Dashed line (a reference level, e.g. a heuristic's evaluated return).
     pub dashed: bool,
     /// Index into the palette (the same method keeps its colour in every figure).
@@ -39,6 +39,8 @@ pub struct Chart {
     /// Draw the y axis logarithmically when the data span a decade or more and are all
     /// positive (lower ends of the error bars included); linear otherwise.
     pub log_y: bool,
+    /// Draw the x axis logarithmically (every x positive; linear otherwise).
+    pub log_x: bool,
 }
 
 /// The smallest span (largest / smallest value) drawn on a logarithmic y axis.
@@ -57,25 +59,36 @@ fn uses_log_y(chart: &Chart) -> bool {
             if !p.1.is_finite() {
                 continue;
             }
-            let h = s
+            let (l, h) = s
                 .err
                 .get(i)
                 .copied()
-                .filter(|h| h.is_finite())
-                .unwrap_or(0.0);
-            lo = lo.min(p.1 - h);
-            hi = hi.max(p.1 + h);
+                .filter(|(l, h)| l.is_finite() && h.is_finite())
+                .unwrap_or((p.1, p.1));
+            lo = lo.min(l.min(p.1));
+            hi = hi.max(h.max(p.1));
         }
     }
     lo > 0.0 && hi >= LOG_SPAN * lo
 }
 
-/// A series as drawn: points (x, f(y)) and error bars (x, f(y − h), f(y), f(y + h)).
+/// Whether `chart` is drawn with a logarithmic x axis: it asks for one and every finite x
+/// is positive.
+fn uses_log_x(chart: &Chart) -> bool {
+    chart.log_x
+        && chart
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .all(|p| !p.0.is_finite() || p.0 > 0.0)
+}
+
+/// A series as drawn: points (g(x), f(y)) and error bars (g(x), f(low), f(y), f(high)).
 type Drawn = (Vec<(f64, f64)>, Vec<(f64, f64, f64, f64)>);
 
-/// Each series' points and bars mapped by `f` (log10 on a logarithmic axis; NaN points
-/// skipped).
-fn drawn(chart: &Chart, f: impl Fn(f64) -> f64) -> Vec<Drawn> {
+/// Each series' points and bars mapped by `g` (x) and `f` (y) (log10 on a logarithmic axis,
+/// the identity otherwise; NaN points skipped).
+fn drawn(chart: &Chart, g: impl Fn(f64) -> f64, f: impl Fn(f64) -> f64) -> Vec<Drawn> {
     chart
         .series
         .iter()
@@ -85,14 +98,14 @@ fn drawn(chart: &Chart, f: impl Fn(f64) -> f64) -> Vec<Drawn> {
                 .points
                 .iter()
                 .filter(|p| ok(p))
-                .map(|p| (p.0, f(p.1)))
+                .map(|p| (g(p.0), f(p.1)))
                 .collect();
             let bars = s
                 .points
                 .iter()
                 .zip(&s.err)
-                .filter(|(p, h)| ok(p) && h.is_finite())
-                .map(|(p, h)| (p.0, f(p.1 - h), f(p.1), f(p.1 + h)))
+                .filter(|(p, (l, h))| ok(p) && l.is_finite() && h.is_finite())
+                .map(|(p, (l, h))| (g(p.0), f(*l), f(p.1), f(*h)))
                 .collect();
             (pts, bars)
         })
@@ -278,8 +291,10 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let log = uses_log_y(chart);
+    let log_x = uses_log_x(chart);
     let f = |v: f64| if log { v.log10() } else { v };
-    let lines = drawn(chart, f);
+    let g = |v: f64| if log_x { v.log10() } else { v };
+    let lines = drawn(chart, g, f);
     let (x0, x1) = range(lines.iter().flat_map(|l| l.0.iter().map(|p| p.0)));
     let (y0, y1) = range(lines.iter().flat_map(|(pts, bars)| {
         pts.iter()
@@ -306,6 +321,11 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
     } else {
         chart.y_label.clone()
     };
+    let x_desc = if log_x {
+        format!("{} (log scale)", chart.x_label)
+    } else {
+        chart.x_label.clone()
+    };
     let mut c = ChartBuilder::on(&root)
         .caption(&chart.title, ("sans-serif", 22))
         .margin(12)
@@ -314,12 +334,18 @@ pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::err
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|x| e(&x))?;
     c.configure_mesh()
-        .x_desc(&chart.x_label)
+        .x_desc(&x_desc)
         .y_desc(&y_desc)
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(WHITE.mix(0.0))
-        .x_label_formatter(&|v| x_tick(*v, x1 - x0, &chart.x_categories))
+        .x_label_formatter(&|v| {
+            if log_x {
+                log_tick(*v)
+            } else {
+                x_tick(*v, x1 - x0, &chart.x_categories)
+            }
+        })
         .y_label_formatter(&|v| if log { log_tick(*v) } else { tick(*v, y1 - y0) })
         .draw()
         .map_err(|x| e(&x))?;
@@ -386,6 +412,7 @@ mod tests {
             x_categories: vec![],
             series,
             log_y: false,
+            log_x: false,
         };
         let at = |c: &Chart| corner_name(legend_corner(c, (0.0, 1.0), (0.0, 1.0), (900, 600)).0);
         // A line along the top: the legend goes to the lower right.
@@ -461,7 +488,7 @@ mod tests {
                 Series {
                     name: "a".into(),
                     points: vec![(0.0, 1.0), (1.0, f64::NAN), (2.0, 3.0)],
-                    err: vec![0.1, 0.2, 0.3],
+                    err: vec![(0.9, 1.1), (0.0, 0.0), (2.7, 3.3)],
                     dashed: false,
                     color: 0,
                 },
@@ -474,6 +501,7 @@ mod tests {
                 },
             ],
             log_y: false,
+            log_x: false,
         };
         render(&path, &chart, 320, 240).unwrap();
         // The same asking for a log axis: a span of 3.3/0.9 < 10 stays linear; scaled to a
@@ -483,13 +511,25 @@ mod tests {
         assert!(!uses_log_y(&log));
         log.series[0].points[2].1 = 1000.0;
         assert!(uses_log_y(&log));
-        let d = drawn(&log, f64::log10);
+        let d = drawn(&log, |x| x, f64::log10);
         assert_eq!(d[0].0, vec![(0.0, 0.0), (2.0, 3.0)]);
         assert_eq!(d[0].1[0], (0.0, 0.9f64.log10(), 0.0, 1.1f64.log10()));
         render(&path, &log, 320, 240).unwrap();
         // A lower bar end at or below zero keeps the axis linear.
-        log.series[0].err[0] = 1.0;
+        log.series[0].err[0] = (0.0, 2.0);
         assert!(!uses_log_y(&log));
+        // A logarithmic x axis needs every x positive: x = 0 keeps it linear.
+        log.log_x = true;
+        assert!(!uses_log_x(&log));
+        for s in &mut log.series {
+            for p in &mut s.points {
+                p.0 += 1.0;
+            }
+        }
+        assert!(uses_log_x(&log));
+        let d = drawn(&log, f64::log10, |y| y);
+        assert_eq!(d[1].0, vec![(0.0, 2.0), (3f64.log10(), 2.0)]);
+        render(&path, &log, 320, 240).unwrap();
         assert_eq!(
             [0.0, 1.0, 2.0, 2.5, 3.0, 3.5, 4.5, -1.0, -0.5].map(log_tick),
             ["1.0", "10", "100", "320", "1000", "3200", "32k", "0.10", "0.32"]

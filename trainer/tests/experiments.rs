@@ -84,6 +84,33 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
             }
             let aoi = col(&h, "aoi_lp_s");
             assert!(rows.iter().all(|r| r[aoi].parse::<f64>().unwrap() > 0.0));
+            // stats.csv: a row per point × method × figure, the reference's own rows without a
+            // probability of improvement, every other row with one in [0, 1].
+            let (h, rows) = csv(&dir.join("stats.csv"));
+            let n_f = if exp.is_robustness() { 7 } else { 6 };
+            assert_eq!(rows.len(), n_pts * n_m * n_f, "{}", exp.name());
+            let (m, p, lo, hi) = (
+                col(&h, "method"),
+                col(&h, "p_ma_head_net_better"),
+                col(&h, "mean_lo"),
+                col(&h, "mean_hi"),
+            );
+            for r in &rows {
+                if r[m] == "ma-head-net" {
+                    assert_eq!(r[p], "", "{r:?}");
+                } else {
+                    let v: f64 = r[p].parse().unwrap();
+                    assert!((0.0..=1.0).contains(&v), "{r:?}");
+                }
+                let (l, u, v): (f64, f64, f64) = (
+                    r[lo].parse().unwrap(),
+                    r[hi].parse().unwrap(),
+                    r[col(&h, "mean")].parse().unwrap(),
+                );
+                assert!(l <= u && is_number(&r[col(&h, "iqm")]), "{r:?}");
+                // One seed of few episodes: the interval brackets the mean.
+                assert!(l <= v + 1e-9 && v <= u + 1e-9, "{r:?}");
+            }
             let table = read(&dir.join("table.md"));
             assert_eq!(table.matches("| MA-HEAD-Net |").count(), n_pts);
             assert_eq!(table.matches("| WI-Lyap |").count(), n_pts);
@@ -103,6 +130,7 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
                 if exp == Experiment::RewardConvergence {
                     for p in exp.points() {
                         png(&dir.join(format!("return_{}.png", p.id)));
+                        png(&dir.join(format!("profile_{}.png", p.id)));
                     }
                     let claims = read(&dir.join("claims.md"));
                     assert_eq!(claims.matches("| paper-k").count(), n_pts * n_learned);

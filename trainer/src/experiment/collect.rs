@@ -4,7 +4,7 @@
 
 use super::curves::{reliance, training_curves};
 use super::define::{Experiment, Protocol, Seeds};
-use super::figures::{results_table, summary, sweep_charts};
+use super::figures::{profiles, results_table, stats_table, summary, sweep_charts};
 use super::load::{gather, gather_curves};
 use super::load::{Curves, Results};
 use super::table::Output;
@@ -40,10 +40,14 @@ pub fn outputs(exp: Experiment, results: &Results, curves: &Curves) -> Result<Ve
     }
     let mut v = vec![
         Output::csv("results.csv", results_table(exp, results)),
+        Output::csv("stats.csv", stats_table(exp, results)),
         Output::markdown("table.md", summary(exp, results)),
     ];
     if exp.is_curve() {
         v.extend(training_curves(exp, results, curves));
+    }
+    if exp == Experiment::RewardConvergence {
+        v.extend(profiles(exp, results));
     }
     if exp.is_sweep() {
         v.extend(sweep_charts(exp, results));

@@ -215,6 +215,7 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
             x_categories: vec![],
             series,
             log_y: false,
+            log_x: false,
         };
         out.push(Output::png(file, chart));
     }
@@ -355,6 +356,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 x_categories: vec![],
                 series: mean_series,
                 log_y: false,
+                log_x: false,
             },
         ),
         Output::png(
@@ -369,6 +371,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 x_categories: vec![],
                 series: detail_series,
                 log_y: false,
+                log_x: false,
             },
         ),
     ])

@@ -1,13 +1,157 @@
-//! The final figures of SPEC §7 as data: the results table, the headline table and the sweep
-//! charts (the training curves and the rule reliance are in `curves`). Built from loaded results ([`super::load`]); rendered by
+//! The final figures of SPEC §7 as data: the results table, the interval statistics, the
+//! headline table, the sweep charts and the performance profiles (the training curves and the
+//! rule reliance are in `curves`). Built from loaded results ([`super::load`]); rendered by
 //! [`super::table`].
+//!
+//! The statistics follow `rliable` (Agarwal et al., NeurIPS 2021; [`super::rliable`]): per
+//! method and point, the mean and the interquartile mean over every evaluation episode of every
+//! seed, each with a percentile bootstrap 95 % interval that resamples the seeds and, inside
+//! each drawn seed, its episodes ([`Resample::Runs`]: the seed-to-seed spread, which decides
+//! more than the methods here, is in the interval); and MA-HEAD-Net's probability of
+//! improvement over each other method with its interval from the same bootstrap.
 
 use super::define::{Experiment, MethodId, Point};
-use super::job::{episodes, EvalEpisode, Figure, COLLISIONS, FIGURES};
+use super::intervals::{Estimate, REPS};
+use super::job::{episodes, EvalEpisode, Figure, JobResult, COLLISIONS, FIGURES};
 use super::load::Results;
+use super::rliable::{bootstrap_ci, iqm, mean, pooled, prob_improvement, Resample};
 use super::table::{Align, Cell, Doc, Output, Section, Table};
 use crate::plot::{Chart, Series};
 use host_sim::run::mean_ci95;
+use onboard::blob::Method;
+
+/// The method every other is compared with (probability of improvement).
+pub const REFERENCE: MethodId = MethodId::Learned(Method::MaHeadNet);
+
+/// Whether a lower value of figure `col` is better (P1, AoI, collisions) or a higher one
+/// (PSR, return).
+pub fn lower_is_better(col: &str) -> bool {
+    !(col.starts_with("psr") || col == "return")
+}
+
+/// Figure `f` of one (point, method): `runs[s][e]`, episode e of seed s.
+fn runs_of(rs: &[JobResult], f: fn(&EvalEpisode) -> f64) -> Vec<Vec<f64>> {
+    rs.iter()
+        .map(|r| r.episodes.iter().map(f).collect())
+        .filter(|v: &Vec<f64>| !v.is_empty())
+        .collect()
+}
+
+/// The seed of one bootstrap: FNV-1a over the names that identify it, so that a table
+/// regenerates byte-identical and no two intervals share their draws.
+fn boot_seed(parts: &[&str]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for b in p.bytes().chain([0xff]) {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// Mean and IQM over every episode of every run, with their intervals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stats {
+    /// The mean and its 95 % interval.
+    pub mean: Estimate,
+    /// The interquartile mean and its 95 % interval.
+    pub iqm: Estimate,
+}
+
+/// The [`Stats`] of `runs` (NaN for none), bootstrap seeded by `seed`.
+pub fn stats(runs: &[Vec<f64>], seed: u64) -> Stats {
+    let all = pooled(runs);
+    if all.is_empty() {
+        let nan = (f64::NAN, f64::NAN, f64::NAN);
+        return Stats {
+            mean: nan,
+            iqm: nan,
+        };
+    }
+    let est = |f: fn(&[f64]) -> f64, s: u64| {
+        let (lo, hi) = bootstrap_ci(&[runs], Resample::Runs, REPS, s, |d| f(&d[0]));
+        (f(&all), lo, hi)
+    };
+    Stats {
+        mean: est(mean, seed),
+        iqm: est(iqm, seed ^ 1),
+    }
+}
+
+/// The probability that an episode of `reference` is better than one of `other` (lower when
+/// `lower_better`, else higher), ties half, with its interval from the same bootstrap.
+pub fn improvement(
+    reference: &[Vec<f64>],
+    other: &[Vec<f64>],
+    lower_better: bool,
+    seed: u64,
+) -> Estimate {
+    let sign = if lower_better { 1.0 } else { -1.0 };
+    let flip = |runs: &[Vec<f64>]| -> Vec<Vec<f64>> {
+        runs.iter()
+            .map(|r| r.iter().map(|v| sign * v).collect())
+            .collect()
+    };
+    let (a, b) = (flip(reference), flip(other));
+    let p = |d: &[Vec<f64>]| prob_improvement(&d[0], &d[1]);
+    let (lo, hi) = bootstrap_ci(&[&a, &b], Resample::Runs, REPS, seed, p);
+    (prob_improvement(&pooled(&a), &pooled(&b)), lo, hi)
+}
+
+/// The runs of [`REFERENCE`] at `point`, if it has any.
+fn reference_runs(
+    results: &Results,
+    point: &Point,
+    f: fn(&EvalEpisode) -> f64,
+) -> Option<Vec<Vec<f64>>> {
+    results
+        .iter()
+        .find(|(p, m, rs)| p.id == point.id && *m == REFERENCE && !rs.is_empty())
+        .map(|(_, _, rs)| runs_of(rs, f))
+}
+
+const STATS_HEADER: &str = "experiment,point,x,method,figure,seeds,episodes,mean,mean_lo,mean_hi,\
+iqm,iqm_lo,iqm_hi,p_ma_head_net_better,p_lo,p_hi";
+
+/// `stats.csv`: one row per point × method × figure, over every evaluation episode of every
+/// seed: mean and IQM with their bootstrap 95 % intervals, and the probability that
+/// MA-HEAD-Net is better with its interval (empty on its own rows).
+pub fn stats_table(exp: Experiment, results: &Results) -> Table {
+    let mut t = Table::with_header(STATS_HEADER);
+    let (_, x) = exp.x_axis();
+    for (point, m, rs) in results {
+        for (col, _, f) in all_figures(exp) {
+            let runs = runs_of(rs, f);
+            if runs.is_empty() {
+                continue;
+            }
+            let seed = boot_seed(&[exp.name(), &point.id, m.name(), col]);
+            let st = stats(&runs, seed);
+            let mut r = vec![
+                Cell::text(exp.name()),
+                Cell::text(&point.id),
+                Cell::Num(x(point)),
+                Cell::text(m.name()),
+                Cell::text(col),
+                Cell::Int(runs.len() as u64),
+                Cell::Int(runs.iter().map(Vec::len).sum::<usize>() as u64),
+            ];
+            for (v, lo, hi) in [st.mean, st.iqm] {
+                r.extend([Cell::Num(v), Cell::Num(lo), Cell::Num(hi)]);
+            }
+            match reference_runs(results, point, f).filter(|_| *m != REFERENCE) {
+                Some(reference) => {
+                    let (p, lo, hi) =
+                        improvement(&reference, &runs, lower_is_better(col), seed ^ 2);
+                    r.extend([Cell::Num(p), Cell::Num(lo), Cell::Num(hi)]);
+                }
+                None => r.extend([Cell::Missing, Cell::Missing, Cell::Missing]),
+            }
+            t.push(r);
+        }
+    }
+    t
+}
 
 /// The evaluation figures of `exp`: the paper's six, and for the robustness experiments the
 /// collisions too.
@@ -74,38 +218,65 @@ pub fn results_table(exp: Experiment, results: &Results) -> Table {
     t
 }
 
-/// `table.md`: per point, every method's five headline figures (mean ± 95 %).
+/// `table.md`: per point, every method's five headline figures: the mean with its bootstrap
+/// 95 % interval, P1's IQM with its interval, and the probability that MA-HEAD-Net's P1 is
+/// lower (better) with its interval. The IQM of the other figures is in `stats.csv`.
 pub fn summary(exp: Experiment, results: &Results) -> Doc {
     let mut sections: Vec<Section> = Vec::new();
     let figures = headline_figures(exp);
     for (point, m, rs) in results {
         if sections.last().and_then(|s| s.heading.as_deref()) != Some(point.id.as_str()) {
             let mut cols = vec![("method", Align::Left), ("seeds", Align::Right)];
-            cols.extend(figures.iter().map(|(_, label, _)| (*label, Align::Right)));
+            for (k, (_, label, _)) in figures.iter().enumerate() {
+                cols.push((label, Align::Right));
+                if k == 0 {
+                    cols.push(("IQM P1", Align::Right));
+                }
+            }
+            cols.push(("P(MA-HEAD-Net better P1)", Align::Right));
             sections.push(Section {
                 heading: Some(point.id.clone()),
                 text: None,
                 table: Table::new(&cols),
             });
         }
-        let eps = episodes(rs);
         let mut row = vec![Cell::text(m.label()), Cell::Int(rs.len() as u64)];
-        for (k, (_, _, f)) in figures.iter().enumerate() {
-            let (mean, h) = mean_ci95(eps.iter().map(|e| f(e)));
-            let p = if k == 3 || k == 4 { 3 } else { 2 };
-            row.push(if eps.is_empty() {
+        let interval = |(v, lo, hi): Estimate, p: usize| {
+            if v.is_nan() {
                 Cell::Missing
             } else {
-                Cell::MeanCi(mean, h, p)
-            });
+                Cell::Interval(v, lo, hi, p)
+            }
+        };
+        for (k, (col, _, f)) in figures.iter().enumerate() {
+            let st = stats(
+                &runs_of(rs, *f),
+                boot_seed(&[exp.name(), &point.id, m.name(), col]),
+            );
+            let p = if col.starts_with("psr") { 3 } else { 1 };
+            row.push(interval(st.mean, p));
+            if k == 0 {
+                row.push(interval(st.iqm, p));
+            }
         }
+        let (col, _, f) = figures[0];
+        let seed = boot_seed(&[exp.name(), &point.id, m.name(), col]) ^ 2;
+        row.push(
+            match reference_runs(results, point, f).filter(|_| *m != REFERENCE && !rs.is_empty()) {
+                Some(reference) => {
+                    interval(improvement(&reference, &runs_of(rs, f), true, seed), 2)
+                }
+                None => Cell::Missing,
+            },
+        );
         if let Some(s) = sections.last_mut() {
             s.table.push(row);
         }
     }
     Doc {
         title: format!(
-            "{} — greedy evaluation on held-out seeds (mean ± 95 % interval)",
+            "{} — greedy evaluation on held-out seeds (estimate [bootstrap 95 % interval], \
+             seeds and their episodes resampled)",
             exp.name()
         ),
         sections,
@@ -128,13 +299,14 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
             let mut pts = Vec::new();
             let mut err = Vec::new();
             for (point, _, rs) in results.iter().filter(|r| r.1 == m) {
-                let eps = episodes(rs);
-                if eps.is_empty() {
+                let runs = runs_of(rs, *f);
+                if runs.is_empty() {
                     continue;
                 }
-                let (mean, h) = mean_ci95(eps.iter().map(|e| f(e)));
+                let (mean, lo, hi) =
+                    stats(&runs, boot_seed(&[exp.name(), &point.id, m.name(), col])).mean;
                 pts.push((x(point) + dodge(m), mean));
-                err.push(h);
+                err.push((lo, hi));
             }
             series.push(Series {
                 name: m.label().into(),
@@ -153,10 +325,70 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
             // Objective and AoI span decades where a method breaks down (d = 500); ratios
             // stay linear.
             log_y: !col.starts_with("psr"),
+            log_x: false,
         };
         out.push(Output::png(format!("{col}.png"), chart));
     }
     out
+}
+
+/// One performance profile per point (`rliable`'s score distribution, here of P1 where lower
+/// is better): for every method, the fraction of its evaluation episodes (all seeds) with
+/// P1 ≤ x, against x on a logarithmic axis.
+pub fn profiles(exp: Experiment, results: &Results) -> Vec<Output> {
+    let (_, label, f) = FIGURES[0];
+    let mut out = Vec::new();
+    for point in exp.points() {
+        let mut series = Vec::new();
+        for (_, m, rs) in results.iter().filter(|r| r.0.id == point.id) {
+            let mut v = pooled(&runs_of(rs, f));
+            if v.is_empty() {
+                continue;
+            }
+            v.sort_by(f64::total_cmp);
+            series.push(Series {
+                name: m.label().into(),
+                points: profile_steps(&v),
+                err: vec![],
+                dashed: !m.is_learned(),
+                color: m.index(),
+            });
+        }
+        let here: Results = results
+            .iter()
+            .filter(|r| r.0.id == point.id)
+            .cloned()
+            .collect();
+        out.push(Output::png(
+            format!("profile_{}.png", point.id),
+            Chart {
+                title: format!(
+                    "{} {label}: performance profile{}",
+                    point.id,
+                    seeds_note(&here)
+                ),
+                x_label: format!("{label}: x"),
+                y_label: "fraction of episodes with P1 ≤ x".into(),
+                x_categories: vec![],
+                series,
+                log_y: false,
+                log_x: true,
+            },
+        ));
+    }
+    out
+}
+
+/// The empirical distribution function of sorted `v` as a staircase: (v₀, 0), (v₀, 1/n),
+/// (v₁, 1/n), (v₁, 2/n), … (v_{n−1}, 1).
+pub fn profile_steps(v: &[f64]) -> Vec<(f64, f64)> {
+    let n = v.len() as f64;
+    let mut pts = Vec::with_capacity(2 * v.len());
+    for (i, &x) in v.iter().enumerate() {
+        pts.push((x, i as f64 / n));
+        pts.push((x, (i + 1) as f64 / n));
+    }
+    pts
 }
 
 /// How many seeds the points of a chart hold (the most any method has there): " (1 seed)",
@@ -182,5 +414,47 @@ fn seeds_note(results: &Results) -> String {
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bootstrap_seeds_differ_by_name_and_repeat() {
+        assert_eq!(boot_seed(&["a", "b"]), boot_seed(&["a", "b"]));
+        assert_ne!(boot_seed(&["a", "b"]), boot_seed(&["ab", ""]));
+        assert_ne!(boot_seed(&["a", "b"]), boot_seed(&["b", "a"]));
+    }
+
+    /// Hand-computed: two seeds of constant episodes 1 and 3 give mean and IQM 2, both
+    /// intervals [1, 3] (a replicate draws both seeds the same with probability ½); a
+    /// reference always 0 is better than every episode (P = 1 [1, 1]); on a
+    /// higher-is-better figure the same reference is worse (P = 0 [0, 0]).
+    #[test]
+    fn statistics_by_hand() {
+        let runs = vec![vec![1.0; 4], vec![3.0; 4]];
+        let s = stats(&runs, 7);
+        assert_eq!(s.mean, (2.0, 1.0, 3.0));
+        assert_eq!(s.iqm, (2.0, 1.0, 3.0));
+        let zero = vec![vec![0.0; 4]; 2];
+        assert_eq!(improvement(&zero, &runs, true, 3), (1.0, 1.0, 1.0));
+        assert_eq!(improvement(&zero, &runs, false, 3), (0.0, 0.0, 0.0));
+        // A method against itself: every pair of equal scores counts half, pairs 1 < 3 and
+        // 3 > 1 balance, so the point estimate is exactly ½.
+        assert_eq!(improvement(&runs, &runs, true, 3).0, 0.5);
+        assert!(stats(&[], 1).mean.0.is_nan());
+        assert!(lower_is_better("objective") && lower_is_better("aoi_sp_s"));
+        assert!(!lower_is_better("psr_lp") && !lower_is_better("return"));
+    }
+
+    #[test]
+    fn a_profile_is_the_empirical_distribution_as_a_staircase() {
+        assert_eq!(
+            profile_steps(&[1.0, 2.0]),
+            vec![(1.0, 0.0), (1.0, 0.5), (2.0, 0.5), (2.0, 1.0)]
+        );
+        assert!(profile_steps(&[]).is_empty());
     }
 }

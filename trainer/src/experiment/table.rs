@@ -20,6 +20,8 @@ pub enum Cell {
     Fixed(f64, usize),
     /// A mean and its 95 % half-width, both with this many decimals (`m ± h`).
     MeanCi(f64, f64, usize),
+    /// An estimate and its interval, all with this many decimals (`v [lo, hi]`).
+    Interval(f64, f64, f64, usize),
     /// Nothing: an empty CSV field, `–` in markdown.
     Missing,
 }
@@ -44,6 +46,7 @@ impl Cell {
             Cell::Int(n) => n.to_string(),
             Cell::Fixed(v, p) => format!("{v:.p$}"),
             Cell::MeanCi(m, h, p) => format!("{m:.p$} ± {h:.p$}"),
+            Cell::Interval(v, lo, hi, p) => format!("{v:.p$} [{lo:.p$}, {hi:.p$}]"),
             Cell::Missing => "–".into(),
         }
     }

@@ -207,10 +207,10 @@ pub struct ExperimentArgs {
     /// trained with the default profile of `trainer train`.
     #[arg(long)]
     pub quick: bool,
-    /// Seeds per method at every point (1..=N). Default: the protocol's plan (SPEC §7), 3 at
-    /// the four headline scenarios wherever an experiment of the paper has them (reward
-    /// convergence, vs area at K=40, d=1000 and 1500, the sweep points equal to K=20, d=1000),
-    /// 1 elsewhere and in the robustness experiments.
+    /// Seeds per method at every point (1..=N). Default: the protocol's plan, 5 at the four
+    /// headline scenarios wherever an experiment of the paper has them (reward convergence,
+    /// vs area at K=40, d=1000 and 1500, the sweep points equal to K=20, d=1000), 3 elsewhere
+    /// and in the robustness experiments.
     #[arg(long)]
     pub seeds: Option<u64>,
     /// Jobs run in parallel (each single-threaded); default: the number of cores.
