@@ -8,6 +8,8 @@ seed; EPISODES, default 20), greedy int8 (`model:`) and Rule-Only:
 - UAV 1 lost at slot 1 (the other flies alone), 250, 500 and 750;
 and prints a Markdown table of mean P1 (model / Rule-Only and their ratio), then, fault-free on
 TRAP_EPISODES (default 200) episodes, the trap episodes (P1 above 3x the model's median).
+SETS (comma-separated KEY=VALUE) adds `--set`s to every run, e.g.
+SETS=monitor.lost_partner=false flies the models without the monitor's lost-partner fallback.
 Usage: scripts/shipped_faults.py [MODELS_DIR]   (run from the repository root after
 `cargo build --release -p host-sim`)
 """
@@ -23,7 +25,8 @@ from seeds import eval_seed  # the trainer's seed streams
 def run(scenario, policy, seed, episodes, sets):
     args = ["target/release/host-sim", "run", "--scenario", scenario, "--policy", policy,
             "--episodes", str(episodes), "--seed", str(seed), "--json"]
-    for s in sets:
+    extra = [x for x in os.environ.get("SETS", "").split(",") if x]
+    for s in list(sets) + extra:
         args += ["--set", s]
     out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
     return json.loads(out)

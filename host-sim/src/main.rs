@@ -53,8 +53,11 @@ struct CommonArgs {
     #[arg(long)]
     json: bool,
     /// The onboard liveness monitor: `on`, as the shipped runtime flies (a UAV stalled for
-    /// monitor.stall_slots slots hands control to the rule prior for monitor.handover_slots),
-    /// or `off`, the paper's protocol (training and the experiments fly without it).
+    /// monitor.stall_slots slots hands control to the rule prior for monitor.handover_slots;
+    /// a model's UAV whose partner is lost, gone from the view or silent for
+    /// monitor.report_age_slots slots, flies the rule prior until it reports again, unless
+    /// monitor.lost_partner=false), or `off`, the paper's protocol (training and the
+    /// experiments fly without it).
     #[arg(long, value_enum, default_value_t = Switch::On)]
     monitor: Switch,
 }

@@ -149,3 +149,58 @@ fn the_monitor_through_the_binary_hands_a_stalled_uav_to_the_rule_prior() {
     assert_eq!(code, 2, "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// UAV 1 lost at slot 10 of 60: the shipped model's UAV 0 flies the rule prior from the next
+/// slot on (the trace marks it), unless `monitor.lost_partner=false`; a heuristic keeps flying
+/// itself (the fallback is for learned policies).
+#[test]
+fn a_lost_partner_hands_a_model_to_the_rule_prior_through_the_binary() {
+    let dir = std::env::temp_dir().join(format!("hs-lost-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("t.jsonl");
+    let t = trace.to_str().unwrap().to_string();
+    let m = model("paper-k20-a1000");
+    let by_rule = |policy: &str, extra: &[&str]| -> Vec<bool> {
+        let mut args = vec![
+            "run",
+            "--scenario",
+            "paper-k20-a1000",
+            "--set",
+            "T=60",
+            "--set",
+            "faults.loss_uav=1",
+            "--set",
+            "faults.loss_slot=10",
+            "--episodes",
+            "1",
+            "--policy",
+            policy,
+            "--trace",
+            &t,
+        ];
+        args.extend(extra);
+        let (code, _, err) = host_sim(&args);
+        assert_eq!(code, 0, "{err}");
+        std::fs::read_to_string(&trace)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .filter(|l| l["kind"] == "slot")
+            .map(|l| l["uavs"][0]["rule_prior"].as_bool().unwrap())
+            .collect()
+    };
+    let on = by_rule(&m, &[]);
+    assert_eq!(on.len(), 60);
+    let first = on.iter().position(|&b| b).expect("never handed over");
+    assert!((9..=10).contains(&first), "first rule-prior slot {first}");
+    assert!(on[first..].iter().all(|&b| b), "{on:?}");
+    let off = by_rule(&m, &["--set", "monitor.lost_partner=false"]);
+    assert!(off.iter().all(|&b| !b), "{off:?}");
+    let heuristic = by_rule("wi-lyap", &[]);
+    assert!(heuristic.iter().all(|&b| !b), "{heuristic:?}");
+    // Lost at slot 1, before any report: the partner the swarm was configured with is missing
+    // from the first slot on.
+    let alone = by_rule(&m, &["--set", "faults.loss_slot=1"]);
+    assert!(alone.iter().all(|&b| b), "{alone:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}

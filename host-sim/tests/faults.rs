@@ -239,7 +239,11 @@ fn fault_fields_through_the_binary_and_the_trace() {
     let (code, _, err) = host_sim(&["run", "--set", "T=5", "--episodes", "1", "--trace", t]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&trace).unwrap();
-    assert!(!text.contains("believed") && !text.contains("faults") && !text.contains("lost"));
+    assert!(
+        !text.contains("\"believed\"")
+            && !text.contains("\"faults\"")
+            && !text.contains("\"lost\"")
+    );
     // Bad values are refused on one line naming the field.
     for (set, field) in [
         ("faults.loss_uav=5", "faults.loss_slot"),

@@ -13,9 +13,18 @@
 //! far ones age. The rule prior then decides for [`MonitorParams::handover_slots`] (M) slots,
 //! then the policy again, from a new window.
 //!
+//! A UAV has also **lost a partner** when a neighbour it heard this mission is gone from its
+//! view (with an unlimited neighbour radius, where only a lost UAV leaves the view) or its
+//! report is older than [`MonitorParams::report_age_slots`]. A learned policy was trained for
+//! its swarm with every partner reporting (losses in a tenth of its training episodes at most),
+//! so flying on without one is outside what it was trained for; while a partner is missing the
+//! rule prior decides, when [`MonitorParams::lost_partner`] asks for it (the caller applies it
+//! to learned policies only: a heuristic is built for any swarm). A partner that reports again
+//! gives control back.
+//!
 //! The caller keeps one [`Monitor`] per UAV (a few words, no allocation), asks
-//! [`Monitor::control`] which controller decides the slot, and reports the slot's decision with
-//! [`Monitor::update`].
+//! [`Monitor::control_for`] which controller decides the slot, and reports the slot's decision
+//! with [`Monitor::update`].
 
 use crate::decide::Decision;
 use crate::params::Params;
@@ -36,6 +45,10 @@ pub struct MonitorParams {
     /// LP AoI above which a GT is stale, s: standing still while one is, and serving none, is a
     /// stall.
     pub stale_aoi_s: f32,
+    /// Whether a lost partner hands control to the rule prior until it reports again.
+    pub lost_partner: bool,
+    /// Age of a neighbour's last report, slots, from which the partner counts as lost.
+    pub report_age_slots: u16,
 }
 
 impl MonitorParams {
@@ -53,6 +66,8 @@ impl MonitorParams {
         handover_slots: 30,
         still_m: 40.0,
         stale_aoi_s: 100.0,
+        lost_partner: true,
+        report_age_slots: 30,
     };
 }
 
@@ -62,7 +77,7 @@ impl MonitorParams {
 pub enum Control {
     /// The policy (the network, or whatever the caller flies).
     Policy,
-    /// The rule prior (`decide::decide_rule_only`), after a stall.
+    /// The rule prior (`decide::decide_rule_only`), after a stall or while a partner is lost.
     RulePrior,
 }
 
@@ -77,6 +92,12 @@ pub struct Monitor {
     handover_left: u16,
     /// Stalls seen since [`Monitor::new`].
     stalls: u32,
+    /// The most neighbours the view held at once since [`Monitor::new`].
+    heard: u8,
+    /// Whether a partner is lost now.
+    alone: bool,
+    /// Partner losses seen since [`Monitor::new`] (each loss once, until it reports again).
+    losses: u32,
 }
 
 impl Default for Monitor {
@@ -86,30 +107,56 @@ impl Default for Monitor {
 }
 
 impl Monitor {
-    /// A monitor before the first slot.
+    /// A monitor of a UAV flying with `partners` other UAVs (the swarm it was configured
+    /// for): one missing from the first slot on is lost too.
+    pub const fn expecting(partners: u8) -> Self {
+        let mut m = Monitor::new();
+        m.heard = partners;
+        m
+    }
+
+    /// A monitor before the first slot, expecting no partner (a partner counts once heard).
     pub const fn new() -> Self {
         Monitor {
             anchor: (f32::NAN, f32::NAN),
             still: 0,
             handover_left: 0,
             stalls: 0,
+            heard: 0,
+            alone: false,
+            losses: 0,
         }
     }
 
     /// Who decides the next slot.
     #[inline]
     pub fn control(&self) -> Control {
-        if self.handover_left > 0 {
+        if self.handover_left > 0 || self.alone {
             Control::RulePrior
         } else {
             Control::Policy
         }
     }
 
+    /// Who decides this slot, given its view: [`Monitor::control`], after checking the view's
+    /// partners (a partner lost in this very view hands this slot over already).
+    pub fn control_for(&mut self, view: &LocalView, p: &Params) -> Control {
+        if p.monitor.enabled && p.monitor.lost_partner {
+            self.watch_partners(view, p);
+        }
+        self.control()
+    }
+
     /// How many stalls the monitor has handed to the rule prior.
     #[inline]
     pub fn stalls(&self) -> u32 {
         self.stalls
+    }
+
+    /// How many times a partner was lost (counted once per loss).
+    #[inline]
+    pub fn partner_losses(&self) -> u32 {
+        self.losses
     }
 
     /// Takes the slot's view (at slot start) and the decision flown in it; returns who decides
@@ -119,6 +166,9 @@ impl Monitor {
         if !m.enabled {
             return Control::Policy;
         }
+        if m.lost_partner {
+            self.watch_partners(view, p);
+        }
         if self.handover_left > 0 {
             self.handover_left -= 1;
             if self.handover_left == 0 {
@@ -126,22 +176,39 @@ impl Monitor {
             }
             return self.control();
         }
-        let stale = |aoi_lp_s: f32| aoi_lp_s > m.stale_aoi_s;
+        let stale = |g: &crate::view::GtStatus| g.aoi_lp_s > m.stale_aoi_s;
         let (dx, dy) = (view.x - self.anchor.0, view.y - self.anchor.1);
         // NaN (no window yet, or a corrupt position) counts as progress: a new window.
         let moved = !(dx * dx + dy * dy <= m.still_m * m.still_m);
-        let serves_stale = view.gts.get(decided.gt).is_some_and(|g| stale(g.aoi_lp_s));
+        let serves_stale = view.gts.get(decided.gt).is_some_and(stale);
         if moved || serves_stale {
             self.restart(view);
-            return Control::Policy;
+            return self.control();
         }
         self.still = self.still.saturating_add(1);
-        let any_stale = view.gts.iter().any(|g| stale(g.aoi_lp_s));
+        let any_stale = view.gts.iter().any(stale);
         if self.still >= m.stall_slots && any_stale && m.handover_slots > 0 {
             self.handover_left = m.handover_slots;
             self.stalls = self.stalls.saturating_add(1);
         }
         self.control()
+    }
+
+    /// Whether a partner is lost: one heard before is gone from an unlimited-radius view, or a
+    /// report has aged past the threshold.
+    fn watch_partners(&mut self, view: &LocalView, p: &Params) {
+        let n = view.neighbors.len() as u8;
+        self.heard = self.heard.max(n);
+        let gone = p.neighbor_radius_m == f32::INFINITY && n < self.heard;
+        let old = view
+            .neighbors
+            .iter()
+            .any(|nb| nb.age_slots >= p.monitor.report_age_slots);
+        let alone = gone || old;
+        if alone && !self.alone {
+            self.losses = self.losses.saturating_add(1);
+        }
+        self.alone = alone;
     }
 
     fn restart(&mut self, view: &LocalView) {

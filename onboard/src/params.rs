@@ -152,6 +152,9 @@ impl Params {
         if !(m.stale_aoi_s >= 0.0 && m.stale_aoi_s.is_finite()) {
             return Err(ParamsError::NotPositive("monitor.stale_aoi_s"));
         }
+        if m.lost_partner && m.report_age_slots == 0 {
+            return Err(ParamsError::NotPositive("monitor.report_age_slots"));
+        }
         if self.q_max_lp == 0 {
             return Err(ParamsError::NotPositive("q_max_lp"));
         }

@@ -5,7 +5,7 @@ mod common;
 use common::params;
 
 use onboard::monitor::{Control, Monitor, MonitorParams};
-use onboard::view::GtStatus;
+use onboard::view::{GtStatus, Neighbor};
 use onboard::{Decision, LocalView, Params};
 
 fn monitored(stall_slots: u16, handover_slots: u16) -> Params {
@@ -129,6 +129,86 @@ fn off_or_without_stale_gts_it_never_hands_over() {
     }
 }
 
+/// `view` (every GT fresh: no stall can start) with a partner at (700, 500) whose report is
+/// `age` slots old, or none.
+fn with_partner(age: Option<u16>) -> LocalView {
+    let mut v = view(500.0, 5.0);
+    if let Some(age_slots) = age {
+        v.neighbors
+            .push(Neighbor {
+                id: 1,
+                x: 700.0,
+                y: 500.0,
+                age_slots,
+            })
+            .unwrap();
+    }
+    v
+}
+
+#[test]
+fn a_lost_partner_hands_control_to_the_rule_prior_until_it_reports_again() {
+    let p = monitored(100, 30);
+    let mut m = Monitor::new();
+    // Never heard a partner: flying alone from the start is not a loss.
+    assert_eq!(m.update(&with_partner(None), &p, &on(0)), Control::Policy);
+    // Heard, then gone from the (unlimited-radius) view: the rule prior from the next slot.
+    assert_eq!(
+        m.update(&with_partner(Some(0)), &p, &on(0)),
+        Control::Policy
+    );
+    for _ in 0..5 {
+        assert_eq!(
+            m.update(&with_partner(None), &p, &on(0)),
+            Control::RulePrior
+        );
+    }
+    assert_eq!(m.partner_losses(), 1);
+    // Back: the policy again.
+    assert_eq!(
+        m.update(&with_partner(Some(0)), &p, &on(0)),
+        Control::Policy
+    );
+    // A report 29 slots old is a partner; 30 slots old (report_age_slots) a lost one.
+    assert_eq!(
+        m.update(&with_partner(Some(29)), &p, &on(0)),
+        Control::Policy
+    );
+    assert_eq!(
+        m.update(&with_partner(Some(30)), &p, &on(0)),
+        Control::RulePrior
+    );
+    assert_eq!((m.partner_losses(), m.stalls()), (2, 0));
+    // With a limited neighbour radius a partner leaves the view by flying away: not a loss.
+    let radius = Params {
+        neighbor_radius_m: 300.0,
+        ..monitored(100, 30)
+    };
+    let mut m = Monitor::new();
+    m.update(&with_partner(Some(0)), &radius, &on(0));
+    assert_eq!(
+        m.update(&with_partner(None), &radius, &on(0)),
+        Control::Policy
+    );
+    // Configured for one partner that never reports: lost in the first slot's view already.
+    let mut m = Monitor::expecting(1);
+    assert_eq!(m.control_for(&with_partner(None), &p), Control::RulePrior);
+    assert_eq!(
+        m.update(&with_partner(None), &p, &on(0)),
+        Control::RulePrior
+    );
+    assert_eq!(m.partner_losses(), 1);
+    // Asked not to: the policy flies on alone.
+    let mut off = monitored(100, 30);
+    off.monitor.lost_partner = false;
+    let mut m = Monitor::new();
+    m.update(&with_partner(Some(0)), &off, &on(0));
+    for _ in 0..5 {
+        assert_eq!(m.update(&with_partner(None), &off, &on(0)), Control::Policy);
+    }
+    assert_eq!(m.partner_losses(), 0);
+}
+
 #[test]
 fn params_check_the_monitor() {
     let mut p = monitored(0, 5);
@@ -138,4 +218,9 @@ fn params_check_the_monitor() {
     p.monitor.still_m = f32::NAN;
     assert!(p.check().is_err());
     assert!(monitored(100, 30).check().is_ok());
+    let mut p = monitored(100, 30);
+    p.monitor.report_age_slots = 0;
+    assert!(p.check().is_err(), "every report would be too old");
+    p.monitor.lost_partner = false;
+    assert!(p.check().is_ok());
 }

@@ -264,6 +264,10 @@ impl Policy for HilPolicy {
         &self.name
     }
 
+    fn learned(&self) -> bool {
+        true
+    }
+
     fn check_scenario(&self, scenario: &Scenario) -> Result<(), String> {
         let mut l = self.link.borrow_mut();
         let want = [

@@ -110,6 +110,11 @@ pub trait Policy {
     fn failure(&self) -> Option<String> {
         None
     }
+    /// Whether the policy was learned for its swarm (a model): the liveness monitor's
+    /// lost-partner fallback applies to it, not to a heuristic built for any swarm.
+    fn learned(&self) -> bool {
+        false
+    }
     /// Whether the policy can fly `scenario` (a model built for other dimensions cannot).
     fn check_scenario(&self, _scenario: &Scenario) -> Result<(), String> {
         Ok(())

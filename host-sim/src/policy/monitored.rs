@@ -9,6 +9,11 @@ use crate::scenario::Scenario;
 use onboard::decide::rule_only_with_masks;
 use onboard::monitor::{Control, Monitor};
 
+/// The partners of a UAV in a swarm of `n_uav`.
+fn partners(n_uav: usize) -> u8 {
+    u8::try_from(n_uav.saturating_sub(1)).unwrap_or(u8::MAX)
+}
+
 /// `inner` under one [`Monitor`] per UAV.
 pub struct Monitored<'a> {
     inner: &'a mut dyn Policy,
@@ -22,7 +27,7 @@ impl<'a> Monitored<'a> {
     pub fn new(inner: &'a mut dyn Policy, n_uav: usize) -> Self {
         Monitored {
             inner,
-            monitors: vec![Monitor::new(); n_uav],
+            monitors: vec![Monitor::expecting(partners(n_uav)); n_uav],
             fallback: vec![false; n_uav],
         }
     }
@@ -40,6 +45,16 @@ impl Policy for Monitored<'_> {
 
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
         self.inner.act(ctx, rng, out);
+        // The lost-partner fallback is for a learned policy only (`onboard::monitor`).
+        let heuristic;
+        let params = if self.inner.learned() || !ctx.params.monitor.lost_partner {
+            ctx.params
+        } else {
+            let mut p = ctx.params.clone();
+            p.monitor.lost_partner = false;
+            heuristic = p;
+            &heuristic
+        };
         for (u, d) in out.iter_mut().enumerate() {
             let (Some(m), Some(view), Some(masks)) =
                 (self.monitors.get_mut(u), ctx.views.get(u), ctx.masks.get(u))
@@ -49,19 +64,22 @@ impl Policy for Monitored<'_> {
             if !ctx.active.get(u).copied().unwrap_or(false) {
                 continue;
             }
-            let by_rule = m.control() == Control::RulePrior;
+            let by_rule = m.control_for(view, params) == Control::RulePrior;
             if by_rule {
                 *d = rule_only_with_masks(view, ctx.params, masks).0;
             }
             if let Some(f) = self.fallback.get_mut(u) {
                 *f = by_rule;
             }
-            m.update(view, ctx.params, d);
+            m.update(view, params, d);
         }
     }
 
     fn begin_episode(&mut self) {
-        self.monitors.iter_mut().for_each(|m| *m = Monitor::new());
+        let n = partners(self.monitors.len());
+        self.monitors
+            .iter_mut()
+            .for_each(|m| *m = Monitor::expecting(n));
         self.fallback.iter_mut().for_each(|f| *f = false);
         self.inner.begin_episode();
     }
@@ -72,6 +90,10 @@ impl Policy for Monitored<'_> {
 
     fn details(&self, u: usize) -> Option<&DecisionDetails> {
         self.inner.details(u)
+    }
+
+    fn learned(&self) -> bool {
+        self.inner.learned()
     }
 
     fn check_scenario(&self, scenario: &Scenario) -> Result<(), String> {

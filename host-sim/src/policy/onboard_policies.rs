@@ -169,6 +169,10 @@ impl Policy for Q8Policy {
         self.last.get(u)
     }
 
+    fn learned(&self) -> bool {
+        true
+    }
+
     fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), String> {
         let h = self.model.header();
         check_shape(s, h.dims(), &h.intervals[..usize::from(h.n_int)])
@@ -198,6 +202,10 @@ impl F32Policy {
 impl Policy for F32Policy {
     fn name(&self) -> &str {
         &self.name
+    }
+
+    fn learned(&self) -> bool {
+        true
     }
 
     fn act(&mut self, ctx: &SlotContext<'_>, _rng: &mut Rng, out: &mut [Decision]) {

@@ -168,6 +168,11 @@ pub struct MonitorConfig {
     /// LP AoI above which a GT is stale, s (standing still while one is, serving none, is a
     /// stall).
     pub stale_aoi_s: f64,
+    /// Whether a lost partner hands a learned policy's UAV to the rule prior until the partner
+    /// reports again.
+    pub lost_partner: bool,
+    /// Report age, slots, from which a partner counts as lost.
+    pub report_age_slots: u16,
 }
 
 impl Default for MonitorConfig {
@@ -179,6 +184,8 @@ impl Default for MonitorConfig {
             handover_slots: m.handover_slots,
             still_m: f64::from(m.still_m),
             stale_aoi_s: f64::from(m.stale_aoi_s),
+            lost_partner: m.lost_partner,
+            report_age_slots: m.report_age_slots,
         }
     }
 }
@@ -197,6 +204,8 @@ impl MonitorConfig {
             handover_slots: self.handover_slots,
             still_m: self.still_m as f32,
             stale_aoi_s: self.stale_aoi_s as f32,
+            lost_partner: self.lost_partner,
+            report_age_slots: self.report_age_slots,
         }
     }
 }
