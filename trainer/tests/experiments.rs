@@ -132,8 +132,13 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
                         png(&dir.join(format!("return_{}.png", p.id)));
                         png(&dir.join(format!("profile_{}.png", p.id)));
                     }
+                    // A row per point and learned method, then one per point and method
+                    // against MA-HEAD-Net.
                     let claims = read(&dir.join("claims.md"));
-                    assert_eq!(claims.matches("| paper-k").count(), n_pts * n_learned);
+                    assert_eq!(
+                        claims.matches("| paper-k").count(),
+                        n_pts * n_learned + n_pts * (n_learned - 1)
+                    );
                 } else {
                     for f in ["aoi_lp_s", "aoi_sp_s", "psr_lp", "psr_sp"] {
                         png(&dir.join(format!("{f}.png")));

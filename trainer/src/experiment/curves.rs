@@ -1,9 +1,12 @@
 //! The training-curve figures: `curves.csv` with the convergence claims and charts, and the
 //! rule reliance with claim 6 (per-episode rows, window summaries, first/last levels).
 
-use super::define::Experiment;
+use super::define::{Experiment, MethodId};
+use super::figures::REFERENCE;
+use super::intervals::{Estimate, REPS};
 use super::job::{episodes, FIGURES};
 use super::load::{Curves, Metrics, Results, CURVES};
+use super::rliable::{bootstrap_ci, mean, Resample};
 use super::stats::{episodes_to_90, window, windows};
 use super::table::{Align, Cell, Doc, Output, Section, Table};
 use crate::error::Result;
@@ -54,6 +57,20 @@ fn curve_rows(
     per_col
 }
 
+/// mean(a) − mean(b) of two methods' per-seed values with its percentile bootstrap 95 %
+/// interval (each method's seeds resampled); `None` when either has none.
+fn seed_gap(a: &[f64], b: &[f64], seed: u64) -> Option<Estimate> {
+    if a.is_empty() || b.is_empty() {
+        return None;
+    }
+    let runs = |v: &[f64]| -> Vec<Vec<f64>> { v.iter().map(|&x| vec![x]).collect() };
+    let (ra, rb) = (runs(a), runs(b));
+    let (lo, hi) = bootstrap_ci(&[&ra, &rb], Resample::Runs, REPS, seed, |d| {
+        mean(&d[0]) - mean(&d[1])
+    });
+    Some((mean(a) - mean(b), lo, hi))
+}
+
 /// `curves.csv` and one chart per curve figure (reward convergence: the return at each point;
 /// AoI/PSR convergence: LP/SP AoI and PSR at its point). Heuristics appear as dashed levels of
 /// their evaluated figure. Also `claims.md` for the reward convergence.
@@ -71,7 +88,16 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
         ("final", Align::Right),
         ("to 90 % (episodes, per seed)", Align::Right),
     ]);
+    let mut gaps = Table::new(&[
+        ("point", Align::Left),
+        ("method", Align::Left),
+        ("first 10: MA-HEAD-Net − method", Align::Right),
+        ("final: MA-HEAD-Net − method", Align::Right),
+        ("to 90 %: MA-HEAD-Net − method", Align::Right),
+    ]);
     for point in exp.points() {
+        // Per method of this point: the per-seed first-10, final and to-90 % values.
+        let mut per_seed: Vec<(MethodId, [Vec<f64>; 3])> = Vec::new();
         for m in exp.methods().into_iter().filter(|m| m.is_learned()) {
             let Some(runs) = got.get(&(point.id.clone(), m.name())) else {
                 continue;
@@ -103,16 +129,32 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
                     );
                 }
                 if !first.is_empty() {
+                    let to90_n: Vec<f64> = to90.iter().filter_map(|e| e.parse().ok()).collect();
                     claims.push(vec![
                         Cell::text(&point.id),
                         Cell::text(m.label()),
                         Cell::Int(first.len() as u64),
-                        Cell::Fixed(mean_ci95(first.into_iter()).0, 0),
-                        Cell::Fixed(mean_ci95(fin.into_iter()).0, 0),
+                        Cell::Fixed(mean_ci95(first.iter().copied()).0, 0),
+                        Cell::Fixed(mean_ci95(fin.iter().copied()).0, 0),
                         Cell::text(to90.join(" / ")),
                     ]);
+                    per_seed.push((m, [first, fin, to90_n]));
                 }
             }
+        }
+        let Some((_, reference)) = per_seed.iter().find(|(m, _)| *m == REFERENCE) else {
+            continue;
+        };
+        for (m, values) in per_seed.iter().filter(|(m, _)| *m != REFERENCE) {
+            let mut row = vec![Cell::text(&point.id), Cell::text(m.label())];
+            for k in 0..3 {
+                let seed = (k as u64) << 40 ^ m.index() as u64;
+                row.push(match seed_gap(&reference[k], &values[k], seed) {
+                    Some((d, lo, hi)) => Cell::Interval(d, lo, hi, 0),
+                    None => Cell::Missing,
+                });
+            }
+            gaps.push(row);
         }
     }
     let mut out = vec![Output::csv("curves.csv", t)];
@@ -121,16 +163,28 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
             "claims.md",
             Doc {
                 title: "reward convergence — the figures behind the paper's claims 1–3".into(),
-                sections: vec![Section {
-                    heading: None,
-                    text: Some(
-                        "first 10: mean training return of episodes 0–9; final: mean of the last 10 % of\n\
-                         episodes; to 90 %: first episode whose trailing moving average (window = 1 % of the run)\n\
-                         reaches start + 0.9 (final − start)."
-                            .into(),
-                    ),
-                    table: claims,
-                }],
+                sections: vec![
+                    Section {
+                        heading: None,
+                        text: Some(
+                            "first 10: mean training return of episodes 0–9; final: mean of the last 10 % of\n\
+                             episodes; to 90 %: first episode whose trailing moving average (window = 1 % of the run)\n\
+                             reaches start + 0.9 (final − start)."
+                                .into(),
+                        ),
+                        table: claims,
+                    },
+                    Section {
+                        heading: Some("MA-HEAD-Net against each other learned method".into()),
+                        text: Some(
+                            "The difference of the seeds' means (returns: positive = MA-HEAD-Net higher; episodes\n\
+                             to 90 %: negative = MA-HEAD-Net sooner) and its percentile bootstrap 95 % interval,\n\
+                             each method's seeds resampled."
+                                .into(),
+                        ),
+                        table: gaps,
+                    },
+                ],
             },
         ));
     }
@@ -375,4 +429,18 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
             },
         ),
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Seeds {1, 3} against {0, 0}: the difference of means is 2; a replicate draws the first
+    /// method's two seeds as (1, 1), (1, 3), (3, 1) or (3, 3), means 1, 2, 2, 3, so the 2.5 %
+    /// and 97.5 % percentiles are 1 and 3.
+    #[test]
+    fn the_seed_gap_by_hand() {
+        assert_eq!(seed_gap(&[1.0, 3.0], &[0.0, 0.0], 5), Some((2.0, 1.0, 3.0)));
+        assert_eq!(seed_gap(&[], &[1.0], 5), None);
+    }
 }
