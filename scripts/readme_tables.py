@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
-"""Regenerates the result tables of README.md and docs/results.md from the experiments'
-results.csv files.
+"""Regenerates the result tables of README.md, docs/results.md and claims.md from the
+experiments' files.
 
-Each table sits between `<!-- table:NAME -->` and `<!-- /table -->` (in either file) and is
+Each table sits between `<!-- table:NAME -->` and `<!-- /table -->` (in any of them) and is
 rewritten from `results/experiments/<experiment>/results.csv` (the `seed = all` summary rows
-that `trainer experiment … --collect` writes). `--check` rewrites nothing and fails when a
+that `trainer experiment … --collect` writes), or for the second round (`headline-v2`,
+`claims-v2`) from `results/experiments-v2/reward-convergence/stats.csv` and `claims.md`. `--check` rewrites nothing and fails when a
 table differs from what the CSVs give (CI runs it).
 
     python3 scripts/readme_tables.py            # rewrite the tables
@@ -162,10 +163,85 @@ def headline_v2():
     return out + [""] + poi
 
 
-TABLES = {"headline": headline, "headline-v2": headline_v2, "robustness": robustness, "loss": loss}
+def gaps_v2():
+    """(point, method label) -> the three [value, lo, hi] cells of the 'MA-HEAD-Net against
+    each other learned method' table of results/experiments-v2/reward-convergence/claims.md
+    (first 10, final, to 90 %)."""
+    path = os.path.join(RESULTS_V2, "reward-convergence", "claims.md")
+    out, on = {}, False
+    if not os.path.exists(path):
+        return out
+    for line in open(path):
+        if line.startswith("## MA-HEAD-Net against"):
+            on = True
+        m = re.match(r"\| (paper-\S+) \| ([^|]+) \|(.*)\|\s*$", line) if on else None
+        if m:
+            cells = []
+            for c in m.group(3).split("|"):
+                v = re.match(r"\s*(-?[\d.]+) \[(-?[\d.]+), (-?[\d.]+)\]", c)
+                cells.append(tuple(float(x) for x in v.groups()) if v else None)
+            out[(m.group(1), m.group(2).strip())] = cells
+    return out
 
 
-FILES = ["README.md", os.path.join("docs", "results.md")]
+def verdict(signs):
+    """A claim's verdict from one sign per point: +1 the interval says so, -1 it says the
+    opposite, 0 it includes no difference."""
+    yes, no, unsure = (sum(1 for x in signs if x == v) for v in (1, -1, 0))
+    if yes == len(signs):
+        return "agrees"
+    if no == len(signs):
+        return "does not"
+    if unsure == len(signs):
+        return "inconclusive"
+    parts = [f"{n} at {k} of {len(signs)}" for n, k in
+             (("agrees", yes), ("does not", no), ("inconclusive", unsure)) if k]
+    return ", ".join(parts)
+
+
+def claims_v2():
+    """Claims 1-3 judged on the second round at the four headline points: a point counts for a
+    claim only where every interval says so (bootstrap 95 %)."""
+    g, s = gaps_v2(), stats_v2("reward-convergence")
+    base = ["MAPPO", "HAPPO", "LSTM-MAPPO"]
+
+    def sign(cell, better):  # better: +1 when a positive gap supports the claim
+        if cell is None:
+            return None
+        _, lo, hi = cell
+        return better if lo > 0 else -better if hi < 0 else 0
+
+    def point_sign(signs):
+        if any(x is None for x in signs):
+            return None
+        return 1 if all(x == 1 for x in signs) else -1 if all(x == -1 for x in signs) else 0
+
+    rows, verdicts = [], []
+    words = {1: "yes", -1: "the opposite", 0: "inconclusive", None: "–"}
+    claims = [
+        ("1", "head start: higher first-10 training return than MAPPO, HAPPO, LSTM-MAPPO",
+         lambda p: point_sign([sign(g.get((p, m), [None])[0], 1) for m in base])),
+        ("2", "faster to the stable region: fewer episodes to 90 % than MAPPO, HAPPO, LSTM-MAPPO",
+         lambda p: point_sign([sign(g.get((p, m), [None] * 3)[2], -1) for m in base])),
+        ("3", "learned gates beat fixed ones: P(MA-HEAD-Net's P1 lower than Fixed-Gate's) > ½",
+         lambda p: (lambda r: None if not r or not r["p_lo"] else
+                    1 if float(r["p_lo"]) > 0.5 else -1 if float(r["p_hi"]) < 0.5 else 0)(
+                        s.get((p, "fixed-gate")))),
+    ]
+    out = ["| # | claim | " + " | ".join(n for _, n in POINTS) + " | verdict |",
+           "| --- | --- |" + " ---: |" * len(POINTS) + " --- |"]
+    for k, text, f in claims:
+        signs = [f(p) for p, _ in POINTS]
+        v = verdict([x for x in signs if x is not None]) if all(x is not None for x in signs) else "pending"
+        out.append(f"| {k} | {text} | " + " | ".join(words[x] for x in signs) + f" | {v} |")
+    return out
+
+
+TABLES = {"headline": headline, "headline-v2": headline_v2, "claims-v2": claims_v2,
+          "robustness": robustness, "loss": loss}
+
+
+FILES = ["README.md", os.path.join("docs", "results.md"), "claims.md"]
 
 
 def main():
