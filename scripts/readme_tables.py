@@ -43,31 +43,40 @@ def summaries(experiment):
         return {(r["point"], r["method"]): r for r in csv.DictReader(f) if r["seed"] == "all"}
 
 
+POINTS = [("paper-k20-a1000", "K=20, d=1000"), ("paper-k20-a1500", "K=20, d=1500"),
+          ("paper-k40-a1000", "K=40, d=1000"), ("paper-k40-a1500", "K=40, d=1500")]
+
+
+def p1_cells(rows, value, cell, seeds, full):
+    """One cell per method of PAPER from its row (or "–"): `cell(row)`, the lowest `value(row)`
+    in bold, the seed count in parentheses where `seeds(row)` is below `full`."""
+    done = [value(r) for r in rows.values() if r]
+    best = min(done) if done else None
+    cells = []
+    for m in PAPER:
+        r = rows[m]
+        if not r:
+            cells.append("–")
+            continue
+        c = cell(r)
+        if value(r) == best:
+            c = f"**{c}**"
+        if seeds(r) < full:
+            c += f" ({seeds(r)})"
+        cells.append(c)
+    return cells
+
+
 def headline():
     """P1 at the four headline points, mean ± 95 % over every episode of every seed done."""
     s = summaries("reward-convergence")
-    points = [("paper-k20-a1000", "K=20, d=1000"), ("paper-k20-a1500", "K=20, d=1500"),
-              ("paper-k40-a1000", "K=40, d=1000"), ("paper-k40-a1500", "K=40, d=1500")]
     out = ["| point | " + " | ".join(LABEL[m] for m in PAPER) + " |",
            "| --- |" + " ---: |" * len(PAPER)]
-    for p, name in points:
+    for p, name in POINTS:
         rows = {m: s.get((p, m)) for m in PAPER}
-        done = [float(r["objective"]) for r in rows.values() if r]
-        best = min(done) if done else None
-        cells = []
-        for m in PAPER:
-            r = rows[m]
-            if not r:
-                cells.append("–")
-                continue
-            v = float(r["objective"])
-            c = f"{v:.0f} ± {float(r['objective_ci95']):.0f}"
-            if v == best:
-                c = f"**{c}**"
-            seeds = int(r["episodes"]) // EVAL_EPISODES
-            if seeds < 3:
-                c += f" ({seeds})"
-            cells.append(c)
+        cells = p1_cells(rows, lambda r: float(r["objective"]),
+                         lambda r: f"{float(r['objective']):.0f} ± {float(r['objective_ci95']):.0f}",
+                         lambda r: int(r["episodes"]) // EVAL_EPISODES, 3)
         out.append(f"| {name} | " + " | ".join(cells) + " |")
     return out
 
@@ -114,8 +123,6 @@ def loss():
 
 
 RESULTS_V2 = os.path.join(ROOT, "results", "experiments-v2")
-POINTS = [("paper-k20-a1000", "K=20, d=1000"), ("paper-k20-a1500", "K=20, d=1500"),
-          ("paper-k40-a1000", "K=40, d=1000"), ("paper-k40-a1500", "K=40, d=1500")]
 
 
 def stats_v2(experiment):
@@ -138,21 +145,10 @@ def headline_v2():
            "| --- |" + " ---: |" * (len(PAPER) - 1)]
     for p, name in POINTS:
         rows = {m: s.get((p, m)) for m in PAPER}
-        done = [float(r["mean"]) for r in rows.values() if r]
-        best = min(done) if done else None
-        cells = []
-        for m in PAPER:
-            r = rows[m]
-            if not r:
-                cells.append("–")
-                continue
-            v = float(r["mean"])
-            c = f"{v:.0f} [{float(r['mean_lo']):.0f}, {float(r['mean_hi']):.0f}]"
-            if v == best:
-                c = f"**{c}**"
-            if int(r["seeds"]) < 5:
-                c += f" ({r['seeds']})"
-            cells.append(c)
+        cells = p1_cells(rows, lambda r: float(r["mean"]),
+                         lambda r: f"{float(r['mean']):.0f} [{float(r['mean_lo']):.0f}, "
+                                   f"{float(r['mean_hi']):.0f}]",
+                         lambda r: int(r["seeds"]), 5)
         out.append(f"| {name} | " + " | ".join(cells) + " |")
         pc = []
         for m in PAPER[1:]:
