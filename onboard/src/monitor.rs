@@ -18,9 +18,9 @@
 //! report is older than [`MonitorParams::report_age_slots`]. A learned policy was trained for
 //! its swarm with every partner reporting (losses in a tenth of its training episodes at most),
 //! so flying on without one is outside what it was trained for; while a partner is missing the
-//! rule prior decides, when [`MonitorParams::lost_partner`] asks for it (the caller applies it
-//! to learned policies only: a heuristic is built for any swarm). A partner that reports again
-//! gives control back.
+//! rule prior decides, when [`MonitorParams::lost_partner`] asks for it, for learned policies
+//! only: a heuristic is built for any swarm, and its monitor is built
+//! [`Monitor::without_partner_fallback`]. A partner that reports again gives control back.
 //!
 //! The caller keeps one [`Monitor`] per UAV (a few words, no allocation), asks
 //! [`Monitor::control_for`] which controller decides the slot, and reports the slot's decision
@@ -98,6 +98,9 @@ pub struct Monitor {
     alone: bool,
     /// Partner losses seen since [`Monitor::new`] (each loss once, until it reports again).
     losses: u32,
+    /// Whether a lost partner may hand control to the rule prior (with
+    /// [`MonitorParams::lost_partner`]); off for a controller built for any swarm.
+    partner_fallback: bool,
 }
 
 impl Default for Monitor {
@@ -125,7 +128,24 @@ impl Monitor {
             heard: 0,
             alone: false,
             losses: 0,
+            partner_fallback: true,
         }
+    }
+
+    /// This monitor without the lost-partner fallback, whatever [`MonitorParams::lost_partner`]
+    /// says: for a controller that is built for any swarm (a heuristic), where flying on
+    /// without a partner is within what it was designed for. Stalls are watched as before.
+    #[must_use]
+    pub const fn without_partner_fallback(mut self) -> Self {
+        self.partner_fallback = false;
+        self
+    }
+
+    /// Whether the lost-partner fallback applies: asked for by `p` and not switched off by
+    /// [`Monitor::without_partner_fallback`].
+    #[inline]
+    fn watches_partners(&self, p: &Params) -> bool {
+        p.monitor.lost_partner && self.partner_fallback
     }
 
     /// Who decides the next slot.
@@ -141,7 +161,7 @@ impl Monitor {
     /// Who decides this slot, given its view: [`Monitor::control`], after checking the view's
     /// partners (a partner lost in this very view hands this slot over already).
     pub fn control_for(&mut self, view: &LocalView, p: &Params) -> Control {
-        if p.monitor.enabled && p.monitor.lost_partner {
+        if p.monitor.enabled && self.watches_partners(p) {
             self.watch_partners(view, p);
         }
         self.control()
@@ -166,7 +186,7 @@ impl Monitor {
         if !m.enabled {
             return Control::Policy;
         }
-        if m.lost_partner {
+        if self.watches_partners(p) {
             self.watch_partners(view, p);
         }
         if self.handover_left > 0 {

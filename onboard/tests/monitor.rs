@@ -207,6 +207,22 @@ fn a_lost_partner_hands_control_to_the_rule_prior_until_it_reports_again() {
         assert_eq!(m.update(&with_partner(None), &off, &on(0)), Control::Policy);
     }
     assert_eq!(m.partner_losses(), 0);
+    // A heuristic's monitor: the same loss, the policy flies on, and stalls are still watched.
+    let mut m = Monitor::expecting(1).without_partner_fallback();
+    assert_eq!(m.control_for(&with_partner(None), &p), Control::Policy);
+    for _ in 0..5 {
+        assert_eq!(m.update(&with_partner(None), &p, &on(0)), Control::Policy);
+    }
+    assert_eq!(m.partner_losses(), 0);
+    let mut m = Monitor::new().without_partner_fallback();
+    let stale = view(500.0, 150.0);
+    let control: Vec<Control> = (0..101).map(|_| m.update(&stale, &p, &on(0))).collect();
+    assert_eq!(
+        control.last(),
+        Some(&Control::RulePrior),
+        "N = 100 still slots"
+    );
+    assert_eq!(m.stalls(), 1);
 }
 
 #[test]

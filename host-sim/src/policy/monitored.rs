@@ -14,6 +14,17 @@ fn partners(n_uav: usize) -> u8 {
     u8::try_from(n_uav.saturating_sub(1)).unwrap_or(u8::MAX)
 }
 
+/// A fresh monitor for one UAV of a swarm of `n_uav` flying `inner`: with the lost-partner
+/// fallback for a learned policy only (`onboard::monitor`; a heuristic is built for any swarm).
+fn fresh(inner: &dyn Policy, n_uav: usize) -> Monitor {
+    let m = Monitor::expecting(partners(n_uav));
+    if inner.learned() {
+        m
+    } else {
+        m.without_partner_fallback()
+    }
+}
+
 /// `inner` under one [`Monitor`] per UAV.
 pub struct Monitored<'a> {
     inner: &'a mut dyn Policy,
@@ -25,9 +36,10 @@ pub struct Monitored<'a> {
 impl<'a> Monitored<'a> {
     /// `inner` under fresh monitors for `n_uav` UAVs.
     pub fn new(inner: &'a mut dyn Policy, n_uav: usize) -> Self {
+        let monitors = vec![fresh(inner, n_uav); n_uav];
         Monitored {
             inner,
-            monitors: vec![Monitor::expecting(partners(n_uav)); n_uav],
+            monitors,
             fallback: vec![false; n_uav],
         }
     }
@@ -45,16 +57,7 @@ impl Policy for Monitored<'_> {
 
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]) {
         self.inner.act(ctx, rng, out);
-        // The lost-partner fallback is for a learned policy only (`onboard::monitor`).
-        let heuristic;
-        let params = if self.inner.learned() || !ctx.params.monitor.lost_partner {
-            ctx.params
-        } else {
-            let mut p = ctx.params.clone();
-            p.monitor.lost_partner = false;
-            heuristic = p;
-            &heuristic
-        };
+        let params = ctx.params;
         for (u, d) in out.iter_mut().enumerate() {
             let (Some(m), Some(view), Some(masks)) =
                 (self.monitors.get_mut(u), ctx.views.get(u), ctx.masks.get(u))
@@ -76,10 +79,8 @@ impl Policy for Monitored<'_> {
     }
 
     fn begin_episode(&mut self) {
-        let n = partners(self.monitors.len());
-        self.monitors
-            .iter_mut()
-            .for_each(|m| *m = Monitor::expecting(n));
+        let m = fresh(self.inner, self.monitors.len());
+        self.monitors.iter_mut().for_each(|x| *x = m.clone());
         self.fallback.iter_mut().for_each(|f| *f = false);
         self.inner.begin_episode();
     }

@@ -106,8 +106,9 @@ pub fn fill_view(
     Ok(())
 }
 
-/// Decides one slot: the network unless the liveness monitor handed this UAV to the rule
-/// prior, then tells the monitor what was flown. On an error the caller flies the safe action
+/// Decides one slot: the network unless the liveness monitor hands this UAV to the rule
+/// prior (after a stall, or from the very slot a partner is seen lost), then tells the monitor
+/// what was flown. On an error the caller flies the safe action
 /// (hover, no GT, the longest interval) and reports the fault.
 pub fn decide_slot(
     model: &QModel<&[u8]>,
@@ -115,7 +116,7 @@ pub fn decide_slot(
     params: &Params,
     monitor: &mut Monitor,
 ) -> Result<Decision, SlotError> {
-    let decision = match monitor.control() {
+    let decision = match monitor.control_for(view, params) {
         Control::Policy => {
             let actor = model.actor(usize::from(view.id));
             decide(&actor, view, params, GREEDY)
