@@ -5,7 +5,8 @@ experiments' files.
 Each table sits between `<!-- table:NAME -->` and `<!-- /table -->` (in any of them) and is
 rewritten from `results/experiments/<experiment>/results.csv` (the `seed = all` summary rows
 that `trainer experiment … --collect` writes), or for the second round (`headline-v2`,
-`claims-v2`) from `results/experiments-v2/reward-convergence/stats.csv` and `claims.md`. `--check` rewrites nothing and fails when a
+`claims-v2`, `claims-v2-sweep`) from `results/experiments-v2/<experiment>/stats.csv` and
+`reward-convergence/claims.md`. `--check` rewrites nothing and fails when a
 table differs from what the CSVs give (CI runs it).
 
     python3 scripts/readme_tables.py            # rewrite the tables
@@ -181,8 +182,7 @@ def gaps_v2():
 
 
 def verdict(signs):
-    """A claim's verdict from one sign per point: +1 the interval says so, -1 it says the
-    opposite, 0 it includes no difference."""
+    """A claim's verdict from one sign per point (+1 yes, -1 no, 0 inconclusive)."""
     yes, no, unsure = (sum(1 for x in signs if x == v) for v in (1, -1, 0))
     if yes == len(signs):
         return "agrees"
@@ -193,6 +193,27 @@ def verdict(signs):
     parts = [f"{n} at {k} of {len(signs)}" for n, k in
              (("agrees", yes), ("does not", no), ("inconclusive", unsure)) if k]
     return ", ".join(parts)
+
+
+def point_sign(signs):
+    """A point's verdict on a claim "better than each of a set" from one sign per comparison
+    (+1 its interval is on the claim's side, -1 on the other, 0 it includes no difference,
+    None missing): +1 where every one says so, -1 where any says the opposite (one method
+    clearly ahead refutes "better than each"), 0 otherwise, None while any is missing."""
+    if not signs or any(x is None for x in signs):
+        return None
+    return 1 if all(x == 1 for x in signs) else -1 if any(x == -1 for x in signs) else 0
+
+
+def p_sign(row):
+    """+1 / -1 / 0 from a stats.csv row's P(MA-HEAD-Net better) interval against ½, None
+    without one."""
+    if not row or not row["p_lo"]:
+        return None
+    return 1 if float(row["p_lo"]) > 0.5 else -1 if float(row["p_hi"]) < 0.5 else 0
+
+
+WORDS = {1: "yes", -1: "no", 0: "inconclusive", None: "–"}
 
 
 def claims_v2():
@@ -207,33 +228,95 @@ def claims_v2():
         _, lo, hi = cell
         return better if lo > 0 else -better if hi < 0 else 0
 
-    def point_sign(signs):
-        if any(x is None for x in signs):
-            return None
-        return 1 if all(x == 1 for x in signs) else -1 if all(x == -1 for x in signs) else 0
-
-    rows, verdicts = [], []
-    words = {1: "yes", -1: "the opposite", 0: "inconclusive", None: "–"}
     claims = [
         ("1", "head start: higher first-10 training return than MAPPO, HAPPO, LSTM-MAPPO",
          lambda p: point_sign([sign(g.get((p, m), [None])[0], 1) for m in base])),
         ("2", "faster to the stable region: fewer episodes to 90 % than MAPPO, HAPPO, LSTM-MAPPO",
          lambda p: point_sign([sign(g.get((p, m), [None] * 3)[2], -1) for m in base])),
         ("3", "learned gates beat fixed ones: P(MA-HEAD-Net's P1 lower than Fixed-Gate's) > ½",
-         lambda p: (lambda r: None if not r or not r["p_lo"] else
-                    1 if float(r["p_lo"]) > 0.5 else -1 if float(r["p_hi"]) < 0.5 else 0)(
-                        s.get((p, "fixed-gate")))),
+         lambda p: p_sign(s.get((p, "fixed-gate")))),
     ]
     out = ["| # | claim | " + " | ".join(n for _, n in POINTS) + " | verdict |",
            "| --- | --- |" + " ---: |" * len(POINTS) + " --- |"]
     for k, text, f in claims:
         signs = [f(p) for p, _ in POINTS]
         v = verdict([x for x in signs if x is not None]) if all(x is not None for x in signs) else "pending"
-        out.append(f"| {k} | {text} | " + " | ".join(words[x] for x in signs) + f" | {v} |")
+        out.append(f"| {k} | {text} | " + " | ".join(WORDS[x] for x in signs) + f" | {v} |")
+    return out
+
+
+HEADLINE_POINTS = {p for p, _ in POINTS}
+HEADLINE_SEEDS, OTHER_SEEDS = 5, 3  # the protocol's seed plan (`trainer experiment --help`)
+
+
+def stats_rows(experiment):
+    """(point, method, figure) -> row, and point -> x, of results/experiments-v2/<experiment>/
+    stats.csv."""
+    path = os.path.join(RESULTS_V2, experiment, "stats.csv")
+    rows, xs = {}, {}
+    if os.path.exists(path):
+        with open(path, newline="") as f:
+            for r in csv.DictReader(f):
+                rows[(r["point"], r["method"], r["figure"])] = r
+                xs[r["point"]] = r["x"]
+    return rows, xs
+
+
+def x_label(x):
+    """A sweep value as the tables print it (1000 not 1000.0, 2e6 as 2 MHz is left to the row)."""
+    v = float(x)
+    return f"{v:g}" if abs(v) < 1e5 else f"{v / 1e6:g} MHz"
+
+
+LEARNED_BASE = ["mappo", "happo", "lstm-mappo"]
+OTHERS = [m for m in PAPER if m != "ma-head-net"]
+SWEEP_CLAIMS = [
+    # (claim, what, experiment, methods compared with, figures): each comparison is
+    # P(MA-HEAD-Net better) on one figure against one method.
+    ("5", "lower LP AoI than MAPPO, HAPPO, LSTM-MAPPO", "vs-area", LEARNED_BASE, ["aoi_lp_s"]),
+    ("5", "lower SP AoI than MAPPO, HAPPO, LSTM-MAPPO", "vs-area", LEARNED_BASE, ["aoi_sp_s"]),
+    ("5", "higher LP and SP PSR than MAPPO, HAPPO, LSTM-MAPPO", "vs-area", LEARNED_BASE,
+     ["psr_lp", "psr_sp"]),
+    ("5", "better LP-SP balance: LP and SP AoI both lower than Rule-Only and Fixed-Gate",
+     "vs-area", ["rule-only", "fixed-gate"], ["aoi_lp_s", "aoi_sp_s"]),
+] + [
+    (k, what, e, OTHERS, figs)
+    for e in ["vs-burstiness", "vs-bandwidth", "vs-overhead"]
+    for k, what, figs in [("7", "lowest LP AoI of all methods", ["aoi_lp_s"]),
+                          ("7", "highest LP and SP PSR of all methods", ["psr_lp", "psr_sp"])]
+]
+
+
+def claims_v2_sweep():
+    """Claims 5 and 7 on the second round's sweeps: per point, "yes" where every comparison's
+    P(MA-HEAD-Net better) interval is above ½, "no" where any is below, "inconclusive"
+    otherwise; a point is pending until every method has the protocol's seeds there."""
+    out = ["| # | claim | experiment | yes at | no at | inconclusive at | pending | verdict |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for k, what, e, methods, figs in SWEEP_CLAIMS:
+        rows, xs = stats_rows(e)
+        by = {1: [], -1: [], 0: [], None: []}
+        for p in sorted(xs, key=lambda p: float(xs[p])):
+            full = HEADLINE_SEEDS if p in HEADLINE_POINTS else OTHER_SEEDS
+            seeds = [int(rows[(p, m, "objective")]["seeds"]) if (p, m, "objective") in rows else 0
+                     for m in ["ma-head-net"] + methods]
+            sign = point_sign([p_sign(rows.get((p, m, f))) for m in methods for f in figs]) \
+                if min(seeds) >= full else None
+            by[sign].append(x_label(xs[p]))
+        n = sum(len(v) for v in by.values())
+        cells = [", ".join(by[v]) or "–" for v in (1, -1, 0, None)]
+        if not n:
+            v = "pending (not collected)"
+        elif by[None]:
+            v = f"pending ({n - len(by[None])} of {n} points complete)"
+        else:
+            v = verdict([x for x in (1, -1, 0) for _ in by[x]])
+        out.append(f"| {k} | {what} | {e} | " + " | ".join(cells) + f" | {v} |")
     return out
 
 
 TABLES = {"headline": headline, "headline-v2": headline_v2, "claims-v2": claims_v2,
+          "claims-v2-sweep": claims_v2_sweep,
           "robustness": robustness, "loss": loss}
 
 
