@@ -287,24 +287,112 @@ SWEEP_CLAIMS = [
 ]
 
 
+def md_tables(path):
+    """heading (None before the first `##`) -> the rows of the section's table, each a list of
+    cell strings (header and alignment rows left out), of a collected markdown file."""
+    out, heading, seen = {}, None, set()
+    if not os.path.exists(path):
+        return out
+    for line in open(path):
+        if line.startswith("## "):
+            heading = line[3:].strip()
+        elif line.startswith("| "):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if heading not in seen:  # the header row
+                seen.add(heading)
+                continue
+            if not cells[0].startswith("---"):
+                out.setdefault(heading, []).append(cells)
+    return out
+
+
+def interval(cell):
+    """(value, lo, hi) of a `v [lo, hi]` cell, or None."""
+    m = re.match(r"\s*(-?[\d.]+) \[(-?[\d.]+), (-?[\d.]+)\]", cell or "")
+    return tuple(float(x) for x in m.groups()) if m else None
+
+
+def lower(cell):
+    """+1 where an interval is below 0 (the claim's side for a gap or a change in AoI), -1
+    above, 0 across, None without one."""
+    v = interval(cell)
+    return None if v is None else 1 if v[2] < 0 else -1 if v[1] > 0 else 0
+
+
+def point_label(p):
+    """paper-k20-a2000 -> K=20, d=2000."""
+    m = re.match(r"paper-k(\d+)-a(\d+)$", p)
+    return f"K={m.group(1)}, d={m.group(2)}" if m else p
+
+
+def full_seeds(p):
+    return HEADLINE_SEEDS if p in HEADLINE_POINTS else OTHER_SEEDS
+
+
+def curve_claims():
+    """Claims 4 and 6 from the second round's training curves: (claim, what, experiment,
+    [(label, sign)]), sign None while the point lacks seeds."""
+    aoi = md_tables(os.path.join(RESULTS_V2, "aoi-psr-convergence", "claims.md"))
+    seeds = {(r[0], r[1]): int(r[2]) for r in aoi.get(None, [])}
+    gaps = {(r[0], r[1]): r[2:] for r in aoi.get("MA-HEAD-Net against each other learned method", [])}
+    change = {(r[0], r[1]): r[2:] for r in aoi.get("Each method's change during training", [])}
+    base = [LABEL[m] for m in LEARNED_BASE]
+    pts = sorted({p for p, _ in seeds})
+
+    def complete(p):
+        return all(seeds.get((p, m), 0) >= full_seeds(p) for m in ["MA-HEAD-Net"] + base)
+
+    start = [(point_label(p), point_sign([lower(gaps.get((p, m), [None] * 4)[j])
+                                          for m in base for j in (0, 2)])
+              if complete(p) else None) for p in pts]
+    lowers = [(point_label(p), point_sign([lower(change.get((p, "MA-HEAD-Net"), [None] * 2)[j])
+                                           for j in (0, 1)])
+               if complete(p) else None) for p in pts]
+    rel = md_tables(os.path.join(RESULTS_V2, "rule-reliance", "claims.md"))
+    rseeds = {r[0]: int(r[3]) for r in rel.get(None, [])}
+    falls = [(point_label(r[0]), -lower(r[7]) if rseeds[r[0]] >= full_seeds(r[0]) and
+              lower(r[7]) is not None else None) for r in rel.get(None, [])]
+    more = [(f"{point_label(a)} → {point_label(b)}",
+             -lower(c) if min(rseeds.get(a, 0) - full_seeds(a), rseeds.get(b, 0) - full_seeds(b)) >= 0
+             and lower(c) is not None else None)
+            for a, b, _, c in rel.get("Larger and denser", [])]
+    return [
+        ("4", "starts with lower LP and SP AoI than MAPPO, HAPPO, LSTM-MAPPO (first 10 training "
+              "episodes)", "aoi-psr-convergence", start),
+        ("4", "lowers LP and SP AoI further (final 10 % of training below the first 10 episodes)",
+         "aoi-psr-convergence", lowers),
+        ("6", "rule reliance falls during training (first 10 % above the last)", "rule-reliance",
+         falls),
+        ("6", "… and falls more in larger and denser scenarios (the drop at the larger d or K "
+              "minus the other)", "rule-reliance", more),
+    ]
+
+
 def claims_v2_sweep():
-    """Claims 5 and 7 on the second round's sweeps: per point, "yes" where every comparison's
-    P(MA-HEAD-Net better) interval is above ½, "no" where any is below, "inconclusive"
-    otherwise; a point is pending until every method has the protocol's seeds there."""
+    """Claims 4-7 on the second round: per point, "yes" where every comparison's interval is
+    on the claim's side (claims 5 and 7: P(MA-HEAD-Net better) above ½ on each figure against
+    each method; 4 and 6: the training-curve gaps and changes of `claims.md`), "no" where any
+    is on the other, "inconclusive" otherwise; a point is pending until every method compared
+    has the protocol's seeds there."""
     out = ["| # | claim | experiment | yes at | no at | inconclusive at | pending | verdict |",
            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    judged = []
     for k, what, e, methods, figs in SWEEP_CLAIMS:
         rows, xs = stats_rows(e)
-        by = {1: [], -1: [], 0: [], None: []}
+        signs = []
         for p in sorted(xs, key=lambda p: float(xs[p])):
-            full = HEADLINE_SEEDS if p in HEADLINE_POINTS else OTHER_SEEDS
             seeds = [int(rows[(p, m, "objective")]["seeds"]) if (p, m, "objective") in rows else 0
                      for m in ["ma-head-net"] + methods]
             sign = point_sign([p_sign(rows.get((p, m, f))) for m in methods for f in figs]) \
-                if min(seeds) >= full else None
-            by[sign].append(x_label(xs[p]))
-        n = sum(len(v) for v in by.values())
-        cells = [", ".join(by[v]) or "–" for v in (1, -1, 0, None)]
+                if min(seeds) >= full_seeds(p) else None
+            signs.append((x_label(xs[p]), sign))
+        judged.append((k, what, e, signs))
+    for k, what, e, signs in sorted(curve_claims() + judged, key=lambda c: c[0]):
+        by = {1: [], -1: [], 0: [], None: []}
+        for label, sign in signs:
+            by[sign].append(label)
+        n = len(signs)
+        cells = ["; ".join(by[v]) or "–" for v in (1, -1, 0, None)]
         if not n:
             v = "pending (not collected)"
         elif by[None]:

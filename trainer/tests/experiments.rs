@@ -143,6 +143,15 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
                     for f in ["aoi_lp_s", "aoi_sp_s", "psr_lp", "psr_sp"] {
                         png(&dir.join(format!("{f}.png")));
                     }
+                    // Levels and change per learned method, gaps per method against
+                    // MA-HEAD-Net; every figure a number.
+                    let claims = read(&dir.join("claims.md"));
+                    assert_eq!(
+                        claims.matches("| paper-k").count(),
+                        n_pts * (3 * n_learned - 1),
+                        "{claims}"
+                    );
+                    assert!(!claims.contains("| – |"), "{claims}");
                 }
             }
             Experiment::RuleReliance => {
@@ -163,10 +172,16 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
                 }));
                 png(&dir.join("mean_per_scenario.png"));
                 png(&dir.join("per_uav_head_paper-k40-a1500.png"));
+                // A row per point, then one per pair differing in K or d alone (from and to):
+                // K=20 at d = 1000, 1500, 2000 (3 pairs), K=40 at 1000, 1500 (1), K=20 → 40 at
+                // d = 1000 and 1500 (2).
+                let claims = read(&dir.join("claims.md"));
                 assert_eq!(
-                    read(&dir.join("claims.md")).matches("| paper-k").count(),
-                    n_pts
+                    claims.matches("| paper-k").count(),
+                    n_pts + 2 * 6,
+                    "{claims}"
                 );
+                assert!(!claims.contains("| – |"), "{claims}");
             }
             _ => {
                 for f in ["objective", "aoi_lp_s", "aoi_sp_s", "psr_lp", "psr_sp"] {

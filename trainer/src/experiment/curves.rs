@@ -71,6 +71,144 @@ fn seed_gap(a: &[f64], b: &[f64], seed: u64) -> Option<Estimate> {
     Some((mean(a) - mean(b), lo, hi))
 }
 
+/// Per seed of `runs` (one curve each, empty ones skipped): the mean of episodes 0–9 and of the
+/// last 10 % of episodes (the first-10 and final levels of the claims).
+fn levels(runs: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
+    runs.iter()
+        .filter(|r| !r.is_empty())
+        .map(|r| {
+            let tail = (r.len() / 10).max(1);
+            (
+                mean_ci95(r.iter().take(10).copied()).0,
+                mean_ci95(r[r.len() - tail..].iter().copied()).0,
+            )
+        })
+        .unzip()
+}
+
+/// mean(a) − 0 of per-seed values with its percentile bootstrap 95 % interval over the seeds
+/// (the one-sample case of [`seed_gap`]).
+fn seed_level(a: &[f64], seed: u64) -> Option<Estimate> {
+    seed_gap(a, &[0.0], seed)
+}
+
+/// Per learned method: each AoI/PSR curve's per-seed first-10 and final levels.
+type PerMethodLevels = Vec<(MethodId, Vec<(Vec<f64>, Vec<f64>)>)>;
+
+/// The AoI/PSR convergence's `claims.md` (claim 4): per point and learned method each curve's
+/// first-10 and final level, MA-HEAD-Net's gaps to each other method, and each method's
+/// change.
+fn aoi_psr_claims(points: &[(String, PerMethodLevels)]) -> Output {
+    let curves = &CURVES[1..];
+    let mut cols = vec![
+        ("point", Align::Left),
+        ("method", Align::Left),
+        ("seeds", Align::Right),
+    ];
+    let names: Vec<String> = curves
+        .iter()
+        .flat_map(|c| [format!("{}: first 10", c.2), format!("{}: final", c.2)])
+        .collect();
+    cols.extend(names.iter().map(|n| (n.as_str(), Align::Right)));
+    let mut levels_t = Table::new(&cols);
+    let gap_names: Vec<String> = curves[..2]
+        .iter()
+        .flat_map(|c| {
+            [
+                format!("{}: first 10, MA-HEAD-Net − method", c.2),
+                format!("{}: final, MA-HEAD-Net − method", c.2),
+            ]
+        })
+        .collect();
+    let mut gcols = vec![("point", Align::Left), ("method", Align::Left)];
+    gcols.extend(gap_names.iter().map(|n| (n.as_str(), Align::Right)));
+    let mut gaps = Table::new(&gcols);
+    let change_names: Vec<String> = curves
+        .iter()
+        .map(|c| format!("{}: final − first 10", c.2))
+        .collect();
+    let mut ccols = vec![("point", Align::Left), ("method", Align::Left)];
+    ccols.extend(change_names.iter().map(|n| (n.as_str(), Align::Right)));
+    let mut change = Table::new(&ccols);
+    let digits = |k: usize| if k < 2 { 1 } else { 3 };
+    for (point, per_method) in points {
+        let reference = per_method.iter().find(|(m, _)| *m == REFERENCE);
+        for (m, per_curve) in per_method {
+            let seeds = per_curve.first().map_or(0, |(f, _)| f.len());
+            let mut row = vec![
+                Cell::text(point),
+                Cell::text(m.label()),
+                Cell::Int(seeds as u64),
+            ];
+            for (k, (first, fin)) in per_curve.iter().enumerate() {
+                row.push(Cell::Fixed(mean(first), digits(k)));
+                row.push(Cell::Fixed(mean(fin), digits(k)));
+            }
+            levels_t.push(row);
+            let mut row = vec![Cell::text(point), Cell::text(m.label())];
+            for (k, (first, fin)) in per_curve.iter().enumerate() {
+                let d: Vec<f64> = fin.iter().zip(first).map(|(b, a)| b - a).collect();
+                let seed = (k as u64) << 40 ^ 1 << 32 ^ m.index() as u64;
+                row.push(match seed_level(&d, seed) {
+                    Some((v, lo, hi)) => Cell::Interval(v, lo, hi, digits(k)),
+                    None => Cell::Missing,
+                });
+            }
+            change.push(row);
+            let Some((_, r)) = reference.filter(|_| *m != REFERENCE) else {
+                continue;
+            };
+            let mut row = vec![Cell::text(point), Cell::text(m.label())];
+            for (k, ((rf, rl), (f, l))) in r.iter().zip(per_curve).take(2).enumerate() {
+                for (j, (a, b)) in [(rf, f), (rl, l)].into_iter().enumerate() {
+                    let seed = ((2 * k + j) as u64) << 40 ^ m.index() as u64;
+                    row.push(match seed_gap(a, b, seed) {
+                        Some((v, lo, hi)) => Cell::Interval(v, lo, hi, 1),
+                        None => Cell::Missing,
+                    });
+                }
+            }
+            gaps.push(row);
+        }
+    }
+    Output::markdown(
+        "claims.md",
+        Doc {
+            title: "AoI/PSR convergence — the figures behind the paper's claim 4".into(),
+            sections: vec![
+                Section {
+                    heading: None,
+                    text: Some(
+                        "The training episodes' own LP/SP AoI and PSR (the policy as it samples), per seed, then\n\
+                         the mean of the seeds. first 10: mean of episodes 0–9; final: mean of the last 10 % of\n\
+                         episodes."
+                            .into(),
+                    ),
+                    table: levels_t,
+                },
+                Section {
+                    heading: Some("MA-HEAD-Net against each other learned method".into()),
+                    text: Some(
+                        "The difference of the seeds' means (negative = MA-HEAD-Net's AoI lower) and its\n\
+                         percentile bootstrap 95 % interval, each method's seeds resampled."
+                            .into(),
+                    ),
+                    table: gaps,
+                },
+                Section {
+                    heading: Some("Each method's change during training".into()),
+                    text: Some(
+                        "final − first 10, the mean over seeds and its percentile bootstrap 95 % interval over\n\
+                         the seeds (negative = AoI lowered; positive = PSR raised)."
+                            .into(),
+                    ),
+                    table: change,
+                },
+            ],
+        },
+    )
+}
+
 /// `curves.csv` and one chart per curve figure (reward convergence: the return at each point;
 /// AoI/PSR convergence: LP/SP AoI and PSR at its point). Heuristics appear as dashed levels of
 /// their evaluated figure. Also `claims.md` for the reward convergence.
@@ -95,9 +233,11 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
         ("final: MA-HEAD-Net − method", Align::Right),
         ("to 90 %: MA-HEAD-Net − method", Align::Right),
     ]);
+    let mut aoi_psr = Vec::new();
     for point in exp.points() {
         // Per method of this point: the per-seed first-10, final and to-90 % values.
         let mut per_seed: Vec<(MethodId, [Vec<f64>; 3])> = Vec::new();
+        let mut per_method: PerMethodLevels = Vec::new();
         for m in exp.methods().into_iter().filter(|m| m.is_learned()) {
             let Some(runs) = got.get(&(point.id.clone(), m.name())) else {
                 continue;
@@ -117,17 +257,19 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
                 Cell::text(m.name()),
             ];
             curve_rows(&mut t, &lead, &[], &cols, w);
+            if exp == Experiment::AoiPsrConvergence {
+                per_method.push((m, cols[1..].iter().map(|c| levels(c)).collect()));
+            }
             if exp == Experiment::RewardConvergence {
                 // Per seed, then the mean over the seeds (the episodes to 90 % listed).
-                let (mut first, mut fin, mut to90) = (Vec::new(), Vec::new(), Vec::new());
-                for ret in cols[0].iter().filter(|r| !r.is_empty()) {
-                    first.push(mean_ci95(ret.iter().take(10).copied()).0);
-                    let tail = (ret.len() / 10).max(1);
-                    fin.push(mean_ci95(ret[ret.len() - tail..].iter().copied()).0);
-                    to90.push(
-                        episodes_to_90(ret, w).map_or_else(|| "–".to_string(), |e| e.to_string()),
-                    );
-                }
+                let (first, fin) = levels(&cols[0]);
+                let to90: Vec<String> = cols[0]
+                    .iter()
+                    .filter(|r| !r.is_empty())
+                    .map(|ret| {
+                        episodes_to_90(ret, w).map_or_else(|| "–".to_string(), |e| e.to_string())
+                    })
+                    .collect();
                 if !first.is_empty() {
                     let to90_n: Vec<f64> = to90.iter().filter_map(|e| e.parse().ok()).collect();
                     claims.push(vec![
@@ -141,6 +283,9 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
                     per_seed.push((m, [first, fin, to90_n]));
                 }
             }
+        }
+        if !per_method.is_empty() {
+            aoi_psr.push((point.id.clone(), per_method));
         }
         let Some((_, reference)) = per_seed.iter().find(|(m, _)| *m == REFERENCE) else {
             continue;
@@ -158,6 +303,9 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
         }
     }
     let mut out = vec![Output::csv("curves.csv", t)];
+    if exp == Experiment::AoiPsrConvergence {
+        out.push(aoi_psr_claims(&aoi_psr));
+    }
     if exp == Experiment::RewardConvergence {
         out.push(Output::markdown(
             "claims.md",
@@ -276,6 +424,39 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
     out
 }
 
+/// The drop at `b` minus the drop at `a` for every pair of points that differ in one of K and
+/// d, `b` the larger.
+fn drop_gaps(drops: &[(String, usize, f64, Vec<f64>)]) -> Table {
+    let mut t = Table::new(&[
+        ("from", Align::Left),
+        ("to", Align::Left),
+        ("larger", Align::Left),
+        ("drop(to) − drop(from)", Align::Right),
+    ]);
+    for (i, (a, ka, da, xa)) in drops.iter().enumerate() {
+        for (j, (b, kb, db, xb)) in drops.iter().enumerate() {
+            let what = if ka == kb && db > da {
+                "d"
+            } else if da == db && kb > ka {
+                "K"
+            } else {
+                continue;
+            };
+            let seed = (i as u64) << 20 ^ j as u64;
+            t.push(vec![
+                Cell::text(a),
+                Cell::text(b),
+                Cell::text(what),
+                match seed_gap(xb, xa, seed) {
+                    Some((v, lo, hi)) => Cell::Interval(v, lo, hi, 3),
+                    None => Cell::Missing,
+                },
+            ]);
+        }
+    }
+    t
+}
+
 /// `reliance.csv` (per episode: the mean over UAVs and heads at every point; per UAV and head
 /// at the experiment's detail point; then window summaries), two charts, and `claims.md`
 /// (claim 6).
@@ -293,7 +474,10 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
         ("first", Align::Right),
         ("last", Align::Right),
         ("drop", Align::Right),
+        ("drop [95 % over seeds]", Align::Right),
     ]);
+    // Per point: (id, K, d, the per-seed drops), for the comparisons between points.
+    let mut drops: Vec<(String, usize, f64, Vec<f64>)> = Vec::new();
     let mut mean_series = Vec::new();
     let mut detail_series = Vec::new();
     let detail_runs = got
@@ -305,7 +489,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
         };
         // (uav label, head label, per-run curves)
         let mut groups: Vec<(String, String, Vec<Vec<f64>>)> = Vec::new();
-        let mean: Vec<Vec<f64>> = runs
+        let over_uavs: Vec<Vec<f64>> = runs
             .iter()
             .map(|r| {
                 let cols: Vec<Vec<f64>> = (0..r.uavs())
@@ -317,7 +501,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                     .collect()
             })
             .collect();
-        groups.push(("all".into(), "all".into(), mean));
+        groups.push(("all".into(), "all".into(), over_uavs));
         if point.id == detail {
             for u in 0..runs[0].uavs() {
                 for h in HEADS {
@@ -354,6 +538,10 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                 let first = mean_ci95(curves.iter().flat_map(|c| c[..tail].iter().copied())).0;
                 let last = mean_ci95(curves.iter().flat_map(|c| c[n - tail..].iter().copied())).0;
                 let s = point.scenario(None)?;
+                let per_seed: Vec<f64> = curves
+                    .iter()
+                    .map(|c| mean(&c[..tail]) - mean(&c[n - tail..]))
+                    .collect();
                 claims.push(vec![
                     Cell::text(&point.id),
                     Cell::Int(s.num_gts as u64),
@@ -362,7 +550,12 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                     Cell::Fixed(first, 3),
                     Cell::Fixed(last, 3),
                     Cell::Fixed(first - last, 3),
+                    match seed_level(&per_seed, pi as u64) {
+                        Some((v, lo, hi)) => Cell::Interval(v, lo, hi, 3),
+                        None => Cell::Missing,
+                    },
                 ]);
+                drops.push((point.id.clone(), s.num_gts, s.area_m, per_seed));
                 mean_series.push(Series {
                     name: match curves.len() {
                         1 => format!("{} (1 seed)", point.id),
@@ -390,15 +583,28 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
             "claims.md",
             Doc {
                 title: "rule reliance — the figures behind claim 6".into(),
-                sections: vec![Section {
-                    heading: None,
-                    text: Some(
-                        "Reliance: the fusion weight on the rule prior, averaged over UAVs, heads and slots.\n\
-                         first/last: mean over the first/last 10 % of training episodes (and over the seeds)."
-                            .into(),
-                    ),
-                    table: claims,
-                }],
+                sections: vec![
+                    Section {
+                        heading: None,
+                        text: Some(
+                            "Reliance: the fusion weight on the rule prior, averaged over UAVs, heads and slots.\n\
+                             first/last: mean over the first/last 10 % of training episodes (and over the seeds);\n\
+                             drop = first − last, with its percentile bootstrap 95 % interval over the seeds."
+                                .into(),
+                        ),
+                        table: claims,
+                    },
+                    Section {
+                        heading: Some("Larger and denser".into()),
+                        text: Some(
+                            "The drop at the larger (same K) or denser (same d) point minus the drop at the other,\n\
+                             the difference of the seeds' means and its percentile bootstrap 95 % interval (each\n\
+                             point's seeds resampled); positive = reliance falls more there."
+                                .into(),
+                        ),
+                        table: drop_gaps(&drops),
+                    },
+                ],
             },
         ),
         Output::png(
@@ -442,5 +648,84 @@ mod tests {
     fn the_seed_gap_by_hand() {
         assert_eq!(seed_gap(&[1.0, 3.0], &[0.0, 0.0], 5), Some((2.0, 1.0, 3.0)));
         assert_eq!(seed_gap(&[], &[1.0], 5), None);
+    }
+
+    /// Episodes 1, 2, …, 20: the first 10 average 5.5, the last 10 % (2 episodes) 19.5; an
+    /// empty run is no seed.
+    #[test]
+    fn levels_by_hand() {
+        let run: Vec<f64> = (1..=20).map(f64::from).collect();
+        assert_eq!(levels(&[run, vec![]]), (vec![5.5], vec![19.5]));
+        // Two seeds whose drops are 1 and 3: a change of 2 with the interval [1, 3] (as the
+        // seed gap's hand case, against a level of 0).
+        assert_eq!(seed_level(&[1.0, 3.0], 5), Some((2.0, 1.0, 3.0)));
+    }
+
+    /// Drops 0.2 (K=20, d=1000), 0.3 (K=20, d=1500), 0.5 (K=40, d=1000), each over two
+    /// identical seeds: the larger area gains 0.1, the denser scenario 0.3, and the two
+    /// points that differ in both K and d are not compared.
+    #[test]
+    fn drop_gaps_compare_one_dimension_at_a_time() {
+        let p = |id: &str, k, d, x| (id.to_string(), k, d, vec![x, x]);
+        let t = drop_gaps(&[
+            p("a", 20, 1000.0, 0.2),
+            p("b", 20, 1500.0, 0.3),
+            p("c", 40, 1000.0, 0.5),
+        ]);
+        let md = t.to_markdown();
+        let rows: Vec<&str> = md.lines().skip(2).collect();
+        assert_eq!(
+            rows,
+            [
+                "| a | b | d | 0.100 [0.100, 0.100] |",
+                "| a | c | K | 0.300 [0.300, 0.300] |"
+            ],
+            "{md}"
+        );
+    }
+
+    /// MA-HEAD-Net's LP AoI falls from 10 to 5 s in both seeds, MAPPO's stays at 40 s: the
+    /// gap at the start is −30, at the end −35, MA-HEAD-Net's change −5, MAPPO's 0.
+    #[test]
+    fn aoi_psr_claims_by_hand() {
+        let flat = |v: f64| vec![vec![v; 20], vec![v; 20]];
+        let falling: Vec<Vec<f64>> = (0..2)
+            .map(|_| (0..20).map(|e| if e < 10 { 10.0 } else { 5.0 }).collect())
+            .collect();
+        let lv = |runs: &[Vec<f64>]| levels(runs);
+        let mhn = vec![lv(&falling), lv(&flat(3.0)), lv(&flat(0.5)), lv(&flat(0.6))];
+        let mappo = vec![
+            lv(&flat(40.0)),
+            lv(&flat(3.0)),
+            lv(&flat(0.5)),
+            lv(&flat(0.6)),
+        ];
+        let out = aoi_psr_claims(&[(
+            "p".into(),
+            vec![
+                (REFERENCE, mhn),
+                (MethodId::Learned(onboard::blob::Method::Mappo), mappo),
+            ],
+        )]);
+        let super::super::table::Content::Markdown(doc) = out.content else {
+            panic!("markdown");
+        };
+        let md = doc.to_markdown();
+        assert!(
+            md.contains(
+                "| p | MA-HEAD-Net | 2 | 10.0 | 5.0 | 3.0 | 3.0 | 0.500 | 0.500 | 0.600 | 0.600 |"
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains("| p | MAPPO | -30.0 [-30.0, -30.0] | -35.0 [-35.0, -35.0] | 0.0 [0.0, 0.0] | 0.0 [0.0, 0.0] |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| p | MA-HEAD-Net | -5.0 [-5.0, -5.0] | 0.0 [0.0, 0.0] | 0.000 [0.000, 0.000] | 0.000 [0.000, 0.000] |"),
+            "{md}"
+        );
+        assert!(md.contains("| p | MAPPO | 0.0 [0.0, 0.0] |"), "{md}");
+        assert!(!md.contains("\n "), "no line starts indented: {md}");
     }
 }
