@@ -173,11 +173,7 @@ def gaps_v2():
             on = True
         m = re.match(r"\| (paper-\S+) \| ([^|]+) \|(.*)\|\s*$", line) if on else None
         if m:
-            cells = []
-            for c in m.group(3).split("|"):
-                v = re.match(r"\s*(-?[\d.]+) \[(-?[\d.]+), (-?[\d.]+)\]", c)
-                cells.append(tuple(float(x) for x in v.groups()) if v else None)
-            out[(m.group(1), m.group(2).strip())] = cells
+            out[(m.group(1), m.group(2).strip())] = [interval(c) for c in m.group(3).split("|")]
     return out
 
 
@@ -263,7 +259,7 @@ def stats_rows(experiment):
 
 
 def x_label(x):
-    """A sweep value as the tables print it (1000 not 1000.0, 2e6 as 2 MHz is left to the row)."""
+    """A sweep value as the tables print it: 1000 not 1000.0, a bandwidth 2e6 as 2 MHz."""
     v = float(x)
     return f"{v:g}" if abs(v) < 1e5 else f"{v / 1e6:g} MHz"
 
@@ -353,7 +349,7 @@ def curve_claims():
     falls = [(point_label(r[0]), -lower(r[7]) if rseeds[r[0]] >= full_seeds(r[0]) and
               lower(r[7]) is not None else None) for r in rel.get(None, [])]
     more = [(f"{point_label(a)} → {point_label(b)}",
-             -lower(c) if min(rseeds.get(a, 0) - full_seeds(a), rseeds.get(b, 0) - full_seeds(b)) >= 0
+             -lower(c) if all(rseeds.get(x, 0) >= full_seeds(x) for x in (a, b))
              and lower(c) is not None else None)
             for a, b, _, c in rel.get("Larger and denser", [])]
     return [
