@@ -46,10 +46,29 @@ impl Cell {
             Cell::Int(n) => n.to_string(),
             Cell::Fixed(v, p) => format!("{v:.p$}"),
             Cell::MeanCi(m, h, p) => format!("{m:.p$} ± {h:.p$}"),
-            Cell::Interval(v, lo, hi, p) => format!("{v:.p$} [{lo:.p$}, {hi:.p$}]"),
+            Cell::Interval(v, lo, hi, p) => {
+                format!("{v:.p$} [{}, {}]", bound(*lo, *p), bound(*hi, *p))
+            }
             Cell::Missing => "–".into(),
         }
     }
+}
+
+/// An interval's bound with `p` decimals, or with as many more (up to 9) as it takes to
+/// keep its sign: whether an interval includes 0 is the claims' test (claims.md, the README's
+/// tables read the printed cells), so 0.0004 must not print as `0.000` nor -0.0004 as `-0.000`.
+fn bound(x: f64, p: usize) -> String {
+    let mut d = p;
+    while x != 0.0
+        && d < 9
+        && format!("{x:.d$}")
+            .trim_start_matches('-')
+            .bytes()
+            .all(|b| b == b'0' || b == b'.')
+    {
+        d += 1;
+    }
+    format!("{x:.d$}")
 }
 
 /// How a markdown column is aligned.
@@ -247,6 +266,16 @@ mod tests {
         n.push(vec![Cell::Num(f64::NAN), Cell::Int(3)]);
         n.push(vec![Cell::Num(0.1), Cell::Fixed(2.5, 0)]);
         assert_eq!(n.to_csv(), "x,y\nNaN,3\n0.1,2\n");
+    }
+
+    #[test]
+    fn an_interval_bound_keeps_its_sign() {
+        let cell = |lo, hi| Cell::Interval(0.006, lo, hi, 3).markdown();
+        assert_eq!(cell(0.0123, 0.0456), "0.006 [0.012, 0.046]");
+        assert_eq!(cell(0.0004, 0.012), "0.006 [0.0004, 0.012]");
+        assert_eq!(cell(-0.00004, 0.012), "0.006 [-0.00004, 0.012]");
+        assert_eq!(cell(0.0, 0.012), "0.006 [0.000, 0.012]");
+        assert_eq!(cell(1e-12, 0.012), "0.006 [0.000000000, 0.012]");
     }
 
     #[test]
