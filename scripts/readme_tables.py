@@ -5,8 +5,9 @@ experiments' files.
 Each table sits between `<!-- table:NAME -->` and `<!-- /table -->` (in any of them) and is
 rewritten from `results/experiments/<experiment>/results.csv` (the `seed = all` summary rows
 that `trainer experiment … --collect` writes), or for the second round (`headline-v2`,
-`claims-v2`, `claims-v2-sweep`) from `results/experiments-v2/<experiment>/stats.csv` and
-`reward-convergence/claims.md`. `--check` rewrites nothing and fails when a
+`claims-v2`, `claims-v2-sweep`, `robustness-v2`, `loss-v2`) from
+`results/experiments-v2/<experiment>/stats.csv` (the collisions from its results.csv) and the
+`claims.md` of reward-convergence, aoi-psr-convergence and rule-reliance. `--check` rewrites nothing and fails when a
 table differs from what the CSVs give (CI runs it).
 
     python3 scripts/readme_tables.py            # rewrite the tables
@@ -399,11 +400,64 @@ def claims_v2_sweep():
     return out
 
 
+def ci_cell(r, p=0):
+    """`mean [lo, hi]` of a stats.csv row with p decimals, or "–"."""
+    return f"{float(r['mean']):.{p}f} [{float(r['mean_lo']):.{p}f}, {float(r['mean_hi']):.{p}f}]" \
+        if r else "–"
+
+
+def with_seeds(r, cell):
+    """A cell with the row's seed count in parentheses while below the protocol's 3."""
+    return cell if not r or int(r["seeds"]) >= OTHER_SEEDS else f"{cell} ({r['seeds']})"
+
+
+def robustness_v2():
+    """Second round: P1 versus GNSS error σ and report delivery probability p, mean
+    [bootstrap 95 %] over every episode of every seed (seeds in parentheses while fewer than 3)."""
+    g, _ = stats_rows("robustness-gnss")
+    rp, _ = stats_rows("robustness-reports")
+    sig = ["0", "2", "5", "10", "20"]
+    ps = ["0.8", "0.5", "0.2"]
+    out = ["| method | σ = 0 | " + " | ".join(f"{x} m" for x in sig[1:]) + " | "
+           + " | ".join(("p = " if i == 0 else "") + x for i, x in enumerate(ps)) + " |",
+           "| --- |" + " ---: |" * (len(sig) + len(ps))]
+    for m in ROBUST:
+        rows = [g.get(("paper-k20-a1000" if x == "0" else f"paper-k20-a1000__sigma_gnss-{x}", m,
+                       "objective")) for x in sig]
+        rows += [rp.get((f"paper-k20-a1000__p_report-{x}", m, "objective")) for x in ps]
+        out.append(f"| {LABEL[m]} | " + " | ".join(with_seeds(r, ci_cell(r)) for r in rows) + " |")
+    return out
+
+
+def loss_v2():
+    """Second round: U = 3, with and without a UAV lost at mid-mission: P1 mean [bootstrap
+    95 %], the ratio of the means, LP/SP AoI means with a UAV lost, and the collisions per
+    episode where results.csv has them."""
+    s, _ = stats_rows("robustness-loss")
+    path = os.path.join(RESULTS_V2, "robustness-loss", "results.csv")
+    coll = {}
+    if os.path.exists(path):
+        with open(path, newline="") as f:
+            coll = {(r["point"], r["method"]): r.get("collisions") for r in csv.DictReader(f)
+                    if r["seed"] == "all"}
+    pts = ["paper-k20-a1000__U-3", "paper-k20-a1000__U-3__loss-0.5"]
+    out = ["| method | P1, 3 UAVs | P1, one lost at slot 500 | change | LP AoI (s), lost | SP AoI (s), lost | collisions / episode, lost |",
+           "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for m in ROBUST:
+        a, b = (s.get((p, m, "objective")) for p in pts)
+        lp, sp = (s.get((pts[1], m, f)) for f in ("aoi_lp_s", "aoi_sp_s"))
+        ch = f"{float(b['mean']) / float(a['mean']):.2f}×" if a and b else "–"
+        c = coll.get((pts[1], m))
+        cells = [with_seeds(a, ci_cell(a)), with_seeds(b, ci_cell(b)), ch,
+                 f"{float(lp['mean']):.1f}" if lp else "–", f"{float(sp['mean']):.1f}" if sp else "–",
+                 f"{float(c):.2f}" if c else "–"]
+        out.append(f"| {LABEL[m]} | " + " | ".join(cells) + " |")
+    return out
+
+
 TABLES = {"headline": headline, "headline-v2": headline_v2, "claims-v2": claims_v2,
-          "claims-v2-sweep": claims_v2_sweep,
-          "robustness": robustness, "loss": loss}
-
-
+          "claims-v2-sweep": claims_v2_sweep, "robustness": robustness, "loss": loss,
+          "robustness-v2": robustness_v2, "loss-v2": loss_v2}
 FILES = ["README.md", os.path.join("docs", "results.md"), "claims.md"]
 
 
