@@ -57,18 +57,14 @@ impl Cell {
 /// An interval's bound with `p` decimals, or with as many more (up to 9) as it takes to
 /// keep its sign: whether an interval includes 0 is the claims' test (claims.md, the README's
 /// tables read the printed cells), so 0.0004 must not print as `0.000` nor -0.0004 as `-0.000`.
+/// A bound still zero at 9 decimals is floating-point noise around 0 (0.6 − 0.6 over a
+/// bootstrap) and prints as `0` with `p` decimals, without a sign.
 fn bound(x: f64, p: usize) -> String {
-    let mut d = p;
-    while x != 0.0
-        && d < 9
-        && format!("{x:.d$}")
-            .trim_start_matches('-')
-            .bytes()
-            .all(|b| b == b'0' || b == b'.')
-    {
-        d += 1;
-    }
-    format!("{x:.d$}")
+    let nonzero = |s: &String| s.bytes().any(|b| b.is_ascii_digit() && b != b'0');
+    (p..=9)
+        .map(|d| format!("{x:.d$}"))
+        .find(nonzero)
+        .unwrap_or_else(|| format!("{:.p$}", 0.0))
 }
 
 /// How a markdown column is aligned.
@@ -275,7 +271,9 @@ mod tests {
         assert_eq!(cell(0.0004, 0.012), "0.006 [0.0004, 0.012]");
         assert_eq!(cell(-0.00004, 0.012), "0.006 [-0.00004, 0.012]");
         assert_eq!(cell(0.0, 0.012), "0.006 [0.000, 0.012]");
-        assert_eq!(cell(1e-12, 0.012), "0.006 [0.000000000, 0.012]");
+        assert_eq!(cell(1e-12, 0.012), "0.006 [0.000, 0.012]");
+        assert_eq!(cell(-1e-17, 0.012), "0.006 [0.000, 0.012]");
+        assert_eq!(cell(-0.0004, 0.012), "0.006 [-0.0004, 0.012]");
     }
 
     #[test]
