@@ -58,10 +58,11 @@ impl Cell {
 /// keep its sign: whether an interval includes 0 is the claims' test (claims.md, the README's
 /// tables read the printed cells), so 0.0004 must not print as `0.000` nor -0.0004 as `-0.000`.
 /// A bound still zero at 9 decimals is floating-point noise around 0 (0.6 − 0.6 over a
-/// bootstrap) and prints as `0` with `p` decimals, without a sign.
+/// bootstrap) and prints as `0` with `p` decimals, without a sign. A table asking for more
+/// than 9 decimals gets them.
 fn bound(x: f64, p: usize) -> String {
     let nonzero = |s: &String| s.bytes().any(|b| b.is_ascii_digit() && b != b'0');
-    (p..=9)
+    (p..=p.max(9))
         .map(|d| format!("{x:.d$}"))
         .find(nonzero)
         .unwrap_or_else(|| format!("{:.p$}", 0.0))
@@ -274,6 +275,8 @@ mod tests {
         assert_eq!(cell(1e-12, 0.012), "0.006 [0.000, 0.012]");
         assert_eq!(cell(-1e-17, 0.012), "0.006 [0.000, 0.012]");
         assert_eq!(cell(-0.0004, 0.012), "0.006 [-0.0004, 0.012]");
+        let fine = Cell::Interval(0.5, 3e-10, 0.75, 10).markdown();
+        assert_eq!(fine, "0.5000000000 [0.0000000003, 0.7500000000]");
     }
 
     #[test]
