@@ -224,7 +224,8 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
 /// `trainer experiment robustness --quick` through the binary: every robustness file exists
 /// with the collisions column; a learned method is trained once, at the point without faults,
 /// and only evaluated at the fault points (its result there carries that training); the loss
-/// point really loses a UAV mid-episode.
+/// point really loses a UAV mid-episode; a base job whose float policy is gone is trained again,
+/// bit for bit, or refused.
 #[test]
 fn robustness_through_the_binary() {
     use trainer::experiment::JobResult;
@@ -318,6 +319,57 @@ fn robustness_through_the_binary() {
         result("paper-k20-a1000__U-3__loss-0.5/wi-lyap/seed1"),
     );
     assert_ne!(u3.episodes, lost.episodes);
+    // A clone keeps a job's results but not its float policy (gitignored): the fault job
+    // trains it again, to the same bytes, and evaluates it as before.
+    let base_dir = out.join("jobs/paper-k20-a1000/ma-head-net/seed1");
+    let policy = std::fs::read(base_dir.join("policy.safetensors")).unwrap();
+    let fault_eval = read(&fault.join("eval.json"));
+    let rerun = || {
+        std::fs::remove_file(base_dir.join("policy.safetensors")).unwrap();
+        std::fs::remove_file(fault.join("eval.json")).unwrap();
+        let id = "paper-k20-a1000__sigma_gnss-10/ma-head-net/seed1";
+        let args = [
+            "experiment",
+            "robustness",
+            "--quick",
+            "--job",
+            id,
+            "--out",
+            o,
+        ];
+        std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let again = rerun();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{err}");
+    assert!(err.contains("training it again"), "{err}");
+    assert_eq!(
+        std::fs::read(base_dir.join("policy.safetensors")).unwrap(),
+        policy
+    );
+    assert!(!base_dir.join(trainer::experiment::REGEN_DIR).exists());
+    assert_eq!(read(&fault.join("eval.json")), fault_eval);
+    // A result the new run does not reproduce (here: one figure of the committed eval.json
+    // changed) is refused, naming the job, and the fault job stays undone.
+    let mut r = result("paper-k20-a1000/ma-head-net/seed1");
+    r.episodes[0].objective += 1.0;
+    let text = serde_json::to_string_pretty(&r).unwrap() + "\n";
+    std::fs::write(base_dir.join("eval.json"), text).unwrap();
+    let refused = rerun();
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        err.contains("paper-k20-a1000/ma-head-net/seed1: training it again gave another result"),
+        "{err}"
+    );
+    assert!(!fault.join("eval.json").exists() && !base_dir.join("policy.safetensors").exists());
+    assert!(base_dir
+        .join(trainer::experiment::REGEN_DIR)
+        .join("manifest.json")
+        .exists());
     // `all` is the paper's seven: no robustness job in it.
     assert!(job_list(&Experiment::ALL, Seeds::Protocol)
         .iter()

@@ -230,23 +230,8 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
         MethodId::Learned(method) | MethodId::TrainedWithFaults(method) => {
             let manifest = dir.join("manifest.json");
             if !manifest.exists() {
-                train(&TrainConfig {
-                    scenario: scenario.clone(),
-                    method,
-                    episodes: proto.episodes,
-                    seed: job.seed,
-                    out: dir.clone(),
-                    resume: true,
-                    envs: 2,
-                    threads: 1,
-                    hidden: 128,
-                    obs_layout: job.method.obs_layout(),
-                    hyper: Hyper::for_method(crate::hyper::Profile::Default, method),
-                    progress: false,
-                    eval_episodes: proto.eval_episodes,
-                    stop_after_rounds: None,
-                })
-                .map_err(|e| e.context(job.id()))?;
+                train(&train_config(job, method, &scenario, proto, &dir))
+                    .map_err(|e| e.context(job.id()))?;
             }
             eval_from_manifest(&manifest, job)?
         }
@@ -287,9 +272,96 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
     write_atomic(&done, &text)
 }
 
+/// The training run of a learned job, written into `dir`: the experiments' fixed settings
+/// (two environments, one thread, 128 hidden units, the method's default profile).
+fn train_config(
+    job: &Job,
+    method: onboard::blob::Method,
+    scenario: &host_sim::scenario::Scenario,
+    proto: Protocol,
+    dir: &Path,
+) -> TrainConfig {
+    TrainConfig {
+        scenario: scenario.clone(),
+        method,
+        episodes: proto.episodes,
+        seed: job.seed,
+        out: dir.to_path_buf(),
+        resume: true,
+        envs: 2,
+        threads: 1,
+        hidden: 128,
+        obs_layout: job.method.obs_layout(),
+        hyper: Hyper::for_method(crate::hyper::Profile::Default, method),
+        progress: false,
+        eval_episodes: proto.eval_episodes,
+        stop_after_rounds: None,
+    }
+}
+
+/// Directory (inside a job's) where [`regenerate_policy`] retrains; removed when it succeeds.
+pub const REGEN_DIR: &str = "policy-regen.tmp";
+
+/// The float policy of a finished learned job whose `policy.safetensors` is gone (the
+/// committed results keep only `eval.json`, the manifest, the metrics and, at the headline
+/// points, `policy.q8`): trains the job again in [`REGEN_DIR`], and moves the policy in only if
+/// the new run's evaluation is the committed `eval.json` byte for byte (and its `policy.q8`
+/// the committed one, where kept). Training is deterministic, so a mismatch means another
+/// build or platform: it is refused, the new run left for inspection. Holds the job's lock;
+/// waits while another process holds it.
+fn regenerate_policy(trained: &Job, proto: Protocol, out: &Path) -> Result<()> {
+    let dir = trained.dir(out);
+    let _lock = loop {
+        match lock::acquire(&dir)? {
+            lock::Acquire::Taken(l) => break l,
+            lock::Acquire::Held(_) => std::thread::sleep(std::time::Duration::from_secs(10)),
+        }
+    };
+    if dir.join("policy.safetensors").exists() {
+        return Ok(());
+    }
+    let (MethodId::Learned(method) | MethodId::TrainedWithFaults(method)) = trained.method else {
+        return Err(Error::Job(format!("{}: not a learned job", trained.id())));
+    };
+    eprintln!(
+        "{}: no policy.safetensors; training it again (deterministic) to evaluate it under faults",
+        trained.id()
+    );
+    let regen = dir.join(REGEN_DIR);
+    let scenario = trained.point.scenario(Some(proto.steps))?;
+    if !regen.join("manifest.json").exists() {
+        train(&train_config(trained, method, &scenario, proto, &regen))
+            .map_err(|e| e.context(trained.id()))?;
+    }
+    let done = dir.join("eval.json");
+    let committed = std::fs::read_to_string(&done).at(&done)?;
+    let again =
+        serde_json::to_string_pretty(&eval_from_manifest(&regen.join("manifest.json"), trained)?)?
+            + "\n";
+    let q8 = |d: &Path| std::fs::read(d.join("policy.q8")).ok();
+    let kept_q8 = q8(&dir);
+    if again != committed || (kept_q8.is_some() && kept_q8 != q8(&regen)) {
+        return Err(Error::Job(format!(
+            "{}: training it again gave another result than its eval.json{} (another build or platform?); the new run is in {}",
+            trained.id(),
+            if kept_q8.is_some() { " or policy.q8" } else { "" },
+            regen.display()
+        )));
+    }
+    for f in ["policy.safetensors", "policy.lstm.safetensors"] {
+        let from = regen.join(f);
+        if from.exists() {
+            let to = dir.join(f);
+            std::fs::rename(&from, &to).at(&to)?;
+        }
+    }
+    std::fs::remove_dir_all(&regen).at(&regen)
+}
+
 /// A learned job that does not train ([`Job::trained_by`]): the exported policy of the job that
-/// trained it (run first if needed, waiting while another process holds it), evaluated
-/// greedily on this point's scenario over the held-out seeds.
+/// trained it (run first if needed, waiting while another process holds it; trained again by
+/// [`regenerate_policy`] if only its results are kept), evaluated greedily on this point's
+/// scenario over the held-out seeds.
 fn evaluate_under_faults(
     job: &Job,
     method: onboard::blob::Method,
@@ -305,6 +377,9 @@ fn evaluate_under_faults(
         }
     }
     let dir = trained.dir(out);
+    if !dir.join("policy.safetensors").exists() {
+        regenerate_policy(&trained, proto, out).map_err(|e| e.context(job.id()))?;
+    }
     let base = eval_from_manifest(&dir.join("manifest.json"), &trained)?;
     let snap = load_snapshot(&dir).map_err(|e| {
         e.context(format!(

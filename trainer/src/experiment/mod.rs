@@ -42,5 +42,5 @@ pub use define::{
     Experiment, Job, MethodId, Override, Point, Protocol, Seeds, HEADLINE, HEADLINE_SEEDS,
     OTHER_SEEDS,
 };
-pub use job::{eval_from_manifest, run_job, EvalEpisode, JobResult};
+pub use job::{eval_from_manifest, run_job, EvalEpisode, JobResult, REGEN_DIR};
 pub use schedule::{emit_jobs, job_list, run_jobs};
