@@ -299,7 +299,8 @@ fn train_config(
     }
 }
 
-/// Directory (inside a job's) where [`regenerate_policy`] retrains; removed when it succeeds.
+/// Directory (inside a job's) where a finished job whose float policy is gone is trained again
+/// to evaluate it under faults; removed once the new run matches the committed results.
 pub const REGEN_DIR: &str = "policy-regen.tmp";
 
 /// The float policy of a finished learned job whose `policy.safetensors` is gone (the
