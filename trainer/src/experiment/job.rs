@@ -268,9 +268,16 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
             result.mask
         )));
     }
-    let text = serde_json::to_string_pretty(&result)? + "\n";
-    write_atomic(&done, &text)
+    write_atomic(&done, &eval_json(&result)?)
 }
+
+/// The text of `eval.json`, as [`run_job`] writes it (and [`regenerate_policy`] compares it).
+fn eval_json(r: &JobResult) -> Result<String> {
+    Ok(serde_json::to_string_pretty(r)? + "\n")
+}
+
+/// How long a job waits before looking again at a job another process holds.
+const HELD_POLL: std::time::Duration = std::time::Duration::from_secs(10);
 
 /// The training run of a learned job, written into `dir`: the experiments' fixed settings
 /// (two environments, one thread, 128 hidden units, the method's default profile).
@@ -315,7 +322,7 @@ fn regenerate_policy(trained: &Job, proto: Protocol, out: &Path) -> Result<()> {
     let _lock = loop {
         match lock::acquire(&dir)? {
             lock::Acquire::Taken(l) => break l,
-            lock::Acquire::Held(_) => std::thread::sleep(std::time::Duration::from_secs(10)),
+            lock::Acquire::Held(_) => std::thread::sleep(HELD_POLL),
         }
     };
     if dir.join("policy.safetensors").exists() {
@@ -336,9 +343,7 @@ fn regenerate_policy(trained: &Job, proto: Protocol, out: &Path) -> Result<()> {
     }
     let done = dir.join("eval.json");
     let committed = std::fs::read_to_string(&done).at(&done)?;
-    let again =
-        serde_json::to_string_pretty(&eval_from_manifest(&regen.join("manifest.json"), trained)?)?
-            + "\n";
+    let again = eval_json(&eval_from_manifest(&regen.join("manifest.json"), trained)?)?;
     let q8 = |d: &Path| std::fs::read(d.join("policy.q8")).ok();
     let kept_q8 = q8(&dir);
     if again != committed || (kept_q8.is_some() && kept_q8 != q8(&regen)) {
@@ -373,7 +378,7 @@ fn evaluate_under_faults(
     let trained = job.trained_by().unwrap_or_else(|| job.clone());
     loop {
         match run_job(&trained, proto, out) {
-            Err(Error::Held { .. }) => std::thread::sleep(std::time::Duration::from_secs(10)),
+            Err(Error::Held { .. }) => std::thread::sleep(HELD_POLL),
             r => break r.map_err(|e| e.context(job.id()))?,
         }
     }
