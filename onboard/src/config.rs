@@ -13,6 +13,8 @@ pub const MAX_GT: usize = 128;
 pub const N_MOVES: usize = 9;
 /// Largest size of the checkpoint-interval set 𝓛^int.
 pub const MAX_INTERVALS: usize = 8;
+// `Params::paper` holds the paper's eight intervals.
+const _: () = assert!(MAX_INTERVALS >= 8);
 /// Largest hidden width of the gated MLP.
 pub const MAX_HIDDEN: usize = 256;
 /// Features of the UAV itself in the observation: x/d, y/d, E/E_init.

@@ -13,18 +13,9 @@
 //! use onboard::blob::QModel;
 //! use onboard::decide::{decide, GREEDY};
 //! use onboard::view::{GtStatus, Neighbor};
-//! use onboard::{CollisionRule, LocalView, Params};
+//! use onboard::{LocalView, Params};
 //! # fn mission() -> Params {
-//! #     let mut intervals = heapless::Vec::new();
-//! #     for l in [1u16, 2, 5, 10, 20, 50, 100, 200] { intervals.push(l).unwrap(); }
-//! #     Params {
-//! #         area_m: 1000.0, v_max_mps: 20.0, tau_s: 1.0, d_safe_m: 20.0,
-//! #         neighbor_radius_m: f32::INFINITY, channel: onboard::channel::Channel::paper(),
-//! #         gamma_th: onboard::channel::db_to_linear(5.0f32), aoi_th_lp_s: 10.0, aoi_th_sp_s: 1.0,
-//! #         e_init_j: 200e3, q_max_lp: 10, q_max_sp: 20, intervals, minislots: 200,
-//! #         gnss_sigma_m: 0.0, collision: CollisionRule::Reachable,
-//! #         monitor: onboard::monitor::MonitorParams::SHIPPED,
-//! #     }
+//! #     Params { monitor: onboard::MonitorParams::SHIPPED, ..Params::paper() }
 //! # }
 //! // Once: the mission's constants and the model (validated here, infallible afterwards).
 //! let params = mission();
@@ -93,5 +84,5 @@ mod test_rng;
 
 pub use config::{MAX_GT, MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV, N_MOVES};
 pub use decide::{decide, Decision, Outcome, Selection};
-pub use params::{CollisionRule, Params, ParamsError};
+pub use params::{CollisionRule, MonitorParams, Params, ParamsError};
 pub use view::LocalView;

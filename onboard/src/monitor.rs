@@ -3,22 +3,22 @@
 //! over when a monitor sees the UAV stalled; control returns to the policy after a fixed time.
 //! Safety never depends on it: the masks hold for both controllers.
 //!
-//! A UAV is **stalled** when, for [`MonitorParams::stall_slots`] (N) slots in a row, it stayed
-//! within [`MonitorParams::still_m`] of where the window began and scheduled no stale GT (one
-//! whose LP AoI is above [`MonitorParams::stale_aoi_s`]) while some GT is stale. Moving on,
+//! A UAV is **stalled** when, for [`MonitorParams::stall_slots`](crate::params::MonitorParams::stall_slots) (N) slots in a row, it stayed
+//! within [`MonitorParams::still_m`](crate::params::MonitorParams::still_m) of where the window began and scheduled no stale GT (one
+//! whose LP AoI is above [`MonitorParams::stale_aoi_s`](crate::params::MonitorParams::stale_aoi_s)) while some GT is stale. Moving on,
 //! or serving a stale GT, is progress. This is the trap of a policy whose heads disagree (the
 //! trajectory follows the prior toward one GT, the schedule another) or whose observation
 //! stopped changing (every AoI at the clip): the same action for hundreds of slots while GTs
 //! age; and the parking of a heuristic that keeps serving the fresh GTs around it while the
-//! far ones age. The rule prior then decides for [`MonitorParams::handover_slots`] (M) slots,
+//! far ones age. The rule prior then decides for [`MonitorParams::handover_slots`](crate::params::MonitorParams::handover_slots) (M) slots,
 //! then the policy again, from a new window.
 //!
 //! A UAV has also **lost a partner** when a neighbour it heard this mission is gone from its
 //! view (with an unlimited neighbour radius, where only a lost UAV leaves the view) or its
-//! report is older than [`MonitorParams::report_age_slots`]. A learned policy was trained for
+//! report is older than [`MonitorParams::report_age_slots`](crate::params::MonitorParams::report_age_slots). A learned policy was trained for
 //! its swarm with every partner reporting (losses in a tenth of its training episodes at most),
 //! so flying on without one is outside what it was trained for; while a partner is missing the
-//! rule prior decides, when [`MonitorParams::lost_partner`] asks for it, for learned policies
+//! rule prior decides, when [`MonitorParams::lost_partner`](crate::params::MonitorParams::lost_partner) asks for it, for learned policies
 //! only: a heuristic is built for any swarm, and its monitor is built
 //! [`Monitor::without_partner_fallback`]. A partner that reports again gives control back.
 //!
@@ -26,50 +26,8 @@
 //! [`Monitor::control_for`] which controller decides the slot, and reports the slot's decision
 //! with [`Monitor::update`].
 
-use crate::decide::Decision;
 use crate::params::Params;
 use crate::view::LocalView;
-
-/// The monitor's thresholds (part of [`Params`]).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct MonitorParams {
-    /// Whether the monitor runs (off: the policy always decides, as in the paper's protocol).
-    pub enabled: bool,
-    /// N, slots without progress that make a stall.
-    pub stall_slots: u16,
-    /// M, slots the rule prior keeps control after a stall.
-    pub handover_slots: u16,
-    /// Displacement from the window's start that counts as progress, m.
-    pub still_m: f32,
-    /// LP AoI above which a GT is stale, s: standing still while one is, and serving none, is a
-    /// stall.
-    pub stale_aoi_s: f32,
-    /// Whether a lost partner hands control to the rule prior until it reports again.
-    pub lost_partner: bool,
-    /// Age of a neighbour's last report, slots, from which the partner counts as lost.
-    pub report_age_slots: u16,
-}
-
-impl MonitorParams {
-    /// Off: the paper's protocol (training, the experiments).
-    pub const OFF: MonitorParams = MonitorParams {
-        enabled: false,
-        ..MonitorParams::SHIPPED
-    };
-    /// The shipped runtime's: N = 100 slots within 40 m (2 V_max τ of the paper) serving no GT
-    /// whose LP AoI is above 100 s (10 Δ_th^LP, the observation's clip) while one is, then
-    /// M = 30 slots of the rule prior.
-    pub const SHIPPED: MonitorParams = MonitorParams {
-        enabled: true,
-        stall_slots: 100,
-        handover_slots: 30,
-        still_m: 40.0,
-        stale_aoi_s: 100.0,
-        lost_partner: true,
-        report_age_slots: 30,
-    };
-}
 
 /// Which controller decides a slot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,7 +57,7 @@ pub struct Monitor {
     /// Partner losses seen since [`Monitor::new`] (each loss once, until it reports again).
     losses: u32,
     /// Whether a lost partner may hand control to the rule prior (with
-    /// [`MonitorParams::lost_partner`]); off for a controller built for any swarm.
+    /// [`MonitorParams::lost_partner`](crate::params::MonitorParams::lost_partner)); off for a controller built for any swarm.
     partner_fallback: bool,
 }
 
@@ -132,7 +90,7 @@ impl Monitor {
         }
     }
 
-    /// This monitor without the lost-partner fallback, whatever [`MonitorParams::lost_partner`]
+    /// This monitor without the lost-partner fallback, whatever [`MonitorParams::lost_partner`](crate::params::MonitorParams::lost_partner)
     /// says: for a controller that is built for any swarm (a heuristic), where flying on
     /// without a partner is within what it was designed for. Stalls are watched as before.
     #[must_use]
@@ -179,9 +137,10 @@ impl Monitor {
         self.losses
     }
 
-    /// Takes the slot's view (at slot start) and the decision flown in it; returns who decides
-    /// the next slot. With the monitor off, always [`Control::Policy`].
-    pub fn update(&mut self, view: &LocalView, p: &Params, decided: &Decision) -> Control {
+    /// Takes the slot's view (at slot start) and the GT served in it (`served_gt`, the
+    /// decision's GT index; K or any index past the view's GTs for "no GT"); returns who
+    /// decides the next slot. With the monitor off, always [`Control::Policy`].
+    pub fn update(&mut self, view: &LocalView, p: &Params, served_gt: usize) -> Control {
         let m = &p.monitor;
         if !m.enabled {
             return Control::Policy;
@@ -200,7 +159,7 @@ impl Monitor {
         let (dx, dy) = (view.x - self.anchor.0, view.y - self.anchor.1);
         // NaN (no window yet, or a corrupt position) counts as progress: a new window.
         let moved = !(dx * dx + dy * dy <= m.still_m * m.still_m);
-        let serves_stale = view.gts.get(decided.gt).is_some_and(stale);
+        let serves_stale = view.gts.get(served_gt).is_some_and(stale);
         if moved || serves_stale {
             self.restart(view);
             return self.control();

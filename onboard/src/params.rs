@@ -3,9 +3,8 @@
 //! The simulator derives one [`Params`] from its scenario; firmware builds it from its mission
 //! configuration. [`Params::check`] validates it once; the rest of the runtime relies on that.
 
-use crate::channel::Channel;
+use crate::channel::{db_to_linear, Channel};
 use crate::config::MAX_INTERVALS;
-use crate::monitor::MonitorParams;
 use heapless::Vec;
 
 /// Onboard scenario constants (units in the field names).
@@ -90,6 +89,47 @@ impl CollisionRule {
     }
 }
 
+/// The liveness monitor's thresholds (`crate::monitor`), part of [`Params`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct MonitorParams {
+    /// Whether the monitor runs (off: the policy always decides, as in the paper's protocol).
+    pub enabled: bool,
+    /// N, slots without progress that make a stall.
+    pub stall_slots: u16,
+    /// M, slots the rule prior keeps control after a stall.
+    pub handover_slots: u16,
+    /// Displacement from the window's start that counts as progress, m.
+    pub still_m: f32,
+    /// LP AoI above which a GT is stale, s: standing still while one is, and serving none, is a
+    /// stall.
+    pub stale_aoi_s: f32,
+    /// Whether a lost partner hands control to the rule prior until it reports again.
+    pub lost_partner: bool,
+    /// Age of a neighbour's last report, slots, from which the partner counts as lost.
+    pub report_age_slots: u16,
+}
+
+impl MonitorParams {
+    /// Off: the paper's protocol (training, the experiments).
+    pub const OFF: MonitorParams = MonitorParams {
+        enabled: false,
+        ..MonitorParams::SHIPPED
+    };
+    /// The shipped runtime's: N = 100 slots within 40 m (2 V_max τ of the paper) serving no GT
+    /// whose LP AoI is above 100 s (10 Δ_th^LP, the observation's clip) while one is, then
+    /// M = 30 slots of the rule prior.
+    pub const SHIPPED: MonitorParams = MonitorParams {
+        enabled: true,
+        stall_slots: 100,
+        handover_slots: 30,
+        still_m: 40.0,
+        stale_aoi_s: 100.0,
+        lost_partner: true,
+        report_age_slots: 30,
+    };
+}
+
 /// Why a [`Params`] is unusable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -114,6 +154,40 @@ impl core::fmt::Display for ParamsError {
 impl core::error::Error for ParamsError {}
 
 impl Params {
+    /// The paper's Table I at K = 20 in a 1000 m area, with this runtime's defaults where the
+    /// paper names none (SPEC §2): V_max = 20 m/s, τ = 1 s, d_safe = 20 m, every other UAV a
+    /// neighbour, the paper's channel ([`Channel::paper`]), γ_th = 5 dB, Δ_th^LP = 10 s,
+    /// Δ_th^SP = 1 s, E_init = 200 kJ, Q_max = 10, Q_max^SP = 20, 𝓛^int = {1, 2, 5, 10, 20,
+    /// 50, 100, 200} of L = 200 mini-slots, exact positions, the collision-free mask
+    /// ([`CollisionRule::Reachable`]) and the monitor off (the paper's protocol). Change
+    /// fields with struct update syntax (`Params { area_m: 1500.0, ..Params::paper() }`).
+    pub fn paper() -> Params {
+        let mut intervals = Vec::new();
+        for l in [1u16, 2, 5, 10, 20, 50, 100, 200] {
+            // MAX_INTERVALS ≥ 8 (config.rs), so every push fits.
+            let _ = intervals.push(l);
+        }
+        Params {
+            area_m: 1000.0,
+            v_max_mps: 20.0,
+            tau_s: 1.0,
+            d_safe_m: 20.0,
+            neighbor_radius_m: f32::INFINITY,
+            channel: Channel::paper(),
+            gamma_th: db_to_linear(5.0f32),
+            aoi_th_lp_s: 10.0,
+            aoi_th_sp_s: 1.0,
+            e_init_j: 200e3,
+            q_max_lp: 10,
+            q_max_sp: 20,
+            intervals,
+            minislots: 200,
+            gnss_sigma_m: 0.0,
+            collision: CollisionRule::Reachable,
+            monitor: MonitorParams::OFF,
+        }
+    }
+
     /// Validates every field once.
     pub fn check(&self) -> Result<(), ParamsError> {
         let positive = [

@@ -3,9 +3,6 @@
 //! and move at once, each choosing any allowed move (at random, or the one that comes nearest
 //! to a neighbour), never come closer than d_safe; the paper's mask, in the same harness, does.
 
-mod common;
-use common::params;
-
 use onboard::mask::{compute, move_allowed, neighbor_margin_m};
 use onboard::moves::{DIRECTIONS, HOVER};
 use onboard::view::Neighbor;
@@ -26,10 +23,10 @@ fn nb(id: u8, x: f32, y: f32, age_slots: u16) -> Neighbor {
     }
 }
 
-fn paper() -> Params {
+fn papers_mask() -> Params {
     Params {
         collision: CollisionRule::Paper,
-        ..params()
+        ..Params::paper()
     }
 }
 
@@ -45,12 +42,12 @@ fn head_on_approach_is_masked_where_the_papers_mask_lets_both_fly() {
     // 30 m from the other's current position ≥ d_safe = 20 m), and they end 10 m apart.
     let u = view_with(500.0, 500.0, nb(1, 550.0, 500.0, 0));
     let n = view_with(550.0, 500.0, nb(0, 500.0, 500.0, 0));
-    assert!(move_allowed(&u, &paper(), EAST) && move_allowed(&n, &paper(), WEST));
+    assert!(move_allowed(&u, &papers_mask(), EAST) && move_allowed(&n, &papers_mask(), WEST));
     // The default masks exactly that move: the neighbour may reach (530, 500), 10 m from
     // (520, 500); every other move separates (a component away from the neighbour) or, for
     // north-east and south-east, ends √(15.858² + 14.142²) = 21.25 m from the nearest
     // position the neighbour can reach (flying west).
-    let m = compute(&u, &params());
+    let m = compute(&u, &Params::paper());
     assert_eq!(
         m.tra(),
         &[true, false, true, true, true, true, true, true, true]
@@ -65,19 +62,19 @@ fn inside_d_safe_only_the_moves_straight_away_are_left() {
     // along the offset, ≥ 15 · 0.38), and masks hover: the gap grows every slot.
     let u = view_with(500.0, 500.0, nb(1, 500.0, 515.0, 0));
     let n = view_with(500.0, 515.0, nb(0, 500.0, 500.0, 0));
-    assert!(move_allowed(&u, &paper(), EAST) && move_allowed(&n, &paper(), EAST));
-    let m = compute(&u, &params());
+    assert!(move_allowed(&u, &papers_mask(), EAST) && move_allowed(&n, &papers_mask(), EAST));
+    let m = compute(&u, &Params::paper());
     assert_eq!(
         m.tra(),
         &[false, false, false, false, false, false, true, true, true]
     );
     assert!(!m.forced_hover());
-    assert!(move_allowed(&u, &params(), SOUTH));
+    assert!(move_allowed(&u, &Params::paper(), SOUTH));
 }
 
 #[test]
 fn margins_widen_the_reach_and_the_separation() {
-    let mut p = params();
+    let mut p = Params::paper();
     p.gnss_sigma_m = 20.0; // neighbour margin 60√2 = 84.85 m, keep 104.85 m.
     let n = nb(1, 630.0, 500.0, 0);
     assert!((neighbor_margin_m(&p, &n) - 84.852_81).abs() < 1e-3);
@@ -117,7 +114,7 @@ fn no_pair_deadlocks_walls_and_corners_included() {
     // a grid over a corner region of a 500 m area, the other around it at every 5°: at least
     // one of the two can move (module docs: the move nearest to the offset separates, and
     // one of the two has it inside the area).
-    let mut p = params();
+    let mut p = Params::paper();
     p.area_m = 500.0;
     let mut pairs = 0;
     for gx in 0..=12 {
@@ -150,7 +147,7 @@ fn no_pair_deadlocks_walls_and_corners_included() {
                 500.0,
                 nb(1, 500.0 + ring * t.cos(), 500.0 + ring * t.sin(), 0),
             );
-            let moves = compute(&v, &params()).tra()[1..]
+            let moves = compute(&v, &Params::paper()).tra()[1..]
                 .iter()
                 .filter(|&&a| a)
                 .count();
@@ -305,7 +302,7 @@ fn violations(rule: CollisionRule, episodes: u64, slots: usize) -> (u64, u64) {
             collision: rule,
             area_m: 60.0 + 25.0 * n_uav as f32,
             gnss_sigma_m: sigma,
-            ..params()
+            ..Params::paper()
         };
         let d_safe = f64::from(p.d_safe_m);
         let mut s = Swarm::new(p, n_uav, report_p, 0xC0 + e);

@@ -1,9 +1,6 @@
 //! Degraded views (issue: faults) worked by hand: stale and absent neighbours, GNSS error.
 //! The margins of `onboard::mask`: own 3σ, neighbour 3√2σ + V_max τ · age.
 
-mod common;
-use common::params;
-
 use onboard::mask::{compute, coverage_sinr, move_allowed, neighbor_margin_m, own_margin_m};
 use onboard::prior;
 use onboard::view::{GtStatus, Neighbor};
@@ -24,7 +21,7 @@ fn nb(id: u8, x: f32, y: f32, age_slots: u16) -> Neighbor {
 
 #[test]
 fn margins_by_hand() {
-    let mut p = params();
+    let mut p = Params::paper();
     // Fresh reports, exact positions: no margin at all.
     assert_eq!(own_margin_m(&p), 0.0);
     assert_eq!(neighbor_margin_m(&p, &nb(1, 0.0, 0.0, 0)), 0.0);
@@ -41,7 +38,7 @@ fn margins_by_hand() {
 fn a_stale_neighbour_is_kept_at_a_wider_distance_by_the_papers_mask() {
     let p = Params {
         collision: CollisionRule::Paper,
-        ..params()
+        ..Params::paper()
     };
     // UAV at (500, 500); a neighbour reported 50 m east. Moving east ends 30 m from the
     // report: allowed while the report is fresh (d_safe = 20 m), masked once it is one slot
@@ -69,7 +66,7 @@ fn a_stale_neighbour_is_kept_at_a_wider_distance_by_the_papers_mask() {
 
 #[test]
 fn gnss_error_keeps_the_uav_off_the_edge_and_lets_it_back() {
-    let mut p = params();
+    let mut p = Params::paper();
     p.gnss_sigma_m = 5.0; // margin 15 m: the allowed box is [15, 985]².
     let at = |x: f32| LocalView::new(0, x, 500.0, 1e5);
     // From x = 40 a west move ends at 20 ≥ 15: allowed; from x = 30 it ends at 10: masked.
@@ -92,7 +89,7 @@ fn gnss_error_keeps_the_uav_off_the_edge_and_lets_it_back() {
 fn coverage_takes_the_reports_as_they_are() {
     // Coverage decides which transmissions are worth trying: it uses the best estimates (the
     // report's position whatever its age, the own GNSS estimate), no margin.
-    let mut p = params();
+    let mut p = Params::paper();
     let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
     v.gts
         .push(GtStatus {
@@ -116,7 +113,7 @@ fn coverage_takes_the_reports_as_they_are() {
 
 #[test]
 fn an_absent_neighbour_leaves_its_gt_to_the_uav() {
-    let p = params();
+    let p = Params::paper();
     // The worked case of `joint_assignment_and_trajectory_prior`: with UAV 1 in its group,
     // UAV 0 takes GT 0 and leaves GT 1 to UAV 1. Make GT 1 the better GT for UAV 0 too.
     let gt = |x: f32, aoi: f32| GtStatus {
@@ -145,7 +142,7 @@ fn an_absent_neighbour_leaves_its_gt_to_the_uav() {
 fn two_uavs_inside_each_others_margin_can_separate_under_the_papers_mask() {
     let mut p = Params {
         collision: CollisionRule::Paper,
-        ..params()
+        ..Params::paper()
     };
     p.gnss_sigma_m = 20.0; // neighbour margin 60√2 = 84.9 m: d_safe + margin = 104.9 m.
     let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
@@ -166,7 +163,7 @@ fn two_uavs_inside_each_others_margin_can_separate_under_the_papers_mask() {
 #[test]
 fn observation_layout_2_by_hand() {
     use onboard::obs::{observe, ObsLayout, AGE_CLIP};
-    let p = params();
+    let p = Params::paper();
     let d = p.area_m;
     let mut v = LocalView::new(0, 100.0, 200.0, p.e_init_j / 2.0);
     v.neighbors.push(nb(2, 300.0, 150.0, 3)).unwrap();
@@ -229,7 +226,7 @@ fn observation_layout_2_by_hand() {
 #[test]
 fn layout_three_reads_log_aoi_unclipped() {
     use onboard::obs::{observe, ObsLayout, AGE_CLIP, AOI_CLIP, LOG_AOI_CLIP};
-    let p = params();
+    let p = Params::paper();
     let d = p.area_m;
     let mut v = LocalView::new(0, 100.0, 200.0, p.e_init_j / 2.0);
     v.neighbors.push(nb(2, 300.0, 150.0, 3)).unwrap();

@@ -1,8 +1,5 @@
 //! Rule priors and masks against cases worked by hand from the paper's equations.
 
-mod common;
-use common::params;
-
 use onboard::channel::Channel;
 use onboard::mask::{compute, coverage_sinr};
 use onboard::prior::{self, sch_score};
@@ -26,7 +23,7 @@ fn close(a: f32, b: f32, tol: f32) {
 
 #[test]
 fn scheduling_score() {
-    let p = params();
+    let p = Params::paper();
     // Directly below: d = H = 50 m; C = (5/10)/ln(51) = 0.127 167.
     close(
         sch_score(&p, 100.0, 100.0, &gt(100.0, 100.0, 5.0, 2, 0)),
@@ -50,7 +47,7 @@ fn scheduling_score() {
 
 #[test]
 fn joint_assignment_and_trajectory_prior() {
-    let p = params();
+    let p = Params::paper();
     // UAV 0 at (100, 500), UAV 1 at (900, 500); GT 0 near UAV 0 (old LP), GT 1 near UAV 1.
     let mut v0 = LocalView::new(0, 100.0, 500.0, 1e5);
     v0.neighbors
@@ -103,7 +100,7 @@ fn joint_assignment_and_trajectory_prior() {
 
 #[test]
 fn interval_prior() {
-    let p = params();
+    let p = Params::paper();
     // Σ Q^SP = 5 of Q^SP_max = 20: ϱ = 0.25, so the preferred L̄ is 0.75.
     let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
     for i in 0..5 {
@@ -129,7 +126,7 @@ fn interval_prior() {
 
 #[test]
 fn trajectory_mask_hand_cases() {
-    let p = params();
+    let p = Params::paper();
     // At x = 5 m: west, north-west and south-west leave the area.
     let mut v = LocalView::new(0, 5.0, 500.0, 1e5);
     // A neighbour 30 m east: east (to 25 m, 10 m from it) breaks d_safe; north-east ends
@@ -165,7 +162,7 @@ fn trajectory_mask_hand_cases() {
 
 #[test]
 fn coverage_hand_case() {
-    let p = params();
+    let p = Params::paper();
     // GT directly below UAV 0; the neighbour 1000 m away horizontally interferes.
     let ch = Channel::<f64>::paper();
     let want = ch.received_w(0.0) / (ch.noise_w + ch.received_w(1000.0));

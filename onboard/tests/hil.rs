@@ -1,12 +1,9 @@
 //! The HIL serial protocol (`onboard::hil`): frames round-trip, a view at the runtime's
 //! capacities fits one frame, and no damaged frame is ever read as a message.
 
-mod common;
-use common::params;
-
 use onboard::hil::{decode, encode, FrameError, Reply, Request, MAX_FRAME, PROTOCOL_VERSION};
 use onboard::view::{GtStatus, Neighbor};
-use onboard::{Decision, LocalView, MAX_GT, MAX_UAV};
+use onboard::{Decision, LocalView, Params, MAX_GT, MAX_UAV};
 
 fn full_view() -> LocalView {
     let mut v = LocalView::new(3, 123.5, -7.25, 1.5e5);
@@ -43,7 +40,7 @@ fn frame_of<T: serde::Serialize>(msg: &T) -> Vec<u8> {
 fn requests_and_replies_round_trip_and_a_full_view_fits() {
     let hello = Request::Hello {
         version: PROTOCOL_VERSION,
-        params: params(),
+        params: Params::paper(),
     };
     let f = frame_of(&hello);
     assert_eq!(*f.last().unwrap(), 0, "delimited");

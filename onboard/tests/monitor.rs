@@ -1,12 +1,10 @@
 //! The liveness monitor (`onboard::monitor`) worked by hand: when it hands over, for how
 //! long, and what counts as progress.
 
-mod common;
-use common::params;
-
-use onboard::monitor::{Control, Monitor, MonitorParams};
+use onboard::monitor::{Control, Monitor};
+use onboard::params::MonitorParams;
 use onboard::view::{GtStatus, Neighbor};
-use onboard::{Decision, LocalView, Params};
+use onboard::{LocalView, Params};
 
 fn monitored(stall_slots: u16, handover_slots: u16) -> Params {
     Params {
@@ -15,7 +13,7 @@ fn monitored(stall_slots: u16, handover_slots: u16) -> Params {
             handover_slots,
             ..MonitorParams::SHIPPED
         },
-        ..params()
+        ..Params::paper()
     }
 }
 
@@ -37,47 +35,30 @@ fn view(x: f32, aoi_1: f32) -> LocalView {
     v
 }
 
-fn on(gt: usize) -> Decision {
-    Decision {
-        gt,
-        mv: 0,
-        interval: 0,
-    }
-}
-
 #[test]
 fn a_stall_hands_m_slots_to_the_rule_prior_then_the_policy_again() {
     let p = monitored(4, 3);
     let mut m = Monitor::new();
     // Slot 1 opens the window (no anchor yet), then 4 slots within 40 m serving GT 0 (5 s,
     // fresh) while GT 1 (150 s > 100 s) is stale: the 4th is a stall.
-    assert_eq!(m.update(&view(500.0, 150.0), &p, &on(0)), Control::Policy);
+    assert_eq!(m.update(&view(500.0, 150.0), &p, 0), Control::Policy);
     for (i, x) in [510.0, 520.0, 530.0].into_iter().enumerate() {
         assert_eq!(
-            m.update(&view(x, 150.0), &p, &on(0)),
+            m.update(&view(x, 150.0), &p, 0),
             Control::Policy,
             "slot {}",
             i + 2
         );
     }
-    assert_eq!(
-        m.update(&view(530.0, 150.0), &p, &on(0)),
-        Control::RulePrior
-    );
+    assert_eq!(m.update(&view(530.0, 150.0), &p, 0), Control::RulePrior);
     assert_eq!(m.stalls(), 1);
     // Three slots of the rule prior (whatever they do), then the policy from a new window.
-    assert_eq!(
-        m.update(&view(600.0, 150.0), &p, &on(1)),
-        Control::RulePrior
-    );
-    assert_eq!(
-        m.update(&view(700.0, 150.0), &p, &on(1)),
-        Control::RulePrior
-    );
-    assert_eq!(m.update(&view(800.0, 150.0), &p, &on(1)), Control::Policy);
+    assert_eq!(m.update(&view(600.0, 150.0), &p, 1), Control::RulePrior);
+    assert_eq!(m.update(&view(700.0, 150.0), &p, 1), Control::RulePrior);
+    assert_eq!(m.update(&view(800.0, 150.0), &p, 1), Control::Policy);
     // From the new window at (800, 500): serving the stale GT 1 is progress, however long.
     for _ in 0..10 {
-        assert_eq!(m.update(&view(800.0, 150.0), &p, &on(1)), Control::Policy);
+        assert_eq!(m.update(&view(800.0, 150.0), &p, 1), Control::Policy);
     }
     assert_eq!(m.stalls(), 1);
 }
@@ -86,22 +67,19 @@ fn a_stall_hands_m_slots_to_the_rule_prior_then_the_policy_again() {
 fn moving_or_serving_a_stale_gt_is_progress() {
     let p = monitored(3, 5);
     let mut m = Monitor::new();
-    m.update(&view(500.0, 150.0), &p, &on(0));
+    m.update(&view(500.0, 150.0), &p, 0);
     // 41 m from the anchor: progress, a new window.
-    m.update(&view(520.0, 150.0), &p, &on(0));
-    m.update(&view(541.0, 150.0), &p, &on(0));
-    m.update(&view(545.0, 150.0), &p, &on(0));
+    m.update(&view(520.0, 150.0), &p, 0);
+    m.update(&view(541.0, 150.0), &p, 0);
+    m.update(&view(545.0, 150.0), &p, 0);
     // Serving the stale GT: progress.
-    m.update(&view(545.0, 150.0), &p, &on(1));
-    m.update(&view(545.0, 150.0), &p, &on(0));
-    m.update(&view(545.0, 150.0), &p, &on(0));
+    m.update(&view(545.0, 150.0), &p, 1);
+    m.update(&view(545.0, 150.0), &p, 0);
+    m.update(&view(545.0, 150.0), &p, 0);
     assert_eq!(m.control(), Control::Policy);
     // Switching among fresh GTs, or "no GT" (index K = 2), is not: the third still slot
     // after the stale GT was served stalls.
-    assert_eq!(
-        m.update(&view(545.0, 150.0), &p, &on(2)),
-        Control::RulePrior
-    );
+    assert_eq!(m.update(&view(545.0, 150.0), &p, 2), Control::RulePrior);
 }
 
 #[test]
@@ -110,22 +88,19 @@ fn off_or_without_stale_gts_it_never_hands_over() {
     let mut m = Monitor::new();
     for _ in 0..50 {
         // Every other GT is fresh (99 s ≤ 100 s).
-        assert_eq!(m.update(&view(500.0, 99.0), &p, &on(0)), Control::Policy);
+        assert_eq!(m.update(&view(500.0, 99.0), &p, 0), Control::Policy);
     }
     p.monitor.enabled = false;
     let mut m = Monitor::new();
     for _ in 0..50 {
-        assert_eq!(m.update(&view(500.0, 500.0), &p, &on(0)), Control::Policy);
+        assert_eq!(m.update(&view(500.0, 500.0), &p, 0), Control::Policy);
     }
     assert_eq!(m.stalls(), 0);
     // A NaN position (a corrupt estimate) never counts as standing still.
     p.monitor.enabled = true;
     let mut m = Monitor::new();
     for _ in 0..50 {
-        assert_eq!(
-            m.update(&view(f32::NAN, 500.0), &p, &on(0)),
-            Control::Policy
-        );
+        assert_eq!(m.update(&view(f32::NAN, 500.0), &p, 0), Control::Policy);
     }
 }
 
@@ -151,33 +126,18 @@ fn a_lost_partner_hands_control_to_the_rule_prior_until_it_reports_again() {
     let p = monitored(100, 30);
     let mut m = Monitor::new();
     // Never heard a partner: flying alone from the start is not a loss.
-    assert_eq!(m.update(&with_partner(None), &p, &on(0)), Control::Policy);
+    assert_eq!(m.update(&with_partner(None), &p, 0), Control::Policy);
     // Heard, then gone from the (unlimited-radius) view: the rule prior from the next slot.
-    assert_eq!(
-        m.update(&with_partner(Some(0)), &p, &on(0)),
-        Control::Policy
-    );
+    assert_eq!(m.update(&with_partner(Some(0)), &p, 0), Control::Policy);
     for _ in 0..5 {
-        assert_eq!(
-            m.update(&with_partner(None), &p, &on(0)),
-            Control::RulePrior
-        );
+        assert_eq!(m.update(&with_partner(None), &p, 0), Control::RulePrior);
     }
     assert_eq!(m.partner_losses(), 1);
     // Back: the policy again.
-    assert_eq!(
-        m.update(&with_partner(Some(0)), &p, &on(0)),
-        Control::Policy
-    );
+    assert_eq!(m.update(&with_partner(Some(0)), &p, 0), Control::Policy);
     // A report 29 slots old is a partner; 30 slots old (report_age_slots) a lost one.
-    assert_eq!(
-        m.update(&with_partner(Some(29)), &p, &on(0)),
-        Control::Policy
-    );
-    assert_eq!(
-        m.update(&with_partner(Some(30)), &p, &on(0)),
-        Control::RulePrior
-    );
+    assert_eq!(m.update(&with_partner(Some(29)), &p, 0), Control::Policy);
+    assert_eq!(m.update(&with_partner(Some(30)), &p, 0), Control::RulePrior);
     assert_eq!((m.partner_losses(), m.stalls()), (2, 0));
     // With a limited neighbour radius a partner leaves the view by flying away: not a loss.
     let radius = Params {
@@ -185,38 +145,32 @@ fn a_lost_partner_hands_control_to_the_rule_prior_until_it_reports_again() {
         ..monitored(100, 30)
     };
     let mut m = Monitor::new();
-    m.update(&with_partner(Some(0)), &radius, &on(0));
-    assert_eq!(
-        m.update(&with_partner(None), &radius, &on(0)),
-        Control::Policy
-    );
+    m.update(&with_partner(Some(0)), &radius, 0);
+    assert_eq!(m.update(&with_partner(None), &radius, 0), Control::Policy);
     // Configured for one partner that never reports: lost in the first slot's view already.
     let mut m = Monitor::expecting(1);
     assert_eq!(m.control_for(&with_partner(None), &p), Control::RulePrior);
-    assert_eq!(
-        m.update(&with_partner(None), &p, &on(0)),
-        Control::RulePrior
-    );
+    assert_eq!(m.update(&with_partner(None), &p, 0), Control::RulePrior);
     assert_eq!(m.partner_losses(), 1);
     // Asked not to: the policy flies on alone.
     let mut off = monitored(100, 30);
     off.monitor.lost_partner = false;
     let mut m = Monitor::new();
-    m.update(&with_partner(Some(0)), &off, &on(0));
+    m.update(&with_partner(Some(0)), &off, 0);
     for _ in 0..5 {
-        assert_eq!(m.update(&with_partner(None), &off, &on(0)), Control::Policy);
+        assert_eq!(m.update(&with_partner(None), &off, 0), Control::Policy);
     }
     assert_eq!(m.partner_losses(), 0);
     // A heuristic's monitor: the same loss, the policy flies on, and stalls are still watched.
     let mut m = Monitor::expecting(1).without_partner_fallback();
     assert_eq!(m.control_for(&with_partner(None), &p), Control::Policy);
     for _ in 0..5 {
-        assert_eq!(m.update(&with_partner(None), &p, &on(0)), Control::Policy);
+        assert_eq!(m.update(&with_partner(None), &p, 0), Control::Policy);
     }
     assert_eq!(m.partner_losses(), 0);
     let mut m = Monitor::new().without_partner_fallback();
     let stale = view(500.0, 150.0);
-    let control: Vec<Control> = (0..101).map(|_| m.update(&stale, &p, &on(0))).collect();
+    let control: Vec<Control> = (0..101).map(|_| m.update(&stale, &p, 0)).collect();
     assert_eq!(
         control.last(),
         Some(&Control::RulePrior),

@@ -1,15 +1,12 @@
 //! Property tests: arbitrary views (NaN, ±∞, huge, negative) and arbitrary masks never panic
 //! and never yield a masked action; the all-masked fallback holds (SPEC §8).
 
-mod common;
-use common::params;
-
 use onboard::decide::{argmax_allowed, decide, decide_rule_only, sample_allowed, Selection};
 use onboard::mask::{compute_with_powers, received_power};
 use onboard::mlp::{Dims, F32Actor};
 use onboard::obs::{observe, ObsLayout, AOI_CLIP};
 use onboard::view::{GtStatus, Neighbor};
-use onboard::LocalView;
+use onboard::{LocalView, Params};
 use proptest::prelude::*;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -162,7 +159,7 @@ proptest! {
     /// all UAVs) are the masks, for any view and for crowded ones where interference decides.
     #[test]
     fn masks_from_supplied_powers_are_the_masks(view in any_view(), crowded in crowded_view()) {
-        let p = params();
+        let p = Params::paper();
         for v in [&view, &crowded] {
             let supplied = compute_with_powers(v, &p, |tx, k| received_power(v, &p, tx, k));
             prop_assert_eq!(supplied, onboard::mask::compute(v, &p));
@@ -171,7 +168,7 @@ proptest! {
 
     #[test]
     fn decisions_respect_masks_on_any_view(view in any_view(), seed in any::<u32>(), rng_seed in any::<u64>()) {
-        let p = params();
+        let p = Params::paper();
         let net = Net::new(view.num_gts(), seed);
         let actor = net.actor();
         let greedy = decide::<_, ChaCha8Rng>(&actor, &view, &p, Selection::Greedy).unwrap();
@@ -192,7 +189,7 @@ proptest! {
     /// ones once per step and scales them for the network), for any κ: negative, zero, ±∞, NaN.
     #[test]
     fn unit_priors_scaled_are_the_priors_at_kappa(view in any_view(), kappa in [any_f32(), any_f32(), any_f32()]) {
-        let p = params();
+        let p = Params::paper();
         let scaled = onboard::prior::compute(&view, &p, [1.0; 3]).scaled(kappa);
         let direct = onboard::prior::compute(&view, &p, kappa);
         let bits = |pr: &onboard::prior::Priors| -> Vec<u32> {
@@ -204,7 +201,7 @@ proptest! {
 
     #[test]
     fn observations_are_finite_and_in_range(view in any_view()) {
-        let p = params();
+        let p = Params::paper();
         let mut o = [0.0f32; onboard::MAX_OBS];
         for layout in [ObsLayout::V1, ObsLayout::V2, ObsLayout::V3] {
             let n = observe(&view, &p, layout, 3, &mut o);
@@ -243,7 +240,7 @@ fn all_masked_heads_fall_back() {
         None
     );
     // A UAV boxed in by neighbours on every side: every move is masked, hover is forced.
-    let p = params();
+    let p = Params::paper();
     let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
     for (i, (dx, dy)) in [(15.0, 0.0), (-15.0, 0.0), (0.0, 15.0), (0.0, -15.0)]
         .iter()
@@ -282,7 +279,7 @@ fn all_masked_heads_fall_back() {
 /// by a neighbour; too weak over the noise alone — in the masks, computed either way.
 #[test]
 fn coverage_cases_by_hand() {
-    let p = params();
+    let p = Params::paper();
     let mut v = LocalView::new(0, 0.0, 0.0, 1e5);
     let _ = v.neighbors.push(Neighbor {
         id: 1,

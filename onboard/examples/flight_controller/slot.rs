@@ -6,11 +6,11 @@
 //! builds.
 
 use onboard::blob::QModel;
-use onboard::channel::{db_to_linear, Channel};
 use onboard::decide::{decide, decide_rule_only, DecideError, GREEDY};
-use onboard::monitor::{Control, Monitor, MonitorParams};
+use onboard::monitor::{Control, Monitor};
+use onboard::params::MonitorParams;
 use onboard::view::{GtStatus, Neighbor};
-use onboard::{CollisionRule, Decision, LocalView, Params, ParamsError};
+use onboard::{Decision, LocalView, Params, ParamsError};
 
 /// What the vehicle's own estimator says at slot start.
 pub struct OwnState {
@@ -45,31 +45,15 @@ pub enum SlotError {
     Decide(DecideError),
 }
 
-/// The mission's constants: the paper's Table I in a 1000 m area. A real mission fills these
-/// from its configuration; check them once, before the first slot.
+/// The mission's constants: the paper's Table I ([`Params::paper`]) in an `area_m` area, with
+/// the shipped liveness monitor on. A real mission sets each field of [`Params`] from its
+/// configuration (struct update syntax keeps the paper's value for the rest); check them
+/// once, before the first slot.
 pub fn mission_params(area_m: f32) -> Result<Params, ParamsError> {
-    let mut intervals = heapless::Vec::new();
-    for l in [1u16, 2, 5, 10, 20, 50, 100, 200] {
-        intervals.push(l).map_err(|_| ParamsError::BadIntervals)?;
-    }
     let p = Params {
         area_m,
-        v_max_mps: 20.0,
-        tau_s: 1.0,
-        d_safe_m: 20.0,
-        neighbor_radius_m: f32::INFINITY,
-        channel: Channel::paper(),
-        gamma_th: db_to_linear(5.0f32),
-        aoi_th_lp_s: 10.0,
-        aoi_th_sp_s: 1.0,
-        e_init_j: 200e3,
-        q_max_lp: 10,
-        q_max_sp: 20,
-        intervals,
-        minislots: 200,
-        gnss_sigma_m: 0.0,
-        collision: CollisionRule::Reachable,
         monitor: MonitorParams::SHIPPED,
+        ..Params::paper()
     };
     p.check()?;
     Ok(p)
@@ -125,6 +109,6 @@ pub fn decide_slot(
         }
         Control::RulePrior => decide_rule_only(view, params).0,
     };
-    monitor.update(view, params, &decision);
+    monitor.update(view, params, decision.gt);
     Ok(decision)
 }

@@ -7,7 +7,6 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use onboard::channel::Channel;
 use onboard::decide::decide_rule_only;
 use onboard::obs::{observe, ObsLayout, AOI_CLIP};
 use onboard::view::{GtStatus, Neighbor};
@@ -30,28 +29,11 @@ impl Bytes<'_> {
 }
 
 fn params(sigma: f32, collision: CollisionRule) -> Params {
-    let mut intervals = heapless::Vec::new();
-    for l in [1u16, 2, 5, 10, 20, 50, 100, 200] {
-        let _ = intervals.push(l);
-    }
     Params {
-        area_m: 1000.0,
-        v_max_mps: 20.0,
-        tau_s: 1.0,
-        d_safe_m: 20.0,
-        neighbor_radius_m: f32::INFINITY,
-        channel: Channel::paper(),
-        gamma_th: 3.162_277_7,
-        aoi_th_lp_s: 10.0,
-        aoi_th_sp_s: 1.0,
-        e_init_j: 200e3,
-        q_max_lp: 10,
-        q_max_sp: 20,
-        intervals,
-        minislots: 200,
         gnss_sigma_m: sigma,
         collision,
-        monitor: onboard::monitor::MonitorParams::SHIPPED,
+        monitor: onboard::MonitorParams::SHIPPED,
+        ..Params::paper()
     }
 }
 

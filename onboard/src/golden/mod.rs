@@ -239,7 +239,7 @@ impl<'a> Reader<'a> {
             gnss_sigma_m: f[17],
             collision,
             // The vectors test `decide`, which the monitor does not touch.
-            monitor: crate::monitor::MonitorParams::OFF,
+            monitor: crate::params::MonitorParams::OFF,
         })
     }
 

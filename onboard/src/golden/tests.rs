@@ -5,29 +5,22 @@ extern crate std;
 use super::*;
 use std::vec::Vec;
 
+/// The paper's parameters with every field the file carries moved off its default, so a
+/// field the reader drops or swaps shows.
 fn params() -> Params {
     let mut intervals = heapless::Vec::new();
     for l in [1u16, 2, 5, 10] {
         intervals.push(l).unwrap();
     }
     Params {
-        area_m: 1000.0,
-        v_max_mps: 20.0,
-        tau_s: 1.0,
-        d_safe_m: 20.0,
-        neighbor_radius_m: f32::INFINITY,
-        channel: Channel::paper(),
         gamma_th: 3.16,
         aoi_th_lp_s: 20.0,
-        aoi_th_sp_s: 1.0,
         e_init_j: 1e5,
         q_max_lp: 20,
         q_max_sp: 1,
         intervals,
-        minislots: 200,
         gnss_sigma_m: 2.5,
-        collision: CollisionRule::Reachable,
-        monitor: crate::monitor::MonitorParams::OFF,
+        ..Params::paper()
     }
 }
 
