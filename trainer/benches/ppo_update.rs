@@ -2,7 +2,7 @@
 //! over a 512-transition buffer from 2 environments, the default profile) on a synthetic
 //! buffer of the shipped shapes: the learner's share of a training run, without the
 //! environment. `scripts/bench_ppo_torch.py` times the same networks and losses in PyTorch.
-//! Each case by hand (`fused/…`) and by candle's autodiff (`autodiff/…`), LSTM-MAPPO at K=40
+//! Each case by hand (`hand/…`) and by candle's autodiff (`autodiff/…`), LSTM-MAPPO at K=40
 //! too, and the products alone (`gemm_floor/…`, the floor of the hand-written update).
 //!
 //! `RAYON_NUM_THREADS=1 cargo bench -p trainer --bench ppo_update` (one core, as a sweep
@@ -125,12 +125,12 @@ fn bench(c: &mut Criterion) {
         ("paper-k40-a1000", Method::LstmMappo),
     ];
     for (scenario, method) in cases {
-        for engine in [UpdateEngine::Fused, UpdateEngine::Autodiff] {
+        for engine in [UpdateEngine::Hand, UpdateEngine::Autodiff] {
             let (mut l, envs, n_uav) = setup(scenario, method);
             l.engine = engine;
             let mut seed = 0u64;
             let name = match engine {
-                UpdateEngine::Fused => "fused",
+                UpdateEngine::Hand => "hand",
                 UpdateEngine::Autodiff => "autodiff",
             };
             let tag = if method == Method::LstmMappo {
@@ -192,7 +192,7 @@ impl Floor {
     /// gradients) and the critic (2 layers forward, 2 weight and 1 input gradient); FLOPs
     /// returned.
     fn update(&mut self, rows: usize, steps: usize) -> u64 {
-        use trainer::fused::gemm::{forward, input_grad, weight_grad};
+        use trainer::handgrad::gemm::{forward, input_grad, weight_grad};
         let (obs, sdim, h, out) = self.dims;
         let (bh, bo) = (vec![0.0f32; h], vec![0.0f32; out]);
         let (mut dbh, mut dbo) = (vec![0.0f32; h], vec![0.0f32; out]);

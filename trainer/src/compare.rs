@@ -38,7 +38,7 @@ pub fn rollout_views(
 ) -> crate::error::Result<Vec<LocalView>> {
     let mut s = scenario.clone();
     s.slots = slots.clamp(1, s.slots);
-    let mut pol = by_name(policy).map_err(crate::error::Error::Config)?;
+    let mut pol = by_name(policy)?;
     let mut out = Vec::new();
     run_episodes_observed(&s, pol.as_mut(), episodes, seed, None, &mut |env| {
         out.extend(env.views().iter().cloned())

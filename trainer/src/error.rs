@@ -5,6 +5,7 @@
 //! the binary's cause chain never repeats a message.
 
 use host_sim::model::ModelError;
+use host_sim::policy::PolicyError;
 use host_sim::run::RunError;
 use host_sim::scenario::ScenarioError;
 use onboard::blob::BlobError;
@@ -38,6 +39,9 @@ pub enum Error {
     /// A scenario that is not valid.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    /// A policy that cannot be built or cannot fly the scenario.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
     /// A simulation run failed.
     #[error(transparent)]
     Run(#[from] RunError),

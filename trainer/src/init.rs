@@ -53,11 +53,9 @@ pub fn float_policy(
     n_actors: usize,
     seed: u64,
 ) -> Result<FloatPolicy, ModelError> {
-    check_dims(&dims).map_err(|e| ModelError(e.to_string()))?;
+    check_dims(&dims)?;
     if intervals.len() != dims.n_int {
-        return Err(ModelError(
-            "interval set size differs from dims.n_int".into(),
-        ));
+        return Err(ModelError::IntervalCount);
     }
     let (d, h, o) = (dims.obs(), dims.hidden, dims.out());
     let actors = (0..n_actors.max(1))
@@ -144,6 +142,6 @@ mod tests {
     #[test]
     fn a_wrong_interval_set_is_refused() {
         let e = float_policy(dims(), Method::MaHeadNet, vec![1, 2], 2, 1).unwrap_err();
-        assert!(e.0.contains("interval"), "{e}");
+        assert_eq!(e, ModelError::IntervalCount, "{e}");
     }
 }

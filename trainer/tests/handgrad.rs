@@ -198,11 +198,11 @@ fn norm(v: &[f32]) -> f64 {
         .sqrt()
 }
 
-/// ‖g_fused − g_autodiff‖ ≤ 1e-4 ‖g_autodiff‖ + 1e-7 for every parameter (f32 sums in
+/// ‖g_hand − g_autodiff‖ ≤ 1e-4 ‖g_autodiff‖ + 1e-7 for every parameter (f32 sums in
 /// another order; the largest seen is 2e-5, on κ, whose terms cancel).
-fn assert_close(what: &str, fused: &[Vec<f32>], auto: &[Vec<f32>]) {
-    assert_eq!(fused.len(), auto.len(), "{what}: parameter count");
-    for (i, (f, a)) in fused.iter().zip(auto).enumerate() {
+fn assert_close(what: &str, hand: &[Vec<f32>], auto: &[Vec<f32>]) {
+    assert_eq!(hand.len(), auto.len(), "{what}: parameter count");
+    for (i, (f, a)) in hand.iter().zip(auto).enumerate() {
         assert_eq!(f.len(), a.len(), "{what}: parameter {i} length");
         let diff: Vec<f32> = f.iter().zip(a).map(|(x, y)| x - y).collect();
         let (e, n) = (norm(&diff), norm(a));
@@ -214,7 +214,7 @@ fn assert_close(what: &str, fused: &[Vec<f32>], auto: &[Vec<f32>]) {
         }
         assert!(
             e <= 1e-4 * n + 1e-7,
-            "{what}: parameter {i}: |fused − autodiff| = {e:e}, |autodiff| = {n:e}"
+            "{what}: parameter {i}: |hand − autodiff| = {e:e}, |autodiff| = {n:e}"
         );
     }
 }
@@ -248,7 +248,7 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
                 );
                 let mut l = learner(method, hyper, shared);
                 let b = batch(&mut l, 11);
-                let mut e = trainer::fused::Engine::new(&l).unwrap();
+                let mut e = trainer::handgrad::Engine::new(&l).unwrap();
                 let units: Vec<u32> = (0..b.units as u32).rev().step_by(2).collect();
                 let factor: Vec<f32> = (0..b.n).map(|i| 0.5 + (i % 7) as f32 * 0.2).collect();
                 let losses = [
@@ -265,12 +265,12 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
                 ];
                 for (name, loss) in &losses {
                     let g_auto = l.autodiff_gradient(&b, loss, &units).unwrap();
-                    let g_fused = e.gradient(&l, &b, loss, &units).unwrap();
+                    let g_hand = e.gradient(&l, &b, loss, &units).unwrap();
                     assert!(
                         g_auto.iter().any(|g| norm(g) > 1e-3),
                         "{what} {name}: a zero gradient proves nothing"
                     );
-                    assert_close(&format!("{what} {name}"), &g_fused, &g_auto);
+                    assert_close(&format!("{what} {name}"), &g_hand, &g_auto);
                 }
             }
         }
@@ -292,7 +292,7 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
             let b = batch(&mut a, 5);
             let mut f = learner_like(&a);
             a.engine = UpdateEngine::Autodiff;
-            f.engine = UpdateEngine::Fused;
+            f.engine = UpdateEngine::Hand;
             let before = a
                 .params()
                 .0
@@ -330,7 +330,7 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
                     let d = (x[k] - y[k]).abs();
                     assert!(
                         d <= 0.02 * *lr as f32 + 1e-6 * x[k].abs(),
-                        "{method:?} {:?}: parameter {i}[{k}]: autodiff {} fused {} (lr {lr})",
+                        "{method:?} {:?}: parameter {i}[{k}]: autodiff {} hand {} (lr {lr})",
                         hyper.profile,
                         x[k],
                         y[k]
@@ -347,7 +347,7 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
 
 /// Gate logits driven to ±50 saturate ζ = σ(g) (1, or 2·10⁻²² in f32): the surrogate's
 /// gradient into the gate then vanishes (the gate is dead), and the gate prior c_g mean Σ g²
-/// still pulls it back with 2 c_g g on each gate bias, in the fused update and in autodiff
+/// still pulls it back with 2 c_g g on each gate bias, in the hand-written update and in autodiff
 /// alike.
 #[test]
 fn a_saturated_gate_is_pulled_back_by_the_gate_prior() {
@@ -373,11 +373,11 @@ fn a_saturated_gate_is_pulled_back_by_the_gate_prior() {
                 .position(|p| p.as_tensor().id() == l.actors[0].bg.as_tensor().id())
                 .expect("the gate biases are trained");
             let loss = Loss::Actor { u: 0, factor: None };
-            let mut e = trainer::fused::Engine::new(&l).unwrap();
-            let fused = e.gradient(&l, &b, &loss, &units).unwrap();
+            let mut e = trainer::handgrad::Engine::new(&l).unwrap();
+            let hand = e.gradient(&l, &b, &loss, &units).unwrap();
             let auto = l.autodiff_gradient(&b, &loss, &units).unwrap();
             let want = 2.0 * c as f32 * 50.0 * sign;
-            for g in [&fused[at], &auto[at]] {
+            for g in [&hand[at], &auto[at]] {
                 for (k, &gk) in g.iter().enumerate() {
                     assert!(
                         (gk - want).abs() <= 1e-4 * want.abs().max(1.0),
@@ -405,11 +405,11 @@ fn a_detached_gate_leaves_the_trunk_to_the_policy_heads() {
         let b = batch(&mut l, 7);
         let units: Vec<u32> = (0..b.units as u32).step_by(2).collect();
         let loss = Loss::Actor { u: 0, factor: None };
-        let mut e = trainer::fused::Engine::new(&l).unwrap();
-        let fused = e.gradient(&l, &b, &loss, &units).unwrap();
+        let mut e = trainer::handgrad::Engine::new(&l).unwrap();
+        let hand = e.gradient(&l, &b, &loss, &units).unwrap();
         let auto = l.autodiff_gradient(&b, &loss, &units).unwrap();
-        assert_close(&format!("detached {detach}"), &fused, &auto);
-        fused
+        assert_close(&format!("detached {detach}"), &hand, &auto);
+        hand
     };
     let (attached, detached) = (grads(false), grads(true));
     // Actor 0's parameters in Learner::params order: w1 b1 w2 b2 wh bh, then wg bg κ.

@@ -115,8 +115,8 @@ fn ratio_starts_at_one() {
             sequential: false,
             hyper: c.hyper,
             dev,
-            engine: trainer::ppo::UpdateEngine::Fused,
-            fused: None,
+            engine: trainer::ppo::UpdateEngine::Hand,
+            hand: None,
         };
         let mut slot = EnvSlot::new(s, 1, 0, &c.hyper).unwrap();
         // 95 steps: the LSTM's last BPTT chunk of 10 is padded.

@@ -236,7 +236,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
             eval_from_manifest(&manifest, job)?
         }
         MethodId::Heuristic(name) => {
-            let mut p = by_name(name).map_err(Error::Config)?;
+            let mut p = by_name(name)?;
             let eps = run_episodes(
                 &scenario,
                 p.as_mut(),

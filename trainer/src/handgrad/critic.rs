@@ -4,6 +4,7 @@
 
 use super::gemm;
 use super::layout::CriticAt;
+use super::math::split_wb;
 
 /// The critic's activations for up to `cap` rows.
 #[derive(Debug, Default)]
@@ -101,15 +102,4 @@ pub fn value_pass(
     gemm::relu_grad(&w.a1[..n * h], &mut w.g1[..n * h]);
     let (gw, gb) = split_wb(grad, &at.w[0], &at.b[0]);
     gemm::weight_grad(&w.g1, &w.s, gw, gb, n);
-}
-
-/// Disjoint mutable views of a weight range and its bias range (the bias follows the weights).
-pub(super) fn split_wb<'a>(
-    g: &'a mut [f32],
-    w: &std::ops::Range<usize>,
-    b: &std::ops::Range<usize>,
-) -> (&'a mut [f32], &'a mut [f32]) {
-    debug_assert!(w.end <= b.start);
-    let (lo, hi) = g.split_at_mut(b.start);
-    (&mut lo[w.clone()], &mut hi[..b.len()])
 }

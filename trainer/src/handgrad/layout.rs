@@ -2,8 +2,9 @@
 //! it are trained (in [`crate::ppo::Learner::params`] order, so that Adam's moments map one to
 //! one onto the learner's).
 
+use super::math::flat;
+use crate::learner::Learner;
 use crate::net::ActorVars;
-use crate::ppo::Learner;
 use candle_core::{Result, Tensor};
 use std::ops::Range;
 
@@ -85,10 +86,6 @@ pub struct Layout {
     pub trained: Vec<Trained>,
     /// θ's length.
     pub len: usize,
-}
-
-fn flat(t: &Tensor) -> Result<Vec<f32>> {
-    t.flatten_all()?.to_vec1::<f32>()
 }
 
 impl Layout {

@@ -10,9 +10,9 @@
 //! do = dh·tanh c, di = dc·g, df = dc·c_{t−1}, dg = dc·i, dc_{t} ← dc·f; the pre-activation
 //! gradients are those times σ' = s(1 − s) or tanh' = 1 − g²; dh_{t−1} = dG·W_hh.
 
-use super::actor::exp_in_place;
 use super::gemm;
 use super::layout::LstmAt;
+use super::math::{exp_in_place, split_wb};
 
 /// The chunks of one minibatch: their indices among the batch's units, the chunk length, and
 /// every unit's stored state (h, c), `[units × H]` each.
@@ -199,7 +199,7 @@ pub fn backward(
             4 * h,
         );
     }
-    let (gw, gb) = super::critic::split_wb(grad, &at.w_ih, &at.b);
+    let (gw, gb) = split_wb(grad, &at.w_ih, &at.b);
     gemm::weight_grad(&w.dxg, x, gw, gb, n);
     gemm::input_grad(&w.dxg, &theta[at.w_ih.clone()], g_in, n, 4 * h);
 }

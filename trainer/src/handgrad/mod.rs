@@ -9,31 +9,33 @@
 //! networks are fixed (two hidden layers, three heads, a gated fusion), so their derivatives
 //! are short and each is stated next to its code ([`actor`], [`critic`]).
 //!
-//! candle's autodiff ([`crate::ppo::Learner`] with [`crate::ppo::UpdateEngine::Autodiff`]) stays the
-//! reference: `trainer/tests/fused_update.rs` compares every parameter's gradient and the
+//! candle's autodiff ([`crate::autodiff`], [`crate::learner::UpdateEngine::Autodiff`]) stays the
+//! reference: `trainer/tests/handgrad.rs` compares every parameter's gradient and the
 //! parameters after whole updates, for all five methods and both profiles. LSTM-MAPPO's cell
 //! runs through each BPTT chunk, every chunk of a minibatch in one product per step
 //! ([`lstm`]).
 //!
 //! Parameters live in candle variables between updates (checkpoints, export and the rollout
 //! snapshot read them there); an update copies them into one flat vector θ with Adam's
-//! moments ([`layout`]), runs every epoch and minibatch on θ, and writes θ and the moments
-//! back.
+//! moments ([`layout`]), runs every step of the schedule ([`crate::learner::run_schedule`],
+//! through [`GradientEngine`]) on θ, and writes θ and the moments back.
 
 pub mod actor;
 pub mod critic;
 pub mod gemm;
 pub mod layout;
 pub mod lstm;
+pub mod math;
 
 use crate::batch::Batch;
 use crate::hyper::Hyper;
+use crate::learner::{GradientEngine, Learner, Loss, Objective};
 use crate::net::GateMode;
-use crate::ppo::{Learner, Loss};
 use actor::{ActorWork, AgentRows, LossCfg};
-use candle_core::{Result, Tensor};
+use candle_core::Result;
 use critic::{CriticWork, ValueRows};
 use layout::Layout;
+use math::flat;
 
 /// An update's batch as flat rows (copied out of the batch's tensors once per update).
 #[derive(Debug, Default)]
@@ -51,10 +53,6 @@ struct FlatBatch {
     /// Per agent: (h, c) at each unit's start (LSTM actors).
     state: Vec<Option<(Vec<f32>, Vec<f32>)>>,
     chunk: usize,
-}
-
-fn flat(t: &Tensor) -> Result<Vec<f32>> {
-    t.flatten_all()?.to_vec1::<f32>()
 }
 
 impl FlatBatch {
@@ -133,6 +131,11 @@ pub struct Engine {
     logp: Vec<f32>,
     /// The current minibatch's rows (its units expanded by the chunk length).
     rows: Vec<u32>,
+    /// The update's batch, flat (between [`GradientEngine::begin`] and
+    /// [`GradientEngine::finish`]).
+    batch: FlatBatch,
+    /// Adam's step count during an update.
+    t: u64,
 }
 
 fn loss_cfg(l: &Learner) -> LossCfg {
@@ -178,6 +181,8 @@ impl Engine {
             adv: Vec::new(),
             logp: Vec::new(),
             rows: Vec::new(),
+            batch: FlatBatch::default(),
+            t: 0,
         })
     }
 
@@ -188,14 +193,6 @@ impl Engine {
         let (m, v) = layout.moments(l)?;
         (self.layout, self.theta, self.m, self.v) = (layout, theta, m, v);
         Ok(())
-    }
-
-    fn actor_index(&self, u: usize) -> usize {
-        if self.layout.actors.len() > u {
-            u
-        } else {
-            0
-        }
     }
 
     /// Adds the gradient of `loss` on the batch units `units` to `self.grad`.
@@ -234,7 +231,7 @@ impl Engine {
             Loss::Joint { n_uav } => {
                 value(self);
                 for u in 0..*n_uav {
-                    let at = &self.layout.actors[self.actor_index(u)];
+                    let at = &self.layout.actors[l.actor_index(u)];
                     actor::policy_pass(
                         &self.theta,
                         &mut self.grad,
@@ -249,7 +246,7 @@ impl Engine {
             }
             Loss::Value => value(self),
             Loss::Actor { u, .. } => {
-                let at = &self.layout.actors[self.actor_index(*u)];
+                let at = &self.layout.actors[l.actor_index(*u)];
                 actor::policy_pass(
                     &self.theta,
                     &mut self.grad,
@@ -345,6 +342,13 @@ impl Engine {
             .collect())
     }
 
+    /// The advantage HAPPO's next agent learns from: A · M per row.
+    fn scale_advantage(&mut self) {
+        self.adv.clear();
+        self.adv
+            .extend(self.batch.adv.iter().zip(&self.factor).map(|(a, m)| a * m));
+    }
+
     fn set_factor(&mut self, fb: &FlatBatch, loss: &Loss) {
         self.adv.clear();
         match loss {
@@ -356,76 +360,84 @@ impl Engine {
             _ => self.adv.extend(&fb.adv),
         }
     }
+}
 
-    /// One PPO update of `l` on `b`, exactly the schedule of the autodiff path
-    /// ([`Learner::update`]): the same minibatches, the same HAPPO agent order.
-    pub fn update(&mut self, l: &mut Learner, b: &Batch, n_uav: usize, seed: u64) -> Result<()> {
+impl GradientEngine for Engine {
+    fn begin(&mut self, l: &Learner, b: &Batch) -> Result<()> {
         self.reload(l)?;
-        let fb = FlatBatch::of(b)?;
-        let h = l.hyper;
-        let mut t = l.adam.t;
-        if !l.sequential {
-            self.set_factor(&fb, &Loss::Value);
-            for epoch in 0..h.epochs {
-                for idx in l.minibatch_rows(b, host_sim::rng::mix(seed ^ epoch as u64)) {
-                    self.grad.fill(0.0);
-                    self.accumulate(l, &fb, &Loss::Joint { n_uav }, &idx);
-                    self.apply(&h, &mut t);
+        self.batch = FlatBatch::of(b)?;
+        self.t = l.adam.t;
+        self.adv.clear();
+        self.adv.extend(&self.batch.adv);
+        Ok(())
+    }
+
+    fn step(
+        &mut self,
+        l: &mut Learner,
+        _: &Batch,
+        objective: Objective,
+        units: &[u32],
+    ) -> Result<()> {
+        let loss = match objective {
+            Objective::Joint { n_uav } => Loss::Joint { n_uav },
+            Objective::Value => Loss::Value,
+            // The advantage in `self.adv` carries the factor already.
+            Objective::Actor { u } => Loss::Actor { u, factor: None },
+        };
+        let fb = std::mem::take(&mut self.batch);
+        self.grad.fill(0.0);
+        self.accumulate(l, &fb, &loss, units);
+        self.batch = fb;
+        let mut t = self.t;
+        self.apply(&l.hyper, &mut t);
+        self.t = t;
+        Ok(())
+    }
+
+    fn reset_factor(&mut self, _: &Learner, b: &Batch) -> Result<()> {
+        self.factor.clear();
+        self.factor.resize(b.n, 1.0);
+        self.scale_advantage();
+        Ok(())
+    }
+
+    fn fold_ratio(&mut self, l: &Learner, b: &Batch, u: usize) -> Result<()> {
+        // M ← M · ρ_u over every row (a lost UAV's rows keep their factor).
+        let cfg = loss_cfg(l);
+        let fb = std::mem::take(&mut self.batch);
+        let all: Vec<u32> = (0..b.n as u32).collect();
+        self.logp.resize(self.cap, 0.0);
+        let ai = l.actor_index(u);
+        let rows = fb.agent(u);
+        let w = fb.agent_valid.get(u).and_then(Option::as_deref);
+        for c in all.chunks(self.cap) {
+            actor::logp(
+                &self.theta,
+                &self.layout.actors[ai],
+                &mut self.actor_work,
+                &rows,
+                &actor::Rows { units: c, rows: c },
+                &cfg,
+                &mut self.logp,
+            );
+            for (k, &i) in c.iter().enumerate() {
+                let i = i as usize;
+                let mut r = (self.logp[k] - rows.logp_old[i]).exp();
+                if let Some(w) = w {
+                    r = r * w[i] + (1.0 - w[i]);
                 }
-            }
-        } else {
-            for epoch in 0..h.epochs {
-                for idx in l.minibatch_rows(b, host_sim::rng::mix(seed ^ epoch as u64)) {
-                    self.grad.fill(0.0);
-                    self.accumulate(l, &fb, &Loss::Value, &idx);
-                    self.apply(&h, &mut t);
-                }
-            }
-            self.factor.clear();
-            self.factor.resize(b.n, 1.0);
-            let cfg = loss_cfg(l);
-            for u in l.happo_order(n_uav, seed) {
-                self.adv.clear();
-                self.adv
-                    .extend(fb.adv.iter().zip(&self.factor).map(|(a, m)| a * m));
-                for epoch in 0..h.epochs {
-                    for idx in l.minibatch_rows(
-                        b,
-                        host_sim::rng::mix(seed ^ (epoch as u64) << 8 ^ u as u64),
-                    ) {
-                        self.grad.fill(0.0);
-                        self.accumulate(l, &fb, &Loss::Actor { u, factor: None }, &idx);
-                        self.apply(&h, &mut t);
-                    }
-                }
-                // M ← M · ρ_u over every row (a lost UAV's rows keep their factor).
-                let all: Vec<u32> = (0..b.n as u32).collect();
-                self.logp.resize(self.cap, 0.0);
-                let ai = self.actor_index(u);
-                let rows = fb.agent(u);
-                let w = fb.agent_valid.get(u).and_then(Option::as_deref);
-                for c in all.chunks(self.cap) {
-                    actor::logp(
-                        &self.theta,
-                        &self.layout.actors[ai],
-                        &mut self.actor_work,
-                        &rows,
-                        &actor::Rows { units: c, rows: c },
-                        &cfg,
-                        &mut self.logp,
-                    );
-                    for (k, &i) in c.iter().enumerate() {
-                        let i = i as usize;
-                        let mut r = (self.logp[k] - rows.logp_old[i]).exp();
-                        if let Some(w) = w {
-                            r = r * w[i] + (1.0 - w[i]);
-                        }
-                        self.factor[i] *= r;
-                    }
-                }
+                self.factor[i] *= r;
             }
         }
-        l.adam.t = t;
+        self.batch = fb;
+        self.scale_advantage();
+        Ok(())
+    }
+
+    fn finish(&mut self, l: &mut Learner) -> Result<()> {
+        l.adam.t = self.t;
+        self.batch = FlatBatch::default();
         self.layout.store(l, &self.theta, &self.m, &self.v)
     }
 }

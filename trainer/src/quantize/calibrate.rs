@@ -47,9 +47,7 @@ pub fn rollout_observations(
         dims: p.dims,
         obs: vec![Vec::new(); s.num_uavs],
     };
-    rec.inner
-        .check_scenario(&s)
-        .map_err(crate::error::Error::Config)?;
+    rec.inner.check_scenario(&s)?;
     run_episodes(&s, &mut rec, episodes, seed, None)?;
     Ok(rec.obs)
 }

@@ -65,8 +65,7 @@ pub fn export(
             &s.name,
             run_episodes(s, &mut f32p, cfg.eval_episodes, eval_seed, None)?,
         );
-        let mut q8p = Q8Policy::new(format!("{}-int8", cfg.method.name()), blob.clone())
-            .map_err(ModelError)?;
+        let mut q8p = Q8Policy::new(format!("{}-int8", cfg.method.name()), blob.clone())?;
         let eval_int8 = RunSummary::new(
             "int8",
             &s.name,

@@ -13,7 +13,7 @@ use crate::ppo::Learner;
 use crate::quantize::quantize_policy;
 use crate::rollout::{state_dim, Snapshot, SnapshotPolicy};
 use candle_core::{Device, Tensor};
-use host_sim::model::{FloatPolicy, ModelError};
+use host_sim::model::FloatPolicy;
 use host_sim::policy::{F32Policy, Policy, Q8Policy, RuleOnly};
 use host_sim::run::{run_episodes, RunSummary};
 use host_sim::scenario::Scenario;
@@ -75,7 +75,7 @@ pub struct TrainConfig {
 /// same configuration learns, so that results of different trainers are never mixed (the
 /// experiment jobs compare it, with the profile, through [`trainer_identity`]). 1: the
 /// trainer before profiles; 2: profiles, κ = exp(s), best-validation export, BPTT chunks;
-/// 3: the feed-forward update by hand ([`crate::fused`]: the same losses and schedule in
+/// 3: the feed-forward update by hand ([`crate::handgrad`]: the same losses and schedule in
 /// another floating-point order); 4: the gate prior ([`Hyper::gate_prior`]), observation
 /// layout 3 by default and fault randomization in training ([`Hyper::fault_randomization`]).
 pub const TRAINER_VERSION: u32 = 4;
