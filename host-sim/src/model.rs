@@ -59,18 +59,78 @@ pub struct FloatPolicy {
 
 /// A model file that cannot be used.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ModelError(pub String);
+pub enum ModelError {
+    /// An int8 blob that `onboard` refuses.
+    Blob(onboard::blob::BlobError),
+    /// Not a safetensors file (the safetensors crate's reason).
+    NotSafetensors(String),
+    /// A metadata entry that is missing or malformed: its key, and what is wrong with it.
+    Metadata {
+        /// The metadata key.
+        key: &'static str,
+        /// What is wrong, as the sentence's end ("missing", "is not a number", ...).
+        problem: &'static str,
+    },
+    /// A tensor that is not in the file.
+    TensorMissing(String),
+    /// A tensor of another dtype or shape than the metadata make it.
+    TensorShape {
+        /// Its name.
+        name: String,
+        /// The shape the metadata give (F32).
+        want: Vec<usize>,
+        /// The dtype in the file.
+        dtype: Dtype,
+        /// The shape in the file.
+        shape: Vec<usize>,
+    },
+    /// Dimensions the runtime cannot hold.
+    Dims(onboard::mlp::ShapeError),
+    /// The interval set's size differs from the dimensions' n_int.
+    IntervalCount,
+    /// A weight that is not finite.
+    NotFinite,
+}
 
 impl std::fmt::Display for ModelError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            ModelError::Blob(e) => e.fmt(f),
+            ModelError::NotSafetensors(e) => write!(f, "not a safetensors file: {e}"),
+            ModelError::Metadata { key, problem } => write!(f, "metadata `{key}` {problem}"),
+            ModelError::TensorMissing(name) => write!(f, "tensor `{name}` missing"),
+            ModelError::TensorShape {
+                name,
+                want,
+                dtype,
+                shape,
+            } => write!(
+                f,
+                "tensor `{name}`: want F32 {want:?}, got {dtype:?} {shape:?}"
+            ),
+            ModelError::Dims(e) => e.fmt(f),
+            ModelError::IntervalCount => f.write_str("interval set size differs from dims.n_int"),
+            ModelError::NotFinite => f.write_str("a weight is not finite"),
+        }
     }
 }
 
 impl std::error::Error for ModelError {}
 
-fn err(msg: impl Into<String>) -> ModelError {
-    ModelError(msg.into())
+impl From<onboard::blob::BlobError> for ModelError {
+    fn from(e: onboard::blob::BlobError) -> Self {
+        ModelError::Blob(e)
+    }
+}
+
+impl From<onboard::mlp::ShapeError> for ModelError {
+    fn from(e: onboard::mlp::ShapeError) -> Self {
+        ModelError::Dims(e)
+    }
+}
+
+fn meta_err(key: &'static str, problem: &'static str) -> ModelError {
+    ModelError::Metadata { key, problem }
 }
 
 /// Rewrites a safetensors file with its JSON header keys sorted (the crate writes metadata in
@@ -167,36 +227,34 @@ impl FloatPolicy {
     /// Reads a policy from safetensors bytes, checking every name, shape and dtype.
     pub fn from_safetensors(bytes: &[u8]) -> Result<Self, ModelError> {
         let st = safetensors::SafeTensors::deserialize(bytes)
-            .map_err(|e| err(format!("not a safetensors file: {e}")))?;
-        let (_, meta) =
-            safetensors::SafeTensors::read_metadata(bytes).map_err(|e| err(e.to_string()))?;
+            .map_err(|e| ModelError::NotSafetensors(e.to_string()))?;
+        let (_, meta) = safetensors::SafeTensors::read_metadata(bytes)
+            .map_err(|e| ModelError::NotSafetensors(e.to_string()))?;
         let meta = meta.metadata().clone().unwrap_or_default();
-        let get = |k: &str| {
-            meta.get(k)
-                .ok_or_else(|| err(format!("metadata `{k}` missing")))
-        };
-        let num = |k: &str| -> Result<usize, ModelError> {
-            get(k)?
-                .parse()
-                .map_err(|_| err(format!("metadata `{k}` is not a number")))
+        let get = |k: &'static str| meta.get(k).ok_or_else(|| meta_err(k, "missing"));
+        let num = |k: &'static str| -> Result<usize, ModelError> {
+            get(k)?.parse().map_err(|_| meta_err(k, "is not a number"))
         };
         if get("format")? != "ma-head-net-policy" {
-            return Err(err("metadata `format` is not ma-head-net-policy"));
+            return Err(meta_err("format", "is not ma-head-net-policy"));
         }
         let layout = u16::try_from(num("obs_layout")?)
             .ok()
             .and_then(ObsLayout::from_version)
             .ok_or_else(|| {
-                err("metadata `obs_layout` is neither 1 nor 2 (the layouts this runtime reads)")
+                meta_err(
+                    "obs_layout",
+                    "is neither 1 nor 2 (the layouts this runtime reads)",
+                )
             })?;
         let method =
-            Method::from_name(get("method")?).ok_or_else(|| err("metadata `method` unknown"))?;
+            Method::from_name(get("method")?).ok_or_else(|| meta_err("method", "unknown"))?;
         let intervals: Vec<u16> = get("intervals")?
             .split(',')
             .map(|s| {
                 s.trim()
                     .parse()
-                    .map_err(|_| err("metadata `intervals` malformed"))
+                    .map_err(|_| meta_err("intervals", "malformed"))
             })
             .collect::<Result<_, _>>()?;
         let dims = Dims {
@@ -206,22 +264,23 @@ impl FloatPolicy {
             hidden: num("hidden")?,
             layout,
         };
-        check_dims(&dims).map_err(|e| err(e.to_string()))?;
+        check_dims(&dims)?;
         let n_actors = num("n_actors")?;
         if n_actors == 0 || n_actors > onboard::MAX_UAV {
-            return Err(err("metadata `n_actors` out of range"));
+            return Err(meta_err("n_actors", "out of range"));
         }
         let h = dims.hidden;
         let tensor = |name: &str, shape: &[usize]| -> Result<Vec<f32>, ModelError> {
             let t = st
                 .tensor(name)
-                .map_err(|_| err(format!("tensor `{name}` missing")))?;
+                .map_err(|_| ModelError::TensorMissing(name.to_string()))?;
             if t.dtype() != Dtype::F32 || t.shape() != shape {
-                return Err(err(format!(
-                    "tensor `{name}`: want F32 {shape:?}, got {:?} {:?}",
-                    t.dtype(),
-                    t.shape()
-                )));
+                return Err(ModelError::TensorShape {
+                    name: name.to_string(),
+                    want: shape.to_vec(),
+                    dtype: t.dtype(),
+                    shape: t.shape().to_vec(),
+                });
             }
             Ok(t.data()
                 .chunks_exact(4)
@@ -260,7 +319,7 @@ impl FloatPolicy {
                 && a.kappa.iter().all(|x| x.is_finite())
         });
         if !all_finite {
-            return Err(err("a weight is not finite"));
+            return Err(ModelError::NotFinite);
         }
         Ok(FloatPolicy {
             dims,

@@ -1,6 +1,6 @@
 //! Running episodes and summarizing them: the figures of the CLI table (SPEC §7 metrics).
 
-use crate::policy::{Monitored, Policy};
+use crate::policy::{Monitored, Policy, PolicyError};
 use crate::rng::episode_seed;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::Env;
@@ -47,7 +47,7 @@ pub fn run_episode_observed(
     policy.begin_episode();
     while !env.done() {
         let report = env.step(policy, trace.is_some());
-        if let Some(e) = policy.failure() {
+        if let Some(e) = policy.take_failure() {
             return Err(RunError::Policy(e));
         }
         if let Some(w) = trace.as_deref_mut() {
@@ -108,8 +108,8 @@ pub enum RunError {
     Scenario(ScenarioError),
     /// Writing the trace failed.
     Io(io::Error),
-    /// The policy cannot fly this scenario.
-    Policy(String),
+    /// The policy cannot fly this scenario, or stopped.
+    Policy(PolicyError),
 }
 
 impl std::fmt::Display for RunError {

@@ -13,10 +13,12 @@
 //! [`TIMEOUT`] ends the run. Either way the run stops with one line naming the UAV and slot
 //! ([`Policy::failure`]); nothing that did not pass its CRC is ever flown.
 
-use super::{Decision, Policy, SlotContext};
+use super::{Decision, Policy, PolicyError, SlotContext};
 use crate::rng::Rng;
 use crate::scenario::Scenario;
-use onboard::hil::{decode, encode, Reply, Request, MAX_FRAME, PROTOCOL_VERSION};
+use onboard::hil::{
+    decode, encode, ErrorCode, FrameError, Reply, Request, MAX_FRAME, PROTOCOL_VERSION,
+};
 use std::cell::RefCell;
 use std::io::{Read, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
@@ -28,11 +30,142 @@ pub const TIMEOUT: Duration = Duration::from_secs(10);
 /// How often a reply that failed its frame check is asked for again.
 pub const RETRIES: u32 = 3;
 
+/// Why the HIL link cannot be opened, or failed.
+#[derive(Debug)]
+pub enum HilError {
+    /// The firmware file given does not exist.
+    NoFirmware(String),
+    /// `qemu-system-arm` could not be started.
+    Qemu(std::io::Error),
+    /// QEMU started without the pipe named.
+    QemuPipe(&'static str),
+    /// The serial port cannot be opened.
+    Serial {
+        /// The port.
+        port: String,
+        /// Why.
+        source: serialport::Error,
+    },
+    /// The model file given with `@MODEL.q8` cannot be read.
+    ModelFile {
+        /// The path.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A request does not fit a frame.
+    RequestTooLarge(FrameError),
+    /// The firmware's side of the link closed while reading (QEMU exited, the port went away).
+    ReadClosed,
+    /// The link closed while writing, or the reader stopped.
+    WriteClosed,
+    /// The firmware sent more than a frame without a delimiter.
+    FrameOverflow,
+    /// No reply within [`TIMEOUT`].
+    Timeout,
+    /// Every try's reply failed its frame check.
+    BadFrames,
+    /// The hello exchange failed.
+    Hello(Box<HilError>),
+    /// The firmware speaks another protocol version.
+    Protocol {
+        /// The firmware's.
+        firmware: u16,
+    },
+    /// The firmware refused the hello.
+    HelloRefused(ErrorCode),
+    /// The firmware answered the hello with another reply.
+    UnexpectedHello(Box<Reply>),
+    /// The firmware was flashed with another model than the file given.
+    WrongModel {
+        /// The CRC-32 the firmware reports.
+        firmware: u32,
+        /// The file's.
+        file: u32,
+    },
+    /// The firmware's model has other dimensions than the scenario.
+    WrongShape {
+        /// The firmware's U, K, |𝓛^int| and hidden width.
+        dims: [u16; 4],
+        /// Its observation layout.
+        layout: u8,
+        /// The scenario's U, K, |𝓛^int|.
+        want: [u16; 3],
+    },
+    /// The firmware refused a view.
+    ViewRefused(ErrorCode),
+    /// The firmware answered a view with another reply.
+    UnexpectedReply(Box<Reply>),
+    /// A decision failed: the UAV, the slot, and why.
+    AtSlot {
+        /// The UAV.
+        uav: usize,
+        /// The slot.
+        slot: usize,
+        /// Why.
+        source: Box<HilError>,
+    },
+}
+
+impl std::fmt::Display for HilError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            HilError::NoFirmware(p) => write!(f, "firmware {p}: no such file"),
+            HilError::Qemu(e) => write!(
+                f,
+                "cannot start qemu-system-arm ({e}); install it (Debian: qemu-system-arm)"
+            ),
+            HilError::QemuPipe(which) => write!(f, "qemu: no {which}"),
+            HilError::Serial { port, source } => write!(f, "serial port {port}: {source}"),
+            HilError::ModelFile { path, source } => write!(f, "model file {path}: {source}"),
+            HilError::RequestTooLarge(e) => write!(f, "request too large: {e:?}"),
+            HilError::ReadClosed => f.write_str(
+                "the firmware's serial link closed (QEMU exited, or the port went away)",
+            ),
+            HilError::WriteClosed => {
+                f.write_str("the firmware's serial link closed (QEMU exited)")
+            }
+            HilError::FrameOverflow => f.write_str("a reply longer than a frame"),
+            HilError::Timeout => write!(f, "no reply within {} s", TIMEOUT.as_secs()),
+            HilError::BadFrames => write!(
+                f,
+                "{} replies in a row failed their frame check",
+                RETRIES + 1
+            ),
+            HilError::Hello(e) => write!(f, "hil: at hello: {e}"),
+            HilError::Protocol { firmware } => write!(
+                f,
+                "hil: the firmware speaks protocol version {firmware}, this host {PROTOCOL_VERSION}"
+            ),
+            HilError::HelloRefused(code) => {
+                write!(f, "hil: the firmware refused the hello: {code:?}")
+            }
+            HilError::UnexpectedHello(r) => write!(f, "hil: unexpected reply to hello: {r:?}"),
+            HilError::WrongModel { firmware, file } => write!(
+                f,
+                "hil: the firmware was flashed with the model of CRC {firmware:08x}, the model file has {file:08x}"
+            ),
+            HilError::WrongShape { dims, layout, want } => write!(
+                f,
+                "hil: the firmware's model has U={}, K={}, {} intervals (hidden {}, observation layout {layout}); the scenario has U={}, K={}, {} intervals",
+                dims[0], dims[1], dims[2], dims[3], want[0], want[1], want[2]
+            ),
+            HilError::ViewRefused(code) => write!(f, "the firmware refused the view: {code:?}"),
+            HilError::UnexpectedReply(r) => write!(f, "unexpected reply {r:?}"),
+            HilError::AtSlot { uav, slot, source } => {
+                write!(f, "hil: UAV {uav} at slot {slot}: {source}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for HilError {}
+
 /// Frames the firmware sent, or how the link ended.
 enum Incoming {
     Frame(Vec<u8>),
     /// The firmware's side closed (QEMU exited) or overflowed a frame.
-    Closed(String),
+    Closed(HilError),
 }
 
 struct Link {
@@ -59,15 +192,19 @@ pub struct HilPolicy {
     name: String,
     expect_crc: Option<u32>,
     link: RefCell<Link>,
-    failure: Option<String>,
+    failure: Option<HilError>,
 }
 
 impl HilPolicy {
     /// Starts `qemu-system-arm` with `firmware`; `expect_model`, when given, is the blob the
     /// firmware must have been flashed with.
-    pub fn qemu(name: String, firmware: &str, expect_model: Option<&str>) -> Result<Self, String> {
+    pub fn qemu(
+        name: String,
+        firmware: &str,
+        expect_model: Option<&str>,
+    ) -> Result<Self, HilError> {
         if !std::path::Path::new(firmware).is_file() {
-            return Err(format!("firmware {firmware}: no such file"));
+            return Err(HilError::NoFirmware(firmware.to_string()));
         }
         let expect_crc = expected_crc(expect_model)?;
         let mut child = Command::new("qemu-system-arm")
@@ -77,11 +214,9 @@ impl HilPolicy {
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
-            .map_err(|e| {
-                format!("cannot start qemu-system-arm ({e}); install it (Debian: qemu-system-arm)")
-            })?;
-        let to_fw: ChildStdin = child.stdin.take().ok_or("qemu: no stdin")?;
-        let from_fw = child.stdout.take().ok_or("qemu: no stdout")?;
+            .map_err(HilError::Qemu)?;
+        let to_fw: ChildStdin = child.stdin.take().ok_or(HilError::QemuPipe("stdin"))?;
+        let from_fw = child.stdout.take().ok_or(HilError::QemuPipe("stdout"))?;
         Self::over(
             name,
             Box::new(to_fw),
@@ -97,15 +232,17 @@ impl HilPolicy {
         port: &str,
         baud: u32,
         expect_model: Option<&str>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, HilError> {
         let expect_crc = expected_crc(expect_model)?;
+        let serial = |source| HilError::Serial {
+            port: port.to_string(),
+            source,
+        };
         let p = serialport::new(port, baud)
             .timeout(Duration::from_millis(200))
             .open()
-            .map_err(|e| format!("serial port {port}: {e}"))?;
-        let reader = p
-            .try_clone()
-            .map_err(|e| format!("serial port {port}: {e}"))?;
+            .map_err(serial)?;
+        let reader = p.try_clone().map_err(serial)?;
         Self::over(
             name,
             Box::new(p),
@@ -121,7 +258,7 @@ impl HilPolicy {
         mut from_fw: Box<dyn Read + Send>,
         child: Option<Child>,
         expect_crc: Option<u32>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, HilError> {
         let (tx, rx) = channel();
         std::thread::spawn(move || {
             let mut frame = Vec::new();
@@ -129,9 +266,7 @@ impl HilPolicy {
             loop {
                 match from_fw.read(&mut buf) {
                     Ok(0) | Err(_) => {
-                        let _ = tx.send(Incoming::Closed(
-                            "the firmware's serial link closed (QEMU exited, or the port went away)".into(),
-                        ));
+                        let _ = tx.send(Incoming::Closed(HilError::ReadClosed));
                         return;
                     }
                     Ok(n) => {
@@ -146,8 +281,7 @@ impl HilPolicy {
                             } else if frame.len() < MAX_FRAME {
                                 frame.push(b);
                             } else {
-                                let _ =
-                                    tx.send(Incoming::Closed("a reply longer than a frame".into()));
+                                let _ = tx.send(Incoming::Closed(HilError::FrameOverflow));
                                 return;
                             }
                         }
@@ -188,17 +322,17 @@ impl HilPolicy {
 }
 
 impl Link {
-    fn send(&mut self, req: &Request) -> Result<(), String> {
-        let n = encode(req, &mut self.scratch, &mut self.frame)
-            .map_err(|e| format!("request too large: {e:?}"))?;
+    fn send(&mut self, req: &Request) -> Result<(), HilError> {
+        let n =
+            encode(req, &mut self.scratch, &mut self.frame).map_err(HilError::RequestTooLarge)?;
         self.to_fw
             .write_all(&self.frame[..n])
             .and_then(|()| self.to_fw.flush())
-            .map_err(|_| "the firmware's serial link closed (QEMU exited)".to_string())
+            .map_err(|_| HilError::WriteClosed)
     }
 
     /// One request, one reply: a reply that fails its frame check is asked for again.
-    fn exchange(&mut self, req: &Request) -> Result<Reply, String> {
+    fn exchange(&mut self, req: &Request) -> Result<Reply, HilError> {
         for _ in 0..=RETRIES {
             self.send(req)?;
             let start = Instant::now();
@@ -210,26 +344,22 @@ impl Link {
                     Err(_) => self.bad_replies += 1,
                 },
                 Ok(Incoming::Closed(why)) => return Err(why),
-                Err(RecvTimeoutError::Timeout) => {
-                    return Err(format!("no reply within {} s", TIMEOUT.as_secs()))
-                }
-                Err(RecvTimeoutError::Disconnected) => {
-                    return Err("the firmware's serial link closed (QEMU exited)".into())
-                }
+                Err(RecvTimeoutError::Timeout) => return Err(HilError::Timeout),
+                Err(RecvTimeoutError::Disconnected) => return Err(HilError::WriteClosed),
             }
         }
-        Err(format!(
-            "{} replies in a row failed their frame check",
-            RETRIES + 1
-        ))
+        Err(HilError::BadFrames)
     }
 }
 
 /// The model CRC the firmware must report, from the model file given.
-fn expected_crc(model: Option<&str>) -> Result<Option<u32>, String> {
+fn expected_crc(model: Option<&str>) -> Result<Option<u32>, HilError> {
     model
         .map(|m| {
-            let bytes = std::fs::read(m).map_err(|e| format!("model file {m}: {e}"))?;
+            let bytes = std::fs::read(m).map_err(|source| HilError::ModelFile {
+                path: m.to_string(),
+                source,
+            })?;
             Ok(onboard::hil::model_crc(&bytes))
         })
         .transpose()
@@ -268,7 +398,7 @@ impl Policy for HilPolicy {
         true
     }
 
-    fn check_scenario(&self, scenario: &Scenario) -> Result<(), String> {
+    fn check_scenario(&self, scenario: &Scenario) -> Result<(), PolicyError> {
         let mut l = self.link.borrow_mut();
         let want = [
             scenario.num_uavs as u16,
@@ -282,11 +412,12 @@ impl Policy for HilPolicy {
                     version: PROTOCOL_VERSION,
                     params: scenario.onboard_params(),
                 };
-                match l.exchange(&hello).map_err(|e| format!("hil: at hello: {e}"))? {
+                match l
+                    .exchange(&hello)
+                    .map_err(|e| HilError::Hello(Box::new(e)))?
+                {
                     Reply::Hello { version, .. } if version != PROTOCOL_VERSION => {
-                        return Err(format!(
-                            "hil: the firmware speaks protocol version {version}, this host {PROTOCOL_VERSION}"
-                        ))
+                        return Err(HilError::Protocol { firmware: version }.into())
                     }
                     Reply::Hello {
                         model_crc,
@@ -300,23 +431,20 @@ impl Policy for HilPolicy {
                         l.model = Some((model_crc, [n_uav, n_gt, n_int, hidden], obs_layout));
                         (model_crc, [n_uav, n_gt, n_int, hidden], obs_layout)
                     }
-                    Reply::Error { code } => {
-                        return Err(format!("hil: the firmware refused the hello: {code:?}"))
-                    }
-                    other => return Err(format!("hil: unexpected reply to hello: {other:?}")),
+                    Reply::Error { code } => return Err(HilError::HelloRefused(code).into()),
+                    other => return Err(HilError::UnexpectedHello(Box::new(other)).into()),
                 }
             }
         };
-        if let Some(e) = self.expect_crc.filter(|&e| e != crc) {
-            return Err(format!(
-                "hil: the firmware was flashed with the model of CRC {crc:08x}, the model file has {e:08x}"
-            ));
+        if let Some(file) = self.expect_crc.filter(|&e| e != crc) {
+            return Err(HilError::WrongModel {
+                firmware: crc,
+                file,
+            }
+            .into());
         }
         if dims[..3] != want {
-            return Err(format!(
-                "hil: the firmware's model has U={}, K={}, {} intervals (hidden {}, observation layout {layout}); the scenario has U={}, K={}, {} intervals",
-                dims[0], dims[1], dims[2], dims[3], want[0], want[1], want[2]
-            ));
+            return Err(HilError::WrongShape { dims, layout, want }.into());
         }
         Ok(())
     }
@@ -337,7 +465,11 @@ impl Policy for HilPolicy {
                 slot: ctx.t as u32,
                 view: view.clone(),
             };
-            let fail = |e: String| format!("hil: UAV {u} at slot {}: {e}", ctx.t);
+            let fail = |e: HilError| HilError::AtSlot {
+                uav: u,
+                slot: ctx.t,
+                source: Box::new(e),
+            };
             match l.exchange(&req) {
                 Ok(Reply::Decision {
                     slot,
@@ -352,11 +484,11 @@ impl Policy for HilPolicy {
                     *d = decision;
                 }
                 Ok(Reply::Error { code }) => {
-                    self.failure = Some(fail(format!("the firmware refused the view: {code:?}")));
+                    self.failure = Some(fail(HilError::ViewRefused(code)));
                     return;
                 }
                 Ok(other) => {
-                    self.failure = Some(fail(format!("unexpected reply {other:?}")));
+                    self.failure = Some(fail(HilError::UnexpectedReply(Box::new(other))));
                     return;
                 }
                 Err(e) => {
@@ -367,8 +499,8 @@ impl Policy for HilPolicy {
         }
     }
 
-    fn failure(&self) -> Option<String> {
-        self.failure.clone()
+    fn take_failure(&mut self) -> Option<PolicyError> {
+        self.failure.take().map(PolicyError::Hil)
     }
 
     fn link_report(&self) -> Option<String> {

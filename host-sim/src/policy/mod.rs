@@ -6,14 +6,16 @@
 //! heuristic `aoi-hungarian` may read all of them. The simulator executes a decision only if the
 //! masks allow it (see [`crate::sim`]).
 
+mod error;
 mod heuristics;
 mod hil;
 mod monitored;
 mod onboard_policies;
 mod random;
 
+pub use error::{PolicyError, ShapeMismatch};
 pub use heuristics::{AoiHungarian, AoiStoLite, WiLyap};
-pub use hil::HilPolicy;
+pub use hil::{HilError, HilPolicy};
 pub use monitored::Monitored;
 pub use onboard_policies::{F32Policy, Q8Policy, RuleOnly};
 pub use random::RandomPolicy;
@@ -105,9 +107,9 @@ pub trait Policy {
     fn link_report(&self) -> Option<String> {
         None
     }
-    /// Why the policy cannot go on (a HIL link that failed): the run stops after the slot
-    /// with this message.
-    fn failure(&self) -> Option<String> {
+    /// Why the policy cannot go on (a HIL link that failed), taken once: the run stops after
+    /// the slot with this error.
+    fn take_failure(&mut self) -> Option<PolicyError> {
         None
     }
     /// Whether the policy was learned for its swarm (a model): the liveness monitor's
@@ -116,7 +118,7 @@ pub trait Policy {
         false
     }
     /// Whether the policy can fly `scenario` (a model built for other dimensions cannot).
-    fn check_scenario(&self, _scenario: &Scenario) -> Result<(), String> {
+    fn check_scenario(&self, _scenario: &Scenario) -> Result<(), PolicyError> {
         Ok(())
     }
 }
@@ -132,11 +134,21 @@ pub const POLICY_NAMES: [&str; 5] = [
 
 /// Builds a policy by its CLI name: a built-in name, `model:FILE.q8` (int8 onboard path) or
 /// `model-f32:FILE.safetensors` (f32 onboard path).
-pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
+pub fn by_name(name: &str) -> Result<Box<dyn Policy>, PolicyError> {
+    let read = |path: &str| {
+        std::fs::read(path).map_err(|source| PolicyError::ModelFile {
+            path: path.to_string(),
+            source,
+        })
+    };
+    fn model(path: &str) -> impl Fn(crate::model::ModelError) -> PolicyError + '_ {
+        move |source| PolicyError::Model {
+            path: path.to_string(),
+            source,
+        }
+    }
     if let Some(path) = name.strip_prefix("model:") {
-        let bytes = std::fs::read(path).map_err(|e| format!("model file {path}: {e}"))?;
-        let p = Q8Policy::new(name.to_string(), bytes)
-            .map_err(|e| format!("model file {path}: {e}"))?;
+        let p = Q8Policy::new(name.to_string(), read(path)?).map_err(model(path))?;
         return Ok(Box::new(p));
     }
     if let Some(rest) = name.strip_prefix("hil:qemu:") {
@@ -165,14 +177,10 @@ pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
         )?));
     }
     if name.starts_with("hil:") {
-        return Err(format!(
-            "unknown HIL link `{name}`: hil:qemu:FIRMWARE.elf[@MODEL.q8] or hil:serial:PORT[@BAUD][@MODEL.q8]"
-        ));
+        return Err(PolicyError::UnknownHilLink(name.to_string()));
     }
     if let Some(path) = name.strip_prefix("model-f32:") {
-        let bytes = std::fs::read(path).map_err(|e| format!("model file {path}: {e}"))?;
-        let fp = crate::model::FloatPolicy::from_safetensors(&bytes)
-            .map_err(|e| format!("model file {path}: {e}"))?;
+        let fp = crate::model::FloatPolicy::from_safetensors(&read(path)?).map_err(model(path))?;
         return Ok(Box::new(F32Policy::new(name.to_string(), fp)));
     }
     match name {
@@ -181,9 +189,6 @@ pub fn by_name(name: &str) -> Result<Box<dyn Policy>, String> {
         "aoi-sto-lite" => Ok(Box::new(AoiStoLite)),
         "aoi-hungarian" => Ok(Box::new(AoiHungarian)),
         "wi-lyap" => Ok(Box::new(WiLyap::default())),
-        _ => Err(format!(
-            "unknown policy `{name}` (known: {}, model:FILE.q8, model-f32:FILE.safetensors, hil:qemu:FIRMWARE.elf[@MODEL.q8], hil:serial:PORT[@BAUD][@MODEL.q8])",
-            POLICY_NAMES.join(", ")
-        )),
+        _ => Err(PolicyError::Unknown(name.to_string())),
     }
 }

@@ -3,7 +3,7 @@
 //! monitor), and where a UAV's monitor has handed control to the rule prior, Rule-Only's
 //! decision (`onboard::decide::rule_only_with_masks`) replaces the policy's for that UAV.
 
-use super::{Decision, DecisionDetails, Policy, SlotContext};
+use super::{Decision, DecisionDetails, Policy, PolicyError, SlotContext};
 use crate::rng::Rng;
 use crate::scenario::Scenario;
 use onboard::decide::rule_only_with_masks;
@@ -74,7 +74,7 @@ impl Policy for Monitored<'_> {
             if let Some(f) = self.fallback.get_mut(u) {
                 *f = by_rule;
             }
-            m.update(view, params, d);
+            m.update(view, params, d.gt);
         }
     }
 
@@ -97,7 +97,7 @@ impl Policy for Monitored<'_> {
         self.inner.learned()
     }
 
-    fn check_scenario(&self, scenario: &Scenario) -> Result<(), String> {
+    fn check_scenario(&self, scenario: &Scenario) -> Result<(), PolicyError> {
         self.inner.check_scenario(scenario)
     }
 
@@ -105,8 +105,8 @@ impl Policy for Monitored<'_> {
         self.fallback.get(u).copied()
     }
 
-    fn failure(&self) -> Option<String> {
-        self.inner.failure()
+    fn take_failure(&mut self) -> Option<PolicyError> {
+        self.inner.take_failure()
     }
 
     fn monitor_stalls(&self) -> Option<u32> {

@@ -5,8 +5,8 @@
 //! computes inside `decide` are the same the simulator enforces. Model policies act greedily
 //! (argmax), as in evaluation and deployment.
 
-use super::{Decision, DecisionDetails, Heads, Policy, SlotContext};
-use crate::model::FloatPolicy;
+use super::{Decision, DecisionDetails, Heads, Policy, PolicyError, ShapeMismatch, SlotContext};
+use crate::model::{FloatPolicy, ModelError};
 use crate::rng::Rng;
 use onboard::blob::QModel;
 use onboard::decide::{decide, rule_only_with_masks, Outcome, Selection};
@@ -135,8 +135,8 @@ pub struct Q8Policy {
 
 impl Q8Policy {
     /// Validates `bytes` as a blob and keeps them (the view owns its storage).
-    pub fn new(name: String, bytes: Vec<u8>) -> Result<Self, String> {
-        let model = QModel::new(bytes).map_err(|e| e.to_string())?;
+    pub fn new(name: String, bytes: Vec<u8>) -> Result<Self, ModelError> {
+        let model = QModel::new(bytes)?;
         Ok(Q8Policy {
             name,
             model,
@@ -173,7 +173,7 @@ impl Policy for Q8Policy {
         true
     }
 
-    fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), String> {
+    fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), PolicyError> {
         let h = self.model.header();
         check_shape(s, h.dims(), &h.intervals[..usize::from(h.n_int)])
     }
@@ -221,9 +221,9 @@ impl Policy for F32Policy {
         self.last.get(u)
     }
 
-    fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), String> {
+    fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), PolicyError> {
         if self.policy.method == onboard::blob::Method::LstmMappo {
-            return Err("an lstm-mappo policy is recurrent: it flies through `trainer`, not the feed-forward onboard path".into());
+            return Err(PolicyError::Recurrent);
         }
         check_shape(s, self.policy.dims, &self.policy.intervals)
     }
@@ -234,24 +234,27 @@ fn check_shape(
     s: &crate::scenario::Scenario,
     d: onboard::mlp::Dims,
     intervals: &[u16],
-) -> Result<(), String> {
+) -> Result<(), PolicyError> {
     if d.n_gt != s.num_gts {
-        return Err(format!(
-            "model is for K = {}, scenario has num_gts = {}",
-            d.n_gt, s.num_gts
-        ));
+        return Err(ShapeMismatch::Gts {
+            model: d.n_gt,
+            scenario: s.num_gts,
+        }
+        .into());
     }
     if d.n_uav != s.num_uavs {
-        return Err(format!(
-            "model is for U = {}, scenario has num_uavs = {}",
-            d.n_uav, s.num_uavs
-        ));
+        return Err(ShapeMismatch::Uavs {
+            model: d.n_uav,
+            scenario: s.num_uavs,
+        }
+        .into());
     }
     if intervals != s.intervals.as_slice() {
-        return Err(format!(
-            "model intervals {intervals:?} differ from scenario intervals {:?}",
-            s.intervals
-        ));
+        return Err(ShapeMismatch::Intervals {
+            model: intervals.to_vec(),
+            scenario: s.intervals.clone(),
+        }
+        .into());
     }
     Ok(())
 }

@@ -177,7 +177,7 @@ pub struct MonitorConfig {
 
 impl Default for MonitorConfig {
     fn default() -> Self {
-        let m = onboard::monitor::MonitorParams::OFF;
+        let m = onboard::params::MonitorParams::OFF;
         MonitorConfig {
             enabled: m.enabled,
             stall_slots: m.stall_slots,
@@ -197,8 +197,8 @@ impl MonitorConfig {
     }
 
     /// The onboard thresholds.
-    pub fn params(&self) -> onboard::monitor::MonitorParams {
-        onboard::monitor::MonitorParams {
+    pub fn params(&self) -> onboard::params::MonitorParams {
+        onboard::params::MonitorParams {
             enabled: self.enabled,
             stall_slots: self.stall_slots,
             handover_slots: self.handover_slots,
