@@ -4,211 +4,21 @@
 //! A [`Scenario`] is plain data with a default for every field; [`Scenario::validate`] checks it
 //! once and names the first bad field. Units are in the field names.
 //!
-//! This file holds the fields, their defaults and the quantities derived from them; `source`
-//! the built-ins, TOML and `--set` overrides; `validate` the checks.
+//! This file holds the fields, their defaults and the quantities derived from them; `sections`
+//! the scenario's sections (reward, mask, monitor, faults); `source` the built-ins, TOML and
+//! `--set` overrides; `validate` the checks.
 
+mod sections;
 mod source;
 mod validate;
 
+pub use sections::{Collision, Faults, Masking, MonitorConfig, RewardCoefficients};
 pub use source::{BUILTIN_AREA, BUILTIN_K};
 
 use crate::traffic::{GtType, Mmpp};
 use onboard::channel::{db_to_linear, Channel};
 use serde::{Deserialize, Serialize};
 use std::fmt;
-
-/// Reward coefficients of the paper (Table I).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RewardCoefficients {
-    /// c_AoI, weight of the AoI penalty r^AoI.
-    pub c_aoi: f64,
-    /// c_th, weight of the AoI-threshold violation count.
-    pub c_th: f64,
-    /// c_b, weight of the boundary-violation indicator.
-    pub c_b: f64,
-    /// c_coll, weight of the collision count.
-    pub c_coll: f64,
-    /// c_e, weight of the energy-violation indicator.
-    pub c_e: f64,
-    /// c_succ^LP, reward per delivered LP.
-    pub c_succ_lp: f64,
-    /// c_succ^SP, reward per delivered SP.
-    pub c_succ_sp: f64,
-    /// c_AoI^LP, weight of normalized LP AoI inside r^AoI.
-    pub c_aoi_lp: f64,
-    /// c_AoI^SP, weight of normalized SP AoI inside r^AoI.
-    pub c_aoi_sp: f64,
-}
-
-impl Default for RewardCoefficients {
-    fn default() -> Self {
-        RewardCoefficients {
-            c_aoi: 0.2,
-            c_th: 0.375,
-            c_b: 2.0,
-            c_coll: 30.0,
-            c_e: 20.0,
-            c_succ_lp: 20.0,
-            c_succ_sp: 1.0,
-            c_aoi_lp: 0.2,
-            c_aoi_sp: 1.0,
-        }
-    }
-}
-
-/// Faults the paper does not model: a UAV lost mid-mission, GNSS error, lossy neighbour
-/// reports. All off by default, so the paper's figures are unchanged; when off, nothing is
-/// drawn and nothing is written (`faults` is left out of every serialized scenario).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Faults {
-    /// A UAV (by index) that leaves the network at the start of slot [`Faults::loss_slot`]
-    /// (set both or neither).
-    pub loss_uav: Option<usize>,
-    /// The slot (counted from 1) at whose start [`Faults::loss_uav`] is lost.
-    pub loss_slot: Option<usize>,
-    /// Per-slot probability that each UAV still flying is lost (at slot start).
-    pub loss_hazard: f64,
-    /// Standard deviation of each UAV's GNSS position error per axis, m: every slot each UAV
-    /// sees (and reports) its true position plus independent Gaussian errors.
-    pub gnss_sigma_m: f64,
-    /// Probability that a neighbour's report reaches a UAV in a slot; otherwise the UAV keeps
-    /// the last one it received, one slot older.
-    pub report_p: f64,
-}
-
-impl Default for Faults {
-    fn default() -> Self {
-        Faults {
-            loss_uav: None,
-            loss_slot: None,
-            loss_hazard: 0.0,
-            gnss_sigma_m: 0.0,
-            report_p: 1.0,
-        }
-    }
-}
-
-impl Faults {
-    /// Whether every fault is off (the paper's model).
-    pub fn is_off(&self) -> bool {
-        *self == Faults::default()
-    }
-}
-
-/// How the trajectory mask keeps UAVs apart (`onboard::mask`): a departure from the paper,
-/// recorded in every serialized scenario (and so in every manifest).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Collision {
-    /// The default: no two UAVs come closer than d_safe, whatever the policy
-    /// (`onboard::CollisionRule::Reachable`).
-    #[default]
-    Reachable,
-    /// The paper's `eq:action_masking` (d_safe from the neighbours' current positions), which
-    /// lets two UAVs that move at once collide; for reproducing the paper.
-    Paper,
-}
-
-impl Collision {
-    /// The onboard rule.
-    pub fn rule(self) -> onboard::CollisionRule {
-        match self {
-            Collision::Reachable => onboard::CollisionRule::Reachable,
-            Collision::Paper => onboard::CollisionRule::Paper,
-        }
-    }
-
-    /// The name in scenario files and results (`reachable`, `paper`).
-    pub fn name(self) -> &'static str {
-        self.rule().name()
-    }
-}
-
-/// The action masks' choices (SPEC §3 step 3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Masking {
-    /// The trajectory mask's collision rule (`mask.collision = "reachable" | "paper"`).
-    pub collision: Collision,
-}
-
-impl Default for Masking {
-    fn default() -> Self {
-        Masking {
-            collision: Collision::Reachable,
-        }
-    }
-}
-
-impl Masking {
-    /// What a scenario written before the field existed was run with: the paper's mask.
-    pub fn before_the_field() -> Self {
-        Masking {
-            collision: Collision::Paper,
-        }
-    }
-}
-
-/// The onboard liveness monitor (`onboard::monitor`): off by default, as in the paper's
-/// protocol (training and the experiments); `host-sim run` and `compare` turn it on, as the
-/// shipped runtime has it. Left out of every serialized scenario while it is the default.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MonitorConfig {
-    /// Whether the monitor runs.
-    pub enabled: bool,
-    /// N, slots without progress that make a stall.
-    pub stall_slots: u16,
-    /// M, slots the rule prior keeps control after a stall.
-    pub handover_slots: u16,
-    /// Displacement that counts as progress, m.
-    pub still_m: f64,
-    /// LP AoI above which a GT is stale, s (standing still while one is, serving none, is a
-    /// stall).
-    pub stale_aoi_s: f64,
-    /// Whether a lost partner hands a learned policy's UAV to the rule prior until the partner
-    /// reports again.
-    pub lost_partner: bool,
-    /// Report age, slots, from which a partner counts as lost.
-    pub report_age_slots: u16,
-}
-
-impl Default for MonitorConfig {
-    fn default() -> Self {
-        let m = onboard::params::MonitorParams::OFF;
-        MonitorConfig {
-            enabled: m.enabled,
-            stall_slots: m.stall_slots,
-            handover_slots: m.handover_slots,
-            still_m: f64::from(m.still_m),
-            stale_aoi_s: f64::from(m.stale_aoi_s),
-            lost_partner: m.lost_partner,
-            report_age_slots: m.report_age_slots,
-        }
-    }
-}
-
-impl MonitorConfig {
-    /// Whether it is the default (off, the shipped thresholds).
-    pub fn is_default(&self) -> bool {
-        *self == MonitorConfig::default()
-    }
-
-    /// The onboard thresholds.
-    pub fn params(&self) -> onboard::params::MonitorParams {
-        onboard::params::MonitorParams {
-            enabled: self.enabled,
-            stall_slots: self.stall_slots,
-            handover_slots: self.handover_slots,
-            still_m: self.still_m as f32,
-            stale_aoi_s: self.stale_aoi_s as f32,
-            lost_partner: self.lost_partner,
-            report_age_slots: self.report_age_slots,
-        }
-    }
-}
 
 /// Every parameter of one simulated network (SPEC §2). Defaults are the paper's Table I plus
 /// the values SPEC §2 fixes where the paper is silent.

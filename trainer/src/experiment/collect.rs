@@ -2,11 +2,12 @@
 //! ([`super::figures`]), render them ([`super::table`]). Reads only the job tree; a missing job
 //! is reported, never invented.
 
-use super::curves::{reliance, training_curves};
+use super::curves::training_curves;
 use super::define::{Experiment, Protocol, Seeds};
 use super::figures::{profiles, results_table, stats_table, summary, sweep_charts};
 use super::load::{gather, gather_curves};
 use super::load::{Curves, Results};
+use super::reliance::reliance;
 use super::table::Output;
 use crate::error::{At, Result};
 use std::path::{Path, PathBuf};

@@ -11,10 +11,10 @@
 //! improvement over each other method with its interval from the same bootstrap.
 
 use super::define::{Experiment, MethodId, Point};
-use super::intervals::{Estimate, REPS};
-use super::job::{episodes, EvalEpisode, Figure, JobResult, COLLISIONS, FIGURES};
+use super::job_result::{episodes, EvalEpisode, Figure, JobResult, COLLISIONS, FIGURES};
 use super::load::Results;
 use super::rliable::{bootstrap_ci, iqm, mean, pooled, prob_improvement, Resample};
+use super::rliable::{Estimate, REPS};
 use super::table::{Align, Cell, Doc, Output, Section, Table};
 use crate::plot::{Chart, Series};
 use host_sim::run::mean_ci95;

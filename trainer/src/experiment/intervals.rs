@@ -7,14 +7,11 @@
 //! `manifest.json` (its int8 evaluation, or f32 where there is none or when asked), else its
 //! `eval.json` (the heuristics, evaluated on the same held-out episodes).
 
-use super::job::{EvalEpisode, JobResult};
-use super::rliable::{bootstrap_ci, iqm, mean, pooled, prob_improvement, Resample};
+use super::job_result::{EvalEpisode, JobResult};
+use super::rliable::{bootstrap_ci, iqm, mean, pooled, prob_improvement, Estimate, Resample, REPS};
 use crate::error::{At, Error, Result};
 use crate::train::Manifest;
 use std::path::Path;
-
-/// Bootstrap replicates of every interval.
-pub const REPS: usize = 2000;
 
 /// An episode is a trap when its P1 exceeds this multiple of its method's median.
 pub const TRAP_FACTOR: f64 = 3.0;
@@ -100,9 +97,6 @@ pub fn load_point(jobs: &Path, point: &str, f32: bool) -> Result<Vec<MethodScore
     }
     Ok(out)
 }
-
-/// An estimate and its 95 % interval (value, low, high).
-pub type Estimate = (f64, f64, f64);
 
 /// One row of the table.
 #[derive(Debug, Clone, PartialEq)]

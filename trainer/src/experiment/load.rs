@@ -5,7 +5,7 @@
 
 use super::define::Job;
 use super::define::{Experiment, MethodId, Point, Protocol, Seeds};
-use super::job::{eval_from_manifest, JobResult};
+use super::job_result::{eval_from_manifest, JobResult};
 use super::lock;
 use crate::train::{MetricsRow, HEADS};
 use std::collections::HashMap;

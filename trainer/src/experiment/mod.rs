@@ -11,15 +11,17 @@
 //! | [`define`] | the experiments, jobs, protocols |
 //! | [`point`] | sweep points: typed overrides, the training point |
 //! | [`method`] | the methods: names, labels, colours |
-//! | [`job`] | one job: directory, `eval.json`, running it |
+//! | [`job_result`] | one job's result: `eval.json`'s schema, reading and writing it |
+//! | [`job`] | running one job |
 //! | [`schedule`] | many jobs: the union, worker threads, the cluster job list |
 //! | [`lock`] | one process per job |
 //! | [`load`] | reading results and training curves back |
 //! | [`stats`] | smoothing windows, intervals, episodes to 90 % |
-//! | [`rliable`] | IQM, probability of improvement, bootstrap intervals |
+//! | [`rliable`] | IQM, probability of improvement, bootstrap intervals and their helpers |
 //! | [`intervals`] | `trainer stats`: every method at a point with those intervals |
 //! | [`figures`] | each figure as a table, document or chart: final figures |
-//! | [`curves`] | … training curves and rule reliance |
+//! | [`curves`] | … training curves and the convergence claims |
+//! | [`reliance`] | … rule reliance and claim 6 |
 //! | [`table`] | tables and the CSV / markdown / PNG writers |
 //! | [`collect`] | load → figures → files |
 
@@ -29,10 +31,12 @@ pub mod define;
 pub mod figures;
 pub mod intervals;
 pub mod job;
+pub mod job_result;
 pub mod load;
 pub mod lock;
 pub mod method;
 pub mod point;
+pub mod reliance;
 pub mod rliable;
 pub mod schedule;
 pub mod stats;
@@ -42,5 +46,6 @@ pub use define::{
     Experiment, Job, MethodId, Override, Point, Protocol, Seeds, HEADLINE, HEADLINE_SEEDS,
     OTHER_SEEDS,
 };
-pub use job::{eval_from_manifest, run_job, EvalEpisode, JobResult, REGEN_DIR};
+pub use job::{run_job, REGEN_DIR};
+pub use job_result::{eval_from_manifest, EvalEpisode, JobResult};
 pub use schedule::{emit_jobs, job_list, run_jobs};

@@ -105,6 +105,32 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
 }
 
+/// Bootstrap replicates of every interval.
+pub const REPS: usize = 2000;
+
+/// A point estimate with its 95 % interval: (value, low, high).
+pub type Estimate = (f64, f64, f64);
+
+/// mean(a) − mean(b) of two methods' per-seed values with its percentile bootstrap 95 %
+/// interval (each method's seeds resampled); `None` when either has none.
+pub fn seed_gap(a: &[f64], b: &[f64], seed: u64) -> Option<Estimate> {
+    if a.is_empty() || b.is_empty() {
+        return None;
+    }
+    let runs = |v: &[f64]| -> Vec<Vec<f64>> { v.iter().map(|&x| vec![x]).collect() };
+    let (ra, rb) = (runs(a), runs(b));
+    let (lo, hi) = bootstrap_ci(&[&ra, &rb], Resample::Runs, REPS, seed, |d| {
+        mean(&d[0]) - mean(&d[1])
+    });
+    Some((mean(a) - mean(b), lo, hi))
+}
+
+/// mean(a) − 0 of per-seed values with its percentile bootstrap 95 % interval over the seeds
+/// (the one-sample case of [`seed_gap`]).
+pub fn seed_level(a: &[f64], seed: u64) -> Option<Estimate> {
+    seed_gap(a, &[0.0], seed)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,5 +196,14 @@ mod tests {
             bootstrap_ci(&[&x, &y], Resample::Runs, 200, 3, poi),
             (1.0, 1.0)
         );
+    }
+
+    /// Seeds {1, 3} against {0, 0}: the difference of means is 2; a replicate draws the first
+    /// method's two seeds as (1, 1), (1, 3), (3, 1) or (3, 3), means 1, 2, 2, 3, so the 2.5 %
+    /// and 97.5 % percentiles are 1 and 3.
+    #[test]
+    fn the_seed_gap_by_hand() {
+        assert_eq!(seed_gap(&[1.0, 3.0], &[0.0, 0.0], 5), Some((2.0, 1.0, 3.0)));
+        assert_eq!(seed_gap(&[], &[1.0], 5), None);
     }
 }

@@ -3,7 +3,8 @@
 
 use super::define::Job;
 use super::define::{Experiment, Protocol, Seeds};
-use super::job::{run_job, JobResult};
+use super::job::run_job;
+use super::job_result::JobResult;
 use crate::error::{At, Error, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
