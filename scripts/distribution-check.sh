@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Did the hand-written PPO update change what the trainer learns? Trains MA-HEAD-Net and MAPPO
 # at paper-k20-a1000 (full protocol, 1000 episodes, one thread per run) for 5 seeds with the
-# trainer of OLD_REV (candle autodiff; default: the last commit before the fused update) and
+# trainer of OLD_REV (candle autodiff; default: the last commit before the hand-written update) and
 # with this checkout's trainer, two runs at a time, then writes results/training-speed/:
 # distribution.md (held-out greedy P1 per trainer and method: mean, stratified bootstrap 95 %
 # interval, whether each mean lies inside the other's interval; training times),

@@ -14,7 +14,7 @@
 //! columns per loop turn. Elsewhere the same lanes are multiplied in portable code; the
 //! columns past the last group of four always are.
 //!
-//! **Invariants** (what makes the two `unsafe` blocks sound and the results exact):
+//! **Invariants** (what makes the four `unsafe` blocks sound and the results exact):
 //! - [`expand`] hands out only the prefix of its (possibly uninitialized) buffer that it wrote;
 //! - the assembly reads only the lane words `[..2·groups]` and, of a chunk of exactly 4n
 //!   weight bytes, `[r·n ..][..4·groups]` for r < 4, where `1 ≤ groups`, `2·groups` ≤ the

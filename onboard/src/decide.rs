@@ -24,11 +24,13 @@ use rand_core::RngCore;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Decision {
-    /// Scheduled GT index, or K for "no GT".
+    /// Scheduled GT index, or K for "no GT": one index per UAV and slot, so the scheduling
+    /// variables are binary (`eq:ak_01`) and a UAV serves at most one GT (`eq:ak_sum`) by
+    /// construction.
     pub gt: usize,
     /// Trajectory action index (0 = hover, 1…8 = directions).
     pub mv: usize,
-    /// Index into 𝓛^int.
+    /// Index into 𝓛^int: the checkpoint interval is one of the set (`eq:checkpoint_interval`).
     pub interval: usize,
 }
 
@@ -184,7 +186,8 @@ pub fn uniform_f32(rng: &mut impl RngCore) -> f32 {
     (rng.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
-/// Masked softmax probabilities of `logits` into `out` (0 for masked entries); returns false
+/// Masked softmax probabilities of `logits` into `out` (`eq:hybrid_logits`; 0 for masked
+/// entries); returns false
 /// when nothing is allowed or the logits are not finite enough to normalize.
 pub fn masked_softmax(logits: &[f32], mask: Option<&[bool]>, out: &mut [f32]) -> bool {
     let allowed = |i: usize| mask.is_none_or(|m| m.get(i).copied().unwrap_or(false));

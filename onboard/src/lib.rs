@@ -43,7 +43,8 @@
 //! - `#![no_std]`, no `alloc`: every buffer has a capacity fixed in [`config`].
 //! - no `unsafe`, no panicking path: capacities are checked once when a [`view::LocalView`]
 //!   is built; afterwards every function is total. (The optional `dsp` feature adds the
-//!   `onboard-dsp` kernel crate, whose inline assembly is the project's one `unsafe`.)
+//!   `onboard-dsp` kernel crate, whose inline assembly is the only `unsafe` a flight
+//!   controller links from this workspace; ARCHITECTURE.md lists every `unsafe` site.)
 //! - no clock and no RNG of its own: time is in the view, randomness comes from the caller.
 //!
 //! Layers, bottom up: [`real`] (the float abstraction, `libm` underneath), [`channel`]

@@ -5,14 +5,16 @@
 //! (I = Σ_{j∈𝒩_u} P G_{j,k}), so a UAV decides from neighbour positions alone and the realized
 //! SINR, with fewer transmitters, is never lower. A masked entry is `false`.
 //!
-//! Degraded views stay conservative. With GNSS error σ (per axis) a UAV's true position lies
-//! within [`own_margin_m`] = 3σ of its estimate (per axis, 99.7 %), and a neighbour's true
-//! position within [`neighbor_margin_m`] of the report it sent: 3√2 σ for the two estimates'
-//! difference plus V_max τ per slot the report is old. The trajectory mask keeps the next
-//! position [`own_margin_m`] inside the area and d_safe + the neighbour's margin away from it;
-//! coverage takes the own signal from [`own_margin_m`] farther and each neighbour's
-//! interference from its margin nearer. With σ = 0 and fresh reports every margin is exactly
-//! 0 and the masks are the paper's `eq:action_masking`. Margins must not trap a UAV: from
+//! Degraded views: with GNSS error σ (per axis) the trajectory mask keeps margins. A UAV's
+//! true position lies within [`own_margin_m`] = 3σ of its estimate per axis (99.7 % per
+//! axis), and a neighbour's within [`neighbor_margin_m`] of the report it sent: 3√2 σ for the
+//! two estimates' difference plus V_max τ per slot the report is old. The trajectory mask
+//! keeps the next position [`own_margin_m`] inside the area and d_safe + the neighbour's
+//! margin away from it. Coverage applies no margin: it takes the view's positions as they
+//! are (its worst case is over which neighbours transmit, not over position error). Under
+//! [`CollisionRule::Paper`] with σ = 0 and fresh reports every margin is exactly 0 and the
+//! trajectory mask is the paper's `eq:action_masking`; the default,
+//! [`CollisionRule::Reachable`], masks more (below). Margins must not trap a UAV: from
 //! inside a margin (outside the box, or nearer a neighbour than d_safe + its margin but not
 //! nearer than d_safe) the moves that lead out of it stay allowed.
 //!
@@ -30,8 +32,10 @@
 //! - **separating**: D · δ_a / ‖δ_a‖ ≥ m_n (for every true offset T within m_n of D,
 //!   T · δ_a ≥ 0: the move does not bring the UAV nearer any position n may be at),
 //!
-//! against every neighbour; hover is always allowed. (The area box of the paper's mask is
-//! kept as it is.) Proof that ‖T(t+1)‖ ≥ d_safe whenever ‖T(t)‖ ≥ d_safe, for the true
+//! against every neighbour. Hover passes the rule except where the UAV believes itself
+//! inside d_safe of a neighbour (below). Every move, hover included, must also pass the area
+//! box of the paper's mask (kept as it is), so hover outside the margin-shrunk box is masked;
+//! when every move is masked, hover is forced ([`Masks::forced_hover`]). Proof that ‖T(t+1)‖ ≥ d_safe whenever ‖T(t)‖ ≥ d_safe, for the true
 //! offset T of any pair (u, n) both applying the rule, provided each true offset is within
 //! its margin of the believed one (σ = 0 and fresh reports: exactly; with faults: the
 //! margins' 3σ assumption). T(t+1) = T + δ_a − δ_b.
@@ -217,6 +221,7 @@ fn move_allowed_keeping(
     keep: &[f32; MAX_UAV - 1],
 ) -> bool {
     let (nx, ny) = next_position(view.x, view.y, action, p.v_max_mps, p.tau_s);
+    // `eq:move`, the area box, shrunk by the own position's margin.
     let m = own_margin_m(p);
     let (lo, hi) = (m, p.area_m - m);
     let inside = nx >= lo && nx <= hi && ny >= lo && ny <= hi;
@@ -249,9 +254,9 @@ fn move_allowed_keeping(
 /// rounding; the perpendicular ones do not.
 const AWAY_COS: f32 = 0.38;
 
-/// [`CollisionRule::Reachable`] for move `action` (ending at `next`) against neighbour `n`
-/// kept `keep` = d_safe + its margin away: hover, a separating move, or a move clear of the
-/// neighbour's reach (module docs). A UAV that believes itself inside d_safe of `n` (only a
+/// [`CollisionRule::Reachable`] (keeps `eq:uav_collision`) for move `action` (ending at `next`)
+/// against neighbour `n` kept `keep` = d_safe + its margin away: hover, a separating move, or
+/// a move clear of the neighbour's reach (module docs). A UAV that believes itself inside d_safe of `n` (only a
 /// fault or a start the scenario refuses puts it there) may take only the moves within 67.5°
 /// of straight away from it; hover is then masked, so a forced hover is the only way to
 /// stay.

@@ -53,8 +53,10 @@ pub struct Params {
 pub enum CollisionRule {
     /// The default, a departure from the paper: a move keeps d_safe from every position a
     /// neighbour can reach in the slot, or takes the UAV away from every position the
-    /// neighbour may be at; hover is always allowed. No two UAVs that apply it come closer
-    /// than d_safe, whatever their policies choose.
+    /// neighbour may be at; hover passes unless the UAV believes itself inside d_safe of a
+    /// neighbour (the area box still applies to every move, hover included). No two UAVs
+    /// that apply it come closer than d_safe while every position error is within its
+    /// margin, whatever their policies choose.
     #[default]
     Reachable,
     /// The paper's `eq:action_masking`: d_safe from each neighbour's *current* position. Two

@@ -123,6 +123,7 @@ impl Learner {
             .collect())
     }
 
+    /// Agent `u`'s clipped surrogate and entropy (`eq:actor_loss`), with the gate prior.
     fn actor_loss(
         &self,
         b: &Batch,
@@ -156,6 +157,7 @@ impl Learner {
         }
     }
 
+    /// The value loss (`eq:value_loss`).
     fn value_loss(&self, b: &Batch, units: &Tensor) -> Result<Tensor> {
         let rows = b.rows(units)?;
         let v = self.critic.forward(&b.states.index_select(&rows, 0)?)?;

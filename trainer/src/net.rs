@@ -318,8 +318,8 @@ fn entropy_of(lsm: &Tensor) -> Result<Tensor> {
     (lsm.exp()? * lsm)?.sum(1)?.neg()
 }
 
-/// The fused masked policy of `eq:logit_mixing` / `eq:hybrid_logits` on a minibatch, with the
-/// entropy `which` asks for.
+/// The fused masked policy of `eq:logit_mixing` / `eq:hybrid_logits` on a minibatch, its joint
+/// log-probability over the three heads (`eq:HEAD`), with the entropy `which` asks for.
 pub fn policy_terms(
     actor: &ActorVars,
     b: &PolicyBatch,

@@ -61,7 +61,7 @@ pub enum HilError {
     WriteClosed,
     /// The firmware sent more than a frame without a delimiter.
     FrameOverflow,
-    /// No reply within [`TIMEOUT`].
+    /// No reply within the link's timeout (10 s).
     Timeout,
     /// Every try's reply failed its frame check.
     BadFrames,

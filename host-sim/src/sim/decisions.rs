@@ -73,6 +73,7 @@ impl Env {
                 bad = true;
                 d.mv = HOVER;
             }
+            // `eq:checkpoint_interval`: an index outside 𝓛^int becomes its longest interval.
             if d.interval >= n_int {
                 bad = true;
                 d.interval = n_int - 1;
@@ -82,7 +83,8 @@ impl Env {
         mask_violations
     }
 
-    /// Two UAVs scheduled on one GT: the higher coverage SINR keeps it (ties: lower UAV id).
+    /// Two UAVs scheduled on one GT: the higher coverage SINR keeps it (ties: lower UAV id), so
+    /// each GT is served by at most one UAV (`eq:UAV_only_one`).
     pub(super) fn resolve_conflicts(&mut self) {
         let k_total = self.gts.len();
         let n_uav = self.uavs.len();

@@ -34,6 +34,7 @@ impl Env {
             };
             let mv = if uav.lost { HOVER } else { d.mv };
             let (mut nx, mut ny) = trajectory(uav.x, uav.y, mv, speed, tau);
+            // `eq:move`: 0 ≤ x, y ≤ d_area; past the rounding tolerance it is a boundary violation.
             let area = self.sc.area_m;
             for c in [&mut nx, &mut ny] {
                 if *c < -BOUNDARY_TOLERANCE_M || *c > area + BOUNDARY_TOLERANCE_M {

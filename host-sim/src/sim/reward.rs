@@ -117,6 +117,8 @@ impl Env {
             .filter(|u| !u.lost)
             .map(|u| u.energy_j)
             .fold(f64::INFINITY, f64::min);
+        // `eq:energy_min`: E ≥ E_min (E(0) = E_init at reset); falling below it is penalized
+        // and ends the episode.
         let energy_out = min_energy < sc.e_min_j;
         let energy_violation = energy_out && t < sc.slots;
         Score {
