@@ -21,6 +21,29 @@ fn bad_scenario_values_name_the_field() {
     }
 }
 
+/// Starts that the rounded start positions put below d_safe (six UAVs in a 120 m area,
+/// 29.999999999999993 m apart, against d_safe = 29.999999999999996 m) are refused, where the
+/// chord formula let the run start and count a collision every slot.
+#[test]
+fn starts_below_d_safe_by_a_rounding_are_refused() {
+    check_rejected(
+        &[
+            "run",
+            "--policy",
+            "random",
+            "--episodes",
+            "1",
+            "--set",
+            "U=6",
+            "--set",
+            "d=120",
+            "--set",
+            "d_safe_m=29.999999999999996",
+        ],
+        "29.999999999999993 m apart",
+    );
+}
+
 #[test]
 fn bad_names_files_and_flags() {
     check_rejected(&["run", "--policy", "magic"], "magic");

@@ -304,6 +304,19 @@ impl Scenario {
         }
     }
 
+    /// UAV start positions: on a circle of radius d/4 around the centre, UAV u at angle
+    /// 2πu/U. [`Scenario::validate`] checks these very positions against d_safe.
+    pub fn start_positions(&self) -> Vec<(f64, f64)> {
+        let c = self.area_m / 2.0;
+        let r = self.area_m / 4.0;
+        (0..self.num_uavs)
+            .map(|u| {
+                let a = 2.0 * std::f64::consts::PI * u as f64 / self.num_uavs as f64;
+                (c + r * a.cos(), c + r * a.sin())
+            })
+            .collect()
+    }
+
     /// The onboard constants derived from this scenario. Call after [`Scenario::validate`].
     pub fn onboard_params(&self) -> onboard::Params {
         let mut intervals = heapless::Vec::new();

@@ -191,13 +191,27 @@ impl Scenario {
             }
         }
         if self.num_uavs >= 2 {
-            // Start positions: a circle of radius d/4, neighbours 2 r sin(π/U) apart.
-            let gap = self.area_m / 2.0 * (std::f64::consts::PI / self.num_uavs as f64).sin();
-            if gap < self.d_safe_m {
+            // The start positions themselves (a circle of radius d/4), every pair at the
+            // distance the simulator counts collisions with, not the chord formula: rounding
+            // can put two starts just below d_safe where 2 r sin(π/U) is just above it.
+            let starts = self.start_positions();
+            let mut gap = f64::INFINITY;
+            for (i, a) in starts.iter().enumerate() {
+                for b in &starts[i + 1..] {
+                    gap = gap.min(onboard::channel::horizontal_distance(a.0, a.1, b.0, b.1));
+                }
+            }
+            if !(gap >= self.d_safe_m) {
+                // One decimal unless it would print the gap as d_safe or more.
+                let shown = if (gap * 10.0).round() / 10.0 < self.d_safe_m {
+                    format!("{gap:.1}")
+                } else {
+                    format!("{gap}")
+                };
                 return Err(ScenarioError::new(
                     "num_uavs",
                     format!(
-                        "{} UAVs start {gap:.1} m apart on the circle of radius d/4, less than \
+                        "{} UAVs start {shown} m apart on the circle of radius d/4, less than \
                          d_safe = {} m",
                         self.num_uavs, self.d_safe_m
                     ),
@@ -268,6 +282,38 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Six UAVs in a 120 m area start on a circle of radius 30 m: the chord 2 r sin(π/6) is
+    /// 30 m, but the rounded start positions are 29.999999999999993 m apart at the closest,
+    /// so d_safe = 29.999999999999996 m is refused (the chord formula let it through, and every
+    /// slot counted a collision); the pairs themselves decide.
+    #[test]
+    fn starts_are_checked_at_the_positions_the_simulator_flies() {
+        let mut s = Scenario::default();
+        for kv in [
+            "U=6",
+            "d=120",
+            "d_safe_m=29.999999999999996",
+            "neighbor_radius_m=1000",
+        ] {
+            s.set(kv).unwrap();
+        }
+        let starts = s.start_positions();
+        let closest = (0..6)
+            .flat_map(|i| (i + 1..6).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let (a, b) = (starts[i], starts[j]);
+                onboard::channel::horizontal_distance(a.0, a.1, b.0, b.1)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(closest < s.d_safe_m, "{closest}");
+        let e = s.validate().unwrap_err();
+        assert_eq!(e.field, "num_uavs");
+        assert!(e.to_string().contains(&format!("{closest}")), "{e}");
+        // 30 m exactly is no collision (strictly below d_safe is one): accepted.
+        s.set("d_safe_m=29.99999999999999").unwrap();
+        s.validate().unwrap();
+    }
 
     #[test]
     fn validation_names_the_field() {

@@ -118,16 +118,9 @@ pub fn layout(sc: &Scenario) -> Vec<(f64, f64, GtType)> {
         .collect()
 }
 
-/// UAV start positions: on a circle of radius d/4 around the centre, UAV u at angle 2πu/U.
+/// UAV start positions ([`Scenario::start_positions`]).
 pub fn start_positions(sc: &Scenario) -> Vec<(f64, f64)> {
-    let c = sc.area_m / 2.0;
-    let r = sc.area_m / 4.0;
-    (0..sc.num_uavs)
-        .map(|u| {
-            let a = 2.0 * std::f64::consts::PI * u as f64 / sc.num_uavs as f64;
-            (c + r * a.cos(), c + r * a.sin())
-        })
-        .collect()
+    sc.start_positions()
 }
 
 impl Env {
