@@ -18,6 +18,7 @@
 //! | [`load`] | reading results and training curves back |
 //! | [`stats`] | smoothing windows, intervals, episodes to 90 % |
 //! | [`rliable`] | IQM, probability of improvement, bootstrap intervals and their helpers |
+//! | [`seed_intervals`] | intervals over seeds with coverage checked by simulation |
 //! | [`intervals`] | `trainer stats`: every method at a point with those intervals |
 //! | [`figures`] | each figure as a table, document or chart: final figures |
 //! | [`curves`] | … training curves and the convergence claims |
@@ -39,6 +40,7 @@ pub mod point;
 pub mod reliance;
 pub mod rliable;
 pub mod schedule;
+pub mod seed_intervals;
 pub mod stats;
 pub mod table;
 
