@@ -11,7 +11,8 @@ pub type Rng = ChaCha8Rng;
 /// What a stream is for. The discriminant is the ChaCha stream id.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Purpose {
-    /// GT positions and types (seeded by the scenario's `layout_seed`).
+    /// GT positions and types (seeded by the scenario's `layout_seed`, or by the episode's seed
+    /// for random layouts).
     Layout = 1,
     /// MMPP state switching.
     Mmpp = 2,

@@ -2,7 +2,7 @@
 
 use crate::policy::{Monitored, Policy, PolicyError};
 use crate::rng::episode_seed;
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{Layout, Scenario, ScenarioError};
 use crate::sim::Env;
 use crate::trace::TraceWriter;
 use serde::{Deserialize, Serialize};
@@ -34,6 +34,11 @@ pub fn run_episode_observed(
 ) -> Result<EpisodeSummary, RunError> {
     let mut env = Env::new(scenario, seed)?;
     policy.check_scenario(scenario).map_err(RunError::Policy)?;
+    if scenario.layout == Layout::Random {
+        if let Some(w) = trace.as_deref_mut() {
+            w.layout(episode, &env.gt_layout())?;
+        }
+    }
     // The liveness monitor, where the scenario turns it on, over whatever policy flies.
     let mut monitored;
     let policy: &mut dyn Policy = if scenario.monitor.enabled {

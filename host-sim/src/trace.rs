@@ -1,12 +1,14 @@
 //! The JSON Lines trace (`--trace FILE`), a stable format users parse (SPEC §5).
 //!
-//! Line kinds, in order: one `header`, then per episode its `slot` lines and one `episode`
-//! line. Version 1; key names exactly as SPEC §5 writes them.
+//! Line kinds, in order: one `header`, then per episode (with a random layout, first its
+//! `layout` line) its `slot` lines and one `episode` line. Version 1; key names exactly as
+//! SPEC §5 writes them.
 
 use crate::policy::DecisionDetails;
-use crate::scenario::Scenario;
+use crate::scenario::{Layout, Scenario};
 use crate::sim::{layout, start_positions, SlotReport};
 use crate::summary::EpisodeSummary;
+use crate::traffic::GtType;
 use serde::Serialize;
 use std::io::{self, Write};
 
@@ -20,6 +22,25 @@ struct GtHeader {
     y: f64,
     #[serde(rename = "type")]
     kind: &'static str,
+}
+
+#[derive(Serialize)]
+struct LayoutLine {
+    kind: &'static str,
+    episode: u64,
+    gts: Vec<GtHeader>,
+}
+
+fn gt_lines(gts: &[(f64, f64, GtType)]) -> Vec<GtHeader> {
+    gts.iter()
+        .enumerate()
+        .map(|(id, &(x, y, t))| GtHeader {
+            id,
+            x,
+            y,
+            kind: t.as_str(),
+        })
+        .collect()
 }
 
 #[derive(Serialize)]
@@ -225,20 +246,16 @@ impl TraceWriter {
             decisions: false,
             faults: !scenario.faults.is_off(),
         };
+        // A random layout is each episode's own: its `layout` line, not the header, has it.
+        let gts = match scenario.layout {
+            Layout::Fixed => gt_lines(&layout(scenario)),
+            Layout::Random => Vec::new(),
+        };
         let header = Header {
             kind: "header",
             version: TRACE_VERSION,
             scenario,
-            gts: layout(scenario)
-                .into_iter()
-                .enumerate()
-                .map(|(id, (x, y, t))| GtHeader {
-                    id,
-                    x,
-                    y,
-                    kind: t.as_str(),
-                })
-                .collect(),
+            gts,
             uavs: start_positions(scenario)
                 .into_iter()
                 .enumerate()
@@ -247,6 +264,16 @@ impl TraceWriter {
         };
         w.line(&header)?;
         Ok(w)
+    }
+
+    /// The GT layout of episode `episode` (scenarios with [`Layout::Random`] only, before the
+    /// episode's first slot): `{"kind":"layout","episode","gts":[…]}`, the header's GT format.
+    pub fn layout(&mut self, episode: u64, gts: &[(f64, f64, GtType)]) -> io::Result<()> {
+        self.line(&LayoutLine {
+            kind: "layout",
+            episode,
+            gts: gt_lines(gts),
+        })
     }
 
     /// Also write each UAV's `decision` object (`--trace-decisions`).

@@ -12,7 +12,7 @@ mod sections;
 mod source;
 mod validate;
 
-pub use sections::{Collision, Faults, Masking, MonitorConfig, RewardCoefficients};
+pub use sections::{Collision, Faults, Layout, Masking, MonitorConfig, RewardCoefficients};
 pub use source::{BUILTIN_AREA, BUILTIN_K};
 
 use crate::traffic::{GtType, Mmpp};
@@ -121,8 +121,12 @@ pub struct Scenario {
     pub q_max_sp: Option<u16>,
     /// Neighbour radius (unset = every other UAV is a neighbour).
     pub neighbor_radius_m: Option<f64>,
-    /// Seed of the GT layout (fixed for a scenario).
+    /// Seed of the fixed GT layout ([`Layout::Fixed`]; `--set layout_seed=N` selects fixed
+    /// layout N).
     pub layout_seed: u64,
+    /// Whether the GT layout is fixed (`layout_seed`) or drawn per episode.
+    #[serde(default, skip_serializing_if = "Layout::is_fixed")]
+    pub layout: Layout,
     /// Checkpoint overhead ρ_oh: each interval loses ρ_oh · L_int mini-slots.
     pub overhead_rho: f64,
     /// Reward coefficients.
@@ -209,6 +213,7 @@ impl Default for Scenario {
             q_max_sp: None,
             neighbor_radius_m: None,
             layout_seed: 1,
+            layout: Layout::Fixed,
             overhead_rho: 0.0,
             reward: RewardCoefficients::default(),
             mask: Masking::default(),

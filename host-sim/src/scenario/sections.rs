@@ -195,3 +195,34 @@ impl MonitorConfig {
         }
     }
 }
+
+/// Where the GTs stand. The paper says only that they are "randomly deployed"; its
+/// experiments keep one layout per scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Layout {
+    /// One layout for every episode, drawn from `layout_seed` (the paper's experiments; a
+    /// scenario file or manifest without `layout` is fixed).
+    #[default]
+    Fixed,
+    /// Each episode draws its own GT positions and types (with the scenario's type shares)
+    /// from its episode seed, so seed streams that are disjoint (training, validation,
+    /// held-out evaluation) fly disjoint layouts.
+    Random,
+}
+
+impl Layout {
+    /// Whether it is the fixed layout (left out of serialized scenarios, so they stay
+    /// byte-identical to those written before the field).
+    pub fn is_fixed(&self) -> bool {
+        *self == Layout::Fixed
+    }
+
+    /// The name in scenario files and `--set layout=…`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Fixed => "fixed",
+            Layout::Random => "random",
+        }
+    }
+}

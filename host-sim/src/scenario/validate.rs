@@ -190,6 +190,16 @@ impl Scenario {
                 ));
             }
         }
+        if self.layout == super::Layout::Random && self.layout_seed != 1 {
+            return Err(ScenarioError::new(
+                "layout",
+                format!(
+                    "layout = \"random\" draws every episode's layout from its seed, and \
+                     layout_seed = {} selects fixed layout {}: set one of the two",
+                    self.layout_seed, self.layout_seed
+                ),
+            ));
+        }
         if self.num_uavs >= 2 {
             // The start positions themselves (a circle of radius d/4), every pair at the
             // distance the simulator counts collisions with, not the chord formula: rounding

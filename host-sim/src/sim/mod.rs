@@ -36,7 +36,7 @@ pub use report::{EpisodeTotals, GtSlot, SlotReport, UavSlot};
 use crate::fbl::q_inv;
 use crate::policy::{Decision, Policy};
 use crate::rng::{below, stream, uniform, Purpose, Rng};
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{Layout, Scenario, ScenarioError};
 use crate::traffic::GtType;
 use onboard::channel::{linear_to_db, Channel};
 use onboard::mask::Masks;
@@ -86,11 +86,26 @@ pub struct Env {
     sp_in_flight: Vec<bool>,
 }
 
-/// GT positions and types of a scenario: uniform in the area from `layout_seed`; types by
-/// share, rounded (K = 20 → 14/4/2), shuffled over the GT indices.
+/// The fixed GT layout of a scenario ([`Layout::Fixed`]), from `layout_seed`
+/// ([`layout_from`]).
 pub fn layout(sc: &Scenario) -> Vec<(f64, f64, GtType)> {
+    layout_from(sc, stream(sc.layout_seed, 0, Purpose::Layout))
+}
+
+/// The GT layout an episode of seed `episode_seed` flies: the fixed one, or with
+/// [`Layout::Random`] its own, drawn from the episode seed's layout stream (sub-stream 1, so
+/// it never repeats a fixed layout `layout_seed = N`).
+pub fn episode_layout(sc: &Scenario, episode_seed: u64) -> Vec<(f64, f64, GtType)> {
+    match sc.layout {
+        Layout::Fixed => layout(sc),
+        Layout::Random => layout_from(sc, stream(episode_seed, 1, Purpose::Layout)),
+    }
+}
+
+/// GT positions and types drawn from `rng`: uniform in the area; types by share, rounded
+/// (K = 20 → 14/4/2), shuffled over the GT indices.
+fn layout_from(sc: &Scenario, mut rng: Rng) -> Vec<(f64, f64, GtType)> {
     let k = sc.num_gts;
-    let mut rng = stream(sc.layout_seed, 0, Purpose::Layout);
     let people = ((sc.type_shares[0] * k as f64).round() as usize).min(k);
     let responders = ((sc.type_shares[1] * k as f64).round() as usize).min(k - people);
     let mut kinds: Vec<GtType> = (0..k)
@@ -129,7 +144,7 @@ impl Env {
         scenario.validate()?;
         let sc = scenario.clone();
         let mut rng_mmpp = stream(seed, 0, Purpose::Mmpp);
-        let gts: Vec<Gt> = layout(&sc)
+        let gts: Vec<Gt> = episode_layout(&sc, seed)
             .into_iter()
             .map(|(x, y, kind)| {
                 let mmpp = sc.mmpp(kind);
