@@ -121,4 +121,36 @@ mod tests {
         assert!(val.is_disjoint(&train));
         assert!(test.is_disjoint(&train));
     }
+
+    /// With `layout = "random"` a layout is its episode seed's, so the three streams fly
+    /// disjoint maps: no validation or held-out layout is ever trained on (run seeds 1–5, 50
+    /// validation and evaluation episodes each, 1 000 training episodes each; a layout compared
+    /// by the bits of its GT positions).
+    #[test]
+    fn random_layouts_of_validation_evaluation_and_training_never_overlap() {
+        use host_sim::rng::episode_seed;
+        use host_sim::sim::episode_layout;
+        let mut s = host_sim::scenario::Scenario::builtin("paper-k20-a1000").unwrap();
+        s.set("layout=random").unwrap();
+        let key = |seed: u64| -> Vec<(u64, u64)> {
+            episode_layout(&s, seed)
+                .iter()
+                .map(|&(x, y, _)| (x.to_bits(), y.to_bits()))
+                .collect()
+        };
+        let (mut val, mut test, mut train) = (HashSet::new(), HashSet::new(), HashSet::new());
+        for run in 1..=5u64 {
+            for e in 0..50 {
+                val.insert(key(episode_seed(validation_seed(run), e)));
+                test.insert(key(episode_seed(eval_seed(run), e)));
+            }
+            for e in 0..1000 {
+                train.insert(key(episode_seed(run, e)));
+            }
+        }
+        assert_eq!((val.len(), test.len(), train.len()), (250, 250, 5000));
+        assert!(val.is_disjoint(&test));
+        assert!(val.is_disjoint(&train));
+        assert!(test.is_disjoint(&train));
+    }
 }
