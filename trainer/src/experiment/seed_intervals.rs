@@ -340,6 +340,14 @@ mod tests {
                 }
             }
         }
+        // The table docs/results.md shows (`cargo test -p trainer --lib seed_intervals --
+        // --nocapture`).
+        for w in &worst {
+            eprintln!(
+                "coverage {:<10} seeds {:>2} effect {} tau/sigma {:>4}: {:.3}",
+                w.0, w.1, w.2, w.3, w.4
+            );
+        }
         let bad: Vec<_> = worst.iter().filter(|w| w.4 < 0.93).collect();
         eprintln!(
             "lowest coverage: {:?}",
