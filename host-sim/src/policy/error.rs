@@ -105,16 +105,9 @@ impl std::fmt::Display for PolicyError {
     }
 }
 
-impl std::error::Error for PolicyError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            PolicyError::ModelFile { source, .. } => Some(source),
-            PolicyError::Model { source, .. } => Some(source),
-            PolicyError::Hil(e) => Some(e),
-            _ => None,
-        }
-    }
-}
+// No `source`: each message already ends with its cause's, and a cause chain printed after
+// it (the trainer's binary joins the chain) would repeat it.
+impl std::error::Error for PolicyError {}
 
 impl From<ShapeMismatch> for PolicyError {
     fn from(m: ShapeMismatch) -> Self {

@@ -11,7 +11,7 @@
 //! against that file's CRC-32: a mismatch is refused naming both sides. A reply that fails its
 //! frame check is asked for again (at most [`RETRIES`] times), then refused; no reply within
 //! [`TIMEOUT`] ends the run. Either way the run stops with one line naming the UAV and slot
-//! ([`Policy::failure`]); nothing that did not pass its CRC is ever flown.
+//! ([`Policy::take_failure`]); nothing that did not pass its CRC is ever flown.
 
 use super::{Decision, Policy, PolicyError, SlotContext};
 use crate::rng::Rng;
