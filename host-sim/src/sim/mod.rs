@@ -86,8 +86,9 @@ pub struct Env {
     sp_in_flight: Vec<bool>,
 }
 
-/// The fixed GT layout of a scenario ([`Layout::Fixed`]), from `layout_seed`
-/// ([`layout_from`]).
+/// The fixed GT layout of a scenario ([`Layout::Fixed`]), drawn from `layout_seed`: positions
+/// uniform in the area; types by share, rounded (K = 20 → 14/4/2), shuffled over the GT
+/// indices.
 pub fn layout(sc: &Scenario) -> Vec<(f64, f64, GtType)> {
     layout_from(sc, stream(sc.layout_seed, 0, Purpose::Layout))
 }
