@@ -261,8 +261,9 @@ impl Engine {
         }
     }
 
-    /// Clips the gradient (globally, or actors and critic apart) and takes one Adam step.
-    fn apply(&mut self, h: &Hyper, t: &mut u64) {
+    /// Clips the gradient (globally, or actors and critic apart) and takes one Adam step,
+    /// Adam's step count in `self.t`.
+    fn apply(&mut self, h: &Hyper) {
         // The gradient norm over the trained ranges `keep` selects, each range's sum of
         // squares in f32 and their total in f64 (as `optim::clip_global_norm`).
         let norm = |keep: &dyn Fn(&layout::Trained) -> bool| -> f64 {
@@ -295,9 +296,9 @@ impl Engine {
             ),
         };
         let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-5f32);
-        *t += 1;
-        let c1 = (1.0 / (1.0 - b1.powi(*t as i32))) as f32;
-        let c2 = (1.0 / (1.0 - b2.powi(*t as i32))) as f32;
+        self.t += 1;
+        let c1 = (1.0 / (1.0 - b1.powi(self.t as i32))) as f32;
+        let c2 = (1.0 / (1.0 - b2.powi(self.t as i32))) as f32;
         let (b1, b2) = (b1 as f32, b2 as f32);
         let (nb1, nb2) = ((1.0 - 0.9f64) as f32, (1.0 - 0.999f64) as f32);
         for s in &self.layout.trained {
@@ -344,21 +345,24 @@ impl Engine {
 
     /// The advantage HAPPO's next agent learns from: A · M per row.
     fn scale_advantage(&mut self) {
-        self.adv.clear();
-        self.adv
-            .extend(self.batch.adv.iter().zip(&self.factor).map(|(a, m)| a * m));
+        scaled_advantage(&self.batch.adv, Some(&self.factor), &mut self.adv);
     }
 
     fn set_factor(&mut self, fb: &FlatBatch, loss: &Loss) {
-        self.adv.clear();
-        match loss {
-            Loss::Actor {
-                factor: Some(m), ..
-            } => {
-                self.adv.extend(fb.adv.iter().zip(m).map(|(a, m)| a * m));
-            }
-            _ => self.adv.extend(&fb.adv),
-        }
+        let factor = match loss {
+            Loss::Actor { factor, .. } => factor.as_deref(),
+            _ => None,
+        };
+        scaled_advantage(&fb.adv, factor, &mut self.adv);
+    }
+}
+
+/// `out` = A · M per row, or A where there is no factor M.
+fn scaled_advantage(adv: &[f32], factor: Option<&[f32]>, out: &mut Vec<f32>) {
+    out.clear();
+    match factor {
+        Some(m) => out.extend(adv.iter().zip(m).map(|(a, m)| a * m)),
+        None => out.extend_from_slice(adv),
     }
 }
 
@@ -367,8 +371,7 @@ impl GradientEngine for Engine {
         self.reload(l)?;
         self.batch = FlatBatch::of(b)?;
         self.t = l.adam.t;
-        self.adv.clear();
-        self.adv.extend(&self.batch.adv);
+        scaled_advantage(&self.batch.adv, None, &mut self.adv);
         Ok(())
     }
 
@@ -389,9 +392,7 @@ impl GradientEngine for Engine {
         self.grad.fill(0.0);
         self.accumulate(l, &fb, &loss, units);
         self.batch = fb;
-        let mut t = self.t;
-        self.apply(&l.hyper, &mut t);
-        self.t = t;
+        self.apply(&l.hyper);
         Ok(())
     }
 
