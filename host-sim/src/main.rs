@@ -73,7 +73,8 @@ enum Switch {
 struct RunArgs {
     #[command(flatten)]
     common: CommonArgs,
-    /// Policy: random, rule-only, aoi-sto-lite, aoi-hungarian, wi-lyap, model:FILE.q8 (the int8
+    /// Policy: random, rule-only, aoi-sto-lite, aoi-hungarian, wi-lyap, adversarial (the
+    /// allowed move nearest a neighbour: a test of the collision-free mask), model:FILE.q8 (the int8
     /// onboard path), model-f32:FILE.safetensors (the f32 onboard path), or
     /// hil:qemu:FIRMWARE.elf[@MODEL.q8] (hardware in the loop: the HIL firmware on an emulated
     /// Cortex-M4 decides, over its serial port) or hil:serial:PORT[@BAUD][@MODEL.q8] (the HIL

@@ -68,6 +68,18 @@ pub struct EpisodeSummary {
     /// Stalls the liveness monitor handed to the rule prior (0 with the monitor off).
     #[serde(default)]
     pub monitor_stalls: u64,
+    /// Collisions of pairs that started their slot d_safe apart with every bound held (the
+    /// collision-free mask's guarantee: 0). Left out of the file while 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub collisions_within_bounds: u64,
+    /// Pair-slots with a bound that failed (a GNSS error past its margin, a neighbour dropped
+    /// after the loss timeout); left out of the file while 0 (always without faults).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub bound_misses: u64,
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 fn ratio(a: u64, b: u64) -> f64 {
@@ -104,6 +116,8 @@ impl EpisodeSummary {
             energy_violation: t.energy_violation,
             mask_violations: t.mask_violations,
             monitor_stalls: 0,
+            collisions_within_bounds: t.collisions_within_bounds,
+            bound_misses: t.bound_misses,
         }
     }
 }

@@ -69,7 +69,7 @@ fn a_start_inside_d_safe_and_a_short_neighbour_radius_are_refused() {
     s.set("neighbor_radius_m=50").unwrap();
     let e = s.validate().unwrap_err();
     assert_eq!(e.field, "neighbor_radius_m", "{e}");
-    assert!(e.reason.contains("60 m"), "{e}");
+    assert!(e.reason.contains("60.008 m"), "{e}");
     // The paper's mask has no such need.
     s.set("mask.collision=paper").unwrap();
     s.validate().unwrap();
@@ -150,9 +150,10 @@ fn the_monitor_through_the_binary_hands_a_stalled_uav_to_the_rule_prior() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// UAV 1 lost at slot 10 of 60: the shipped model's UAV 0 flies the rule prior from the next
-/// slot on (the trace marks it), unless `monitor.lost_partner=false`; a heuristic keeps flying
-/// itself (the fallback is for learned policies).
+/// UAV 1 lost at slot 10 of 60: it falls silent (its last report is from slot 9), and once
+/// that report is 10 slots old (slot 19, `report_age_slots`) the shipped model's UAV 0 flies
+/// the rule prior for good (the trace marks it), unless `monitor.lost_partner=false`; a
+/// heuristic keeps flying itself (the fallback is for learned policies).
 #[test]
 fn a_lost_partner_hands_a_model_to_the_rule_prior_through_the_binary() {
     let dir = std::env::temp_dir().join(format!("hs-lost-{}", std::process::id()));
@@ -192,15 +193,60 @@ fn a_lost_partner_hands_a_model_to_the_rule_prior_through_the_binary() {
     let on = by_rule(&m, &[]);
     assert_eq!(on.len(), 60);
     let first = on.iter().position(|&b| b).expect("never handed over");
-    assert!((9..=10).contains(&first), "first rule-prior slot {first}");
+    assert_eq!(first, 18, "first rule-prior slot (index)");
     assert!(on[first..].iter().all(|&b| b), "{on:?}");
     let off = by_rule(&m, &["--set", "monitor.lost_partner=false"]);
     assert!(off.iter().all(|&b| !b), "{off:?}");
     let heuristic = by_rule("wi-lyap", &[]);
     assert!(heuristic.iter().all(|&b| !b), "{heuristic:?}");
-    // Lost at slot 1, before any report: the partner the swarm was configured with is missing
-    // from the first slot on.
+    // Lost at slot 1: silent since the pre-flight positions (slot 0), lost from slot 10 on.
     let alone = by_rule(&m, &["--set", "faults.loss_slot=1"]);
-    assert!(alone.iter().all(|&b| b), "{alone:?}");
+    assert_eq!(alone.iter().position(|&b| b), Some(9), "{alone:?}");
+    assert!(alone[9..].iter().all(|&b| b), "{alone:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Slots, collisions and the hover share of `policy` at U = 8 in a `d` m area, faults off.
+fn dense(policy: &str, d: u32, episodes: u64) -> (u64, u64, f64) {
+    let mut s = Scenario::builtin("paper-k20-a1000").unwrap();
+    s.set("U=8").unwrap();
+    s.set(&format!("d={d}")).unwrap();
+    s.validate().unwrap();
+    let mut pol = by_name(policy).unwrap();
+    let (mut slots, mut collisions, mut hovers) = (0u64, 0u64, 0u64);
+    for e in 0..episodes {
+        let mut env = host_sim::sim::Env::new(&s, 9_000 + e).unwrap();
+        while !env.done() {
+            let r = env.step(pol.as_mut(), true);
+            hovers += r
+                .uavs
+                .iter()
+                .filter(|u| u.mv == onboard::moves::HOVER)
+                .count() as u64;
+        }
+        slots += env.totals().slots as u64;
+        collisions += env.totals().collisions;
+    }
+    (slots, collisions, hovers as f64 / (8 * slots) as f64)
+}
+
+/// The count: 10⁶ slots of U = 8 dense swarms under `random` and `adversarial` (the
+/// allowed move nearest a neighbour), faults off, no collision (strict, true positions), and
+/// the swarms fly (hover share below 50 %). `cargo test --release -p host-sim --test
+/// collision_free -- --ignored` (a CI step).
+#[test]
+#[ignore = "2 × 10⁶ slots: a release-mode CI step"]
+fn a_million_dense_slots_of_random_and_adversarial_policies_without_a_collision() {
+    for policy in ["random", "adversarial"] {
+        let (mut slots, mut collisions) = (0, 0);
+        for d in [150, 200] {
+            let (n, c, hover) = dense(policy, d, 500);
+            eprintln!("{policy} U=8 d={d}: {n} slots, {c} collisions, hover share {hover:.3}");
+            assert!(hover < 0.5, "{policy} d={d}: hover share {hover}");
+            slots += n;
+            collisions += c;
+        }
+        assert!(slots >= 1_000_000, "{slots}");
+        assert_eq!(collisions, 0, "{policy}");
+    }
 }

@@ -1,7 +1,8 @@
 //! Faults on (UAV loss, GNSS error, lossy neighbour reports): the simulator keeps its
 //! invariants (energy never rises, the masks the policy sees are `onboard::mask::compute` of
-//! its view), no masked action is executed, a lost UAV stops and leaves every view; the
-//! fields are read from `--set` by the binary and written to the trace only when on.
+//! its view), no masked action is executed, no pair within its bounds collides, a lost UAV
+//! falls silent, holds its position and leaves the views after the loss timeout; the fields
+//! are read from `--set` by the binary and written to the trace only when on.
 
 mod common;
 use common::host_sim;
@@ -10,11 +11,13 @@ use host_sim::rng::Rng;
 use host_sim::scenario::Scenario;
 use host_sim::sim::Env;
 
-/// Checks, before the policy decides, what every view holds: no lost UAV, report ages at most
-/// the slot, and fresh reports when reports cannot be lost.
+/// Checks, before the policy decides, what every view holds: report ages at most the slot
+/// and the loss timeout, fresh reports from UAVs still flying when reports cannot be lost,
+/// and a lost UAV's report older every slot until it is dropped.
 struct ViewsChecked {
     inner: Box<dyn Policy>,
     report_p: f64,
+    timeout: usize,
 }
 
 impl Policy for ViewsChecked {
@@ -30,10 +33,16 @@ impl Policy for ViewsChecked {
                 ctx.t
             );
             for n in &v.neighbors {
-                assert!(ctx.active[usize::from(n.id)], "lost UAV {} in a view", n.id);
                 assert!(usize::from(n.age_slots) <= ctx.t);
-                if self.report_p >= 1.0 {
+                assert!(
+                    usize::from(n.age_slots) <= self.timeout,
+                    "kept past the timeout"
+                );
+                if self.report_p >= 1.0 && ctx.active[usize::from(n.id)] {
                     assert_eq!(n.age_slots, 0);
+                }
+                if !ctx.active[usize::from(n.id)] {
+                    assert!(n.age_slots >= 1, "a lost UAV reported");
                 }
             }
         }
@@ -45,12 +54,14 @@ fn scenario(sets: &[&str]) -> Scenario {
     host_sim::cli::load("paper-k20-a1000", sets).unwrap()
 }
 
-/// Runs one episode and checks every slot; returns (collisions, boundary violations, slots).
+/// Runs one episode and checks every slot (no pair within its bounds collides); returns
+/// (collisions, boundary violations, slots).
 fn run_checked(s: &Scenario, policy: &str, seed: u64) -> (u64, u64, usize) {
     let mut env = Env::new(s, seed).unwrap();
     let mut pol = ViewsChecked {
         inner: by_name(policy).unwrap(),
         report_p: s.faults.report_p,
+        timeout: s.faults.loss_timeout_slots,
     };
     let mut lost_at: Vec<Option<(f64, f64, f64)>> = vec![None; s.num_uavs];
     let mut prev_aoi: Vec<(Option<f64>, Option<f64>)> = Vec::new();
@@ -102,6 +113,7 @@ fn run_checked(s: &Scenario, policy: &str, seed: u64) -> (u64, u64, usize) {
         }
     }
     let t = env.totals();
+    assert_eq!(t.collisions_within_bounds, 0, "{policy}: {t:?}");
     (t.collisions, t.boundary, t.slots)
 }
 
@@ -145,14 +157,32 @@ fn gnss_error_and_lost_reports_keep_the_masks_safe() {
             "faults.report_p=0.8",
         ],
     ] {
-        // Collisions are counted, not excluded: as in the paper's model, a mask keeps d_safe
-        // from where a neighbour was, and both UAVs move at once.
+        // No pair within its bounds collides (`run_checked`); collisions outside them are
+        // counted, and with these margins (p = 10⁻⁶) there are none either.
         let s = scenario(sets);
-        for p in ["rule-only", "wi-lyap", "aoi-hungarian"] {
-            let (_, _, slots) = run_checked(&s, p, 7);
-            assert_eq!(slots, 300, "{p} {sets:?}");
+        for p in ["rule-only", "wi-lyap", "aoi-hungarian", "random"] {
+            let (collisions, _, slots) = run_checked(&s, p, 7);
+            assert_eq!((collisions, slots), (0, 300), "{p} {sets:?}");
         }
     }
+    // The same check can fail: the paper's mask lets pairs within their bounds collide.
+    let s = scenario(&[
+        "T=300",
+        "U=8",
+        "d=200",
+        "faults.gnss_sigma_m=1",
+        "mask.collision=paper",
+    ]);
+    let mut env = Env::new(&s, 7).unwrap();
+    let mut pol = by_name("random").unwrap();
+    while !env.done() {
+        env.step(pol.as_mut(), false);
+    }
+    assert!(
+        env.totals().collisions_within_bounds > 0,
+        "{:?}",
+        env.totals()
+    );
 }
 
 #[test]

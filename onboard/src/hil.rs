@@ -26,8 +26,8 @@ use crate::params::Params;
 use crate::view::LocalView;
 use serde::{Deserialize, Serialize};
 
-/// The protocol version both ends must share.
-pub const PROTOCOL_VERSION: u16 = 1;
+/// The protocol version both ends must share. 2: [`Params`] gained `gnss_k` (safety v2).
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// The longest encoded frame, delimiter included: a view at the runtime's capacities
 /// (`MAX_GT` GTs, `MAX_UAV − 1` neighbours) is under 3 KiB of postcard.

@@ -5,12 +5,15 @@
 //! (I = Σ_{j∈𝒩_u} P G_{j,k}), so a UAV decides from neighbour positions alone and the realized
 //! SINR, with fewer transmitters, is never lower. A masked entry is `false`.
 //!
-//! Degraded views: with GNSS error σ (per axis) the trajectory mask keeps margins. A UAV's
-//! true position lies within [`own_margin_m`] = 3σ of its estimate per axis (99.7 % per
-//! axis), and a neighbour's within [`neighbor_margin_m`] of the report it sent: 3√2 σ for the
-//! two estimates' difference plus V_max τ per slot the report is old. The trajectory mask
-//! keeps the next position [`own_margin_m`] inside the area and d_safe + the neighbour's
-//! margin away from it. Coverage applies no margin: it takes the view's positions as they
+//! Degraded views: with GNSS error σ (per axis) the trajectory mask keeps margins sized for a
+//! stated risk p ([`Params::gnss_k`] = k(p) = √(−2 ln p); p = 10⁻⁶ by default, k = 5.26). A
+//! UAV's true position lies within [`own_margin_m`] = k σ of its estimate per axis, and the
+//! true offset to a neighbour within [`neighbor_margin_m`] of the believed one: k √2 σ for
+//! the difference of the two estimates (its length is Rayleigh with scale √2 σ, so it is
+//! longer with probability exactly p per pair and slot) plus V_max τ per slot the report is
+//! old. The trajectory mask keeps the next position [`own_margin_m`] inside the area and
+//! d_safe + the neighbour's margin away from it. The guarantee below holds while every error
+//! is within its bound; the simulator counts the pair-slots where one is not. Coverage applies no margin: it takes the view's positions as they
 //! are (its worst case is over which neighbours transmit, not over position error). Under
 //! [`CollisionRule::Paper`] with σ = 0 and fresh reports every margin is exactly 0 and the
 //! trajectory mask is the paper's `eq:action_masking`; the default,
@@ -38,7 +41,7 @@
 //! when every move is masked, hover is forced ([`Masks::forced_hover`]). Proof that ‖T(t+1)‖ ≥ d_safe whenever ‖T(t)‖ ≥ d_safe, for the true
 //! offset T of any pair (u, n) both applying the rule, provided each true offset is within
 //! its margin of the believed one (σ = 0 and fresh reports: exactly; with faults: the
-//! margins' 3σ assumption). T(t+1) = T + δ_a − δ_b.
+//! margins' bounds; rounding: below). T(t+1) = T + δ_a − δ_b.
 //!
 //! - u's move is clear of n's reach: ‖D + δ_a − δ_b‖ ≥ d_safe + m_n for every b, and
 //!   ‖T − D‖ ≤ m_n, so ‖T + δ_a − δ_b‖ ≥ d_safe whatever n does. The same if n's move is
@@ -66,6 +69,27 @@
 //! else is left). Then neither hovers nor flies parallel to the other: (δ_a − δ_b) · T > 0,
 //! and the gap grows every slot until the pair is d_safe apart.
 //!
+//! # Rounding
+//!
+//! The mask computes in f32 on the view's f32 positions; the guarantee is on true positions
+//! (f64 in the simulator, strictly: a pair closer than d_safe is a collision). Under
+//! [`CollisionRule::Reachable`] the reach test keeps d_safe + m_n + ε, and a pair believed
+//! within d_safe + ε counts as inside, with ε = [`rounding_allowance_m`] = d_area · 2⁻¹⁷
+//! (7.6 mm at 1000 m). The derivation: coordinates are at most X = 2 d_area in magnitude
+//! (area, one step, the margins' excursions), and every f32 operation errs by at most half
+//! an ulp, ≤ X 2⁻²⁴ = d_area 2⁻²³. Per axis the computed offset D + δ_a − δ_b differs from the
+//! true one by the rounding of the two positions into the view (2), of the two steps V_max τ e
+//! (2), of the two additions (2), of the subtraction (1) and of the simulator's own f64
+//! motion and clamping into the area (≤ 6, both UAVs), 13 d_area 2⁻²³ in all, √2 times that
+//! in the plane (18.4 d_area 2⁻²³); squaring and comparing adds under 2 d_area 2⁻²³ (relative
+//! 2⁻²² of distances ≤ X), and f32 d_safe itself at most d_area 2⁻²⁴. The sum, under
+//! 21 d_area 2⁻²³, is less than half of ε = 64 d_area 2⁻²³, so a move clear of the reach ends
+//! at least d_safe + ε/2 from the neighbour. The separating test needs no ε: a true T · δ_a
+//! short of 0 by a rounding changes ‖T + δ_a − δ_b‖² by under 10⁻⁴ d_area m² (4 |δ| times the
+//! offset's rounding), against ‖δ_a − δ_b‖² ≥ 234 m² unless both fly the same move (then T stays T, to f64's 10⁻¹³ m per slot, from
+//! at least d_safe + ε/2: the inside rule makes a pair nearer than d_safe + ε move apart).
+//! Start positions are validated on the positions themselves (`Scenario::validate`).
+//!
 //! [`CollisionRule::Paper`] keeps the paper's mask, with its escape clause for margins.
 
 use crate::channel::horizontal_distance;
@@ -76,22 +100,33 @@ use crate::params::Params;
 use crate::real::sqrt_f32;
 use crate::view::{LocalView, Neighbor};
 
-/// How many GNSS standard deviations the masks keep as a margin.
-pub const GNSS_K: f32 = 3.0;
-
-/// How far the UAV's true position may be from its own estimate, m: [`GNSS_K`] σ.
+/// How far the UAV's true position may be from its own estimate per axis, m: k σ with
+/// k = [`Params::gnss_k`] (one axis exceeds it with probability below p/2).
 #[inline]
 pub fn own_margin_m(p: &Params) -> f32 {
-    GNSS_K * p.gnss_sigma_m
+    p.gnss_k * p.gnss_sigma_m
 }
 
-/// How far neighbour `n`'s true position may be from its report, m: [`GNSS_K`] √2 σ (the
-/// difference of two independent estimates) plus V_max τ per slot of the report's age.
+/// How far neighbour `n`'s true offset may be from the believed one, m: k √2 σ with
+/// k = [`Params::gnss_k`] (the difference of two independent 2-D errors, longer than that
+/// with probability p) plus V_max τ per slot of the report's age.
 #[inline]
 pub fn neighbor_margin_m(p: &Params, n: &Neighbor) -> f32 {
-    GNSS_K * core::f32::consts::SQRT_2 * p.gnss_sigma_m
+    p.gnss_k * core::f32::consts::SQRT_2 * p.gnss_sigma_m
         + p.v_max_mps * p.tau_s * f32::from(n.age_slots)
 }
+
+/// The allowance ε for rounding that [`CollisionRule::Reachable`] adds to every neighbour's
+/// margin, m: d_area · 2⁻¹⁷ (7.6 mm at 1000 m). It covers, with a factor above 2 to spare, how
+/// far the mask's f32 offsets can be from the offsets of the simulator's (or the vehicle's)
+/// true positions (module docs, "Rounding").
+#[inline]
+pub fn rounding_allowance_m(p: &Params) -> f32 {
+    p.area_m * ROUNDING_SHARE
+}
+
+/// ε / d_area = 2⁻¹⁷.
+const ROUNDING_SHARE: f32 = 1.0 / 131_072.0;
 
 /// Masks of one UAV for one slot. `true` = allowed.
 #[derive(Debug, Clone, PartialEq)]
@@ -271,7 +306,10 @@ fn kept_apart(
 ) -> bool {
     let (dx, dy) = (view.x - n.x, view.y - n.y);
     let d2 = dx * dx + dy * dy;
-    let inside = d2 < p.d_safe_m * p.d_safe_m;
+    // d_safe + ε: a pair within the rounding allowance of d_safe counts as inside, so it moves
+    // apart instead of flying parallel on the boundary (module docs, "Rounding").
+    let eps = rounding_allowance_m(p);
+    let inside = d2 < (p.d_safe_m + eps) * (p.d_safe_m + eps);
     if action == HOVER {
         return !inside;
     }
@@ -281,7 +319,7 @@ fn kept_apart(
     if inside {
         away >= margin.max(sqrt_f32(d2) * AWAY_COS)
     } else {
-        away >= margin || clear_of_reach(next, n, p, keep)
+        away >= margin || clear_of_reach(next, n, p, keep + eps)
     }
 }
 

@@ -5,7 +5,11 @@
 //!
 //! A UAV is **stalled** when, for [`MonitorParams::stall_slots`](crate::params::MonitorParams::stall_slots) (N) slots in a row, it stayed
 //! within [`MonitorParams::still_m`](crate::params::MonitorParams::still_m) of where the window began and scheduled no stale GT (one
-//! whose LP AoI is above [`MonitorParams::stale_aoi_s`](crate::params::MonitorParams::stale_aoi_s)) while some GT is stale. Moving on,
+//! whose LP AoI is above [`MonitorParams::stale_aoi_s`](crate::params::MonitorParams::stale_aoi_s) with an LP waiting, so that serving it
+//! would cut its age) while some GT is stale. A GT aged only because it generated nothing
+//! (the off periods of bursty traffic) is not stale: nobody can refresh it (safety v2: the
+//! criterion without the waiting LP handed a good MA-HEAD-Net policy at ρ_λ = 8 over 104
+//! times in 20 episodes). Moving on,
 //! or serving a stale GT, is progress. This is the trap of a policy whose heads disagree (the
 //! trajectory follows the prior toward one GT, the schedule another) or whose observation
 //! stopped changing (every AoI at the clip): the same action for hundreds of slots while GTs
@@ -155,18 +159,23 @@ impl Monitor {
             }
             return self.control();
         }
-        let stale = |g: &crate::view::GtStatus| g.aoi_lp_s > m.stale_aoi_s;
+        // Stale and refreshable: an aged GT with an LP waiting (serving it would cut its age).
+        // A GT that is old only because it generated nothing (bursty traffic's off periods)
+        // no UAV can refresh, and a policy hovering next to it makes no mistake.
+        let stale = |g: &crate::view::GtStatus| g.aoi_lp_s > m.stale_aoi_s && g.q_lp > 0;
         let (dx, dy) = (view.x - self.anchor.0, view.y - self.anchor.1);
         // NaN (no window yet, or a corrupt position) counts as progress: a new window.
         let moved = !(dx * dx + dy * dy <= m.still_m * m.still_m);
         let serves_stale = view.gts.get(served_gt).is_some_and(stale);
-        if moved || serves_stale {
+        // A slot with no stale GT is no stall either: the window counts only slots in a row
+        // where a GT could be refreshed and the UAV neither moves nor serves one.
+        let any_stale = view.gts.iter().any(stale);
+        if moved || serves_stale || !any_stale {
             self.restart(view);
             return self.control();
         }
         self.still = self.still.saturating_add(1);
-        let any_stale = view.gts.iter().any(stale);
-        if self.still >= m.stall_slots && any_stale && m.handover_slots > 0 {
+        if self.still >= m.stall_slots && m.handover_slots > 0 {
             self.handover_left = m.handover_slots;
             self.stalls = self.stalls.saturating_add(1);
         }

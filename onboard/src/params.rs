@@ -39,13 +39,20 @@ pub struct Params {
     /// Mini-slots per slot, L.
     pub minislots: u16,
     /// Standard deviation of each UAV's GNSS position error per axis, m (0: positions exact).
-    /// The masks keep a margin of [`crate::mask::GNSS_K`] σ for it.
+    /// The masks keep a margin of [`Params::gnss_k`] σ for it (`crate::mask`).
     pub gnss_sigma_m: f32,
+    /// k(p) = √(−2 ln p), how many standard deviations the masks' GNSS margins keep for the
+    /// per-pair, per-slot risk p that two UAVs' errors exceed them ([`Params::gnss_k_for_risk`];
+    /// [`Params::paper`] takes p = 10⁻⁶, k = 5.26).
+    pub gnss_k: f32,
     /// Which trajectory mask keeps UAVs apart (`mask::compute`).
     pub collision: CollisionRule,
     /// The liveness monitor's thresholds (`monitor`).
     pub monitor: MonitorParams,
 }
+
+/// The per-pair, per-slot risk p that [`Params::paper`] sizes the GNSS margins for: 10⁻⁶.
+pub const DEFAULT_GNSS_RISK: f32 = 1e-6;
 
 /// How the trajectory mask keeps UAVs d_safe apart (`mask` module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -118,17 +125,21 @@ impl MonitorParams {
         enabled: false,
         ..MonitorParams::SHIPPED
     };
-    /// The shipped runtime's: N = 100 slots within 40 m (2 V_max τ of the paper) serving no GT
-    /// whose LP AoI is above 100 s (10 Δ_th^LP, the observation's clip) while one is, then
-    /// M = 30 slots of the rule prior.
+    /// The shipped runtime's: N = 100 slots within 40 m (2 V_max τ of the paper) serving no
+    /// stale GT (LP AoI above 200 s, 20 Δ_th^LP, with an LP waiting) while one is, then M = 30
+    /// slots of the rule prior (thresholds chosen on validation episodes, seed 777: at 100 s
+    /// the monitor still handed a good ρ_λ = 8 policy over 36 times in 20 episodes, +4.3 % P1;
+    /// at 200 s never, and it still removes the trap policy's and WI-Lyap's parking traps); a
+    /// partner silent for 10 slots (the simulator's default loss timeout, after which it is
+    /// dropped from the view) is lost.
     pub const SHIPPED: MonitorParams = MonitorParams {
         enabled: true,
         stall_slots: 100,
         handover_slots: 30,
         still_m: 40.0,
-        stale_aoi_s: 100.0,
+        stale_aoi_s: 200.0,
         lost_partner: true,
-        report_age_slots: 30,
+        report_age_slots: 10,
     };
 }
 
@@ -185,8 +196,20 @@ impl Params {
             intervals,
             minislots: 200,
             gnss_sigma_m: 0.0,
+            gnss_k: Params::gnss_k_for_risk(DEFAULT_GNSS_RISK),
             collision: CollisionRule::Reachable,
             monitor: MonitorParams::OFF,
+        }
+    }
+
+    /// k(p) = √(−2 ln p) for the risk p ∈ (0, 1) that the difference of two UAVs' GNSS
+    /// errors (each 2-D Gaussian, σ per axis) is longer than k √2 σ: its length is Rayleigh
+    /// with scale √2 σ, so P(‖e_u − e_n‖ > k √2 σ) = e^(−k²/2) = p. NaN outside (0, 1).
+    pub fn gnss_k_for_risk(p: f32) -> f32 {
+        if p > 0.0 && p < 1.0 {
+            libm::sqrtf(-2.0 * libm::logf(p))
+        } else {
+            f32::NAN
         }
     }
 
@@ -214,6 +237,9 @@ impl Params {
         }
         if !(self.gnss_sigma_m >= 0.0 && self.gnss_sigma_m.is_finite()) {
             return Err(ParamsError::NotPositive("gnss_sigma_m"));
+        }
+        if !(self.gnss_k >= 0.0 && self.gnss_k.is_finite()) {
+            return Err(ParamsError::NotPositive("gnss_k"));
         }
         if !(self.neighbor_radius_m > 0.0) {
             return Err(ParamsError::NotPositive("neighbor_radius_m"));

@@ -75,8 +75,13 @@ fn inside_d_safe_only_the_moves_straight_away_are_left() {
 #[test]
 fn margins_widen_the_reach_and_the_separation() {
     let mut p = Params::paper();
-    p.gnss_sigma_m = 20.0; // neighbour margin 60√2 = 84.85 m, keep 104.85 m.
+    // k(10⁻⁶) = √(2 ln 10⁶) = 5.2565 (the default): the margin at σ = 1 m is 7.434 m.
+    p.gnss_sigma_m = 1.0;
     let n = nb(1, 630.0, 500.0, 0);
+    assert!((neighbor_margin_m(&p, &n) - 5.256_5 * std::f32::consts::SQRT_2).abs() < 1e-3);
+    // k = 3 (p = e^−4.5 ≈ 1.1 %), σ = 20 m: neighbour margin 60√2 = 84.85 m, keep 104.85 m.
+    p.gnss_k = 3.0;
+    p.gnss_sigma_m = 20.0;
     assert!((neighbor_margin_m(&p, &n) - 84.852_81).abs() < 1e-3);
     // 130 m apart: west, north-west and south-west separate (130 and 91.9 m ≥ 84.85 m along
     // the offset); north and south end √(110² + 20²) = 111.8 m from the nearest reachable
@@ -156,16 +161,30 @@ fn no_pair_deadlocks_walls_and_corners_included() {
     }
 }
 
-/// A swarm whose UAVs all apply `rule`, moving at once, with optional GNSS error and lost
-/// reports inside the margins' assumption (each error within 1.5√2 σ of the truth, so two
-/// estimates differ by at most 3√2 σ; a missed report keeps the last one, one slot older).
+/// A swarm whose UAVs all apply `rule`, moving at once, with Gaussian GNSS errors (σ per axis,
+/// a fresh draw each slot) and lost reports (a missed report keeps the last one, one slot
+/// older). Each slot records, per ordered pair, whether its bound held: the true offset within
+/// the neighbour's margin ([`neighbor_margin_m`]) of the believed one.
 struct Swarm {
     p: Params,
     truth: Vec<(f64, f64)>,
     /// `reports[u][j]`: what UAV u last received from j (position estimate, age).
-    reports: Vec<Vec<((f32, f32), u16)>>,
+    reports: Vec<Vec<((f64, f64), u16)>>,
     report_p: f64,
     rng: ChaCha8Rng,
+}
+
+/// What one slot of a [`Swarm`] did.
+struct SlotOutcome {
+    /// Pairs that ended closer than d_safe (strictly, true positions).
+    collisions: u32,
+    /// Of those, pairs that started the slot d_safe apart with both bounds held: the
+    /// guarantee says none.
+    within_bounds: u32,
+    /// Pairs with a bound that failed this slot.
+    misses: u32,
+    /// UAVs that hovered.
+    hovers: u32,
 }
 
 impl Swarm {
@@ -199,31 +218,24 @@ impl Swarm {
         s
     }
 
-    /// This slot's position estimates (truth plus an error of at most 1.5√2 σ).
-    fn estimates(&mut self) -> Vec<(f32, f32)> {
-        let r = 1.5 * std::f64::consts::SQRT_2 * f64::from(self.p.gnss_sigma_m);
+    /// This slot's position estimates: truth plus N(0, σ²) on each axis (Box–Muller).
+    fn estimates(&mut self) -> Vec<(f64, f64)> {
+        let sigma = f64::from(self.p.gnss_sigma_m);
         let truth = self.truth.clone();
         truth
             .iter()
             .map(|&(x, y)| {
-                let (ex, ey) = loop {
-                    let e = (
-                        2.0 * uniform(&mut self.rng) - 1.0,
-                        2.0 * uniform(&mut self.rng) - 1.0,
-                    );
-                    if e.0 * e.0 + e.1 * e.1 <= 1.0 {
-                        break e;
-                    }
-                };
-                ((x + r * ex) as f32, (y + r * ey) as f32)
+                let r = (-2.0 * (1.0 - uniform(&mut self.rng)).ln()).sqrt();
+                let a = std::f64::consts::TAU * uniform(&mut self.rng);
+                (x + sigma * r * a.cos(), y + sigma * r * a.sin())
             })
             .collect()
     }
 
-    /// One slot: reports, views, masks, one move per UAV (`attack`: the allowed move that
-    /// ends nearest to a neighbour's report, else uniform among the allowed ones), all at
-    /// once. Returns the smallest true pairwise distance after the moves.
-    fn step(&mut self, attack: bool) -> f64 {
+    /// One slot: reports, views, masks, one move per UAV (`attack`: half the time the
+    /// allowed move that ends nearest to a neighbour's report, else uniform among the allowed
+    /// ones), all at once.
+    fn step(&mut self, attack: bool) -> SlotOutcome {
         let n = self.truth.len();
         let est = self.estimates();
         for u in 0..n {
@@ -237,12 +249,21 @@ impl Swarm {
                 }
             }
         }
+        let mut held = vec![vec![true; n]; n];
         let mut moves = vec![HOVER; n];
         for u in 0..n {
-            let mut v = LocalView::new(u as u8, est[u].0, est[u].1, 1e5);
+            let me = (est[u].0 as f32, est[u].1 as f32);
+            let mut v = LocalView::new(u as u8, me.0, me.1, 1e5);
             for j in (0..n).filter(|&j| j != u) {
                 let ((x, y), age) = self.reports[u][j];
-                v.neighbors.push(nb(j as u8, x, y, age)).unwrap();
+                let nbj = nb(j as u8, x as f32, y as f32, age);
+                // The bound, in f64 before the view's f32 rounding (the mask's ε covers it).
+                let e = (
+                    (self.truth[u].0 - self.truth[j].0) - (est[u].0 - x),
+                    (self.truth[u].1 - self.truth[j].1) - (est[u].1 - y),
+                );
+                held[u][j] = e.0.hypot(e.1) <= f64::from(neighbor_margin_m(&self.p, &nbj)) + 1e-9;
+                v.neighbors.push(nbj).unwrap();
             }
             let m = compute(&v, &self.p);
             let allowed: Vec<usize> = (0..N_MOVES).filter(|&a| m.tra()[a]).collect();
@@ -264,19 +285,30 @@ impl Swarm {
                 allowed[(self.rng.next_u32() as usize) % allowed.len()]
             };
         }
+        let before = self.truth.clone();
         let step = f64::from(self.p.v_max_mps * self.p.tau_s);
         for (t, &a) in self.truth.iter_mut().zip(&moves) {
             let d = DIRECTIONS[a];
             t.0 += f64::from(d[0]) * step;
             t.1 += f64::from(d[1]) * step;
         }
-        let mut closest = f64::INFINITY;
+        let d_safe = f64::from(self.p.d_safe_m);
+        let mut out = SlotOutcome {
+            collisions: 0,
+            within_bounds: 0,
+            misses: 0,
+            hovers: moves.iter().filter(|&&a| a == HOVER).count() as u32,
+        };
         for u in 0..n {
             for j in u + 1..n {
-                closest = closest.min(dist(self.truth[u], self.truth[j]));
+                let ok = held[u][j] && held[j][u];
+                let hit = dist(self.truth[u], self.truth[j]) < d_safe;
+                out.misses += u32::from(!ok);
+                out.collisions += u32::from(hit);
+                out.within_bounds += u32::from(hit && ok && dist(before[u], before[j]) >= d_safe);
             }
         }
-        closest
+        out
     }
 }
 
@@ -288,12 +320,24 @@ fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
     (a.0 - b.0).hypot(a.1 - b.1)
 }
 
-/// Slots in which some pair ended closer than d_safe (less a rounding tolerance of 1 mm:
-/// the masks compute in f32, the truth is f64), over `episodes` × `slots` of swarms of 2…8
-/// UAVs in a crowded area (the faults cycle with the episode).
-fn violations(rule: CollisionRule, episodes: u64, slots: usize) -> (u64, u64) {
-    let mut bad = 0;
-    let mut total = 0;
+/// Totals over `episodes` × `slots` of swarms of 2…8 UAVs in a crowded area (the faults cycle
+/// with the episode: exact, lost reports, σ = 2 m, σ = 5 m with lost reports).
+#[derive(Debug, Default)]
+struct Totals {
+    slots: u64,
+    /// Slots with a collision.
+    colliding_slots: u64,
+    /// Collisions of pairs within their bounds (pair-slots).
+    within_bounds: u64,
+    /// Pair-slots with a failed bound.
+    misses: u64,
+    pair_slots: u64,
+    hovers: u64,
+    uav_slots: u64,
+}
+
+fn run(rule: CollisionRule, episodes: u64, slots: usize, risk: f32) -> Totals {
+    let mut t = Totals::default();
     for e in 0..episodes {
         let n_uav = 2 + (e % 7) as usize;
         let (sigma, report_p) =
@@ -302,26 +346,39 @@ fn violations(rule: CollisionRule, episodes: u64, slots: usize) -> (u64, u64) {
             collision: rule,
             area_m: 60.0 + 25.0 * n_uav as f32,
             gnss_sigma_m: sigma,
+            gnss_k: Params::gnss_k_for_risk(risk),
             ..Params::paper()
         };
-        let d_safe = f64::from(p.d_safe_m);
         let mut s = Swarm::new(p, n_uav, report_p, 0xC0 + e);
         for _ in 0..slots {
-            total += 1;
-            bad += u64::from(s.step(e % 2 == 1) < d_safe - 1e-3);
+            let o = s.step(e % 2 == 1);
+            t.slots += 1;
+            t.colliding_slots += u64::from(o.collisions > 0);
+            t.within_bounds += u64::from(o.within_bounds);
+            t.misses += u64::from(o.misses);
+            t.pair_slots += (n_uav * (n_uav - 1) / 2) as u64;
+            t.hovers += u64::from(o.hovers);
+            t.uav_slots += n_uav as u64;
         }
     }
-    (bad, total)
+    t
 }
 
 #[test]
 fn no_two_uavs_come_closer_than_d_safe_whatever_they_choose() {
-    let (bad, total) = violations(CollisionRule::Reachable, 56, 500);
-    assert_eq!(bad, 0, "{bad} of {total} slots");
+    // p = 10⁻²: the bounds fail in about 0.5 % of the pair-slots; no pair within its bounds
+    // collides.
+    let t = run(CollisionRule::Reachable, 56, 500, 1e-2);
+    assert_eq!(t.within_bounds, 0, "{t:?}");
+    assert!(
+        t.misses > 1000,
+        "the bounds must fail sometimes at p = 1e-2: {t:?}"
+    );
+    eprintln!("reachable, p = 1e-2: {t:?}");
     // The same harness finds the paper's mask's collisions: it can fail.
-    let (bad, total) = violations(CollisionRule::Paper, 56, 500);
-    assert!(bad > 100, "paper mask: {bad} of {total} slots");
-    eprintln!("paper mask: {bad} of {total} slots with a pair below d_safe");
+    let t = run(CollisionRule::Paper, 56, 500, 1e-2);
+    assert!(t.within_bounds > 100, "paper mask: {t:?}");
+    eprintln!("paper mask: {t:?}");
 }
 
 /// The full count, 10⁶ slots (`cargo test --release -p onboard --test collision --
@@ -329,7 +386,11 @@ fn no_two_uavs_come_closer_than_d_safe_whatever_they_choose() {
 #[test]
 #[ignore = "10⁶ slots: a release-mode CI step"]
 fn a_million_slots_without_a_pair_below_d_safe() {
-    let (bad, total) = violations(CollisionRule::Reachable, 560, 1786);
-    assert!(total >= 1_000_000);
-    assert_eq!(bad, 0, "{bad} of {total} slots");
+    let t = run(CollisionRule::Reachable, 560, 1786, 1e-6);
+    assert!(t.slots >= 1_000_000);
+    assert_eq!(t.within_bounds, 0, "{t:?}");
+    // A zero must mean something: the swarms fly.
+    let hover = t.hovers as f64 / t.uav_slots as f64;
+    assert!(hover < 0.5, "hover share {hover}: {t:?}");
+    eprintln!("reachable, p = 1e-6: {t:?}, hover share {hover:.3}");
 }

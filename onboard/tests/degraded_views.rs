@@ -27,7 +27,12 @@ fn margins_by_hand() {
     assert_eq!(neighbor_margin_m(&p, &nb(1, 0.0, 0.0, 0)), 0.0);
     // V_max τ = 20 m per slot of age.
     assert_eq!(neighbor_margin_m(&p, &nb(1, 0.0, 0.0, 3)), 60.0);
-    // σ = 5 m: own 15 m, neighbour 15√2 = 21.213 m (+ age).
+    // σ = 1 m at the default risk p = 10⁻⁶: k = √(2 ln 10⁶) = 5.2565.
+    p.gnss_sigma_m = 1.0;
+    assert!((own_margin_m(&p) - 5.256_5).abs() < 1e-4);
+    assert!((p.gnss_k - (2.0f32 * 1e6f32.ln()).sqrt()).abs() < 1e-5);
+    // k = 3 (p = e^−4.5 ≈ 1.1 %), σ = 5 m: own 15 m, neighbour 15√2 = 21.213 m (+ age).
+    p.gnss_k = 3.0;
     p.gnss_sigma_m = 5.0;
     assert_eq!(own_margin_m(&p), 15.0);
     let m = neighbor_margin_m(&p, &nb(1, 0.0, 0.0, 1));
@@ -67,7 +72,8 @@ fn a_stale_neighbour_is_kept_at_a_wider_distance_by_the_papers_mask() {
 #[test]
 fn gnss_error_keeps_the_uav_off_the_edge_and_lets_it_back() {
     let mut p = Params::paper();
-    p.gnss_sigma_m = 5.0; // margin 15 m: the allowed box is [15, 985]².
+    p.gnss_k = 3.0;
+    p.gnss_sigma_m = 5.0; // margin 3σ = 15 m: the allowed box is [15, 985]².
     let at = |x: f32| LocalView::new(0, x, 500.0, 1e5);
     // From x = 40 a west move ends at 20 ≥ 15: allowed; from x = 30 it ends at 10: masked.
     assert!(move_allowed(&at(40.0), &p, WEST));
@@ -144,6 +150,7 @@ fn two_uavs_inside_each_others_margin_can_separate_under_the_papers_mask() {
         collision: CollisionRule::Paper,
         ..Params::paper()
     };
+    p.gnss_k = 3.0;
     p.gnss_sigma_m = 20.0; // neighbour margin 60√2 = 84.9 m: d_safe + margin = 104.9 m.
     let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
     v.neighbors.push(nb(1, 550.0, 500.0, 0)).unwrap();

@@ -11,6 +11,8 @@ fn monitored(stall_slots: u16, handover_slots: u16) -> Params {
         monitor: MonitorParams {
             stall_slots,
             handover_slots,
+            // The hand-worked ages below are against 100 s (the shipped runtime takes 200 s).
+            stale_aoi_s: 100.0,
             ..MonitorParams::SHIPPED
         },
         ..Params::paper()
@@ -104,6 +106,26 @@ fn off_or_without_stale_gts_it_never_hands_over() {
     }
 }
 
+#[test]
+fn a_gt_aged_with_nothing_waiting_is_not_stale() {
+    // GT 1 is 500 s old but has no LP waiting (it generated nothing: bursty traffic's off
+    // period): no UAV can refresh it, so hovering beside GT 0 is no stall.
+    let p = monitored(2, 5);
+    let mut idle = view(500.0, 500.0);
+    idle.gts[1].q_lp = 0;
+    let mut m = Monitor::new();
+    for _ in 0..50 {
+        assert_eq!(m.update(&idle, &p, 0), Control::Policy);
+    }
+    assert_eq!(m.stalls(), 0);
+    // One LP arrives at GT 1: now it is stale, and the window starts there (the idle slots
+    // before do not count): the second slot standing still is the stall (N = 2).
+    idle.gts[1].q_lp = 1;
+    assert_eq!(m.update(&idle, &p, 0), Control::Policy);
+    assert_eq!(m.update(&idle, &p, 0), Control::RulePrior);
+    assert_eq!(m.stalls(), 1);
+}
+
 /// `view` (every GT fresh: no stall can start) with a partner at (700, 500) whose report is
 /// `age` slots old, or none.
 fn with_partner(age: Option<u16>) -> LocalView {
@@ -135,9 +157,9 @@ fn a_lost_partner_hands_control_to_the_rule_prior_until_it_reports_again() {
     assert_eq!(m.partner_losses(), 1);
     // Back: the policy again.
     assert_eq!(m.update(&with_partner(Some(0)), &p, 0), Control::Policy);
-    // A report 29 slots old is a partner; 30 slots old (report_age_slots) a lost one.
-    assert_eq!(m.update(&with_partner(Some(29)), &p, 0), Control::Policy);
-    assert_eq!(m.update(&with_partner(Some(30)), &p, 0), Control::RulePrior);
+    // A report 9 slots old is a partner; 10 slots old (report_age_slots) a lost one.
+    assert_eq!(m.update(&with_partner(Some(9)), &p, 0), Control::Policy);
+    assert_eq!(m.update(&with_partner(Some(10)), &p, 0), Control::RulePrior);
     assert_eq!((m.partner_losses(), m.stalls()), (2, 0));
     // With a limited neighbour radius a partner leaves the view by flying away: not a loss.
     let radius = Params {

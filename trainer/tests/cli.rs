@@ -387,7 +387,7 @@ fn observation_layouts_through_the_binary() {
     assert_eq!(m.obs_layout, 3);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(trainer_identity(&v), "v4/default/obs3");
+    assert_eq!(trainer_identity(&v), "v5/default/obs3");
     let blob = std::fs::read(dir.join("policy.q8")).unwrap();
     let q = onboard::blob::QModel::new(&blob).unwrap();
     assert_eq!(q.header().obs_layout, 3);

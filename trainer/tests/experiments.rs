@@ -301,7 +301,7 @@ fn robustness_through_the_binary() {
         result("paper-k20-a1000__sigma_gnss-10/ma-head-net-faults/seed1")
             .trainer
             .as_deref(),
-        Some("v4/default/obs3")
+        Some("v5/default/obs3")
     );
     // ... and where there are none it trains as the plain method does (layout 3, faults
     // randomized in training, trainer version 4): the same model, the same figures.

@@ -87,7 +87,7 @@ impl std::fmt::Display for PolicyError {
         match self {
             PolicyError::Unknown(name) => write!(
                 f,
-                "unknown policy `{name}` (known: {}, model:FILE.q8, model-f32:FILE.safetensors, hil:qemu:FIRMWARE.elf[@MODEL.q8], hil:serial:PORT[@BAUD][@MODEL.q8])",
+                "unknown policy `{name}` (known: {}, adversarial, model:FILE.q8, model-f32:FILE.safetensors, hil:qemu:FIRMWARE.elf[@MODEL.q8], hil:serial:PORT[@BAUD][@MODEL.q8])",
                 super::POLICY_NAMES.join(", ")
             ),
             PolicyError::UnknownHilLink(name) => write!(

@@ -185,6 +185,7 @@ pub fn by_name(name: &str) -> Result<Box<dyn Policy>, PolicyError> {
     }
     match name {
         "random" => Ok(Box::new(RandomPolicy)),
+        "adversarial" => Ok(Box::new(random::Adversarial)),
         "rule-only" => Ok(Box::new(RuleOnly::default())),
         "aoi-sto-lite" => Ok(Box::new(AoiStoLite)),
         "aoi-hungarian" => Ok(Box::new(AoiHungarian)),

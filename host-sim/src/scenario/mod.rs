@@ -344,6 +344,7 @@ impl Scenario {
             intervals,
             minislots: self.minislots() as u16,
             gnss_sigma_m: self.faults.gnss_sigma_m as f32,
+            gnss_k: self.mask.gnss_k() as f32,
             collision: self.mask.collision.rule(),
             monitor: self.monitor.params(),
         }

@@ -62,7 +62,15 @@ pub struct Faults {
     /// Probability that a neighbour's report reaches a UAV in a slot; otherwise the UAV keeps
     /// the last one it received, one slot older.
     pub report_p: f64,
+    /// The loss timeout, slots: a UAV drops a neighbour whose last report is older than this
+    /// from its view, and a lost UAV, which holds its position from the slot it falls silent,
+    /// lands (leaves the airspace) this many slots after its last report. Default 10 (10 s at
+    /// τ = 1 s, PX4's data-link loss timeout `COM_DL_LOSS_T`).
+    pub loss_timeout_slots: usize,
 }
+
+/// [`Faults::loss_timeout_slots`]'s default.
+pub const DEFAULT_LOSS_TIMEOUT_SLOTS: usize = 10;
 
 impl Default for Faults {
     fn default() -> Self {
@@ -72,6 +80,7 @@ impl Default for Faults {
             loss_hazard: 0.0,
             gnss_sigma_m: 0.0,
             report_p: 1.0,
+            loss_timeout_slots: DEFAULT_LOSS_TIMEOUT_SLOTS,
         }
     }
 }
@@ -113,19 +122,34 @@ impl Collision {
 }
 
 /// The action masks' choices (SPEC §3 step 3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Masking {
     /// The trajectory mask's collision rule (`mask.collision = "reachable" | "paper"`).
     pub collision: Collision,
+    /// The per-pair, per-slot risk p that the difference of two UAVs' GNSS errors exceeds the
+    /// masks' margin k(p) √2 σ, k(p) = √(−2 ln p) (`mask.gnss_risk`, in (0, 1); default 10⁻⁶,
+    /// k = 5.26). Only matters with GNSS error (`faults.gnss_sigma_m` > 0). Left out of
+    /// serialized scenarios while it is the default, so those stay byte-identical to the ones
+    /// written before the field.
+    #[serde(skip_serializing_if = "is_default_risk")]
+    pub gnss_risk: f64,
 }
 
 impl Default for Masking {
     fn default() -> Self {
         Masking {
             collision: Collision::Reachable,
+            gnss_risk: DEFAULT_GNSS_RISK,
         }
     }
+}
+
+/// [`Masking::gnss_risk`]'s default, 10⁻⁶ (`onboard::params::DEFAULT_GNSS_RISK`).
+pub const DEFAULT_GNSS_RISK: f64 = 1e-6;
+
+fn is_default_risk(p: &f64) -> bool {
+    *p == DEFAULT_GNSS_RISK
 }
 
 impl Masking {
@@ -133,7 +157,13 @@ impl Masking {
     pub fn before_the_field() -> Self {
         Masking {
             collision: Collision::Paper,
+            ..Masking::default()
         }
+    }
+
+    /// k(p) = √(−2 ln p) of [`Masking::gnss_risk`], in f64 (the onboard constant is its f32).
+    pub fn gnss_k(&self) -> f64 {
+        (-2.0 * self.gnss_risk.ln()).sqrt()
     }
 }
 

@@ -177,13 +177,15 @@ impl Scenario {
         }
         if let Some(r) = self.neighbor_radius_m {
             positive("neighbor_radius_m", r)?;
-            // Two UAVs outside each other's radius must not meet within one slot.
-            let reach = self.d_safe_m + 2.0 * self.v_max_mps * self.tau_s;
+            // Two UAVs outside each other's radius must not meet within one slot, with the
+            // mask's rounding allowance ε (`onboard::mask::rounding_allowance_m`) on top.
+            let eps = f64::from(onboard::mask::rounding_allowance_m(&self.onboard_params()));
+            let reach = self.d_safe_m + 2.0 * self.v_max_mps * self.tau_s + eps;
             if self.mask.collision == super::Collision::Reachable && r < reach {
                 return Err(ScenarioError::new(
                     "neighbor_radius_m",
                     format!(
-                        "{r} m is less than d_safe + 2 V_max τ = {reach} m: the collision-free mask \
+                        "{r} m is less than d_safe + 2 V_max τ + ε = {reach:.3} m: the collision-free mask \
                          (mask.collision = \"reachable\") needs every UAV that can come within \
                          d_safe in one slot to be a neighbour"
                     ),
@@ -267,6 +269,19 @@ impl Scenario {
             return Err(ScenarioError::new(
                 "faults.gnss_sigma_m",
                 format!("{}: must be a non-negative number", f.gnss_sigma_m),
+            ));
+        }
+        if f.loss_timeout_slots == 0 {
+            return Err(ScenarioError::new(
+                "faults.loss_timeout_slots",
+                "must be at least 1 (a report is one slot old when it arrives the slot before)",
+            ));
+        }
+        let p = self.mask.gnss_risk;
+        if !(p > 0.0 && p < 1.0) {
+            return Err(ScenarioError::new(
+                "mask.gnss_risk",
+                format!("{p}: must be a probability in (0, 1), e.g. 1e-6"),
             ));
         }
         let c = &self.reward;

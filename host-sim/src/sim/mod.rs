@@ -65,6 +65,12 @@ pub struct Env {
     reports: Vec<Report>,
     /// Whether each UAV still flies (for the policies).
     active: Vec<bool>,
+    /// Whether the bound of each ordered pair held at slot start, `[u · U + j]`: j is in u's
+    /// view and their true offset is within j's margin of the believed one, or j is out of
+    /// u's radius (physics keeps them apart). All true without faults.
+    bounds: Vec<bool>,
+    /// True positions at slot start.
+    starts: Vec<(f64, f64)>,
     // Scratch, reused every slot.
     views: Vec<LocalView>,
     masks: Vec<Masks>,
@@ -176,6 +182,8 @@ impl Env {
                 y,
                 energy_j: sc.e_init_j,
                 lost: false,
+                lost_at: 0,
+                sent: Report { x, y, slot: 0 },
                 gnss_err: (0.0, 0.0),
             })
             .collect();
@@ -208,6 +216,8 @@ impl Env {
             totals: EpisodeTotals::default(),
             reports,
             active: vec![true; u],
+            bounds: vec![true; u * u],
+            starts: Vec::with_capacity(u),
             views: (0..u)
                 .map(|i| LocalView::new(i as u8, 0.0, 0.0, 0.0))
                 .collect(),
@@ -338,6 +348,8 @@ impl Env {
         tot.generated[0] += u64::from(generated[0]);
         tot.generated[1] += u64::from(generated[1]);
         tot.collisions += u64::from(score.collision_pairs / 2);
+        tot.collisions_within_bounds += u64::from(score.within_bounds);
+        tot.bound_misses += u64::from(score.bound_misses);
         tot.boundary += u64::from(boundary);
         tot.energy_violation |= score.energy_violation;
         tot.mask_violations += u64::from(mask_violations);

@@ -112,4 +112,10 @@ pub struct EpisodeTotals {
     pub energy_violation: bool,
     /// Decisions the masks did not allow.
     pub mask_violations: u64,
+    /// Collisions (unordered pairs, slots) of pairs that started the slot d_safe apart with
+    /// both bounds held (`Env::bounds`): the collision-free mask's guarantee says 0.
+    pub collisions_within_bounds: u64,
+    /// Unordered pairs and slots in the air with a bound that failed (a GNSS error beyond
+    /// its margin, a neighbour dropped after the loss timeout).
+    pub bound_misses: u64,
 }

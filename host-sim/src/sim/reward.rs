@@ -14,6 +14,11 @@ pub(super) struct Score {
     pub objective: f64,
     /// Ordered UAV pairs closer than d_safe (I^coll).
     pub collision_pairs: u32,
+    /// Unordered pairs that collided although they started the slot d_safe apart with both
+    /// bounds held.
+    pub within_bounds: u32,
+    /// Unordered pairs in the air with a failed bound this slot.
+    pub bound_misses: u32,
     /// Whether some UAV's energy is below E_min.
     pub energy_out: bool,
     /// I^e: energy below E_min before T.
@@ -101,13 +106,24 @@ impl Env {
         }
         let n_uav = self.uavs.len();
         let mut collision_pairs = 0u32;
-        // Collisions between UAVs still flying (a lost UAV has left the airspace).
+        let (mut within_bounds, mut bound_misses) = (0u32, 0u32);
+        // Collisions between UAVs in the air (a lost UAV's hull counts until it lands), on
+        // true positions, strictly closer than d_safe: the one definition of a collision.
+        let timeout = sc.faults.loss_timeout_slots;
         for u in 0..n_uav {
             for j in 0..n_uav {
-                if u != j && !self.uavs[u].lost && !self.uavs[j].lost {
-                    let (a, b) = (self.uavs[u], self.uavs[j]);
-                    collision_pairs +=
-                        u32::from(horizontal_distance(a.x, a.y, b.x, b.y) < sc.d_safe_m);
+                let (a, b) = (self.uavs[u], self.uavs[j]);
+                if u == j || a.landed(t, timeout) || b.landed(t, timeout) {
+                    continue;
+                }
+                let hit = horizontal_distance(a.x, a.y, b.x, b.y) < sc.d_safe_m;
+                collision_pairs += u32::from(hit);
+                if u < j {
+                    let held = self.bounds[u * n_uav + j] && self.bounds[j * n_uav + u];
+                    bound_misses += u32::from(!held);
+                    let (s, r) = (self.starts[u], self.starts[j]);
+                    let apart = horizontal_distance(s.0, s.1, r.0, r.1) >= sc.d_safe_m;
+                    within_bounds += u32::from(hit && held && apart);
                 }
             }
         }
@@ -133,6 +149,8 @@ impl Env {
             ),
             objective: terms.objective,
             collision_pairs,
+            within_bounds,
+            bound_misses,
             energy_out,
             energy_violation,
             gts: gt_slots,

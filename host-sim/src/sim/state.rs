@@ -47,10 +47,25 @@ pub(super) struct Uav {
     pub(super) x: f64,
     pub(super) y: f64,
     pub(super) energy_j: f64,
-    /// Left the network (stopped: no decisions, no service, no motion, no energy use).
+    /// Left the network (silent: no reports, decisions, service, motion or energy use; its
+    /// hull holds its position until it lands, [`Uav::landed`]).
     pub(super) lost: bool,
+    /// The slot at whose start it was lost (0 while it flies).
+    pub(super) lost_at: usize,
+    /// The last report it sent with exact views (true position and slot; with degraded
+    /// views the receivers' reports are `Env::reports`).
+    pub(super) sent: Report,
     /// This slot's GNSS error (x, y), m: the UAV believes and reports true + error.
     pub(super) gnss_err: (f64, f64),
+}
+
+impl Uav {
+    /// Whether a lost UAV has landed by slot `t` (left the airspace): `timeout` slots after
+    /// its last report (sent at the start of slot `lost_at` − 1), the slot its neighbours
+    /// drop it from their views.
+    pub(super) fn landed(&self, t: usize, timeout: usize) -> bool {
+        self.lost && t >= self.lost_at + timeout
+    }
 }
 
 /// The last report UAV u received from UAV j: j's believed position and the slot it arrived

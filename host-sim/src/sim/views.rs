@@ -11,8 +11,15 @@ impl Env {
     pub(super) fn build_views(&mut self, now: f64) {
         let radius = self.sc.neighbor_radius_m.unwrap_or(f64::INFINITY);
         let degraded = self.degraded_views();
+        let timeout = self.sc.faults.loss_timeout_slots;
         let n = self.uavs.len();
         let t = self.t + 1;
+        // Whether each ordered pair's bound held (`Env::bounds`), for the faults' accounting.
+        let track = degraded || self.uavs.iter().any(|a| a.lost);
+        self.bounds.clear();
+        self.bounds.resize(n * n, true);
+        self.starts.clear();
+        self.starts.extend(self.uavs.iter().map(|a| (a.x, a.y)));
         for (u, view) in self.views.iter_mut().enumerate() {
             let me = self.uavs[u];
             let (bx, by) = (me.x + me.gnss_err.0, me.y + me.gnss_err.1);
@@ -22,9 +29,9 @@ impl Env {
             view.energy_j = me.energy_j as f32;
             view.neighbors.clear();
             for (j, other) in self.uavs.iter().enumerate() {
-                // Range is physics (true positions); a lost UAV is heard by nobody.
+                // Range is physics (true positions); a landed UAV has left the airspace.
                 if j == u
-                    || other.lost
+                    || other.landed(t, timeout)
                     || horizontal_distance(me.x, me.y, other.x, other.y) > radius
                 {
                     continue;
@@ -32,16 +39,33 @@ impl Env {
                 let (x, y, age) = if degraded {
                     let r = self.reports[u * n + j];
                     (r.x, r.y, t.saturating_sub(r.slot))
+                } else if other.lost {
+                    let r = other.sent;
+                    (r.x, r.y, t.saturating_sub(r.slot))
                 } else {
                     (other.x, other.y, 0)
                 };
-                // Capacity U − 1 ≤ MAX_UAV − 1 is checked by Scenario::validate.
-                let _ = view.neighbors.push(Neighbor {
+                // A neighbour silent for longer than the loss timeout is dropped (and its
+                // bound fails while it is still in the air).
+                if age > timeout {
+                    self.bounds[u * n + j] = false;
+                    continue;
+                }
+                let nb = Neighbor {
                     id: j as u8,
                     x: x as f32,
                     y: y as f32,
                     age_slots: u16::try_from(age).unwrap_or(u16::MAX),
-                });
+                };
+                if track {
+                    // The true offset against the believed one (f64, before the view's f32
+                    // rounding, which the mask's ε covers): within the neighbour's margin?
+                    let (ex, ey) = ((me.x - other.x) - (bx - x), (me.y - other.y) - (by - y));
+                    let margin = f64::from(mask::neighbor_margin_m(&self.params, &nb));
+                    self.bounds[u * n + j] = (ex * ex + ey * ey).sqrt() <= margin + 1e-9;
+                }
+                // Capacity U − 1 ≤ MAX_UAV − 1 is checked by Scenario::validate.
+                let _ = view.neighbors.push(nb);
             }
             view.gts.clear();
             for g in &self.gts {

@@ -2,10 +2,10 @@
 //! and its reader (the test firmware), so the two cannot drift apart. Little-endian:
 //!
 //! ```text
-//! magic "GLD1" | version u16 = 3 | count u16
-//! params: 18 × f32 (area, v_max, tau, d_safe, neighbor_radius, a_s, b_s, xi_los, xi_nlos,
+//! magic "GLD1" | version u16 = 4 | count u16
+//! params: 19 × f32 (area, v_max, tau, d_safe, neighbor_radius, a_s, b_s, xi_los, xi_nlos,
 //!         carrier, height_diff, tx_power_w, noise_w, gamma_th, aoi_th_lp, aoi_th_sp, e_init,
-//!         gnss_sigma)
+//!         gnss_sigma, gnss_k)
 //!         q_max_lp u16, q_max_sp u16, minislots u16, n_int u16, intervals 8 × u16,
 //!         collision u16 (0 paper, 1 reachable)
 //! count × vector:
@@ -17,7 +17,8 @@
 //!
 //! Version 1 (no `gnss_sigma`, neighbour id as u32) reads as σ = 0 and fresh reports: its
 //! u32 id is the version-2 id with zero reserved byte and age. Versions 1 and 2 (no
-//! `collision`) read as the paper's mask, the only one there was.
+//! `collision`) read as the paper's mask, the only one there was. Versions 1–3 (no `gnss_k`)
+//! read as k = 3, the margins they were made with.
 //!
 //! The digest ([`digest`]) is the CRC-32 of the quantized input, both hidden layers (i16 LE)
 //! and the head accumulators (i32 LE) of the quantized forward pass (blob format 3). The writer emits into any byte
@@ -34,7 +35,7 @@ use crate::view::{GtStatus, LocalView, Neighbor};
 /// File magic.
 pub const MAGIC: [u8; 4] = *b"GLD1";
 /// Format version written.
-pub const VERSION: u16 = 3;
+pub const VERSION: u16 = 4;
 
 /// The CRC-32 of the quantized intermediates (see the module docs).
 pub fn digest(x: &[i16], h1: &[i16], h2: &[i16], acc3: &[i32]) -> u32 {
@@ -90,6 +91,7 @@ pub fn write_params(p: &Params, out: &mut impl FnMut(&[u8])) {
         p.aoi_th_sp_s,
         p.e_init_j,
         p.gnss_sigma_m,
+        p.gnss_k,
     ] {
         out(&v.to_le_bytes());
     }
@@ -193,8 +195,12 @@ impl<'a> Reader<'a> {
 
     /// The parameters.
     pub fn params(&mut self) -> Option<Params> {
-        let mut f = [0.0f32; 18];
-        let n = if self.version >= 2 { 18 } else { 17 };
+        let mut f = [0.0f32; 19];
+        let n = match self.version {
+            1 => 17,
+            2 | 3 => 18,
+            _ => 19,
+        };
         for v in f.iter_mut().take(n) {
             *v = self.f32()?;
         }
@@ -237,6 +243,8 @@ impl<'a> Reader<'a> {
             intervals,
             minislots,
             gnss_sigma_m: f[17],
+            // Before version 4 the masks kept 3 σ (3 √2 σ for a neighbour).
+            gnss_k: if self.version >= 4 { f[18] } else { 3.0 },
             collision,
             // The vectors test `decide`, which the monitor does not touch.
             monitor: crate::params::MonitorParams::OFF,

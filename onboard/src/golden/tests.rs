@@ -91,6 +91,7 @@ fn version_1_files_read_as_exact_positions_and_fresh_reports() {
     // A version-1 file: 17 parameters, neighbour id as u32.
     let p = Params {
         gnss_sigma_m: 0.0,
+        gnss_k: 3.0,
         collision: CollisionRule::Paper,
         ..params()
     };
@@ -101,9 +102,9 @@ fn version_1_files_read_as_exact_positions_and_fresh_reports() {
     sink(&1u16.to_le_bytes());
     let mut params = Vec::new();
     write_params(&p, &mut |b: &[u8]| params.extend_from_slice(b));
-    // Drop the collision rule (the last u16) and gnss_sigma, the 18th f32.
+    // Drop the collision rule (the last u16), gnss_sigma and gnss_k, the 18th and 19th f32.
     params.truncate(params.len() - 2);
-    params.drain(17 * 4..18 * 4);
+    params.drain(17 * 4..19 * 4);
     file.extend_from_slice(&params);
     let mut v = LocalView::new(1, 1.0, 2.0, 3.0);
     v.neighbors
@@ -137,9 +138,14 @@ fn version_1_files_read_as_exact_positions_and_fresh_reports() {
 
 #[test]
 fn version_2_files_read_as_the_papers_mask_and_unknown_rules_are_refused() {
-    let p = params();
+    // Versions 2 and 3 have no gnss_k: they read as the 3 σ margins they were made with.
+    let p = Params {
+        gnss_k: 3.0,
+        ..params()
+    };
     let mut params_v3 = Vec::new();
     write_params(&p, &mut |b: &[u8]| params_v3.extend_from_slice(b));
+    params_v3.drain(18 * 4..19 * 4);
     assert_eq!(params_v3[params_v3.len() - 2..], [1, 0], "reachable = 1");
     let file_of = |version: u16, params: &[u8]| {
         let mut f = Vec::new();
@@ -168,6 +174,10 @@ fn version_2_files_read_as_the_papers_mask_and_unknown_rules_are_refused() {
     let mut r = Reader::new(&f);
     assert_eq!(r.header(), Some(0));
     assert_eq!(r.params(), None, "collision code 7");
+    let v3 = file_of(3, &params_v3);
+    let mut r = Reader::new(&v3);
+    assert_eq!(r.header(), Some(0));
+    assert_eq!(r.params(), Some(p), "version 3: k = 3");
 }
 
 #[test]

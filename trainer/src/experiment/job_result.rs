@@ -227,7 +227,7 @@ mod tests {
         let faults = MethodId::TrainedWithFaults(Method::MaHeadNet);
         // Every learned method reads layout 3, the fault-trained variant too.
         assert!(proto.produced(&r, mhn) && proto.produced(&r, faults));
-        assert_eq!(r.trainer.as_deref(), Some("v4/default/obs3"));
+        assert_eq!(r.trainer.as_deref(), Some("v5/default/obs3"));
         for other in [
             None,
             Some("v1/paper".to_string()),
@@ -237,6 +237,7 @@ mod tests {
             Some("v3/default/obs2".to_string()),
             Some("v4/default".to_string()),
             Some("v4/default/obs2".to_string()),
+            Some("v4/default/obs3".to_string()),
         ] {
             r.trainer = other;
             assert!(!proto.produced(&r, mhn), "{:?}", r.trainer);

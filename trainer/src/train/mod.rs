@@ -77,8 +77,11 @@ pub struct TrainConfig {
 /// trainer before profiles; 2: profiles, κ = exp(s), best-validation export, BPTT chunks;
 /// 3: the feed-forward update by hand ([`crate::handgrad`]: the same losses and schedule in
 /// another floating-point order); 4: the gate prior ([`Hyper::gate_prior`]), observation
-/// layout 3 by default and fault randomization in training ([`Hyper::fault_randomization`]).
-pub const TRAINER_VERSION: u32 = 4;
+/// layout 3 by default and fault randomization in training ([`Hyper::fault_randomization`]);
+/// 5: safety v2 in the simulator it trains in (the mask's rounding allowance ε, GNSS margins
+/// k(p) √2 σ for the risk p = 10⁻⁶, a lost UAV heard going silent and landing after the loss
+/// timeout).
+pub const TRAINER_VERSION: u32 = 5;
 
 /// `v<version>/<profile>`, and `/obs<n>` for an observation layout other than 1: what
 /// produced a run, from its manifest as JSON (a manifest without `trainer_version` is version 2
