@@ -3,9 +3,9 @@
 # skips itself if its eval.json exists, so resubmitting resumes an interrupted sweep.
 # Submit from the repository root after `cargo build --release -p trainer`:
 #   sbatch results/experiments-v2/jobs-reward-convergence.slurm
-# then merge: target/release/trainer experiment reward-convergence --out 'results/experiments-v2' --seeds 5 --collect
+# then merge: target/release/trainer experiment reward-convergence --out 'results/experiments-v2' --seeds 10 --collect
 #SBATCH --job-name=ma-head-net-reward-convergence
-#SBATCH --array=1-180
+#SBATCH --array=1-360
 #SBATCH --cpus-per-task=1
 #SBATCH --mem=2G
 #SBATCH --time=06:00:00
