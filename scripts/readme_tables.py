@@ -203,11 +203,20 @@ def point_sign(signs):
 
 
 def p_sign(row):
-    """+1 / -1 / 0 from a stats.csv row's P(MA-HEAD-Net better) interval against ½, None
-    without one."""
-    if not row or not row["p_lo"]:
+    """+1 / -1 / 0 for "MA-HEAD-Net better" from a stats.csv row: its P(MA-HEAD-Net better)
+    interval against ½ where it has one (10 seeds a side or more: below, no interval for P
+    reaches its coverage), else the Welch interval of mean(MA-HEAD-Net) − mean(method) against
+    0 (lower is better but for PSR and the return); None without either."""
+    if not row:
         return None
-    return 1 if float(row["p_lo"]) > 0.5 else -1 if float(row["p_hi"]) < 0.5 else 0
+    if row.get("p_lo"):
+        return 1 if float(row["p_lo"]) > 0.5 else -1 if float(row["p_hi"]) < 0.5 else 0
+    if row.get("minus_lo"):
+        lo, hi = float(row["minus_lo"]), float(row["minus_hi"])
+        lower_better = not (row["figure"].startswith("psr") or row["figure"] == "return")
+        better, worse = (hi < 0, lo > 0) if lower_better else (lo > 0, hi < 0)
+        return 1 if better else -1 if worse else 0
+    return None
 
 
 WORDS = {1: "yes", -1: "no", 0: "inconclusive", None: "–"}

@@ -427,7 +427,9 @@ fn observation_layouts_through_the_binary() {
 /// seeds each, the figures computed by hand. MA-HEAD-Net P1 {1, 2 | 3, 4}: mean 2.5, IQM
 /// mean(2, 3) = 2.5. WI-Lyap {2, 3 | 4, 100}: mean 27.25, IQM mean(3, 4) = 3.5, one trap
 /// (100 > 3 × median 3.5); MA-HEAD-Net − WI-Lyap = −24.75; P(MA-HEAD-Net better) over the 16
-/// pairs = (4 + 3.5 + 2.5 + 1.5)/16 = 0.71875.
+/// pairs = (4 + 3.5 + 2.5 + 1.5)/16 = 0.71875. Run-level: seed means {1.5, 3.5} and {2.5, 52}:
+/// IQMs (two values, nothing trimmed) 2.5 and 27.25, P over the 4 pairs of seeds 3/4. With 2
+/// seeds the probabilities get no interval (10 seeds a side are needed).
 #[test]
 fn stats_through_the_binary() {
     use trainer::experiment::{EvalEpisode, JobResult};
@@ -492,17 +494,23 @@ fn stats_through_the_binary() {
     let (mhn, wi) = (row("ma-head-net"), row("wi-lyap"));
     assert_eq!(mhn[3], "2 × 2");
     assert!(
-        mhn[4].starts_with("2.5 [") && mhn[5].starts_with("2.5 ["),
+        mhn[4].starts_with("2.5 [") && mhn[5].starts_with("2.5 [") && mhn[6].starts_with("2.5 ["),
         "{mhn:?}"
     );
-    assert_eq!((mhn[6].as_str(), mhn[7].as_str()), ("0", "—"));
+    // Student t with 1 df on the seed means 1.5 and 3.5: 2.5 ± 12.706.
+    assert_eq!(mhn[4], "2.5 [-10.2, 15.2]");
+    assert_eq!((mhn[7].as_str(), mhn[8].as_str()), ("0", "—"));
     assert!(
-        wi[4].starts_with("27.2 [") && wi[5].starts_with("3.5 ["),
+        wi[4].starts_with("27.2 [") && wi[5].starts_with("3.5 [") && wi[6].starts_with("27.2 ["),
         "{wi:?}"
     );
-    assert_eq!(wi[6], "1");
-    assert!(wi[7].starts_with("-24.8 ["), "{wi:?}");
-    assert!(wi[8].starts_with("0.72 ["), "{wi:?}");
+    assert_eq!(wi[7], "1");
+    assert!(wi[8].starts_with("-24.8 ["), "{wi:?}");
+    assert_eq!(
+        (wi[9].as_str(), wi[10].as_str()),
+        ("0.72", "0.75"),
+        "{wi:?}"
+    );
     // An unknown reference and a missing point are errors naming them.
     for (args, needle) in [
         (vec!["--point", point, "--reference", "nope"], "nope"),

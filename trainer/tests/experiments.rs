@@ -95,21 +95,31 @@ fn quick_protocol_of_every_experiment_writes_complete_files() {
                 col(&h, "mean_lo"),
                 col(&h, "mean_hi"),
             );
+            let seeds = col(&h, "seeds");
             for r in &rows {
                 if r[m] == "ma-head-net" {
                     assert_eq!(r[p], "", "{r:?}");
                 } else {
                     let v: f64 = r[p].parse().unwrap();
                     assert!((0.0..=1.0).contains(&v), "{r:?}");
+                    // Mean(MA-HEAD-Net) − mean(method) is there; its interval and the
+                    // probability's need more seeds than one.
+                    assert!(is_number(&r[col(&h, "ma_head_net_minus")]), "{r:?}");
+                    assert_eq!(r[col(&h, "p_lo")], "", "{r:?}");
                 }
-                let (l, u, v): (f64, f64, f64) = (
-                    r[lo].parse().unwrap(),
-                    r[hi].parse().unwrap(),
-                    r[col(&h, "mean")].parse().unwrap(),
-                );
-                assert!(l <= u && is_number(&r[col(&h, "iqm")]), "{r:?}");
-                // One seed of few episodes: the interval brackets the mean.
-                assert!(l <= v + 1e-9 && v <= u + 1e-9, "{r:?}");
+                assert!(is_number(&r[col(&h, "mean")]) && is_number(&r[col(&h, "iqm")]));
+                assert!(is_number(&r[col(&h, "run_iqm")]), "{r:?}");
+                if r[seeds] == "1" {
+                    // One seed: an interval over seeds needs two.
+                    assert!(r[lo].is_empty() && r[hi].is_empty(), "{r:?}");
+                } else {
+                    let (l, u, v): (f64, f64, f64) = (
+                        r[lo].parse().unwrap(),
+                        r[hi].parse().unwrap(),
+                        r[col(&h, "mean")].parse().unwrap(),
+                    );
+                    assert!(l <= v + 1e-9 && v <= u + 1e-9, "{r:?}");
+                }
             }
             let table = read(&dir.join("table.md"));
             assert_eq!(table.matches("| MA-HEAD-Net |").count(), n_pts);

@@ -126,9 +126,8 @@ fn aoi_psr_claims(points: &[(String, PerMethodLevels)]) -> Output {
             let mut row = vec![Cell::text(point), Cell::text(m.label())];
             for (k, (first, fin)) in per_curve.iter().enumerate() {
                 let d: Vec<f64> = fin.iter().zip(first).map(|(b, a)| b - a).collect();
-                let seed = (k as u64) << 40 ^ 1 << 32 ^ m.index() as u64;
-                row.push(match seed_level(&d, seed) {
-                    Some((v, lo, hi)) => Cell::Interval(v, lo, hi, digits(k)),
+                row.push(match seed_level(&d) {
+                    Some(e) => Cell::estimate(e, digits(k)),
                     None => Cell::Missing,
                 });
             }
@@ -137,11 +136,10 @@ fn aoi_psr_claims(points: &[(String, PerMethodLevels)]) -> Output {
                 continue;
             };
             let mut row = vec![Cell::text(point), Cell::text(m.label())];
-            for (k, ((rf, rl), (f, l))) in r.iter().zip(per_curve).take(2).enumerate() {
-                for (j, (a, b)) in [(rf, f), (rl, l)].into_iter().enumerate() {
-                    let seed = ((2 * k + j) as u64) << 40 ^ m.index() as u64;
-                    row.push(match seed_gap(a, b, seed) {
-                        Some((v, lo, hi)) => Cell::Interval(v, lo, hi, 1),
+            for ((rf, rl), (f, l)) in r.iter().zip(per_curve).take(2) {
+                for (a, b) in [(rf, f), (rl, l)] {
+                    row.push(match seed_gap(a, b) {
+                        Some(e) => Cell::estimate(e, 1),
                         None => Cell::Missing,
                     });
                 }
@@ -168,7 +166,7 @@ fn aoi_psr_claims(points: &[(String, PerMethodLevels)]) -> Output {
                     heading: Some("MA-HEAD-Net against each other learned method".into()),
                     text: Some(
                         "The difference of the seeds' means (negative = MA-HEAD-Net's AoI lower) and its\n\
-                         percentile bootstrap 95 % interval, each method's seeds resampled."
+                         Welch t 95 % interval over the seeds."
                             .into(),
                     ),
                     table: gaps,
@@ -176,7 +174,7 @@ fn aoi_psr_claims(points: &[(String, PerMethodLevels)]) -> Output {
                 Section {
                     heading: Some("Each method's change during training".into()),
                     text: Some(
-                        "final − first 10, the mean over seeds and its percentile bootstrap 95 % interval over\n\
+                        "final − first 10, the mean over seeds and its Student t 95 % interval over\n\
                          the seeds (negative = AoI lowered; positive = PSR raised)."
                             .into(),
                     ),
@@ -271,9 +269,8 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
         for (m, values) in per_seed.iter().filter(|(m, _)| *m != REFERENCE) {
             let mut row = vec![Cell::text(&point.id), Cell::text(m.label())];
             for k in 0..3 {
-                let seed = (k as u64) << 40 ^ m.index() as u64;
-                row.push(match seed_gap(&reference[k], &values[k], seed) {
-                    Some((d, lo, hi)) => Cell::Interval(d, lo, hi, 0),
+                row.push(match seed_gap(&reference[k], &values[k]) {
+                    Some(e) => Cell::estimate(e, 0),
                     None => Cell::Missing,
                 });
             }
@@ -304,8 +301,8 @@ pub fn training_curves(exp: Experiment, results: &Results, got: &Curves) -> Vec<
                         heading: Some("MA-HEAD-Net against each other learned method".into()),
                         text: Some(
                             "The difference of the seeds' means (returns: positive = MA-HEAD-Net higher; episodes\n\
-                             to 90 %: negative = MA-HEAD-Net sooner) and its percentile bootstrap 95 % interval,\n\
-                             each method's seeds resampled."
+                             to 90 %: negative = MA-HEAD-Net sooner) and its Welch t 95 % interval over\n\
+                             the seeds."
                                 .into(),
                         ),
                         table: gaps,
@@ -412,9 +409,12 @@ mod tests {
     fn levels_by_hand() {
         let run: Vec<f64> = (1..=20).map(f64::from).collect();
         assert_eq!(levels(&[run, vec![]]), (vec![5.5], vec![19.5]));
-        // Two seeds whose drops are 1 and 3: a change of 2 with the interval [1, 3] (as the
-        // seed gap's hand case, against a level of 0).
-        assert_eq!(seed_level(&[1.0, 3.0], 5), Some((2.0, 1.0, 3.0)));
+        // Two seeds whose drops are 1 and 3: a change of 2, standard error 1, t(1 df) =
+        // 12.706: [−10.706, 14.706].
+        let (v, lo, hi) = seed_level(&[1.0, 3.0]).unwrap();
+        assert!(
+            (v - 2.0).abs() < 1e-12 && (lo + 10.706).abs() < 1e-9 && (hi - 14.706).abs() < 1e-9
+        );
     }
 
     /// MA-HEAD-Net's LP AoI falls from 10 to 5 s in both seeds, MAPPO's stays at 40 s: the

@@ -3,18 +3,23 @@
 //! rule reliance are in `curves`). Built from loaded results ([`super::load`]); rendered by
 //! [`super::table`].
 //!
-//! The statistics follow `rliable` (Agarwal et al., NeurIPS 2021; [`super::rliable`]): per
-//! method and point, the mean and the interquartile mean over every evaluation episode of every
-//! seed, each with a percentile bootstrap 95 % interval that resamples the seeds and, inside
-//! each drawn seed, its episodes ([`Resample::Runs`]: the seed-to-seed spread, which decides
-//! more than the methods here, is in the interval); and MA-HEAD-Net's probability of
-//! improvement over each other method with its interval from the same bootstrap.
+//! The statistics (issue 39, [`super::seed_intervals`]: every interval treats the seed as the
+//! unit of replication, and its coverage is checked by simulation): per method and point, the
+//! mean over seed means with its Student t interval, the interquartile mean over every
+//! episode (episode-level) and over the seed means (run-level, `rliable`'s IQM: Agarwal et
+//! al., NeurIPS 2021), each with a jackknife-over-seeds t interval; against MA-HEAD-Net the
+//! difference of means with its Welch interval, and the probability of improvement over
+//! pairs of episodes (episode-level) and over pairs of seeds (run-level, `rliable`'s), whose
+//! intervals are reported only with 10 seeds a side or more ([`MIN_SEEDS_FOR_P`]: below, no
+//! interval for them reaches its coverage).
 
 use super::define::{Experiment, MethodId, Point};
 use super::job_result::{episodes, EvalEpisode, Figure, JobResult, COLLISIONS, FIGURES};
 use super::load::Results;
-use super::rliable::{bootstrap_ci, iqm, mean, pooled, prob_improvement, Resample};
-use super::rliable::{Estimate, REPS};
+use super::rliable::{pooled, Estimate};
+use super::seed_intervals::{
+    difference_ci, improvement as episode_improvement, iqm_ci, mean_ci, run_improvement, run_iqm_ci,
+};
 use super::table::{Align, Cell, Doc, Output, Section, Table};
 use crate::plot::{Chart, Series};
 use host_sim::run::mean_ci95;
@@ -37,55 +42,35 @@ fn runs_of(rs: &[JobResult], f: fn(&EvalEpisode) -> f64) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The seed of one bootstrap: FNV-1a over the names that identify it, so that a table
-/// regenerates byte-identical and no two intervals share their draws.
-fn boot_seed(parts: &[&str]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for b in p.bytes().chain([0xff]) {
-            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    h
-}
+/// Seeds a side from which the probability of improvement gets an interval (its coverage is
+/// ≥ 93 % at 10 seeds, not at 3 or 5: [`super::seed_intervals::improvement`]).
+pub const MIN_SEEDS_FOR_P: usize = 10;
 
-/// Mean and IQM over every episode of every run, with their intervals.
+/// Mean and IQMs of a method's runs, with their intervals.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stats {
-    /// The mean and its 95 % interval.
+    /// The mean over seed means and its Student t 95 % interval.
     pub mean: Estimate,
-    /// The interquartile mean and its 95 % interval.
+    /// The interquartile mean over every episode and its jackknife 95 % interval.
     pub iqm: Estimate,
+    /// The interquartile mean over the seed means (run-level) and its jackknife interval.
+    pub run_iqm: Estimate,
 }
 
-/// The [`Stats`] of `runs` (NaN for none), bootstrap seeded by `seed`.
-pub fn stats(runs: &[Vec<f64>], seed: u64) -> Stats {
-    let all = pooled(runs);
-    if all.is_empty() {
-        let nan = (f64::NAN, f64::NAN, f64::NAN);
-        return Stats {
-            mean: nan,
-            iqm: nan,
-        };
-    }
-    let est = |f: fn(&[f64]) -> f64, s: u64| {
-        let (lo, hi) = bootstrap_ci(&[runs], Resample::Runs, REPS, s, |d| f(&d[0]));
-        (f(&all), lo, hi)
-    };
+/// The [`Stats`] of `runs` (NaN for none).
+pub fn stats(runs: &[Vec<f64>]) -> Stats {
     Stats {
-        mean: est(mean, seed),
-        iqm: est(iqm, seed ^ 1),
+        mean: mean_ci(runs),
+        iqm: iqm_ci(runs),
+        run_iqm: run_iqm_ci(runs),
     }
 }
 
-/// The probability that an episode of `reference` is better than one of `other` (lower when
-/// `lower_better`, else higher), ties half, with its interval from the same bootstrap.
-pub fn improvement(
-    reference: &[Vec<f64>],
-    other: &[Vec<f64>],
-    lower_better: bool,
-    seed: u64,
-) -> Estimate {
+/// `reference` against `other`: the probability that an episode of `reference` is better
+/// than one of `other` (lower when `lower_better`, else higher; ties half) and that a seed's
+/// mean is, each with its interval where both have [`MIN_SEEDS_FOR_P`] seeds (else NaN
+/// bounds), and mean(reference) − mean(other) with its Welch interval.
+pub fn versus(reference: &[Vec<f64>], other: &[Vec<f64>], lower_better: bool) -> Versus {
     let sign = if lower_better { 1.0 } else { -1.0 };
     let flip = |runs: &[Vec<f64>]| -> Vec<Vec<f64>> {
         runs.iter()
@@ -93,9 +78,30 @@ pub fn improvement(
             .collect()
     };
     let (a, b) = (flip(reference), flip(other));
-    let p = |d: &[Vec<f64>]| prob_improvement(&d[0], &d[1]);
-    let (lo, hi) = bootstrap_ci(&[&a, &b], Resample::Runs, REPS, seed, p);
-    (prob_improvement(&pooled(&a), &pooled(&b)), lo, hi)
+    let enough = reference.len().min(other.len()) >= MIN_SEEDS_FOR_P;
+    let gate = |(v, lo, hi): Estimate| {
+        if enough {
+            (v, lo, hi)
+        } else {
+            (v, f64::NAN, f64::NAN)
+        }
+    };
+    Versus {
+        p: gate(episode_improvement(&a, &b)),
+        p_run: gate(run_improvement(&a, &b)),
+        difference: difference_ci(reference, other),
+    }
+}
+
+/// [`versus`]'s figures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Versus {
+    /// Episode-level probability of improvement.
+    pub p: Estimate,
+    /// Run-level probability of improvement (pairs of seeds).
+    pub p_run: Estimate,
+    /// mean(reference) − mean(other), Welch.
+    pub difference: Estimate,
 }
 
 /// The runs of [`REFERENCE`] at `point`, if it has any.
@@ -111,11 +117,14 @@ fn reference_runs(
 }
 
 const STATS_HEADER: &str = "experiment,point,x,method,figure,seeds,episodes,mean,mean_lo,mean_hi,\
-iqm,iqm_lo,iqm_hi,p_ma_head_net_better,p_lo,p_hi";
+iqm,iqm_lo,iqm_hi,p_ma_head_net_better,p_lo,p_hi,run_iqm,run_iqm_lo,run_iqm_hi,\
+p_run_ma_head_net_better,p_run_lo,p_run_hi,ma_head_net_minus,minus_lo,minus_hi";
 
-/// `stats.csv`: one row per point × method × figure, over every evaluation episode of every
-/// seed: mean and IQM with their bootstrap 95 % intervals, and the probability that
-/// MA-HEAD-Net is better with its interval (empty on its own rows).
+/// `stats.csv`: one row per point × method × figure ([`Stats`], [`Versus`]; the module docs):
+/// mean, episode-level IQM, the probability that MA-HEAD-Net is better (episode-level), the
+/// run-level IQM and probability, and mean(MA-HEAD-Net) − mean(method), each with its 95 %
+/// interval (the comparisons empty on MA-HEAD-Net's own rows, the probabilities' intervals
+/// empty below [`MIN_SEEDS_FOR_P`] seeds).
 pub fn stats_table(exp: Experiment, results: &Results) -> Table {
     let mut t = Table::with_header(STATS_HEADER);
     let (_, x) = exp.x_axis();
@@ -125,8 +134,7 @@ pub fn stats_table(exp: Experiment, results: &Results) -> Table {
             if runs.is_empty() {
                 continue;
             }
-            let seed = boot_seed(&[exp.name(), &point.id, m.name(), col]);
-            let st = stats(&runs, seed);
+            let st = stats(&runs);
             let mut r = vec![
                 Cell::text(exp.name()),
                 Cell::text(&point.id),
@@ -136,17 +144,28 @@ pub fn stats_table(exp: Experiment, results: &Results) -> Table {
                 Cell::Int(runs.len() as u64),
                 Cell::Int(runs.iter().map(Vec::len).sum::<usize>() as u64),
             ];
-            for (v, lo, hi) in [st.mean, st.iqm] {
-                r.extend([Cell::Num(v), Cell::Num(lo), Cell::Num(hi)]);
-            }
-            match reference_runs(results, point, f).filter(|_| *m != REFERENCE) {
-                Some(reference) => {
-                    let (p, lo, hi) =
-                        improvement(&reference, &runs, lower_is_better(col), seed ^ 2);
-                    r.extend([Cell::Num(p), Cell::Num(lo), Cell::Num(hi)]);
+            // NaN (no interval from one seed) is an empty field.
+            let num = |v: f64| {
+                if v.is_nan() {
+                    Cell::Missing
+                } else {
+                    Cell::Num(v)
                 }
-                None => r.extend([Cell::Missing, Cell::Missing, Cell::Missing]),
+            };
+            for (v, lo, hi) in [st.mean, st.iqm] {
+                r.extend([num(v), num(lo), num(hi)]);
             }
+            let vs = reference_runs(results, point, f)
+                .filter(|_| *m != REFERENCE)
+                .map(|reference| versus(&reference, &runs, lower_is_better(col)));
+            let three = |e: Option<Estimate>| match e {
+                Some((v, lo, hi)) => [num(v), num(lo), num(hi)],
+                None => [Cell::Missing, Cell::Missing, Cell::Missing],
+            };
+            r.extend(three(vs.map(|v| v.p)));
+            r.extend([num(st.run_iqm.0), num(st.run_iqm.1), num(st.run_iqm.2)]);
+            r.extend(three(vs.map(|v| v.p_run)));
+            r.extend(three(vs.map(|v| v.difference)));
             t.push(r);
         }
     }
@@ -218,9 +237,10 @@ pub fn results_table(exp: Experiment, results: &Results) -> Table {
     t
 }
 
-/// `table.md`: per point, every method's five headline figures: the mean with its bootstrap
-/// 95 % interval, P1's IQM with its interval, and the probability that MA-HEAD-Net's P1 is
-/// lower (better) with its interval. The IQM of the other figures is in `stats.csv`.
+/// `table.md`: per point, every method's five headline figures: the mean with its t 95 %
+/// interval, P1's IQM with its interval, and the probability that MA-HEAD-Net's P1 is lower
+/// (better), with its interval at [`MIN_SEEDS_FOR_P`] seeds or more. The other figures' IQMs
+/// and the run-level ones are in `stats.csv`.
 pub fn summary(exp: Experiment, results: &Results) -> Doc {
     let mut sections: Vec<Section> = Vec::new();
     let figures = headline_figures(exp);
@@ -244,28 +264,24 @@ pub fn summary(exp: Experiment, results: &Results) -> Doc {
         let interval = |(v, lo, hi): Estimate, p: usize| {
             if v.is_nan() {
                 Cell::Missing
+            } else if lo.is_nan() || hi.is_nan() {
+                Cell::Fixed(v, p)
             } else {
                 Cell::Interval(v, lo, hi, p)
             }
         };
         for (k, (col, _, f)) in figures.iter().enumerate() {
-            let st = stats(
-                &runs_of(rs, *f),
-                boot_seed(&[exp.name(), &point.id, m.name(), col]),
-            );
+            let st = stats(&runs_of(rs, *f));
             let p = if col.starts_with("psr") { 3 } else { 1 };
             row.push(interval(st.mean, p));
             if k == 0 {
                 row.push(interval(st.iqm, p));
             }
         }
-        let (col, _, f) = figures[0];
-        let seed = boot_seed(&[exp.name(), &point.id, m.name(), col]) ^ 2;
+        let (_, _, f) = figures[0];
         row.push(
             match reference_runs(results, point, f).filter(|_| *m != REFERENCE && !rs.is_empty()) {
-                Some(reference) => {
-                    interval(improvement(&reference, &runs_of(rs, f), true, seed), 2)
-                }
+                Some(reference) => interval(versus(&reference, &runs_of(rs, f), true).p, 2),
                 None => Cell::Missing,
             },
         );
@@ -275,8 +291,8 @@ pub fn summary(exp: Experiment, results: &Results) -> Doc {
     }
     Doc {
         title: format!(
-            "{} — greedy evaluation on held-out seeds (estimate [bootstrap 95 % interval], \
-             seeds and their episodes resampled)",
+            "{} — greedy evaluation on held-out seeds (estimate [95 % interval over seeds]: \
+             mean t, IQM jackknife; P(better) with an interval from 10 seeds a side)",
             exp.name()
         ),
         sections,
@@ -303,8 +319,7 @@ pub fn sweep_charts(exp: Experiment, results: &Results) -> Vec<Output> {
                 if runs.is_empty() {
                     continue;
                 }
-                let (mean, lo, hi) =
-                    stats(&runs, boot_seed(&[exp.name(), &point.id, m.name(), col])).mean;
+                let (mean, lo, hi) = mean_ci(&runs);
                 pts.push((x(point) + dodge(m), mean));
                 err.push((lo, hi));
             }
@@ -421,30 +436,46 @@ fn seeds_note(results: &Results) -> String {
 mod tests {
     use super::*;
 
-    #[test]
-    fn bootstrap_seeds_differ_by_name_and_repeat() {
-        assert_eq!(boot_seed(&["a", "b"]), boot_seed(&["a", "b"]));
-        assert_ne!(boot_seed(&["a", "b"]), boot_seed(&["ab", ""]));
-        assert_ne!(boot_seed(&["a", "b"]), boot_seed(&["b", "a"]));
-    }
-
-    /// Hand-computed: two seeds of constant episodes 1 and 3 give mean and IQM 2, both
-    /// intervals [1, 3] (a replicate draws both seeds the same with probability ½); a
-    /// reference always 0 is better than every episode (P = 1 [1, 1]); on a
-    /// higher-is-better figure the same reference is worse (P = 0 [0, 0]).
+    /// Hand-computed: two seeds of constant episodes 1 and 3. Seed means 1 and 3: mean 2,
+    /// standard error √2/√2 = 1, t(1 df) = 12.706, so [−10.706, 14.706]; the IQM over the eight
+    /// episodes keeps 1, 1, 3, 3 = 2, and leaving either seed out gives 3 or 1: jackknife
+    /// standard error √(½ · 2) = 1 with 2 − 0 − 1 = 1 df, the same interval. A reference always
+    /// 0 is better than every episode (P = 1, no interval with 2 seeds), worse on a
+    /// higher-is-better figure (0); mean(0) − mean = −2, Welch standard error 1 with 1 df.
     #[test]
     fn statistics_by_hand() {
         let runs = vec![vec![1.0; 4], vec![3.0; 4]];
-        let s = stats(&runs, 7);
-        assert_eq!(s.mean, (2.0, 1.0, 3.0));
-        assert_eq!(s.iqm, (2.0, 1.0, 3.0));
+        let s = stats(&runs);
+        let close = |a: Estimate, b: Estimate| {
+            (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12 && (a.2 - b.2).abs() < 1e-12
+        };
+        assert!(close(s.mean, (2.0, -10.706, 14.706)), "{:?}", s.mean);
+        assert!(close(s.iqm, (2.0, -10.706, 14.706)), "{:?}", s.iqm);
+        assert!(close(s.run_iqm, (2.0, -10.706, 14.706)), "{:?}", s.run_iqm);
         let zero = vec![vec![0.0; 4]; 2];
-        assert_eq!(improvement(&zero, &runs, true, 3), (1.0, 1.0, 1.0));
-        assert_eq!(improvement(&zero, &runs, false, 3), (0.0, 0.0, 0.0));
+        let v = versus(&zero, &runs, true);
+        assert_eq!(v.p.0, 1.0);
+        assert!(v.p.1.is_nan() && v.p.2.is_nan() && v.p_run.1.is_nan());
+        assert!(
+            close(v.difference, (-2.0, -14.706, 10.706)),
+            "{:?}",
+            v.difference
+        );
+        assert_eq!(versus(&zero, &runs, false).p.0, 0.0);
         // A method against itself: every pair of equal scores counts half, pairs 1 < 3 and
         // 3 > 1 balance, so the point estimate is exactly ½.
-        assert_eq!(improvement(&runs, &runs, true, 3).0, 0.5);
-        assert!(stats(&[], 1).mean.0.is_nan());
+        assert_eq!(versus(&runs, &runs, true).p.0, 0.5);
+        // With 10 seeds a side the probability gets its interval.
+        let ten: Vec<Vec<f64>> = (0..10).map(|s| vec![f64::from(s); 3]).collect();
+        let shifted: Vec<Vec<f64>> = (0..10).map(|s| vec![f64::from(s) + 5.0; 3]).collect();
+        let v = versus(&ten, &shifted, true);
+        assert!(v.p.1 < v.p.0 && v.p.0 < v.p.2, "{:?}", v.p);
+        assert!(
+            v.p_run.1 < v.p_run.0 && v.p_run.0 < v.p_run.2,
+            "{:?}",
+            v.p_run
+        );
+        assert!(stats(&[]).mean.0.is_nan());
         assert!(lower_is_better("objective") && lower_is_better("aoi_sp_s"));
         assert!(!lower_is_better("psr_lp") && !lower_is_better("return"));
     }

@@ -1,14 +1,17 @@
-//! `trainer stats`: every method's held-out P1 at a point, with interval estimates
-//! ([`super::rliable`]): mean and IQM with bootstrap 95 % intervals over runs, the trap
-//! episodes, and for the reference method (MA-HEAD-Net) against each other the difference of
-//! means and the probability of improvement, each with its interval.
+//! `trainer stats`: every method's held-out P1 at a point, with interval estimates over seeds
+//! ([`super::seed_intervals`], coverage checked by simulation): the mean (t), the IQM over
+//! episodes and over seed means (run-level; jackknife), the trap episodes, and for the
+//! reference method (MA-HEAD-Net) against each other the difference of means (Welch) and the
+//! probability of improvement over episode pairs and over seed pairs (run-level), their
+//! intervals from 10 seeds a side ([`super::figures::MIN_SEEDS_FOR_P`]).
 //!
 //! Reads a jobs directory (`<jobs>/<point>/<method>/seed<s>/`): a learned job's
 //! `manifest.json` (its int8 evaluation, or f32 where there is none or when asked), else its
 //! `eval.json` (the heuristics, evaluated on the same held-out episodes).
 
+use super::figures::{stats, versus, Versus};
 use super::job_result::{EvalEpisode, JobResult};
-use super::rliable::{bootstrap_ci, iqm, mean, pooled, prob_improvement, Estimate, Resample, REPS};
+use super::rliable::{pooled, Estimate};
 use crate::error::{At, Error, Result};
 use crate::train::Manifest;
 use std::path::Path;
@@ -111,53 +114,42 @@ pub struct Row {
     pub episodes: usize,
     /// Mean P1 and its interval.
     pub mean: Estimate,
-    /// IQM of P1 and its interval.
+    /// IQM of P1 over every episode and its interval.
     pub iqm: Estimate,
+    /// IQM of the seeds' mean P1 (run-level) and its interval.
+    pub run_iqm: Estimate,
     /// Episodes above [`TRAP_FACTOR`] × the method's median.
     pub traps: usize,
-    /// Against the reference: mean(reference) − mean(this) and its interval (negative: the
-    /// reference is better), and P(reference better than this) and its interval; `None` on
-    /// the reference's own row.
-    pub vs_reference: Option<(Estimate, Estimate)>,
+    /// Against the reference: mean(reference) − mean(this) (negative: the reference is
+    /// better) and P(reference better than this), episode- and run-level; `None` on the
+    /// reference's own row.
+    pub vs_reference: Option<Versus>,
 }
 
-/// The rows of a point: every method's estimates, and each against `reference`. Seeded
-/// (`seed`): the same scores give the same intervals.
-pub fn rows(scores: &[MethodScores], reference: &str, seed: u64) -> Vec<Row> {
+/// The rows of a point: every method's estimates, and each against `reference`
+/// (deterministic: no resampling).
+pub fn rows(scores: &[MethodScores], reference: &str) -> Vec<Row> {
     let refs = scores.iter().find(|m| m.method == reference);
     scores
         .iter()
-        .enumerate()
-        .map(|(i, m)| {
+        .map(|m| {
             let all = pooled(&m.runs);
-            let s = seed ^ (i as u64) << 32;
-            let ci = |f: fn(&[f64]) -> f64| {
-                let (lo, hi) = bootstrap_ci(&[&m.runs], Resample::Runs, REPS, s, |d| f(&d[0]));
-                (f(&all), lo, hi)
-            };
+            let st = stats(&m.runs);
             let mut sorted = all.clone();
             sorted.sort_by(f64::total_cmp);
             let median = super::rliable::quantile(&sorted, 0.5);
             let traps = all.iter().filter(|&&x| x > TRAP_FACTOR * median).count();
-            let vs_reference = refs.filter(|r| r.method != m.method).map(|r| {
-                let ra = pooled(&r.runs);
-                let d = |d: &[Vec<f64>]| mean(&d[0]) - mean(&d[1]);
-                let p = |d: &[Vec<f64>]| prob_improvement(&d[0], &d[1]);
-                let both: [&[Vec<f64>]; 2] = [&r.runs, &m.runs];
-                let (dl, dh) = bootstrap_ci(&both, Resample::Runs, REPS, s ^ 1, d);
-                let (pl, ph) = bootstrap_ci(&both, Resample::Runs, REPS, s ^ 2, p);
-                (
-                    (mean(&ra) - mean(&all), dl, dh),
-                    (prob_improvement(&ra, &all), pl, ph),
-                )
-            });
+            let vs_reference = refs
+                .filter(|r| r.method != m.method)
+                .map(|r| versus(&r.runs, &m.runs, true));
             Row {
                 method: m.method.clone(),
                 path: m.path,
                 seeds: m.runs.len(),
                 episodes: all.len(),
-                mean: ci(mean),
-                iqm: ci(iqm),
+                mean: st.mean,
+                iqm: st.iqm,
+                run_iqm: st.run_iqm,
                 traps,
                 vs_reference,
             }
@@ -167,29 +159,45 @@ pub fn rows(scores: &[MethodScores], reference: &str, seed: u64) -> Vec<Row> {
 
 /// The markdown table of a point.
 pub fn markdown(point: &str, reference: &str, rows: &[Row]) -> String {
-    let f = |(v, lo, hi): Estimate| format!("{v:.1} [{lo:.1}, {hi:.1}]");
-    let p = |(v, lo, hi): Estimate| format!("{v:.2} [{lo:.2}, {hi:.2}]");
+    let f = |(v, lo, hi): Estimate| {
+        if lo.is_nan() {
+            format!("{v:.1}")
+        } else {
+            format!("{v:.1} [{lo:.1}, {hi:.1}]")
+        }
+    };
+    // A probability's interval only from 10 seeds a side (NaN bounds below).
+    let p = |(v, lo, hi): Estimate| {
+        if lo.is_nan() {
+            format!("{v:.2}")
+        } else {
+            format!("{v:.2} [{lo:.2}, {hi:.2}]")
+        }
+    };
     let mut s = format!(
-        "### {point}\n\n| method | path | seeds × episodes | mean P1 [95 % CI] | IQM P1 [95 % CI] \
-         | traps (> {TRAP_FACTOR}× median) | {reference} − method, mean [95 % CI] \
-         | P({reference} better) [95 % CI] |\n| --- | --- | --- | --- | --- | ---: | --- | --- |\n"
+        "### {point}\n\n| method | path | seeds × episodes | mean P1 [95 % CI] | IQM P1, episodes \
+         [95 % CI] | IQM P1, seed means [95 % CI] | traps (> {TRAP_FACTOR}× median) \
+         | {reference} − method, mean [95 % CI] | P({reference} better), episodes \
+         | P({reference} better), seeds |\n| --- | --- | --- | --- | --- | --- | ---: | --- | --- | --- |\n"
     );
     for r in rows {
-        let (d, pi) = match r.vs_reference {
-            Some((d, pi)) => (f(d), p(pi)),
-            None => ("—".into(), "—".into()),
+        let (d, pi, pr) = match r.vs_reference {
+            Some(v) => (f(v.difference), p(v.p), p(v.p_run)),
+            None => ("—".into(), "—".into(), "—".into()),
         };
         s.push_str(&format!(
-            "| {} | {} | {} × {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} × {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.method,
             r.path,
             r.seeds,
             r.episodes / r.seeds.max(1),
             f(r.mean),
             f(r.iqm),
+            f(r.run_iqm),
             r.traps,
             d,
-            pi
+            pi,
+            pr
         ));
     }
     s

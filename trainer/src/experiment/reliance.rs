@@ -21,8 +21,8 @@ fn drop_gaps(drops: &[(String, usize, f64, Vec<f64>)]) -> Table {
         ("larger", Align::Left),
         ("drop(to) − drop(from)", Align::Right),
     ]);
-    for (i, (a, ka, da, xa)) in drops.iter().enumerate() {
-        for (j, (b, kb, db, xb)) in drops.iter().enumerate() {
+    for (a, ka, da, xa) in drops {
+        for (b, kb, db, xb) in drops {
             let what = if ka == kb && db > da {
                 "d"
             } else if da == db && kb > ka {
@@ -30,13 +30,12 @@ fn drop_gaps(drops: &[(String, usize, f64, Vec<f64>)]) -> Table {
             } else {
                 continue;
             };
-            let seed = (i as u64) << 20 ^ j as u64;
             t.push(vec![
                 Cell::text(a),
                 Cell::text(b),
                 Cell::text(what),
-                match seed_gap(xb, xa, seed) {
-                    Some((v, lo, hi)) => Cell::Interval(v, lo, hi, 3),
+                match seed_gap(xb, xa) {
+                    Some(e) => Cell::estimate(e, 3),
                     None => Cell::Missing,
                 },
             ]);
@@ -138,8 +137,8 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                     Cell::Fixed(first, 3),
                     Cell::Fixed(last, 3),
                     Cell::Fixed(first - last, 3),
-                    match seed_level(&per_seed, pi as u64) {
-                        Some((v, lo, hi)) => Cell::Interval(v, lo, hi, 3),
+                    match seed_level(&per_seed) {
+                        Some(e) => Cell::estimate(e, 3),
                         None => Cell::Missing,
                     },
                 ]);
@@ -177,7 +176,7 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                         text: Some(
                             "Reliance: the fusion weight on the rule prior, averaged over UAVs, heads and slots.\n\
                              first/last: mean over the first/last 10 % of training episodes (and over the seeds);\n\
-                             drop = first − last, with its percentile bootstrap 95 % interval over the seeds."
+                             drop = first − last, with its Student t 95 % interval over the seeds."
                                 .into(),
                         ),
                         table: claims,
@@ -186,8 +185,8 @@ pub fn reliance(exp: Experiment, got: &Curves) -> Result<Vec<Output>> {
                         heading: Some("Larger and denser".into()),
                         text: Some(
                             "The drop at the larger (same K) or denser (same d) point minus the drop at the other,\n\
-                             the difference of the seeds' means and its percentile bootstrap 95 % interval (each\n\
-                             point's seeds resampled); positive = reliance falls more there."
+                             the difference of the seeds' means and its Welch t 95 % interval over the\n\
+                             seeds; positive = reliance falls more there."
                                 .into(),
                         ),
                         table: drop_gaps(&drops),

@@ -111,24 +111,25 @@ pub const REPS: usize = 2000;
 /// A point estimate with its 95 % interval: (value, low, high).
 pub type Estimate = (f64, f64, f64);
 
-/// mean(a) − mean(b) of two methods' per-seed values with its percentile bootstrap 95 %
-/// interval (each method's seeds resampled); `None` when either has none.
-pub fn seed_gap(a: &[f64], b: &[f64], seed: u64) -> Option<Estimate> {
+/// mean(a) − mean(b) of two methods' per-seed values with its Welch t 95 % interval
+/// ([`super::seed_intervals::difference_ci`]; NaN bounds below two seeds a side); `None` when
+/// either has none.
+pub fn seed_gap(a: &[f64], b: &[f64]) -> Option<Estimate> {
     if a.is_empty() || b.is_empty() {
         return None;
     }
     let runs = |v: &[f64]| -> Vec<Vec<f64>> { v.iter().map(|&x| vec![x]).collect() };
-    let (ra, rb) = (runs(a), runs(b));
-    let (lo, hi) = bootstrap_ci(&[&ra, &rb], Resample::Runs, REPS, seed, |d| {
-        mean(&d[0]) - mean(&d[1])
-    });
-    Some((mean(a) - mean(b), lo, hi))
+    Some(super::seed_intervals::difference_ci(&runs(a), &runs(b)))
 }
 
-/// mean(a) − 0 of per-seed values with its percentile bootstrap 95 % interval over the seeds
-/// (the one-sample case of [`seed_gap`]).
-pub fn seed_level(a: &[f64], seed: u64) -> Option<Estimate> {
-    seed_gap(a, &[0.0], seed)
+/// The mean of per-seed values with its Student t 95 % interval over the seeds
+/// ([`super::seed_intervals::mean_ci`]); `None` without seeds.
+pub fn seed_level(a: &[f64]) -> Option<Estimate> {
+    if a.is_empty() {
+        return None;
+    }
+    let runs: Vec<Vec<f64>> = a.iter().map(|&x| vec![x]).collect();
+    Some(super::seed_intervals::mean_ci(&runs))
 }
 
 #[cfg(test)]
@@ -198,12 +199,17 @@ mod tests {
         );
     }
 
-    /// Seeds {1, 3} against {0, 0}: the difference of means is 2; a replicate draws the first
-    /// method's two seeds as (1, 1), (1, 3), (3, 1) or (3, 3), means 1, 2, 2, 3, so the 2.5 %
-    /// and 97.5 % percentiles are 1 and 3.
+    /// Seeds {1, 3} against {0, 0}: the difference of means is 2; Welch: standard errors 1
+    /// and 0, Welch–Satterthwaite df = 1, t = 12.706: [−10.706, 14.706].
     #[test]
     fn the_seed_gap_by_hand() {
-        assert_eq!(seed_gap(&[1.0, 3.0], &[0.0, 0.0], 5), Some((2.0, 1.0, 3.0)));
-        assert_eq!(seed_gap(&[], &[1.0], 5), None);
+        let (v, lo, hi) = seed_gap(&[1.0, 3.0], &[0.0, 0.0]).unwrap();
+        assert!(
+            (v - 2.0).abs() < 1e-12 && (lo + 10.706).abs() < 1e-9 && (hi - 14.706).abs() < 1e-9
+        );
+        assert_eq!(seed_gap(&[], &[1.0]), None);
+        // One seed a side: the difference, no interval.
+        let (v, lo, _) = seed_gap(&[2.0], &[1.0]).unwrap();
+        assert!(v == 1.0 && lo.is_nan());
     }
 }

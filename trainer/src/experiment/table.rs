@@ -27,6 +27,18 @@ pub enum Cell {
 }
 
 impl Cell {
+    /// An estimate with this many decimals: its interval where it has one (`v [lo, hi]`), the
+    /// value alone where the bounds are NaN (too few seeds), nothing where the value is NaN.
+    pub fn estimate((v, lo, hi): (f64, f64, f64), digits: usize) -> Cell {
+        if v.is_nan() {
+            Cell::Missing
+        } else if lo.is_nan() || hi.is_nan() {
+            Cell::Fixed(v, digits)
+        } else {
+            Cell::Interval(v, lo, hi, digits)
+        }
+    }
+
     /// A text cell.
     pub fn text(s: impl Into<String>) -> Cell {
         Cell::Text(s.into())

@@ -165,11 +165,13 @@ pub enum Command {
     /// OUT/<experiment>/. Jobs (point × method × seed) live in OUT/jobs/ and are skipped when
     /// done, so an interrupted run resumes where it stopped.
     Experiment(ExperimentArgs),
-    /// Every method's held-out P1 at sweep points of a jobs directory, with interval estimates
-    /// (rliable's definitions): mean and IQM with bootstrap 95 % intervals over seeds (each
-    /// drawn seed's episodes resampled too), trap episodes (P1 > 3× the method's median), and
-    /// the reference method against each other one: the difference of means and the
-    /// probability of improvement, each with its interval. Markdown on stdout or --out.
+    /// Every method's held-out P1 at sweep points of a jobs directory, with 95 % intervals over
+    /// seeds (coverage checked by simulation, docs/results.md): the mean (Student t on seed
+    /// means), the IQM over episodes and over seed means (jackknife over seeds), trap episodes
+    /// (P1 > 3× the method's median), and the reference method against each other one: the
+    /// difference of means (Welch) and the probability of improvement over pairs of episodes
+    /// and over pairs of seeds, their intervals only with 10 seeds a side. Markdown on stdout
+    /// or --out.
     Stats {
         /// Jobs directory (`<jobs>/<point>/<method>/seed<s>/`, as `experiment` writes it).
         #[arg(long)]
@@ -183,9 +185,6 @@ pub enum Command {
         /// Learned methods' f32 evaluation instead of int8 (LSTM-MAPPO is always f32).
         #[arg(long)]
         f32: bool,
-        /// Seed of the bootstrap.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
         /// Write the markdown here instead of stdout.
         #[arg(long)]
         out: Option<String>,

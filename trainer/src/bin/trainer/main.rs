@@ -219,7 +219,6 @@ fn real_main() -> Result<()> {
             points,
             reference,
             f32,
-            seed,
             out,
         } => {
             use trainer::experiment::intervals::{load_point, markdown, rows};
@@ -230,7 +229,7 @@ fn real_main() -> Result<()> {
                 if !scores.iter().any(|m| m.method == reference) {
                     return Err(anyhow!("stats: {p}: no results of --reference {reference}"));
                 }
-                md.push_str(&markdown(p, &reference, &rows(&scores, &reference, seed)));
+                md.push_str(&markdown(p, &reference, &rows(&scores, &reference)));
                 md.push('\n');
             }
             match out {
