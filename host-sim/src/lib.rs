@@ -29,3 +29,4 @@ pub mod sim;
 pub mod summary;
 pub mod trace;
 pub mod traffic;
+pub mod view;

@@ -31,11 +31,29 @@ enum Command {
     Run(RunArgs),
     /// Run several policies on the same episode seeds and print one table.
     Compare(CompareArgs),
+    /// Draw one episode of a trace (`run --trace FILE`) as a picture: the GT map (type by
+    /// marker, colour by mean LP AoI), every UAV's path, collisions and near misses, monitor
+    /// hand-overs and lost UAVs, and the GTs' LP AoI over time. Streams the trace with a
+    /// progress bar; a file that is not a trace, a truncated one or a missing episode is
+    /// refused with one line, and no partial output is left behind.
+    View(ViewArgs),
     /// Print the header and sizes of a model file (`.q8` blob or `.safetensors` policy).
     InspectModel {
         /// The model file.
         file: String,
     },
+}
+
+#[derive(Args)]
+struct ViewArgs {
+    /// The trace (JSON Lines, as `host-sim run --trace` writes it).
+    trace: String,
+    /// Write the episode as a PNG picture here (1400 × 700).
+    #[arg(long)]
+    png: Option<String>,
+    /// The episode to draw (from 0, as the trace numbers them).
+    #[arg(long, default_value_t = 0)]
+    episode: u64,
 }
 
 /// The flags `run` and `compare` share.
@@ -201,6 +219,7 @@ fn real_main() -> Result<()> {
             }
         }
         Command::InspectModel { file } => inspect_model(&file)?,
+        Command::View(a) => view(&a)?,
         Command::Compare(a) => {
             let s = load_scenario(&a.common)?;
             let names: Vec<String> = if a.policies.is_empty() {
@@ -222,6 +241,32 @@ fn real_main() -> Result<()> {
             report_monitor(&runs, &s);
         }
     }
+    Ok(())
+}
+
+fn view(a: &ViewArgs) -> Result<()> {
+    use host_sim::view;
+    let Some(png) = &a.png else {
+        return Err(anyhow!("view: name an output (--png FILE)"));
+    };
+    let trace = std::path::Path::new(&a.trace);
+    let size = std::fs::metadata(trace)
+        .with_context(|| format!("view: {}", a.trace))?
+        .len();
+    let bar = indicatif::ProgressBar::new(size).with_style(
+        indicatif::ProgressStyle::with_template("reading {bytes}/{total_bytes} {wide_bar} {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let ep = view::load(trace, a.episode, |b| bar.set_position(b));
+    bar.finish_and_clear();
+    let ep = ep.context("view")?;
+    view::write_png(&ep, std::path::Path::new(png)).context("view")?;
+    eprintln!(
+        "view: episode {} ({} slots) of {} drawn into {png}",
+        a.episode,
+        ep.slots.len(),
+        a.trace
+    );
     Ok(())
 }
 
