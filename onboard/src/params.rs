@@ -125,19 +125,19 @@ impl MonitorParams {
         enabled: false,
         ..MonitorParams::SHIPPED
     };
-    /// The shipped runtime's: N = 100 slots within 40 m (2 V_max τ of the paper) serving no
-    /// stale GT (LP AoI above 200 s, 20 Δ_th^LP, with an LP waiting) while one is, then M = 30
-    /// slots of the rule prior (thresholds chosen on validation episodes, seed 777: at 100 s
-    /// the monitor still handed a good ρ_λ = 8 policy over 36 times in 20 episodes, +4.3 % P1;
-    /// at 200 s never, and it still removes the trap policy's and WI-Lyap's parking traps); a
+    /// The shipped runtime's: N = 50 slots within 40 m (2 V_max τ of the paper) serving no
+    /// stale GT (LP AoI above 150 s, 15 Δ_th^LP, with an LP waiting) while one is, then M = 30
+    /// slots of the rule prior (thresholds chosen on validation episodes, seed 777,
+    /// `results/safety/monitor-v2.md`: the good ρ_λ = 8 policy is never handed over, and the
+    /// trap policy's and WI-Lyap's parking traps are cut the most of the settings tried); a
     /// partner silent for 10 slots (the simulator's default loss timeout, after which it is
     /// dropped from the view) is lost.
     pub const SHIPPED: MonitorParams = MonitorParams {
         enabled: true,
-        stall_slots: 100,
+        stall_slots: 50,
         handover_slots: 30,
         still_m: 40.0,
-        stale_aoi_s: 200.0,
+        stale_aoi_s: 150.0,
         lost_partner: true,
         report_age_slots: 10,
     };
