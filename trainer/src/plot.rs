@@ -1,11 +1,10 @@
 //! PNG figures of the experiments: line charts with a legend, axis labels and optional 95 %
-//! interval bars (any interval: symmetric or a bootstrap's), drawn with plotters' bitmap backend. Text uses DejaVu Sans embedded from the
-//! `dejavu` crate, so a figure renders the same on every machine (no system font lookup).
+//! interval bars (any interval, symmetric or not), drawn with plotters' bitmap backend. Colours and the embedded
+//! DejaVu Sans are `host_sim::view::style`'s, so a figure renders the same on every machine.
 
+use host_sim::view::style::{register_sans, PALETTE};
 use plotters::prelude::*;
-use plotters::style::{register_font, FontStyle};
 use std::path::Path;
-use std::sync::Once;
 
 /// One line of a chart.
 #[derive(Debug, Clone)]
@@ -125,28 +124,6 @@ fn log_tick(e: f64) -> String {
         let digits = (1 - v.log10().floor() as i32).max(0) as usize;
         format!("{v:.digits$}")
     }
-}
-
-/// Tableau-10 colours.
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
-
-fn register() {
-    static FONT: Once = Once::new();
-    FONT.call_once(|| {
-        // The embedded font is a valid TrueType file; an error here would only cost text.
-        let _ = register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    });
 }
 
 /// The padded range of `values` (NaN skipped); a flat or empty range is widened.
@@ -285,7 +262,7 @@ fn legend_and_range(
 
 /// Draws `chart` as a `width` × `height` PNG at `path`.
 pub fn render(path: &Path, chart: &Chart, width: u32, height: u32) -> crate::error::Result<()> {
-    register();
+    register_sans();
     let e =
         |e: &dyn std::fmt::Display| crate::error::Error::Plot(format!("{}: {e}", path.display()));
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();

@@ -4,6 +4,7 @@
 
 pub mod png;
 pub mod read;
+pub mod style;
 
 use std::path::{Path, PathBuf};
 

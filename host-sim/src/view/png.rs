@@ -6,23 +6,10 @@
 //! AoI over the slots.
 
 use super::read::Episode;
+use super::style::{register_sans, PALETTE};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
-use plotters::style::{register_font, FontStyle};
 use std::path::Path;
-
-/// Tableau-10 colours, one per UAV.
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
 
 /// What the map marks, found from the slots (positions at slot start).
 #[derive(Debug, Default, Clone, PartialEq)]
@@ -92,17 +79,26 @@ fn heat(v: f64, lo: f64, hi: f64) -> RGBColor {
     RGBColor((40.0 + 200.0 * f) as u8, (170.0 - 140.0 * f) as u8, 60)
 }
 
-fn font() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        // The embedded font is a valid TrueType file; an error here would only cost text.
-        let _ = register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    });
+/// A panel's coordinates: f64 on both axes.
+type Plane = Cartesian2d<RangedCoordf64, RangedCoordf64>;
+
+/// The legend of a panel, boxed, at `at`.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Plane>,
+    at: SeriesLabelPosition,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .position(at)
+        .draw()
 }
 
 /// Draws `ep` into the PNG file `path` (1400 × 700 pixels).
 pub fn draw(ep: &Episode, path: &Path) -> Result<(), String> {
-    font();
+    register_sans();
     let e = |x: &dyn std::fmt::Display| x.to_string();
     let root = BitMapBackend::new(path, (1400, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
@@ -204,13 +200,7 @@ pub fn draw(ep: &Episode, path: &Path) -> Result<(), String> {
                 .legend(move |(x, y)| Cross::new((x + 8, y), 5, style));
         }
     }
-    map.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 12))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|x| e(&x))?;
+    legend(&mut map, SeriesLabelPosition::UpperRight).map_err(|x| e(&x))?;
     // Right: the GTs' LP AoI over time.
     let series = |f: fn(&[f64]) -> f64| -> Vec<(f64, f64)> {
         ep.slots
@@ -247,12 +237,6 @@ pub fn draw(ep: &Episode, path: &Path) -> Result<(), String> {
             .label(label)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], c.stroke_width(2)));
     }
-    aoi.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 12))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(|x| e(&x))?;
+    legend(&mut aoi, SeriesLabelPosition::UpperLeft).map_err(|x| e(&x))?;
     root.present().map_err(|x| e(&x))
 }

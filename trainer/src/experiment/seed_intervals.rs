@@ -20,7 +20,7 @@
 //! Written here: the t quantiles are a table (no statistics crate in the workspace for one
 //! function), the jackknife a few lines.
 
-use super::rliable::{iqm, mean, Estimate};
+use super::rliable::{iqm, mann_whitney, mean, Estimate};
 
 /// t_{0.975, df} for df = 1…30 (the 97.5 % quantile of Student's t).
 const T975: [f64; 30] = [
@@ -148,20 +148,6 @@ pub fn run_iqm_ci(runs: &[Vec<f64>]) -> Estimate {
     iqm_ci(&m)
 }
 
-/// P(a score of `x` is lower than one of `y`) + ½ P(equal), by sorting: O((n + m) log).
-fn p_lower(x: &[f64], y: &[f64]) -> (f64, f64) {
-    let mut ys = y.to_vec();
-    ys.sort_by(f64::total_cmp);
-    let mut u = 0.0;
-    for &v in x {
-        let below = ys.partition_point(|&w| w <= v);
-        let strictly = ys.partition_point(|&w| w < v);
-        // y > v counts 1, y == v counts ½.
-        u += (ys.len() - below) as f64 + 0.5 * (below - strictly) as f64;
-    }
-    (u, (x.len() * ys.len()) as f64)
-}
-
 /// The probability that an episode of `a` is better (lower) than one of `b` — every pair of
 /// episodes, ties half — with a two-sample jackknife-over-seeds t interval on the logit of
 /// (U + ½)/(N + 1), min(n_a, n_b) − 1 df.
@@ -185,13 +171,13 @@ fn improvement_with_floor(a: &[Vec<f64>], b: &[Vec<f64>], floor: bool) -> Estima
     }
     let flat = |r: &[Vec<f64>]| -> Vec<f64> { r.iter().flatten().copied().collect() };
     let (fa, fb) = (flat(&a), flat(&b));
-    let (u, n) = p_lower(&fa, &fb);
+    let (u, n) = mann_whitney(&fa, &fb);
     let est = u / n;
     if a.len() < 2 || b.len() < 2 {
         return (est, f64::NAN, f64::NAN);
     }
     let shrunk = |x: &[f64], y: &[f64]| {
-        let (u, n) = p_lower(x, y);
+        let (u, n) = mann_whitney(x, y);
         (u + 0.5) / (n + 1.0)
     };
     let logit = |p: f64| (p / (1.0 - p)).ln();
@@ -259,7 +245,7 @@ mod tests {
     /// x = {1, 2}, y = {2, 3}: pairs (1,2) (1,3) (2,3) lower, (2,2) a tie: U = 3.5 of 4.
     #[test]
     fn improvement_counts_pairs_and_ties() {
-        assert_eq!(p_lower(&[1.0, 2.0], &[2.0, 3.0]), (3.5, 4.0));
+        assert_eq!(mann_whitney(&[1.0, 2.0], &[2.0, 3.0]), (3.5, 4.0));
         let (p, lo, hi) = improvement(&[vec![1.0], vec![2.0]], &[vec![2.0], vec![3.0]]);
         assert_eq!(p, 0.875);
         assert!(lo < p && p < hi, "{lo} {p} {hi}");
