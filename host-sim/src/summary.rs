@@ -76,6 +76,10 @@ pub struct EpisodeSummary {
     /// after the loss timeout); left out of the file while 0 (always without faults).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub bound_misses: u64,
+    /// UAV-slots whose own position error passed its margin k σ on an axis; left out of the
+    /// file while 0 (always without GNSS error).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub own_bound_misses: u64,
 }
 
 fn is_zero(v: &u64) -> bool {
@@ -118,6 +122,7 @@ impl EpisodeSummary {
             monitor_stalls: 0,
             collisions_within_bounds: t.collisions_within_bounds,
             bound_misses: t.bound_misses,
+            own_bound_misses: t.own_bound_misses,
         }
     }
 }

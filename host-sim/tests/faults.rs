@@ -186,6 +186,58 @@ fn gnss_error_and_lost_reports_keep_the_masks_safe() {
 }
 
 #[test]
+fn the_own_bound_fails_as_often_as_its_risk_says_and_only_then_a_uav_leaves_the_area() {
+    // At p = 10⁻² the own margin is k σ with k = √(2 ln 100) = 3.035: one axis's error passes
+    // it with probability 2 Q(3.035) = 0.0024, so a UAV's own bound fails in 0.48 % of slots.
+    let (own, uav_slots, _) = own_bounds(&["U=8", "d=400", "mask.gnss_risk=0.01"], 8);
+    let rate = own as f64 / uav_slots as f64;
+    // 16 000 UAV-slots: 77 expected, σ ≈ 8.8.
+    assert!(
+        (0.0030..0.0068).contains(&rate),
+        "own-bound miss rate {rate}"
+    );
+    // At p = 0.3 (k = 1.55) a small area sees UAVs leave it, but only on slots where some
+    // UAV's own bound failed: while it holds, the masks keep the true position inside.
+    let (_, _, boundary) = own_bounds(&["U=2", "d=150", "mask.gnss_risk=0.3"], 8);
+    assert!(boundary > 0, "no boundary violation to check");
+    // Without GNSS error it never fails.
+    let (own, _, _) = own_bounds(&["U=8", "d=400", "faults.gnss_sigma_m=0"], 1);
+    assert_eq!(own, 0);
+}
+
+/// `random` for 250 slots per seed 1..=seeds at σ = 10 m (unless `sets` says otherwise):
+/// (own-bound misses, UAV-slots, boundary slots), each boundary slot checked to have a miss.
+fn own_bounds(sets: &[&str], seeds: u64) -> (u64, u64, u64) {
+    let mut all = vec!["T=250", "faults.gnss_sigma_m=10"];
+    all.extend_from_slice(sets);
+    let s = scenario(&all);
+    let (mut own, mut uav_slots, mut boundary) = (0u64, 0u64, 0u64);
+    for seed in 1..=seeds {
+        let mut env = Env::new(&s, seed).unwrap();
+        let mut pol = by_name("random").unwrap();
+        let mut episode = 0u64;
+        while !env.done() {
+            let r = env.step(pol.as_mut(), false);
+            episode += u64::from(r.own_bound_misses);
+            uav_slots += s.num_uavs as u64;
+            if r.boundary {
+                boundary += 1;
+                assert!(
+                    r.own_bound_misses > 0,
+                    "left the area within bounds, t = {}",
+                    r.t
+                );
+            }
+        }
+        assert_eq!(env.totals().collisions_within_bounds, 0);
+        // The summary's count is the slots' sum.
+        assert_eq!(env.totals().own_bound_misses, episode);
+        own += episode;
+    }
+    (own, uav_slots, boundary)
+}
+
+#[test]
 fn a_model_flies_degraded_views_without_breaking_masks() {
     let s = scenario(&["T=200", "faults.gnss_sigma_m=10", "faults.report_p=0.5"]);
     let model = concat!(

@@ -80,13 +80,16 @@
 //! an ulp, ≤ X 2⁻²⁴ = d_area 2⁻²³. Per axis the computed offset D + δ_a − δ_b differs from the
 //! true one by the rounding of the two positions into the view (2), of the two steps V_max τ e
 //! (2), of the two additions (2), of the subtraction (1) and of the simulator's own f64
-//! motion and clamping into the area (≤ 6, both UAVs), 13 d_area 2⁻²³ in all, √2 times that
-//! in the plane (18.4 d_area 2⁻²³); squaring and comparing adds under 2 d_area 2⁻²³ (relative
-//! 2⁻²² of distances ≤ X), and f32 d_safe itself at most d_area 2⁻²⁴. The sum, under
-//! 21 d_area 2⁻²³, is less than half of ε = 64 d_area 2⁻²³, so a move clear of the reach ends
+//! motion and clamping into the area (≤ 6, both UAVs, while their own GNSS bounds hold; the
+//! simulator counts a slot where one fails as a failed bound), 13 d_area 2⁻²³ in all, √2 times that
+//! in the plane (18.4 d_area 2⁻²³); squaring and comparing adds under 4 d_area 2⁻²³ (the
+//! square, the sum of the two squares and (d_safe + m_n + ε)², relative 2⁻²⁴ each, of
+//! distances ≤ X), and f32 d_safe itself at most d_area 2⁻²⁴. The sum, under 23 d_area 2⁻²³,
+//! is less than half of ε = 64 d_area 2⁻²³, so a move clear of the reach ends
 //! at least d_safe + ε/2 from the neighbour. The separating test needs no ε: a true T · δ_a
 //! short of 0 by a rounding changes ‖T + δ_a − δ_b‖² by under 10⁻⁴ d_area m² (4 |δ| times the
-//! offset's rounding), against ‖δ_a − δ_b‖² ≥ 234 m² unless both fly the same move (then T stays T, to f64's 10⁻¹³ m per slot, from
+//! offset's rounding), against ‖δ_a − δ_b‖² ≥ (2 − √2)(V_max τ)² (234 m² at V_max τ = 20 m)
+//! unless both fly the same move (then T stays T, to f64's 10⁻¹³ m per slot, from
 //! at least d_safe + ε/2: the inside rule makes a pair nearer than d_safe + ε move apart).
 //! Start positions are validated on the positions themselves (`Scenario::validate`).
 //!
@@ -261,14 +264,18 @@ fn move_allowed_keeping(
     let (lo, hi) = (m, p.area_m - m);
     let inside = nx >= lo && nx <= hi && ny >= lo && ny <= hi;
     // A UAV that believes itself outside the allowed box (GNSS error, the margin) may take the
-    // moves that bring it nearer; inside the box this never applies.
-    let excess = |x: f32, y: f32| {
-        (lo - x).max(0.0) + (x - hi).max(0.0) + (lo - y).max(0.0) + (y - hi).max(0.0)
-    };
+    // moves that bring it nearer on one axis without taking it farther on the other; inside
+    // the box this never applies. Per axis, not the sum: a diagonal move that gains more on
+    // one axis than it loses on the other would still carry the true position out of the
+    // area on the second.
+    let excess = |v: f32| (lo - v).max(0.0) + (v - hi).max(0.0);
+    let (ex, ey) = (excess(view.x), excess(view.y));
+    let (nex, ney) = (excess(nx), excess(ny));
+    let nearer = nex <= ex && ney <= ey && nex + ney < ex + ey;
     // Inside a neighbour's margin (but not inside d_safe) the moves that take the UAV farther
     // from it are allowed, so two UAVs that drifted into each other's margins separate
     // instead of hovering; with no margin this adds nothing.
-    if !(inside || excess(nx, ny) < excess(view.x, view.y)) {
+    if !(inside || nearer) {
         return false;
     }
     match p.collision {

@@ -141,8 +141,9 @@ impl Monitor {
         self.losses
     }
 
-    /// Takes the slot's view (at slot start) and the GT served in it (`served_gt`, the
-    /// decision's GT index; K or any index past the view's GTs for "no GT"); returns who
+    /// Takes the slot's view (at slot start) and the GT served in it (`served_gt`: the GT the
+    /// UAV actually serves, after the masks and the swarm's conflict rule, not the one a
+    /// policy asked for; K or any index past the view's GTs for "no GT"); returns who
     /// decides the next slot. With the monitor off, always [`Control::Policy`].
     pub fn update(&mut self, view: &LocalView, p: &Params, served_gt: usize) -> Control {
         let m = &p.monitor;
@@ -168,7 +169,9 @@ impl Monitor {
         let moved = !(dx * dx + dy * dy <= m.still_m * m.still_m);
         let serves_stale = view.gts.get(served_gt).is_some_and(stale);
         // A slot with no stale GT is no stall either: the window counts only slots in a row
-        // where a GT could be refreshed and the UAV neither moves nor serves one.
+        // where a GT could be refreshed and the UAV neither moves nor serves one. So a UAV
+        // parked while its partners leave no GT stale at least once every N slots is not
+        // handed over: the swarm as a whole keeps up.
         let any_stale = view.gts.iter().any(stale);
         if moved || serves_stale || !any_stale {
             self.restart(view);

@@ -92,6 +92,28 @@ fn gnss_error_keeps_the_uav_off_the_edge_and_lets_it_back() {
 }
 
 #[test]
+fn a_uav_outside_the_box_never_gets_farther_out_on_either_axis() {
+    let mut p = Params::paper();
+    p.gnss_k = 3.0;
+    p.gnss_sigma_m = 10.0; // margin 30 m: the allowed box is [30, 970]².
+                           // Believed at x = 5 (25 m out), y = 960 (inside, 10 m from the top). North-east ends at
+                           // (19.14, 974.14): 14.1 m gained on x, 4.1 m lost on y. Their sum falls (25 → 15), yet
+                           // the true position, up to 30 m from the believed one, could leave the area at the top.
+    let v = LocalView::new(0, 5.0, 960.0, 1e5);
+    const NORTH_EAST: usize = 2;
+    const SOUTH_EAST: usize = 8;
+    assert!(!move_allowed(&v, &p, NORTH_EAST));
+    // East and south-east gain on x and lose nothing on y.
+    assert!(move_allowed(&v, &p, EAST));
+    assert!(move_allowed(&v, &p, SOUTH_EAST));
+    // Outside on both axes (a corner): a move may gain on both, or on one and hold the other.
+    let c = LocalView::new(0, 5.0, 5.0, 1e5);
+    assert!(move_allowed(&c, &p, NORTH_EAST));
+    assert!(move_allowed(&c, &p, EAST));
+    assert!(!move_allowed(&c, &p, SOUTH_EAST));
+}
+
+#[test]
 fn coverage_takes_the_reports_as_they_are() {
     // Coverage decides which transmissions are worth trying: it uses the best estimates (the
     // report's position whatever its age, the own GNSS estimate), no margin.

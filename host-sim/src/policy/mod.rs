@@ -85,6 +85,10 @@ pub trait Policy {
     fn name(&self) -> &str;
     /// Writes one decision per UAV into `out` (`out.len()` = U). `rng` is the policy stream.
     fn act(&mut self, ctx: &SlotContext<'_>, rng: &mut Rng, out: &mut [Decision]);
+    /// Called after the simulator enforced the masks and resolved the GT conflicts of the
+    /// slot `act` decided: `served[u]` is what UAV `u` executes (its GT is the one it serves).
+    /// The liveness monitor learns progress from it, not from what the policy asked for.
+    fn served(&mut self, _ctx: &SlotContext<'_>, _served: &[Decision]) {}
     /// Called before the first slot of every episode (recurrent policies reset their state).
     fn begin_episode(&mut self) {}
     /// Asks the policy to keep [`DecisionDetails`] of its last decisions (for traces).

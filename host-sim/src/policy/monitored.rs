@@ -74,8 +74,22 @@ impl Policy for Monitored<'_> {
             if let Some(f) = self.fallback.get_mut(u) {
                 *f = by_rule;
             }
-            m.update(view, params, d.gt);
         }
+    }
+
+    /// The monitor sees the GT each UAV serves after the masks and the conflicts: a policy that
+    /// keeps asking for a stale GT it never gets (masked, or kept by a UAV with a better link)
+    /// makes no progress.
+    fn served(&mut self, ctx: &SlotContext<'_>, served: &[Decision]) {
+        for (u, d) in served.iter().enumerate() {
+            let (Some(m), Some(view)) = (self.monitors.get_mut(u), ctx.views.get(u)) else {
+                continue;
+            };
+            if ctx.active.get(u).copied().unwrap_or(false) {
+                m.update(view, ctx.params, d.gt);
+            }
+        }
+        self.inner.served(ctx, served);
     }
 
     fn begin_episode(&mut self) {

@@ -107,6 +107,19 @@ impl Env {
         }
     }
 
+    /// Tells `policy` the slot's final decisions (after the masks and the conflicts).
+    pub(super) fn tell_served(&mut self, policy: &mut dyn Policy) {
+        let ctx = SlotContext {
+            t: self.t + 1,
+            scenario: &self.sc,
+            params: &self.params,
+            views: &self.views,
+            masks: &self.masks,
+            active: &self.active,
+        };
+        policy.served(&ctx, &self.decisions);
+    }
+
     /// The slot's service state from the final decisions; the realized gains are recomputed
     /// on first use (positions changed since the last slot).
     pub(super) fn start_service(&mut self) {

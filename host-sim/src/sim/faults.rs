@@ -3,8 +3,8 @@
 //! drawn for a fault that is off, so with every fault off the run is the paper's bit for bit.
 //!
 //! A lost UAV falls silent: it sends no report from the slot it is lost, holds its position
-//! (its autopilot's lost-link hold) and lands [`Faults::loss_timeout_slots`] slots after its
-//! last report. The others keep that last report, older each slot (its margin grows by
+//! (its autopilot's lost-link hold) and lands [`Faults::loss_timeout_slots`] slots after it
+//! is lost (timeout + 1 after its last report, sent at the start of the slot before). The others keep that last report, older each slot (its margin grows by
 //! V_max τ a slot, as for any late report), and drop it from their views once it is older
 //! than the timeout: the slot it lands. Its hull counts in the collisions until then.
 //!

@@ -69,6 +69,10 @@ pub struct Env {
     /// view and their true offset is within j's margin of the believed one, or j is out of
     /// u's radius (physics keeps them apart). All true without faults.
     bounds: Vec<bool>,
+    /// Whether each UAV's own bound held at slot start: its GNSS error within k σ on each axis
+    /// (`onboard::mask::own_margin_m`), which keeps it in the area and its clamp within the
+    /// mask's rounding budget. A lost UAV's is true (it flies nothing). All true without faults.
+    own_bounds: Vec<bool>,
     /// True positions at slot start.
     starts: Vec<(f64, f64)>,
     // Scratch, reused every slot.
@@ -217,6 +221,7 @@ impl Env {
             reports,
             active: vec![true; u],
             bounds: vec![true; u * u],
+            own_bounds: vec![true; u],
             starts: Vec::with_capacity(u),
             views: (0..u)
                 .map(|i| LocalView::new(i as u8, 0.0, 0.0, 0.0))
@@ -317,6 +322,7 @@ impl Env {
         let decided = self.decide(policy, t, details);
         let mask_violations = self.enforce_masks();
         self.resolve_conflicts();
+        self.tell_served(policy);
         self.start_service();
         // 5. Mini-slot service.
         let delivered = self.serve_minislots(slot_start);
@@ -350,6 +356,7 @@ impl Env {
         tot.collisions += u64::from(score.collision_pairs / 2);
         tot.collisions_within_bounds += u64::from(score.within_bounds);
         tot.bound_misses += u64::from(score.bound_misses);
+        tot.own_bound_misses += u64::from(score.own_bound_misses);
         tot.boundary += u64::from(boundary);
         tot.energy_violation |= score.energy_violation;
         tot.mask_violations += u64::from(mask_violations);
@@ -363,6 +370,7 @@ impl Env {
             boundary,
             energy_violation: score.energy_violation,
             mask_violations,
+            own_bound_misses: score.own_bound_misses,
             done: self.done,
             uavs: uav_slots,
             gts: score.gts,

@@ -2,7 +2,7 @@
 //! function `onboard` uses, here in f64) and spends the slot's energy (`eq:energy_update`).
 
 use super::report::UavSlot;
-use super::state::BOUNDARY_TOLERANCE_M;
+use super::state::BOUNDARY_TOLERANCE_SHARE;
 use super::Env;
 use crate::energy::total_power_w;
 use crate::policy::Decision;
@@ -36,8 +36,9 @@ impl Env {
             let (mut nx, mut ny) = trajectory(uav.x, uav.y, mv, speed, tau);
             // `eq:move`: 0 ≤ x, y ≤ d_area; past the rounding tolerance it is a boundary violation.
             let area = self.sc.area_m;
+            let tolerance = area * BOUNDARY_TOLERANCE_SHARE;
             for c in [&mut nx, &mut ny] {
-                if *c < -BOUNDARY_TOLERANCE_M || *c > area + BOUNDARY_TOLERANCE_M {
+                if *c < -tolerance || *c > area + tolerance {
                     boundary = true;
                 } else {
                     *c = c.clamp(0.0, area);

@@ -73,6 +73,8 @@ pub struct SlotReport {
     pub energy_violation: bool,
     /// Decisions that the masks did not allow (replaced by the safe action).
     pub mask_violations: u32,
+    /// UAVs in the air whose own bound failed at slot start (GNSS error past k σ on an axis).
+    pub own_bound_misses: u32,
     /// Whether the episode is over.
     pub done: bool,
     /// Per-UAV details (filled when details were requested).
@@ -113,9 +115,12 @@ pub struct EpisodeTotals {
     /// Decisions the masks did not allow.
     pub mask_violations: u64,
     /// Collisions (unordered pairs, slots) of pairs that started the slot d_safe apart with
-    /// both bounds held (`Env::bounds`): the collision-free mask's guarantee says 0.
+    /// both bounds and both own bounds held (`Env::bounds`, `Env::own_bounds`): the
+    /// collision-free mask's guarantee says 0.
     pub collisions_within_bounds: u64,
     /// Unordered pairs and slots in the air with a bound that failed (a GNSS error beyond
     /// its margin, a neighbour dropped after the loss timeout).
     pub bound_misses: u64,
+    /// UAVs and slots in the air whose own bound failed (a GNSS error past k σ on an axis).
+    pub own_bound_misses: u64,
 }

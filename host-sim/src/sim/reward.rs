@@ -19,6 +19,8 @@ pub(super) struct Score {
     pub within_bounds: u32,
     /// Unordered pairs in the air with a failed bound this slot.
     pub bound_misses: u32,
+    /// UAVs in the air whose own bound failed this slot (`Env::own_bounds`).
+    pub own_bound_misses: u32,
     /// Whether some UAV's energy is below E_min.
     pub energy_out: bool,
     /// I^e: energy below E_min before T.
@@ -121,12 +123,17 @@ impl Env {
                 if u < j {
                     let held = self.bounds[u * n_uav + j] && self.bounds[j * n_uav + u];
                     bound_misses += u32::from(!held);
+                    // The pair's guarantee also needs both own bounds (the rounding budget).
+                    let own = self.own_bounds[u] && self.own_bounds[j];
                     let (s, r) = (self.starts[u], self.starts[j]);
                     let apart = horizontal_distance(s.0, s.1, r.0, r.1) >= sc.d_safe_m;
-                    within_bounds += u32::from(hit && held && apart);
+                    within_bounds += u32::from(hit && held && own && apart);
                 }
             }
         }
+        let own_bound_misses = (0..n_uav)
+            .filter(|&u| !self.uavs[u].landed(t, timeout) && !self.own_bounds[u])
+            .count() as u32;
         let min_energy = self
             .uavs
             .iter()
@@ -151,6 +158,7 @@ impl Env {
             collision_pairs,
             within_bounds,
             bound_misses,
+            own_bound_misses,
             energy_out,
             energy_violation,
             gts: gt_slots,

@@ -4,9 +4,12 @@
 use crate::traffic::{GtType, Mmpp, PerSlot};
 use std::collections::VecDeque;
 
-/// Positions may leave the area by this much through rounding (f32 mask, f64 motion); the
-/// simulator clamps such residue. Anything larger is a boundary violation.
-pub(super) const BOUNDARY_TOLERANCE_M: f64 = 1e-3;
+/// How far a position may leave the area through rounding (f32 mask, f64 motion), as a share
+/// of d_area: 2⁻²⁰ (0.95 mm at 1000 m). The simulator clamps such residue; anything larger is
+/// a boundary violation. The mask's own rounding stays below 2⁻²² d_area; the clamp moves a
+/// UAV by at most ε/8 (ε = 2⁻¹⁷ d_area, `onboard::mask::rounding_allowance_m`), which ε's
+/// spare covers, so the collision guarantee survives it.
+pub(super) const BOUNDARY_TOLERANCE_SHARE: f64 = 1.0 / 1_048_576.0;
 
 #[derive(Debug, Clone)]
 pub(super) struct Lp {
@@ -61,8 +64,9 @@ pub(super) struct Uav {
 
 impl Uav {
     /// Whether a lost UAV has landed by slot `t` (left the airspace): `timeout` slots after
-    /// its last report (sent at the start of slot `lost_at` − 1), the slot its neighbours
-    /// drop it from their views.
+    /// it was lost, `timeout` + 1 after its last report (sent at the start of slot
+    /// `lost_at` − 1): the first slot that report is older than the timeout, when its
+    /// neighbours drop it from their views.
     pub(super) fn landed(&self, t: usize, timeout: usize) -> bool {
         self.lost && t >= self.lost_at + timeout
     }

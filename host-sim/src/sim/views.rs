@@ -6,6 +6,10 @@ use onboard::channel::horizontal_distance;
 use onboard::mask::{self, Transmitter, Transmitter::Own};
 use onboard::view::{GtStatus, Neighbor};
 
+/// The relative rounding of the mask's f32 neighbour margin that [`Env::build_views`] allows
+/// when it judges whether a bound held: 2⁻²².
+const MARGIN_ROUNDING: f64 = 1.0 / 4_194_304.0;
+
 impl Env {
     /// Fills `self.views` from the state at slot start (time `now`).
     pub(super) fn build_views(&mut self, now: f64) {
@@ -18,6 +22,8 @@ impl Env {
         let track = degraded || self.uavs.iter().any(|a| a.lost);
         self.bounds.clear();
         self.bounds.resize(n * n, true);
+        self.own_bounds.clear();
+        self.own_bounds.resize(n, true);
         self.starts.clear();
         self.starts.extend(self.uavs.iter().map(|a| (a.x, a.y)));
         for (u, view) in self.views.iter_mut().enumerate() {
@@ -28,6 +34,14 @@ impl Env {
             view.y = by as f32;
             view.energy_j = me.energy_j as f32;
             view.neighbors.clear();
+            // The own bound (each axis's error within k σ) keeps the area box and the
+            // simulator's clamp within the mask's budget (`Env::own_bounds`).
+            let own = f64::from(mask::own_margin_m(&self.params));
+            let own_slack = own * MARGIN_ROUNDING + 1e-9;
+            self.own_bounds[u] = me.lost
+                || !track
+                || (me.gnss_err.0.abs() <= own + own_slack
+                    && me.gnss_err.1.abs() <= own + own_slack);
             for (j, other) in self.uavs.iter().enumerate() {
                 // Range is physics (true positions); a landed UAV has left the airspace.
                 if j == u
@@ -46,9 +60,10 @@ impl Env {
                     (other.x, other.y, 0)
                 };
                 // A neighbour silent for longer than the loss timeout is dropped (and its
-                // bound fails while it is still in the air).
+                // bound fails while it is still in the air). A lost UAV flies nothing, so
+                // its own view's bounds do not count.
                 if age > timeout {
-                    self.bounds[u * n + j] = false;
+                    self.bounds[u * n + j] = me.lost;
                     continue;
                 }
                 let nb = Neighbor {
@@ -57,12 +72,16 @@ impl Env {
                     y: y as f32,
                     age_slots: u16::try_from(age).unwrap_or(u16::MAX),
                 };
-                if track {
+                if track && !me.lost {
                     // The true offset against the believed one (f64, before the view's f32
                     // rounding, which the mask's ε covers): within the neighbour's margin?
+                    // The margin is the mask's f32 value, at most four f32 roundings
+                    // (relative 2⁻²⁴ each) from the exact k √2 σ + V τ · age: the slack
+                    // 2⁻²² of it counts an error exactly on the margin as held.
                     let (ex, ey) = ((me.x - other.x) - (bx - x), (me.y - other.y) - (by - y));
                     let margin = f64::from(mask::neighbor_margin_m(&self.params, &nb));
-                    self.bounds[u * n + j] = (ex * ex + ey * ey).sqrt() <= margin + 1e-9;
+                    let slack = margin * MARGIN_ROUNDING + 1e-9;
+                    self.bounds[u * n + j] = (ex * ex + ey * ey).sqrt() <= margin + slack;
                 }
                 // Capacity U − 1 ≤ MAX_UAV − 1 is checked by Scenario::validate.
                 let _ = view.neighbors.push(nb);

@@ -109,6 +109,8 @@ pub fn decide_slot(
         }
         Control::RulePrior => decide_rule_only(view, params).0,
     };
+    // The GT this UAV serves: the decided one here, where nothing can take it away; a swarm
+    // whose link layer gives a contested GT to another UAV passes the GT actually served.
     monitor.update(view, params, decision.gt);
     Ok(decision)
 }
