@@ -48,9 +48,20 @@ enum Command {
 struct ViewArgs {
     /// The trace (JSON Lines, as `host-sim run --trace` writes it).
     trace: String,
-    /// Write the episode as a PNG picture here (1400 × 700).
+    /// Write the episode as a PNG picture here (1400 × 700): the GT map coloured by mean LP
+    /// AoI, UAV paths, collisions, near misses, hand-overs, losses, AoI over time.
     #[arg(long)]
     png: Option<String>,
+    /// Write a self-contained replay page here (one HTML file, no network): a timeline
+    /// slider and play, UAV positions and serving links, GT ages as colour, and the selected
+    /// UAV's masks, priors, gates and fused logits where the trace has decisions
+    /// (`run --trace-decisions`).
+    #[arg(long)]
+    html: Option<String>,
+    /// Write an MCAP file here for Foxglove: `/scene` (foxglove.SceneUpdate), `/uav/<id>`
+    /// (foxglove.PoseInFrame), `/uav/<id>/state` and `/aoi` (JSON, for the Plot panel).
+    #[arg(long)]
+    mcap: Option<String>,
     /// The episode to draw (from 0, as the trace numbers them).
     #[arg(long, default_value_t = 0)]
     episode: u64,
@@ -246,9 +257,11 @@ fn real_main() -> Result<()> {
 
 fn view(a: &ViewArgs) -> Result<()> {
     use host_sim::view;
-    let Some(png) = &a.png else {
-        return Err(anyhow!("view: name an output (--png FILE)"));
-    };
+    if a.png.is_none() && a.html.is_none() && a.mcap.is_none() {
+        return Err(anyhow!(
+            "view: name an output (--png FILE, --html FILE or --mcap FILE)"
+        ));
+    }
     let trace = std::path::Path::new(&a.trace);
     let size = std::fs::metadata(trace)
         .with_context(|| format!("view: {}", a.trace))?
@@ -260,13 +273,28 @@ fn view(a: &ViewArgs) -> Result<()> {
     let ep = view::load(trace, a.episode, |b| bar.set_position(b));
     bar.finish_and_clear();
     let ep = ep.context("view")?;
-    view::write_png(&ep, std::path::Path::new(png)).context("view")?;
-    eprintln!(
-        "view: episode {} ({} slots) of {} drawn into {png}",
+    let what = format!(
+        "view: episode {} ({} slots) of {}",
         a.episode,
         ep.slots.len(),
         a.trace
     );
+    if let Some(png) = &a.png {
+        view::write_png(&ep, std::path::Path::new(png)).context("view")?;
+        eprintln!("{what} drawn into {png}");
+    }
+    if let Some(html) = &a.html {
+        view::write_html(&ep, std::path::Path::new(html)).context("view")?;
+        eprintln!("{what} written as a replay page into {html}");
+    }
+    if let Some(mcap) = &a.mcap {
+        let counts = view::write_mcap(&ep, std::path::Path::new(mcap)).context("view")?;
+        let total: u64 = counts.0.values().sum();
+        eprintln!(
+            "{what} written into {mcap}: {total} messages on {} topics",
+            counts.0.len()
+        );
+    }
     Ok(())
 }
 

@@ -101,3 +101,121 @@ fn a_trace_is_drawn_and_bad_inputs_leave_nothing_behind() {
     assert!(leftovers.is_empty(), "{leftovers:?}");
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn a_replay_page_and_an_mcap_file_hold_the_traces_values() {
+    // Its own folder: the other test removes its own when it is done.
+    let d = std::env::temp_dir().join(format!("host-sim-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let trace = d.join("m.jsonl");
+    let t = trace.to_str().unwrap();
+    let model = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/paper-k20-a1000/ma-head-net/policy.q8"
+    );
+    let policy = format!("model:{model}");
+    let (code, _, err) = host_sim(&[
+        "run",
+        "--policy",
+        &policy,
+        "--episodes",
+        "1",
+        "--set",
+        "T=40",
+        "--trace",
+        t,
+        "--trace-decisions",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (html, mcap) = (d.join("r.html"), d.join("r.mcap"));
+    let (code, _, err) = host_sim(&[
+        "view",
+        t,
+        "--html",
+        html.to_str().unwrap(),
+        "--mcap",
+        mcap.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("240 messages on 6 topics"), "{err}");
+    let f = std::fs::File::open(&trace).unwrap();
+    let ep = host_sim::view::read::read_episode(std::io::BufReader::new(f), 0, |_| {}).unwrap();
+
+    // The page: self-contained (nothing loaded from elsewhere), its data the trace's.
+    let page = std::fs::read_to_string(&html).unwrap();
+    for outside in ["src=\"http", "href=\"http", "<link", "import(", "fetch("] {
+        assert!(!page.contains(outside), "the page loads {outside}");
+    }
+    let data = page
+        .split("<script type=\"application/json\" id=\"episode\">")
+        .nth(1)
+        .and_then(|s| s.split("</script>").next())
+        .unwrap();
+    let data: serde_json::Value = serde_json::from_str(data).unwrap();
+    assert_eq!(data["slots"].as_array().unwrap().len(), 40);
+    for (s, want) in data["slots"].as_array().unwrap().iter().zip(&ep.slots) {
+        for (u, w) in s["uavs"].as_array().unwrap().iter().zip(&want.uavs) {
+            assert_eq!((u["x"].as_f64(), u["y"].as_f64()), (Some(w.x), Some(w.y)));
+            let masks = &u["decision"]["masks_sch"];
+            let wd = w.decision.as_ref().unwrap();
+            assert_eq!(masks.as_array().unwrap().len(), wd.masks.sch.len());
+        }
+    }
+
+    // The MCAP file, read back with the mcap crate: one message per slot on every topic, the
+    // UAV states equal to the trace's, stamped (t − 1) τ.
+    let bytes = std::fs::read(&mcap).unwrap();
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let topic = m.channel.topic.clone();
+        *counts.entry(topic.clone()).or_default() += 1;
+        let schema = m.channel.schema.as_ref().unwrap();
+        assert_eq!(
+            (
+                schema.encoding.as_str(),
+                m.channel.message_encoding.as_str()
+            ),
+            ("jsonschema", "json")
+        );
+        if topic == "/uav/1/state" {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let t = v["t"].as_u64().unwrap() as usize;
+            let w = &ep.slots[t - 1].uavs[1];
+            assert_eq!((v["x"].as_f64(), v["y"].as_f64()), (Some(w.x), Some(w.y)));
+            assert_eq!(v["energy_j"].as_f64(), Some(w.energy_j));
+            assert_eq!(m.log_time, (t as u64 - 1) * 1_000_000_000);
+            assert!(v["gates"].as_array().is_some_and(|g| g.len() == 3));
+        }
+    }
+    let want: Vec<(&str, usize)> = vec![
+        ("/aoi", 40),
+        ("/scene", 40),
+        ("/uav/0", 40),
+        ("/uav/0/state", 40),
+        ("/uav/1", 40),
+        ("/uav/1/state", 40),
+    ];
+    let got: Vec<(&str, usize)> = counts.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    assert_eq!(got, want);
+
+    // Refusals leave neither file.
+    let (h2, m2) = (d.join("never.html"), d.join("never.mcap"));
+    check_rejected(
+        &[
+            "view",
+            t,
+            "--html",
+            h2.to_str().unwrap(),
+            "--mcap",
+            m2.to_str().unwrap(),
+            "--episode",
+            "3",
+        ],
+        "episode 3 is not in the trace",
+    );
+    let nowhere = d.join("no-such-dir").join("x.mcap");
+    check_rejected(&["view", t, "--mcap", nowhere.to_str().unwrap()], "x.mcap");
+    assert!(!h2.exists() && !m2.exists());
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -1,7 +1,10 @@
 //! `host-sim view TRACE`: see a flight. Reads one episode of a trace (`read`, streamed with a
-//! progress bar) and draws it as a PNG (`png`). Every output is written to a temporary file
-//! beside its target and renamed into place, so a refusal or a failure leaves no partial file.
+//! progress bar) and draws it as a PNG (`png`), a self-contained replay page (`html`) or an
+//! MCAP file for Foxglove (`foxglove`). Every output is written to a temporary file beside
+//! its target and renamed into place, so a refusal or a failure leaves no partial file.
 
+pub mod foxglove;
+pub mod html;
 pub mod png;
 pub mod read;
 pub mod style;
@@ -53,4 +56,42 @@ pub fn write_png(ep: &read::Episode, out: &Path) -> Result<(), ViewError> {
     };
     png::draw(ep, &tmp).map_err(fail)?;
     std::fs::rename(&tmp, out).map_err(|e| fail(e.to_string()))
+}
+
+/// Writes `out` through a temporary file beside it (named `.NAME.partial.EXT`) that `fill`
+/// writes and that is renamed into place only when `fill` succeeds.
+fn atomically<T>(
+    out: &Path,
+    fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<T, String>,
+) -> Result<T, ViewError> {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned());
+    let ext = out.extension().map(|e| e.to_string_lossy().into_owned());
+    let tmp = out.with_file_name(format!(
+        ".{}.partial.{}",
+        name.unwrap_or_default(),
+        ext.unwrap_or_default()
+    ));
+    let fail = |e: String| {
+        let _ = std::fs::remove_file(&tmp);
+        ViewError::Write(out.into(), e)
+    };
+    let file = std::fs::File::create(&tmp).map_err(|e| fail(e.to_string()))?;
+    let mut w = std::io::BufWriter::new(file);
+    let v = fill(&mut w).map_err(fail)?;
+    use std::io::Write;
+    w.flush().map_err(|e| fail(e.to_string()))?;
+    drop(w);
+    std::fs::rename(&tmp, out).map_err(|e| fail(e.to_string()))?;
+    Ok(v)
+}
+
+/// Writes the replay page of `ep` into `out` through a temporary file renamed into place.
+pub fn write_html(ep: &read::Episode, out: &Path) -> Result<(), ViewError> {
+    atomically(out, |w| html::write(ep, w))
+}
+
+/// Writes `ep` as MCAP into `out` through a temporary file renamed into place; returns the
+/// messages per topic.
+pub fn write_mcap(ep: &read::Episode, out: &Path) -> Result<foxglove::Counts, ViewError> {
+    atomically(out, |w| foxglove::write(ep, w))
 }

@@ -1,7 +1,7 @@
 //! Reading a trace (`--trace FILE`, `crate::trace`) back for `host-sim view`: one episode,
 //! streamed line by line (the other episodes' slots are skipped after a glance at their
-//! `episode` key), into typed records. Only the fields the pictures need are read; unknown
-//! ones are ignored, so a trace with decisions reads the same as one without.
+//! `episode` key), into typed records. Only the fields the views need are read (the
+//! observation vector of a decision is skipped); unknown ones are ignored.
 
 use serde::Deserialize;
 use std::fmt;
@@ -23,8 +23,10 @@ pub struct Gt {
 
 #[derive(Debug, Clone, Deserialize)]
 struct Scenario {
+    name: String,
     area_m: f64,
     d_safe_m: f64,
+    tau_s: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -52,6 +54,79 @@ pub struct Uav {
     /// Whether the monitor's rule prior decided the slot (written with the monitor on).
     #[serde(default)]
     pub rule_prior: bool,
+    /// Energy left at slot end, J.
+    pub energy_j: f64,
+    /// The trajectory action flown (0 hovers, 1–8 every 45° from +x).
+    #[serde(rename = "move")]
+    pub mv: usize,
+    /// The checkpoint interval used, mini-slots.
+    pub interval: u16,
+    /// The SINR of its link, dB (`None`: it served no GT).
+    pub sinr_db: Option<f64>,
+    /// How the onboard runtime decided (written by `--trace-decisions`).
+    #[serde(default)]
+    pub decision: Option<Decision>,
+}
+
+/// The three heads' values: scheduling (K GTs, then "no GT"), trajectory (9 moves), interval.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Heads<T> {
+    /// Scheduling.
+    pub sch: Vec<T>,
+    /// Trajectory.
+    pub tra: Vec<T>,
+    /// Checkpoint interval.
+    pub int: Vec<T>,
+}
+
+/// The masks of a decision (true = allowed).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Masks {
+    /// Scheduling: K GTs, then "no GT".
+    pub sch: Vec<bool>,
+    /// Trajectory: the 9 moves.
+    pub tra: Vec<bool>,
+}
+
+/// The gates ζ of the three heads.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct Gates {
+    /// Scheduling.
+    pub sch: f32,
+    /// Trajectory.
+    pub tra: f32,
+    /// Checkpoint interval.
+    pub int: f32,
+}
+
+/// The chosen indices.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct Chosen {
+    /// GT (K: none).
+    pub sch: usize,
+    /// Move.
+    pub tra: usize,
+    /// Interval index.
+    pub int: usize,
+}
+
+/// One UAV's decision as the trace records it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Decision {
+    /// The masks.
+    pub masks: Masks,
+    /// The rule prior's target GT k*.
+    pub target: Option<usize>,
+    /// Rule priors.
+    pub priors: Heads<f32>,
+    /// The network's logits (`None`: no network).
+    pub learned: Option<Heads<f32>>,
+    /// Gates ζ (`None`: no network).
+    pub gates: Option<Gates>,
+    /// Fused logits, masked entries `None` (scheduling and trajectory).
+    pub fused: Heads<Option<f32>>,
+    /// What was chosen.
+    pub chosen: Chosen,
 }
 
 /// A GT's ages at a slot's end (`None`: the class is untracked there).
@@ -68,6 +143,8 @@ pub struct GtAge {
 pub struct Slot {
     /// Slot number, from 1.
     pub t: usize,
+    /// The P1 term of the slot.
+    pub objective: f64,
     /// Every UAV, by id.
     pub uavs: Vec<Uav>,
     /// Every GT, by id.
@@ -79,6 +156,10 @@ pub struct Slot {
 pub struct Episode {
     /// The episode's index in the trace.
     pub index: u64,
+    /// The scenario's name.
+    pub scenario: String,
+    /// Slot length τ, s.
+    pub tau_s: f64,
     /// Side of the area, m.
     pub area_m: f64,
     /// d_safe, m.
@@ -182,6 +263,8 @@ pub fn read_episode(
     }
     let mut ep = Episode {
         index: wanted,
+        scenario: header.scenario.name,
+        tau_s: header.scenario.tau_s,
         area_m: header.scenario.area_m,
         d_safe_m: header.scenario.d_safe_m,
         gts: header.gts,
@@ -240,11 +323,11 @@ pub fn read_episode(
 mod tests {
     use super::*;
 
-    const HEADER: &str = r#"{"kind":"header","version":1,"scenario":{"area_m":100.0,"d_safe_m":20.0},"gts":[{"id":0,"x":1.0,"y":2.0,"type":"people"}],"uavs":[{"id":0,"x":5.0,"y":5.0}]}"#;
+    const HEADER: &str = r#"{"kind":"header","version":1,"scenario":{"name":"s","area_m":100.0,"d_safe_m":20.0,"tau_s":1.0},"gts":[{"id":0,"x":1.0,"y":2.0,"type":"people"}],"uavs":[{"id":0,"x":5.0,"y":5.0}]}"#;
 
     fn slot(e: u64, t: usize) -> String {
         format!(
-            r#"{{"kind":"slot","episode":{e},"t":{t},"uavs":[{{"id":0,"x":{t}.0,"y":5.0,"gt":null,"move":1}}],"gts":[{{"aoi_lp":1.0,"aoi_sp":null}}]}}"#
+            r#"{{"kind":"slot","episode":{e},"t":{t},"objective":0.5,"uavs":[{{"id":0,"x":{t}.0,"y":5.0,"gt":null,"move":1,"energy_j":9.0,"interval":0,"sinr_db":null}}],"gts":[{{"aoi_lp":1.0,"aoi_sp":null}}]}}"#
         )
     }
 
