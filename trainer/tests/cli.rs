@@ -120,6 +120,45 @@ fn experiment_emits_a_job_list_and_collects_what_exists() {
     ]);
     assert!(said.contains("72 jobs without results"), "{said}");
     assert!(out.join("vs-area").join("results.csv").exists());
+    // A result of the second round (trainer version 4) is another trainer's: still missing,
+    // unless --trainer-version 4 asks for that trainer's results.
+    let v4 = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../results/experiments-v2/jobs/paper-k40-a1000/ma-head-net/seed1/eval.json"
+    );
+    let job = out.join("jobs/paper-k40-a1000/ma-head-net/seed1");
+    std::fs::create_dir_all(&job).unwrap();
+    std::fs::copy(v4, job.join("eval.json")).unwrap();
+    let collect = [
+        "experiment",
+        "vs-area",
+        "--collect",
+        "--seeds",
+        "2",
+        "--out",
+        o,
+    ];
+    let said = run(&collect);
+    assert!(said.contains("72 jobs without results"), "{said}");
+    let said = run(&[&collect[..], &["--trainer-version", "4"]].concat());
+    assert!(said.contains("71 jobs without results"), "{said}");
+    let csv = std::fs::read_to_string(out.join("vs-area").join("results.csv")).unwrap();
+    assert!(csv.contains("ma-head-net"), "{csv}");
+    check_rejected(
+        &[&collect[..], &["--trainer-version", "99"]].concat(),
+        "--trainer-version: 99",
+    );
+    check_rejected(
+        &[
+            "experiment",
+            "vs-area",
+            "--trainer-version",
+            "4",
+            "--out",
+            o,
+        ],
+        "--collect",
+    );
     // Without --seeds, the protocol's plan: 5 seeds at the two headline areas, 3 at the
     // others (9 methods × (3 + 5 + 5 + 3)); the emitted commands give no --seeds, so they name
     // the same plan.

@@ -315,6 +315,10 @@ pub struct Protocol {
     pub steps: usize,
     /// Greedy evaluation episodes per seed (held-out seeds).
     pub eval_episodes: u64,
+    /// The trainer version whose results count ([`crate::train::TRAINER_VERSION`] unless
+    /// `--collect --trainer-version` gathers an earlier trainer's jobs; jobs are only ever
+    /// trained at the current one).
+    pub trainer_version: u32,
 }
 
 impl Protocol {
@@ -323,12 +327,14 @@ impl Protocol {
         episodes: 1000,
         steps: 1000,
         eval_episodes: 20,
+        trainer_version: crate::train::TRAINER_VERSION,
     };
     /// A smoke run that exercises every code path in CI time.
     pub const QUICK: Protocol = Protocol {
         episodes: 4,
         steps: 30,
         eval_episodes: 2,
+        trainer_version: crate::train::TRAINER_VERSION,
     };
 }
 

@@ -8,7 +8,7 @@ use super::lock;
 use crate::error::{At, Error, Result};
 use crate::hyper::Hyper;
 use crate::rollout::SnapshotPolicy;
-use crate::train::{eval_seed, load_snapshot, train, TrainConfig};
+use crate::train::{eval_seed, load_snapshot, train, TrainConfig, TRAINER_VERSION};
 use host_sim::policy::by_name;
 use host_sim::run::run_episodes;
 use std::path::Path;
@@ -58,7 +58,7 @@ pub fn run_job(job: &Job, proto: Protocol, out: &Path) -> Result<()> {
                 train(&train_config(job, method, &scenario, proto, &dir))
                     .map_err(|e| e.context(job.id()))?;
             }
-            eval_from_manifest(&manifest, job)?
+            eval_from_manifest(&manifest, job, proto.trainer_version)?
         }
         MethodId::Heuristic(name) => {
             let mut p = by_name(name)?;
@@ -163,7 +163,11 @@ fn regenerate_policy(trained: &Job, proto: Protocol, out: &Path) -> Result<()> {
     }
     let done = dir.join("eval.json");
     let committed = std::fs::read_to_string(&done).at(&done)?;
-    let again = eval_json(&eval_from_manifest(&regen.join("manifest.json"), trained)?)?;
+    let again = eval_json(&eval_from_manifest(
+        &regen.join("manifest.json"),
+        trained,
+        TRAINER_VERSION,
+    )?)?;
     let q8 = |d: &Path| std::fs::read(d.join("policy.q8")).ok();
     let kept_q8 = q8(&dir);
     if again != committed || (kept_q8.is_some() && kept_q8 != q8(&regen)) {
@@ -206,7 +210,7 @@ fn evaluate_under_faults(
     if !dir.join("policy.safetensors").exists() {
         regenerate_policy(&trained, proto, out).map_err(|e| e.context(job.id()))?;
     }
-    let base = eval_from_manifest(&dir.join("manifest.json"), &trained)?;
+    let base = eval_from_manifest(&dir.join("manifest.json"), &trained, TRAINER_VERSION)?;
     let snap = load_snapshot(&dir).map_err(|e| {
         e.context(format!(
             "{}: the policy of {} (re-create it with `trainer export` from its checkpoint)",

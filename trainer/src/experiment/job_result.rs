@@ -132,7 +132,7 @@ mod nan_as_null {
 /// The result of a finished training run, from its `manifest.json` (greedy f32 evaluation),
 /// read through [`Manifest`]. A manifest of another trainer is not read further: its result
 /// carries that trainer's identity and no episodes, so [`Protocol::produced`] refuses it.
-pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult> {
+pub fn eval_from_manifest(path: &Path, job: &Job, trainer_version: u32) -> Result<JobResult> {
     let text = std::fs::read_to_string(path).at(path)?;
     let v: serde_json::Value = serde_json::from_str(&text).at(path)?;
     let trainer = trainer_identity(&v);
@@ -146,7 +146,7 @@ pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult> {
         mask: manifest_mask(&v),
         episodes: Vec::new(),
     };
-    if Some(&trainer) != job.method.identity().as_ref() {
+    if Some(&trainer) != job.method.identity_at(trainer_version).as_ref() {
         return Ok(base);
     }
     let m: Manifest = serde_json::from_value(v).at(path)?;
@@ -166,7 +166,8 @@ pub fn eval_from_manifest(path: &Path, job: &Job) -> Result<JobResult> {
 impl Protocol {
     /// Whether `r` was produced for `method` under this protocol (episode length, training
     /// episodes and evaluation episodes all agree) and, for a learned method, by this trainer
-    /// (version, profile and observation layout: [`MethodId::identity`]); every result flown
+    /// (version [`Protocol::trainer_version`], profile and observation layout:
+    /// [`MethodId::identity_at`]); every result flown
     /// with the experiments' mask ([`experiment_mask`]).
     pub fn produced(&self, r: &JobResult, method: MethodId) -> bool {
         let learned = method.is_learned();
@@ -174,7 +175,7 @@ impl Protocol {
             && r.steps == self.steps
             && r.train_episodes == if learned { self.episodes } else { 0 }
             && r.episodes.len() as u64 == self.eval_episodes
-            && (!learned || r.trainer == method.identity())
+            && (!learned || r.trainer == method.identity_at(self.trainer_version))
     }
 }
 

@@ -13,7 +13,7 @@ use std::path::Path;
 
 /// A job's result: `eval.json`, or for a finished training run its manifest; nothing while a
 /// live process holds the job's lock (it is being written).
-pub fn load_result(job: &Job, out: &Path) -> Option<JobResult> {
+pub fn load_result(job: &Job, out: &Path, trainer_version: u32) -> Option<JobResult> {
     let dir = job.dir(out);
     if lock::holder(&dir).is_some() {
         return None;
@@ -28,7 +28,7 @@ pub fn load_result(job: &Job, out: &Path) -> Option<JobResult> {
     if !manifest.exists() {
         return None;
     }
-    eval_from_manifest(&manifest, job)
+    eval_from_manifest(&manifest, job, trainer_version)
         .map_err(|e| eprintln!("{e} (left out)"))
         .ok()
 }
@@ -131,7 +131,7 @@ pub fn gather(
                     method: m,
                     seed,
                 };
-                match load_result(&job, out) {
+                match load_result(&job, out, proto.trainer_version) {
                     Some(r) if proto.produced(&r, m) => rs.push(r),
                     Some(_) => missing.push(format!("{} (another protocol)", job.id())),
                     None => missing.push(job.id()),

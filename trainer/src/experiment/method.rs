@@ -1,7 +1,7 @@
 //! The methods of SPEC §6 as the experiments name, label and colour them.
 
 use crate::hyper::Hyper;
-use crate::train::current_identity;
+use crate::train::{identity_at, TRAINER_VERSION};
 use onboard::blob::Method;
 use onboard::obs::ObsLayout;
 
@@ -94,8 +94,13 @@ impl MethodId {
     /// The trainer identity its results must carry ([`crate::train::trainer_identity`]);
     /// `None` for a heuristic.
     pub fn identity(self) -> Option<String> {
+        self.identity_at(TRAINER_VERSION)
+    }
+
+    /// The identity trainer `version` gave its results.
+    pub fn identity_at(self, version: u32) -> Option<String> {
         self.is_learned()
-            .then(|| current_identity(&Hyper::default(), self.obs_layout()))
+            .then(|| identity_at(version, &Hyper::default(), self.obs_layout()))
     }
 
     /// Parses a directory name.

@@ -101,7 +101,13 @@ pub fn trainer_identity(manifest: &serde_json::Value) -> String {
 
 /// The identity of runs made now with `hyper`'s profile and observation `layout`.
 pub fn current_identity(hyper: &Hyper, layout: ObsLayout) -> String {
-    let id = format!("v{TRAINER_VERSION}/{}", hyper.profile.name());
+    identity_at(TRAINER_VERSION, hyper, layout)
+}
+
+/// The identity of runs that trainer `version` made with `hyper`'s profile and observation
+/// `layout` (to collect the results of an earlier trainer, never to train).
+pub fn identity_at(version: u32, hyper: &Hyper, layout: ObsLayout) -> String {
+    let id = format!("v{version}/{}", hyper.profile.name());
     match layout {
         ObsLayout::V1 => id,
         l => format!("{id}/obs{}", l.version()),

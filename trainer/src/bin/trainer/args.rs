@@ -222,6 +222,12 @@ pub struct ExperimentArgs {
     /// Only merge the job results present in OUT into CSV and plots; run nothing.
     #[arg(long, conflicts_with = "job")]
     pub collect: bool,
+    /// With --collect: gather the results that trainer version N made (each learned job's
+    /// eval.json names its trainer) instead of this trainer's, e.g. the second round's jobs
+    /// (version 4) with this version's statistics. Results of other versions still count as
+    /// missing: versions are never mixed. Jobs are only ever trained at this version.
+    #[arg(long, value_name = "N")]
+    pub trainer_version: Option<u32>,
     /// Run this one job (`<point>/<method>/seed<s>`, as in the --emit-jobs list) and nothing
     /// else.
     #[arg(long)]

@@ -35,11 +35,25 @@ fn experiment(a: &ExperimentArgs) -> Result<()> {
         Some(n) => ex::Seeds::Each(n),
         None => ex::Seeds::Protocol,
     };
-    let proto = if a.quick {
+    let mut proto = if a.quick {
         Protocol::QUICK
     } else {
         Protocol::FULL
     };
+    if let Some(v) = a.trainer_version {
+        let now = trainer::train::TRAINER_VERSION;
+        if !a.collect {
+            return Err(anyhow!(
+                "--trainer-version: only with --collect (jobs are trained at version {now} only)"
+            ));
+        }
+        if !(1..=now).contains(&v) {
+            return Err(anyhow!(
+                "--trainer-version: {v} is no trainer version (1 to {now}, this trainer's)"
+            ));
+        }
+        proto.trainer_version = v;
+    }
     let out = std::path::Path::new(&a.out);
     let jobs = ex::job_list(&exps, seeds);
     if a.emit_jobs {
