@@ -159,15 +159,16 @@ fn experiment_emits_a_job_list_and_collects_what_exists() {
         ],
         "--collect",
     );
-    // Without --seeds, the protocol's plan: 5 seeds at the two headline areas, 3 at the
-    // others (9 methods × (3 + 5 + 5 + 3)); the emitted commands give no --seeds, so they name
+    // Without --seeds, the protocol's plan: 10 seeds at the two headline areas, 3 at the
+    // others (9 methods × (3 + 10 + 10 + 3)); the emitted commands give no --seeds, so they name
     // the same plan.
     let said = run(&["experiment", "vs-area", "--emit-jobs", "--out", o]);
-    assert!(said.starts_with("144 jobs"), "{said}");
+    assert!(said.starts_with("234 jobs"), "{said}");
     let list = std::fs::read_to_string(out.join("jobs-vs-area.txt")).unwrap();
     for (job, listed) in [
         ("paper-k40-a1000/ma-head-net/seed5", true),
-        ("paper-k40-a1500/wi-lyap/seed5", true),
+        ("paper-k40-a1500/wi-lyap/seed10", true),
+        ("paper-k40-a1500/wi-lyap/seed11", false),
         ("paper-k40-a500/ma-head-net/seed3", true),
         ("paper-k40-a500/ma-head-net/seed4", false),
         ("paper-k40-a2000/ma-head-net/seed4", false),
@@ -178,8 +179,8 @@ fn experiment_emits_a_job_list_and_collects_what_exists() {
     assert!(!list.contains("--seeds"), "{list}");
     let said = run(&["experiment", "vs-bandwidth", "--emit-jobs", "--out", o]);
     assert!(
-        said.starts_with("153 jobs"),
-        "9 × (4 × 3 + 5 at W = 1 MHz): {said}"
+        said.starts_with("198 jobs"),
+        "9 × (4 × 3 + 10 at W = 1 MHz): {said}"
     );
     let said = run(&["experiment", "robustness-gnss", "--emit-jobs", "--out", o]);
     assert!(said.starts_with("150 jobs"), "10 × 5, three seeds: {said}");

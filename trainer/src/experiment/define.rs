@@ -41,10 +41,10 @@ pub const HEADLINE: [&str; 4] = [
     "paper-k40-a1500",
 ];
 
-/// Seeds at a headline scenario under the protocol's seed plan ([`Seeds::Protocol`]): five,
-/// enough for interval estimates that rank the learned methods (one method's seeds span
-/// ±40 % there).
-pub const HEADLINE_SEEDS: u64 = 5;
+/// Seeds at a headline scenario under the protocol's seed plan ([`Seeds::Protocol`]): ten
+/// (issue 39: with seed spreads of 0.6–15 times the episode noise, five seeds left verdicts
+/// near an interval's edge; the t-interval on ten seed means covers ≥ 93 %, docs/results.md).
+pub const HEADLINE_SEEDS: u64 = 10;
 
 /// Seeds at every other point (the sweeps' and the robustness experiments') under the
 /// protocol's seed plan.
@@ -56,7 +56,7 @@ pub enum Seeds {
     /// [`HEADLINE_SEEDS`] at the four headline scenarios in every experiment of the paper that
     /// has them (reward convergence, vs area, and the sweep points equal to their base),
     /// [`OTHER_SEEDS`] elsewhere and in the robustness experiments (SPEC §7 asks 3 and 1; the
-    /// experiments' second round asks 5 and 3 to rank learned methods, ARCHITECTURE.md).
+    /// experiments' second round asks 10 and 3 to rank learned methods, ARCHITECTURE.md).
     Protocol,
     /// `n` at every point of every experiment.
     Each(u64),
@@ -409,7 +409,7 @@ mod tests {
     }
 
     #[test]
-    fn protocol_seed_plan_gives_the_headline_scenarios_five_seeds_in_the_paper_experiments() {
+    fn protocol_seed_plan_gives_the_headline_scenarios_ten_seeds_in_the_paper_experiments() {
         let seeds_at = |e: Experiment| -> Vec<(String, u64)> {
             e.points()
                 .iter()
@@ -417,19 +417,19 @@ mod tests {
                 .collect()
         };
         let n = |v: &[(String, u64)]| v.iter().map(|&(_, n)| n).collect::<Vec<_>>();
-        assert_eq!(n(&seeds_at(Experiment::RewardConvergence)), [5, 5, 5, 5]);
-        assert_eq!(n(&seeds_at(Experiment::VsArea)), [3, 5, 5, 3]);
-        assert_eq!(n(&seeds_at(Experiment::VsBandwidth)), [3, 5, 3, 3, 3]);
-        assert_eq!(n(&seeds_at(Experiment::VsOverhead)), [5, 3, 3, 3, 3]);
+        assert_eq!(n(&seeds_at(Experiment::RewardConvergence)), [10, 10, 10, 10]);
+        assert_eq!(n(&seeds_at(Experiment::VsArea)), [3, 10, 10, 3]);
+        assert_eq!(n(&seeds_at(Experiment::VsBandwidth)), [3, 10, 3, 3, 3]);
+        assert_eq!(n(&seeds_at(Experiment::VsOverhead)), [10, 3, 3, 3, 3]);
         assert_eq!(n(&seeds_at(Experiment::VsBurstiness)), [3; 5]);
         assert_eq!(n(&seeds_at(Experiment::AoiPsrConvergence)), [3]);
-        assert_eq!(n(&seeds_at(Experiment::RuleReliance)), [5, 5, 3, 5, 5]);
+        assert_eq!(n(&seeds_at(Experiment::RuleReliance)), [10, 10, 3, 10, 10]);
         // Not the robustness experiments, though their base point is a headline scenario.
         assert_eq!(n(&seeds_at(Experiment::RobustnessGnss)), [3; 5]);
         // The jobs follow the plan; a uniform count overrides it everywhere.
         let jobs = Experiment::VsArea.jobs(Seeds::Protocol);
-        assert_eq!(jobs.len(), 9 * 16);
-        assert!(jobs.iter().any(|j| j.id() == "paper-k40-a1500/mappo/seed5"));
+        assert_eq!(jobs.len(), 9 * 26);
+        assert!(jobs.iter().any(|j| j.id() == "paper-k40-a1500/mappo/seed10"));
         assert!(jobs.iter().any(|j| j.id() == "paper-k40-a500/mappo/seed3"));
         assert!(!jobs.iter().any(|j| j.id() == "paper-k40-a500/mappo/seed4"));
         assert_eq!(Experiment::VsArea.jobs(Seeds::Each(2)).len(), 9 * 8);

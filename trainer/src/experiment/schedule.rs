@@ -158,10 +158,10 @@ mod tests {
             jobs.iter().map(|j| j.point.id.as_str()).collect();
         assert_eq!(points.len(), 20);
         assert_eq!(n, 20 * 9 * 2);
-        // The protocol's plan: three seeds everywhere, two more at the four headline scenarios.
+        // The protocol's plan: three seeds everywhere, seven more at the four headline scenarios.
         assert_eq!(
             job_list(&Experiment::ALL, Seeds::Protocol).len(),
-            20 * 9 * 3 + 4 * 9 * 2
+            20 * 9 * 3 + 4 * 9 * 7
         );
     }
 
