@@ -6,7 +6,7 @@ use crate::fast::Acting;
 use crate::hyper::{CriticInput, Hyper};
 use crate::rollout::{global_state, RolloutPolicy, Step};
 use host_sim::run::EpisodeSummary;
-use host_sim::scenario::{Faults, Scenario};
+use host_sim::scenario::{Faults, Layout, Scenario};
 use host_sim::sim::Env;
 use onboard::mlp::Network;
 
@@ -79,9 +79,18 @@ impl EnvSlot {
         hyper: &Hyper,
     ) -> crate::error::Result<Self> {
         let seed = host_sim::rng::episode_seed(run_seed, episode);
-        let env = if hyper.fault_randomization > 0.0 && scenario.faults.is_off() {
+        let faults = hyper.fault_randomization > 0.0 && scenario.faults.is_off();
+        let pool = hyper.train_layouts > 0 && scenario.layout == Layout::Random;
+        let env = if faults || pool {
             let mut s = scenario.clone();
-            s.faults = randomized_faults(scenario, seed, hyper.fault_randomization);
+            if faults {
+                s.faults = randomized_faults(scenario, seed, hyper.fault_randomization);
+            }
+            if pool {
+                // A pool of N training layouts: fixed layouts 1…N in turn.
+                s.layout = Layout::Fixed;
+                s.layout_seed = 1 + episode % hyper.train_layouts;
+            }
             Env::new(&s, seed)?
         } else {
             Env::new(scenario, seed)?
@@ -211,5 +220,36 @@ mod tests {
             let slot = EnvSlot::new(&s, 1, e, &h).unwrap();
             assert_eq!(slot.env.scenario().faults, s.faults);
         }
+    }
+
+    /// With `train_layouts` = N the training episodes fly fixed layouts 1…N in turn (layout
+    /// 1 the paper's); with 0 every episode its own; with a fixed scenario the setting does
+    /// nothing.
+    #[test]
+    fn a_pool_of_training_layouts_cycles_the_fixed_layouts() {
+        let paper = Scenario::load("paper-k20-a1000").unwrap();
+        let fixed = |n: u64| {
+            let mut f = paper.clone();
+            f.layout_seed = n;
+            host_sim::sim::layout(&f)
+        };
+        let mut s = paper.clone();
+        s.set("layout=random").unwrap();
+        let h = |n: u64| Hyper {
+            train_layouts: n,
+            ..Hyper::default_profile()
+        };
+        let at = |n: u64, e: u64| EnvSlot::new(&s, 3, e, &h(n)).unwrap().env.gt_layout();
+        for e in 0..6 {
+            assert_eq!(at(3, e), fixed(1 + e % 3), "episode {e}");
+        }
+        assert_eq!(at(1, 5), fixed(1));
+        let fresh: std::collections::HashSet<Vec<u64>> = (0..6)
+            .map(|e| at(0, e).iter().map(|g| g.0.to_bits()).collect())
+            .collect();
+        assert_eq!(fresh.len(), 6);
+        assert!((0..6).all(|e| at(0, e) != fixed(1)));
+        let slot = EnvSlot::new(&paper, 3, 4, &h(3)).unwrap();
+        assert_eq!(slot.env.gt_layout(), fixed(1));
     }
 }

@@ -128,6 +128,14 @@ pub struct Hyper {
     /// it off. Validation and evaluation episodes keep the scenario's faults.
     #[serde(default)]
     pub fault_randomization: f64,
+    /// Distinct GT layouts of the training episodes, for a scenario with `layout = random`
+    /// (issue 42's generalization figure): N > 0 flies fixed layouts 1…N in turn (training
+    /// episode e flies `layout_seed` = 1 + e mod N; N = 1 is the paper's layout); 0 draws a
+    /// fresh layout every episode. Validation and held-out evaluation episodes always draw their
+    /// own, from streams no training episode uses. `trainer train` refuses it with a fixed
+    /// layout.
+    #[serde(default)]
+    pub train_layouts: u64,
     /// Truncated-BPTT chunk length of recurrent actors (the MAPPO reference's
     /// `data_chunk_length`).
     pub bptt_chunk: usize,
@@ -162,6 +170,7 @@ impl Hyper {
             validate_every: 50,
             validation_episodes: 4,
             fault_randomization: 0.0,
+            train_layouts: 0,
             bptt_chunk: 10,
         }
     }

@@ -376,6 +376,55 @@ fn readers_refuse_damaged_copies(dir: &std::path::Path) {
 /// manifest, the blob header and the safetensors metadata record it, the run's identity says
 /// so, the int8 model flies a lost-UAV scenario without breaking a mask); `init` writes
 /// layouts 1 and 2 when asked; an unknown layout is refused.
+/// `--set layout=random --hyper train_layouts=N` reaches the run (its manifest records both);
+/// a pool of training layouts with a fixed layout is refused with one line.
+#[test]
+fn a_pool_of_training_layouts_through_the_binary() {
+    let dir = std::env::temp_dir().join(format!("trainer-cli-layouts-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = dir.to_str().unwrap();
+    let common = [
+        "train",
+        "--steps",
+        "10",
+        "--episodes",
+        "2",
+        "--hidden",
+        "16",
+        "--eval-episodes",
+        "1",
+        "--threads",
+        "1",
+        "--envs",
+        "1",
+        "--quiet",
+        "--out",
+        o,
+    ];
+    check_rejected(
+        &[&common[..], &["--hyper", "train_layouts=4"]].concat(),
+        "--set layout=random",
+    );
+    let args = [
+        &common[..],
+        &["--set", "layout=random", "--hyper", "train_layouts=4"],
+    ]
+    .concat();
+    let out = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = trainer::train::Manifest::read(&dir.join("manifest.json")).unwrap();
+    assert_eq!(m.hyper.train_layouts, 4);
+    assert_eq!(m.scenario.layout, host_sim::scenario::Layout::Random);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn observation_layouts_through_the_binary() {
     use host_sim::model::FloatPolicy;

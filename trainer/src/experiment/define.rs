@@ -417,7 +417,10 @@ mod tests {
                 .collect()
         };
         let n = |v: &[(String, u64)]| v.iter().map(|&(_, n)| n).collect::<Vec<_>>();
-        assert_eq!(n(&seeds_at(Experiment::RewardConvergence)), [10, 10, 10, 10]);
+        assert_eq!(
+            n(&seeds_at(Experiment::RewardConvergence)),
+            [10, 10, 10, 10]
+        );
         assert_eq!(n(&seeds_at(Experiment::VsArea)), [3, 10, 10, 3]);
         assert_eq!(n(&seeds_at(Experiment::VsBandwidth)), [3, 10, 3, 3, 3]);
         assert_eq!(n(&seeds_at(Experiment::VsOverhead)), [10, 3, 3, 3, 3]);
@@ -429,7 +432,9 @@ mod tests {
         // The jobs follow the plan; a uniform count overrides it everywhere.
         let jobs = Experiment::VsArea.jobs(Seeds::Protocol);
         assert_eq!(jobs.len(), 9 * 26);
-        assert!(jobs.iter().any(|j| j.id() == "paper-k40-a1500/mappo/seed10"));
+        assert!(jobs
+            .iter()
+            .any(|j| j.id() == "paper-k40-a1500/mappo/seed10"));
         assert!(jobs.iter().any(|j| j.id() == "paper-k40-a500/mappo/seed3"));
         assert!(!jobs.iter().any(|j| j.id() == "paper-k40-a500/mappo/seed4"));
         assert_eq!(Experiment::VsArea.jobs(Seeds::Each(2)).len(), 9 * 8);

@@ -158,6 +158,13 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
         hyper = trainer::ppo::Hyper::with_override(&hyper, kv)
             .map_err(|e| anyhow!("--hyper {kv}: {e}"))?;
     }
+    if hyper.train_layouts > 0 && s.layout == host_sim::scenario::Layout::Fixed {
+        return Err(anyhow!(
+            "--hyper train_layouts={}: a pool of training layouts needs a scenario with random \
+             layouts (--set layout=random)",
+            hyper.train_layouts
+        ));
+    }
     Ok(trainer::train::TrainConfig {
         scenario: s,
         method,
