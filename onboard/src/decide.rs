@@ -117,6 +117,8 @@ pub struct Outcome {
 pub enum DecideError {
     /// The view has a different number of GTs than the network was built for.
     GtCountMismatch,
+    /// The view has more GTs than the network serves (its K, or a GT-set network's K_max).
+    TooManyGts,
     /// The scenario's interval set has a different size than the network's interval head.
     IntervalCountMismatch,
 }
@@ -126,6 +128,9 @@ impl core::fmt::Display for DecideError {
         match self {
             DecideError::GtCountMismatch => {
                 f.write_str("the view's GT count differs from the model's")
+            }
+            DecideError::TooManyGts => {
+                f.write_str("the view holds more GTs than the model serves (its K_max)")
             }
             DecideError::IntervalCountMismatch => {
                 f.write_str("the interval set differs from the model's")
@@ -264,10 +269,14 @@ pub fn decide<N: Network, R: RngCore>(
     params: &Params,
     sel: Selection<'_, R>,
 ) -> Result<Outcome, DecideError> {
-    let dims = net.dims();
-    if view.num_gts() != dims.n_gt {
-        return Err(DecideError::GtCountMismatch);
-    }
+    let k = view.num_gts();
+    let Some(dims) = net.dims_for(k) else {
+        return Err(if k > net.dims().n_gt {
+            DecideError::TooManyGts
+        } else {
+            DecideError::GtCountMismatch
+        });
+    };
     if params.intervals.len() != dims.n_int {
         return Err(DecideError::IntervalCountMismatch);
     }
@@ -300,7 +309,8 @@ pub fn decide_with<N: Network, R: RngCore>(
     priors: Priors,
     mut sel: Selection<'_, R>,
 ) -> Outcome {
-    let dims = net.dims();
+    // The shape at the view's K (the masks hold K + 1 scheduling entries).
+    let dims = net.dims_for(masks.no_gt()).unwrap_or_else(|| net.dims());
     let uses_priors = net.uses_priors();
     let mut raw = [0.0f32; MAX_OUT];
     net.forward(obs, &mut raw);

@@ -55,8 +55,15 @@ impl Dims {
 
 /// What the decision pipeline needs from a network.
 pub trait Network {
-    /// Its shape.
+    /// Its shape (for a network that serves any number of GTs up to K_max, the shape at
+    /// K = K_max).
     fn dims(&self) -> Dims;
+    /// Its shape for a view of `n_gt` GTs, `None` if it cannot serve that many. An MLP serves
+    /// exactly its K; a GT-set network any K ≤ K_max.
+    fn dims_for(&self, n_gt: usize) -> Option<Dims> {
+        let d = self.dims();
+        (d.n_gt == n_gt).then_some(d)
+    }
     /// Prior strengths κ = [κ_sch, κ_tra, κ_int].
     fn kappa(&self) -> [f32; 3];
     /// Whether rule priors and gates are used (false for MAPPO/HAPPO: ζ ≡ 1).

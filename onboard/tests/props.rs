@@ -317,3 +317,32 @@ fn coverage_cases_by_hand() {
         m
     );
 }
+
+/// A view with another GT count than the network's: fewer is a mismatch, more than it serves
+/// is "too many GTs"; never a decision on a misread observation.
+#[test]
+fn a_view_of_another_size_is_refused_with_its_reason() {
+    use onboard::decide::DecideError;
+    let net = Net::new(3, 7);
+    let p = Params::paper();
+    let view = |k: usize| {
+        let mut v = LocalView::new(0, 500.0, 500.0, 1e5);
+        for i in 0..k {
+            v.gts
+                .push(GtStatus {
+                    x: 100.0 * i as f32,
+                    y: 200.0,
+                    aoi_lp_s: 5.0,
+                    aoi_sp_s: 1.0,
+                    q_lp: 1,
+                    q_sp: 0,
+                })
+                .unwrap();
+        }
+        v
+    };
+    let run = |k: usize| decide(&net.actor(), &view(k), &p, Selection::<ChaCha8Rng>::Greedy);
+    assert!(run(3).is_ok());
+    assert_eq!(run(2).unwrap_err(), DecideError::GtCountMismatch);
+    assert_eq!(run(4).unwrap_err(), DecideError::TooManyGts);
+}
