@@ -78,6 +78,7 @@ pub mod params;
 pub mod prior;
 pub mod quant;
 pub mod real;
+pub mod setnet;
 pub mod view;
 
 #[cfg(test)]
