@@ -304,3 +304,68 @@ fn layout_three_reads_log_aoi_unclipped() {
         assert_eq!(o[10], want, "SP AoI {aoi}");
     }
 }
+
+/// The observation's ln(1 + x) against f64 over [0, 1000]: every f32 of [0, 2⁻¹⁰] sampled
+/// finely, then a geometric grid to 1000, and the octave boundaries (where the mantissa
+/// range switches) exactly: absolute error below 5 · 10⁻⁷ everywhere, 0 at 0.
+#[test]
+fn the_fast_logarithm_is_within_its_stated_error() {
+    use onboard::obs::log1p_fast;
+    let mut worst = (0.0f64, 0.0f32);
+    let mut check = |x: f32| {
+        let err = (f64::from(log1p_fast(x)) - f64::from(x).ln_1p()).abs();
+        if err > worst.0 {
+            worst = (err, x);
+        }
+    };
+    for i in 0..=100_000u32 {
+        check(i as f32 * (1.0 / 1024.0) / 100_000.0);
+    }
+    let mut x = 1.0 / 1024.0f32;
+    while x <= 1000.0 {
+        check(x);
+        x *= 1.000_37;
+    }
+    for e in -3..10 {
+        let b = 2f32.powi(e) * core::f32::consts::FRAC_1_SQRT_2 - 1.0;
+        for d in [-2i32, -1, 0, 1, 2] {
+            let v = f32::from_bits((b.max(0.0).to_bits() as i32 + d).max(0) as u32);
+            check(v);
+        }
+    }
+    check(1000.0);
+    assert!(worst.0 < 5e-7, "error {} at x = {}", worst.0, worst.1);
+    assert_eq!(log1p_fast(0.0), 0.0);
+}
+
+/// An output shorter than the observation gets its first entries, in every layout, whatever
+/// the cut (inside the GTs' block or before it).
+#[test]
+fn a_short_output_gets_the_observations_prefix() {
+    use onboard::obs::{observe, ObsLayout};
+    let p = Params::paper();
+    let mut v = LocalView::new(0, 100.0, 200.0, p.e_init_j / 2.0);
+    v.neighbors.push(nb(2, 300.0, 150.0, 3)).unwrap();
+    for i in 0..5 {
+        v.gts
+            .push(GtStatus {
+                x: 90.0 * i as f32,
+                y: 700.0,
+                aoi_lp_s: 17.0 * i as f32,
+                aoi_sp_s: 2.0,
+                q_lp: i,
+                q_sp: 1,
+            })
+            .unwrap();
+    }
+    for layout in [ObsLayout::V1, ObsLayout::V2, ObsLayout::V3] {
+        let mut full = [0.0f32; onboard::MAX_OBS];
+        let n = observe(&v, &p, layout, 3, &mut full);
+        assert_eq!(n, layout.dim(3, 5));
+        for cut in [0, 2, 7, 12, n - 7, n - 1] {
+            let mut short = vec![0.0f32; cut];
+            assert_eq!(observe(&v, &p, layout, 3, &mut short), cut);
+            assert_eq!(&short[..], &full[..cut], "{layout:?} cut at {cut}");
+        }
+    }
+}

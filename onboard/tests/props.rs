@@ -346,3 +346,25 @@ fn a_view_of_another_size_is_refused_with_its_reason() {
     assert_eq!(run(2).unwrap_err(), DecideError::GtCountMismatch);
     assert_eq!(run(4).unwrap_err(), DecideError::TooManyGts);
 }
+
+proptest! {
+    /// `obs::clean` on any bits (NaN payloads, infinities, subnormals, ±0) is "NaN → 0, then
+    /// clamp": the definition the observation's sanitizing rule states (SPEC §8).
+    #[test]
+    fn clean_is_nan_to_zero_then_clamp(bits in any::<u32>(), range in 0usize..3) {
+        let (lo, hi) = [(-1.0f32, 1.0f32), (0.0, 1.0), (0.0, 1000.0)][range];
+        let x = f32::from_bits(bits);
+        let want = if x.is_nan() { 0.0 } else { x.clamp(lo, hi) };
+        prop_assert_eq!(onboard::obs::clean(x, lo, hi).to_bits(), want.to_bits());
+        if range == 0 {
+            prop_assert_eq!(onboard::obs::clean_unit(x).to_bits(), want.to_bits());
+        }
+        if range == 1 {
+            prop_assert_eq!(onboard::obs::clean_01(x).to_bits(), want.to_bits());
+        }
+        // Layout 3's AoI entry is the fast logarithm of the ratio cleaned to [0, 1000].
+        let cleaned = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1000.0) };
+        let want = onboard::obs::log1p_fast(cleaned).min(onboard::obs::LOG_AOI_CLIP);
+        prop_assert_eq!(onboard::obs::log_aoi(x, 1.0).to_bits(), want.to_bits());
+    }
+}

@@ -80,7 +80,8 @@ pub struct TrainConfig {
 /// layout 3 by default and fault randomization in training ([`Hyper::fault_randomization`]);
 /// 5: safety v2 in the simulator it trains in (the mask's rounding allowance ε, GNSS margins
 /// k(p) √2 σ for the risk p = 10⁻⁶, a lost UAV heard going silent and landing after the loss
-/// timeout).
+/// timeout), and layout 3's AoI entries through the fast logarithm
+/// (`onboard::obs::log1p_fast`, within 5 · 10⁻⁷ of `log1pf`).
 pub const TRAINER_VERSION: u32 = 5;
 
 /// `v<version>/<profile>`, and `/obs<n>` for an observation layout other than 1: what
