@@ -32,4 +32,5 @@ pub mod plot;
 pub mod ppo;
 pub mod quantize;
 pub mod rollout;
+pub mod set_net;
 pub mod train;
