@@ -138,8 +138,11 @@ def stats_v2(experiment):
 
 def headline_v2():
     """P1 at the four headline points from the second round (trainer version 4, the
-    collision-free mask): mean [bootstrap 95 %] over every episode of every seed, the best
-    mean in bold, seeds in parentheses where fewer than 5; then P(MA-HEAD-Net better)."""
+    collision-free mask): mean [Student t 95 % on the seed means] over every episode of every
+    seed, the best mean in bold, seeds in parentheses where fewer than the plan's; then the
+    episode-level P(MA-HEAD-Net better) with its interval where both sides have the seeds for
+    one (`MIN_SEEDS_FOR_P`, 10) and the estimate lies in [0.1, 0.9] (where its coverage was
+    simulated to hold), the point estimate alone otherwise."""
     s = stats_v2("reward-convergence")
     out = ["| point | " + " | ".join(LABEL[m] for m in PAPER) + " |",
            "| --- |" + " ---: |" * len(PAPER)]
@@ -150,13 +153,18 @@ def headline_v2():
         cells = p1_cells(rows, lambda r: float(r["mean"]),
                          lambda r: f"{float(r['mean']):.0f} [{float(r['mean_lo']):.0f}, "
                                    f"{float(r['mean_hi']):.0f}]",
-                         lambda r: int(r["seeds"]), 5)
+                         lambda r: int(r["seeds"]), HEADLINE_SEEDS)
         out.append(f"| {name} | " + " | ".join(cells) + " |")
         pc = []
         for m in PAPER[1:]:
             r = rows[m]
-            pc.append(f"{float(r['p_ma_head_net_better']):.2f} [{float(r['p_lo']):.2f}, "
-                      f"{float(r['p_hi']):.2f}]" if r and rows["ma-head-net"] else "–")
+            if not (r and rows["ma-head-net"] and r["p_ma_head_net_better"]):
+                pc.append("–")
+            elif r["p_lo"] and 0.1 <= float(r["p_ma_head_net_better"]) <= 0.9:
+                pc.append(f"{float(r['p_ma_head_net_better']):.2f} [{float(r['p_lo']):.2f}, "
+                          f"{float(r['p_hi']):.2f}]")
+            else:
+                pc.append(f"{float(r['p_ma_head_net_better']):.2f}")
         poi.append(f"| {name} | " + " | ".join(pc) + " |")
     return out + [""] + poi
 
@@ -203,14 +211,13 @@ def point_sign(signs):
 
 
 def p_sign(row):
-    """+1 / -1 / 0 for "MA-HEAD-Net better" from a stats.csv row: its P(MA-HEAD-Net better)
-    interval against ½ where it has one (10 seeds a side or more: below, no interval for P
-    reaches its coverage), else the Welch interval of mean(MA-HEAD-Net) − mean(method) against
-    0 (lower is better but for PSR and the return); None without either."""
+    """+1 / -1 / 0 for "MA-HEAD-Net better" from a stats.csv row: the Welch interval of
+    mean(MA-HEAD-Net) − mean(method) over seed means against 0 (lower is better but for PSR
+    and the return), whose coverage holds at every seed spread and effect simulated; the
+    interval of P(MA-HEAD-Net better) does not near 0 and 1 (docs/results.md), so it only
+    describes. None without one."""
     if not row:
         return None
-    if row.get("p_lo"):
-        return 1 if float(row["p_lo"]) > 0.5 else -1 if float(row["p_hi"]) < 0.5 else 0
     if row.get("minus_lo"):
         lo, hi = float(row["minus_lo"]), float(row["minus_hi"])
         lower_better = not (row["figure"].startswith("psr") or row["figure"] == "return")
@@ -224,7 +231,8 @@ WORDS = {1: "yes", -1: "no", 0: "inconclusive", None: "–"}
 
 def claims_v2():
     """Claims 1-3 judged on the second round at the four headline points: a point counts for a
-    claim only where every interval says so (bootstrap 95 %)."""
+    claim only where every interval says so (95 %, seeds as the unit: Welch on the seed means
+    for the training-curve gaps, the P interval for claim 3)."""
     g, s = gaps_v2(), stats_v2("reward-convergence")
     base = ["MAPPO", "HAPPO", "LSTM-MAPPO"]
 
@@ -239,7 +247,7 @@ def claims_v2():
          lambda p: point_sign([sign(g.get((p, m), [None])[0], 1) for m in base])),
         ("2", "faster to the stable region: fewer episodes to 90 % than MAPPO, HAPPO, LSTM-MAPPO",
          lambda p: point_sign([sign(g.get((p, m), [None] * 3)[2], -1) for m in base])),
-        ("3", "learned gates beat fixed ones: P(MA-HEAD-Net's P1 lower than Fixed-Gate's) > ½",
+        ("3", "learned gates beat fixed ones: MA-HEAD-Net's mean P1 below Fixed-Gate's",
          lambda p: p_sign(s.get((p, "fixed-gate")))),
     ]
     out = ["| # | claim | " + " | ".join(n for _, n in POINTS) + " | verdict |",
@@ -252,7 +260,7 @@ def claims_v2():
 
 
 HEADLINE_POINTS = {p for p, _ in POINTS}
-HEADLINE_SEEDS, OTHER_SEEDS = 5, 3  # the protocol's seed plan (`trainer experiment --help`)
+HEADLINE_SEEDS, OTHER_SEEDS = 10, 3  # the protocol's seed plan (`trainer experiment --help`)
 
 
 def stats_rows(experiment):
@@ -277,8 +285,8 @@ def x_label(x):
 LEARNED_BASE = ["mappo", "happo", "lstm-mappo"]
 OTHERS = [m for m in PAPER if m != "ma-head-net"]
 SWEEP_CLAIMS = [
-    # (claim, what, experiment, methods compared with, figures): each comparison is
-    # P(MA-HEAD-Net better) on one figure against one method.
+    # (claim, what, experiment, methods compared with, figures): each comparison is the
+    # difference of seed means on one figure against one method (`p_sign`).
     ("5", "lower LP AoI than MAPPO, HAPPO, LSTM-MAPPO", "vs-area", LEARNED_BASE, ["aoi_lp_s"]),
     ("5", "lower SP AoI than MAPPO, HAPPO, LSTM-MAPPO", "vs-area", LEARNED_BASE, ["aoi_sp_s"]),
     ("5", "higher LP and SP PSR than MAPPO, HAPPO, LSTM-MAPPO", "vs-area", LEARNED_BASE,
@@ -376,8 +384,8 @@ def curve_claims():
 
 def claims_v2_sweep():
     """Claims 4-7 on the second round: per point, "yes" where every comparison's interval is
-    on the claim's side (claims 5 and 7: P(MA-HEAD-Net better) above ½ on each figure against
-    each method; 4 and 6: the training-curve gaps and changes of `claims.md`), "no" where any
+    on the claim's side (claims 5 and 7: MA-HEAD-Net's seed means better on each figure than
+    each method's, Welch 95 %; 4 and 6: the training-curve gaps and changes of `claims.md`), "no" where any
     is on the other, "inconclusive" otherwise; a point is pending until every method compared
     has the protocol's seeds there."""
     out = ["| # | claim | experiment | yes at | no at | inconclusive at | pending | verdict |",

@@ -152,7 +152,8 @@ pub fn run_iqm_ci(runs: &[Vec<f64>]) -> Estimate {
 /// episodes, ties half — with a two-sample jackknife-over-seeds t interval on the logit of
 /// (U + ½)/(N + 1), min(n_a, n_b) − 1 df.
 ///
-/// Its coverage is ≥ 93 % with 10 seeds a side; with 3 or 5 it is not (61 % and 87 % when the
+/// Its coverage is ≥ 93 % with 10 seeds a side for P up to 0.86 (not near 1: 0.20 at P = 0.998
+/// with seeds spread 15 times the episode noise); with 3 or 5 it is not (61 % and 87 % when the
 /// seeds spread 15 times the episode noise and the true probability is 0.86: a few seeds
 /// often separate completely, and then no spread of leave-one-out values shows the
 /// uncertainty). Callers report its interval only at 10 seeds or more.
@@ -183,6 +184,9 @@ fn improvement_with_floor(a: &[Vec<f64>], b: &[Vec<f64>], floor: bool) -> Estima
     let logit = |p: f64| (p / (1.0 - p)).ln();
     let p0 = shrunk(&fa, &fb);
     let centre = logit(p0);
+    // Near 0 or 1 a leave-one-seed-out value moves the logit far for a tiny change in p (one
+    // seed of a nearly separated pair makes P = 1.00 read [0.34, 1.00]), and no interval
+    // covers there (the coverage test): the docs show P's interval only inside [0.1, 0.9].
     let se_a = jackknife_se(&a, &|x: &[f64]| logit(shrunk(x, &fb)));
     let se_b = jackknife_se(&b, &|y: &[f64]| logit(shrunk(&fa, y)));
     let n_min = a.len().min(b.len());
@@ -285,9 +289,10 @@ mod tests {
 
     /// The share of nominal 95 % intervals containing the truth, over the grid: 3, 5
     /// and 10 seeds, τ/σ = 0, 0.5, 1, 2, 5, 15, 20 episodes per seed, the second method
-    /// 0.5 (τ² + σ²)^½ worse (and, at 10 seeds, 1.5 times: probabilities of improvement of
-    /// 0.86 to 1); ≥ 93 % for every interval the docs use at these seed counts (the
-    /// probability of improvement at 10 seeds only). Deterministic (one seeded stream).
+    /// 0.5 (τ² + σ²)^½ worse (and, at 10 seeds, 1.5 and 4 times: probabilities of
+    /// improvement of 0.86 and 0.998 between episodes); ≥ 93 % for every interval the docs use
+    /// at these seed counts (the probability of improvement at 10 seeds only, and not near 1:
+    /// see the exclusion below). Deterministic (one seeded stream).
     #[test]
     fn intervals_cover_at_least_93_percent_in_simulation() {
         let reps = 600;
@@ -296,7 +301,7 @@ mod tests {
         let cells = [3usize, 5, 10]
             .into_iter()
             .map(|n| (n, 0.5))
-            .chain([(10, 1.5)]);
+            .chain([(10, 1.5), (10, 4.0)]);
         for (n, effect) in cells {
             for tau in [0.0, 0.5, 1.0, 2.0, 5.0, 15.0] {
                 let total = (tau * tau + 1.0f64).sqrt();
@@ -334,7 +339,15 @@ mod tests {
                 w.0, w.1, w.2, w.3, w.4
             );
         }
-        let bad: Vec<_> = worst.iter().filter(|w| w.4 < 0.93).collect();
+        // Near P = 1 (effect 4: P = 0.998 between episodes) with seeds that differ, ten seeds
+        // a side often separate completely and no interval for P keeps its coverage (0.20 at
+        // τ/σ = 15; the run-level one is floored and covers, but says nothing): the docs show
+        // P's interval only for estimates in [0.1, 0.9] and judge claims on the difference
+        // of seed means, whose coverage holds there too.
+        let bad: Vec<_> = worst
+            .iter()
+            .filter(|w| w.4 < 0.93 && !(w.0.ends_with('P') && w.2 > 2.0))
+            .collect();
         eprintln!(
             "lowest coverage: {:?}",
             worst.iter().map(|w| w.4).fold(1.0, f64::min)
