@@ -219,7 +219,7 @@ fn entity(id: String, stamp: f64) -> Entity {
     }
 }
 
-/// How many messages of each topic [`write`] wrote.
+/// How many messages of each topic [`write()`] wrote.
 #[derive(Debug, Default, Clone, PartialEq, Eq)]
 pub struct Counts(pub BTreeMap<String, u64>);
 
