@@ -160,7 +160,7 @@ def headline_v2():
             r = rows[m]
             if not (r and rows["ma-head-net"] and r["p_ma_head_net_better"]):
                 pc.append("–")
-            elif r["p_lo"] and 0.1 <= float(r["p_ma_head_net_better"]) <= 0.9:
+            elif r["p_lo"]:  # the trainer writes bounds only where they are valid
                 pc.append(f"{float(r['p_ma_head_net_better']):.2f} [{float(r['p_lo']):.2f}, "
                           f"{float(r['p_hi']):.2f}]")
             else:
@@ -231,8 +231,8 @@ WORDS = {1: "yes", -1: "no", 0: "inconclusive", None: "–"}
 
 def claims_v2():
     """Claims 1-3 judged on the second round at the four headline points: a point counts for a
-    claim only where every interval says so (95 %, seeds as the unit: Welch on the seed means
-    for the training-curve gaps, the P interval for claim 3)."""
+    claim only where every interval says so (95 %, seeds as the unit: Welch on the seed means,
+    for the training-curve gaps and claim 3's P1 alike)."""
     g, s = gaps_v2(), stats_v2("reward-convergence")
     base = ["MAPPO", "HAPPO", "LSTM-MAPPO"]
 

@@ -237,6 +237,28 @@ fn own_bounds(sets: &[&str], seeds: u64) -> (u64, u64, u64) {
     (own, uav_slots, boundary)
 }
 
+/// A GNSS margin that leaves the allowed box narrower than one step is refused with one line
+/// (a UAV outside such a box could step across it and out of the area).
+#[test]
+fn a_margin_that_leaves_no_room_to_move_is_refused() {
+    // d = 1000, p = 10⁻⁶ (k = 5.26): 2 k σ + V τ = 1072 m > 1000 m at σ = 100 m.
+    common::check_rejected(
+        &["run", "--set", "faults.gnss_sigma_m=100", "--episodes", "1"],
+        "no room to move",
+    );
+    // At σ = 90 m it fits (967 m), and the run flies.
+    let (code, _, err) = host_sim(&[
+        "run",
+        "--set",
+        "faults.gnss_sigma_m=90",
+        "--set",
+        "T=20",
+        "--episodes",
+        "1",
+    ]);
+    assert_eq!(code, 0, "{err}");
+}
+
 #[test]
 fn a_model_flies_degraded_views_without_breaking_masks() {
     let s = scenario(&["T=200", "faults.gnss_sigma_m=10", "faults.report_p=0.5"]);

@@ -151,6 +151,9 @@ pub enum ParamsError {
     NotPositive(&'static str),
     /// The interval set is empty, not strictly ascending, or has an entry outside 1..=L.
     BadIntervals,
+    /// The area shrunk by the own GNSS margin k σ on each side is narrower than one step
+    /// V_max τ: a UAV outside it could step across it and out of the area.
+    NoRoomToMove,
 }
 
 impl core::fmt::Display for ParamsError {
@@ -160,6 +163,10 @@ impl core::fmt::Display for ParamsError {
             ParamsError::BadIntervals => {
                 f.write_str("checkpoint intervals must be ascending, distinct, within 1..=L")
             }
+            ParamsError::NoRoomToMove => f.write_str(
+                "the GNSS margin leaves no room to move: area_m - 2 k sigma must be at least \
+                 v_max tau (raise the risk p or lower sigma)",
+            ),
         }
     }
 }
@@ -243,6 +250,11 @@ impl Params {
         }
         if !(self.neighbor_radius_m > 0.0) {
             return Err(ParamsError::NotPositive("neighbor_radius_m"));
+        }
+        // The allowed box (`mask`, the area less the own margin on each side) must be wider
+        // than a step, so that no step from outside it can cross it.
+        if !(self.area_m - 2.0 * crate::mask::own_margin_m(self) >= self.v_max_mps * self.tau_s) {
+            return Err(ParamsError::NoRoomToMove);
         }
         let m = &self.monitor;
         if m.enabled && m.stall_slots == 0 {

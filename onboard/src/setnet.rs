@@ -15,8 +15,8 @@
 //!   ["no GT" | 9 trajectory | |𝓛^int| interval | 3 gates] = W_h c + b_h.
 //!
 //! The output has the MLP's layout at the view's K ([`Dims::out`]), so masks, priors, gates
-//! and fusion are unchanged. Permuting the GTs permutes their logits (exactly, in the integer
-//! path; up to f32 summation order here, because the mean sums in index order).
+//! and fusion are unchanged. Permuting the GTs permutes their logits (up to f32 summation order:
+//! the mean sums in index order).
 
 use crate::config::{MAX_GT, MAX_HIDDEN, MAX_OUT, MAX_UAV, N_MOVES, OWN_FEATURES};
 use crate::mlp::{check_dims, dense_f32, Dims, Network, ShapeError};

@@ -68,6 +68,16 @@ pub struct SetActorVars {
 impl SetActorVars {
     /// From float weights.
     pub fn from_weights(w: &SetWeights, dims: SetDims, dev: &Device) -> Result<Self> {
+        let fits = w
+            .layers
+            .iter()
+            .zip(dims.lengths())
+            .all(|((wv, bv), (nw, nb))| wv.len() == nw && bv.len() == nb);
+        if !fits {
+            return Err(candle_core::Error::Msg(
+                "set actor weights do not match its shape".into(),
+            ));
+        }
         let (h1, e, c) = (dims.h1, dims.embed, dims.base.hidden);
         let n_head = dims.head_out() - 3;
         let l = &w.layers;

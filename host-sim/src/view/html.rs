@@ -156,8 +156,9 @@ fn page_json(ep: &Episode) -> serde_json::Result<String> {
             })
             .collect(),
     };
-    // Inside a <script> element "</" would end it early; JSON may escape '/' as "\/".
-    Ok(serde_json::to_string(&page)?.replace("</", "<\\/"))
+    // Inside a <script> element "</script" would end it early and "<!--" change how it is
+    // parsed: every '<' (only ever inside a JSON string) becomes the JSON escape \u003c.
+    Ok(serde_json::to_string(&page)?.replace('<', "\\u003c"))
 }
 
 /// Writes the replay page of `ep` to `out`.
@@ -180,7 +181,7 @@ mod tests {
     fn a_script_end_in_the_data_cannot_close_the_element() {
         let ep = Episode {
             index: 0,
-            scenario: "</script><b>".into(),
+            scenario: "<!--<script></script><b>".into(),
             tau_s: 1.0,
             area_m: 10.0,
             d_safe_m: 1.0,
@@ -192,8 +193,9 @@ mod tests {
         let page = String::from_utf8(page).unwrap();
         let data = page.split("id=\"episode\">").nth(1).unwrap();
         let data = data.split("</script>").next().unwrap();
+        assert!(!data.contains('<'), "{data}");
         let back: serde_json::Value = serde_json::from_str(data).unwrap();
-        assert_eq!(back["scenario"], "</script><b>");
+        assert_eq!(back["scenario"], "<!--<script></script><b>");
         assert_eq!(round4(1.234_56), Some(1.2346));
         assert_eq!(round4(f32::NEG_INFINITY), None);
     }

@@ -46,6 +46,11 @@ fn runs_of(rs: &[JobResult], f: fn(&EvalEpisode) -> f64) -> Vec<Vec<f64>> {
 /// ≥ 93 % at 10 seeds, not at 3 or 5: [`super::seed_intervals::improvement`]).
 pub const MIN_SEEDS_FOR_P: usize = 10;
 
+/// The estimates of a probability of improvement that get an interval: near 0 and 1 no
+/// interval for it keeps its coverage at 10 seeds (0.20 at P = 0.998 with seeds spread 15
+/// times the episode noise, the simulation in [`super::seed_intervals`]).
+pub const P_SHOWN: (f64, f64) = (0.1, 0.9);
+
 /// Mean and IQMs of a method's runs, with their intervals.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stats {
@@ -79,8 +84,10 @@ pub fn versus(reference: &[Vec<f64>], other: &[Vec<f64>], lower_better: bool) ->
     };
     let (a, b) = (flip(reference), flip(other));
     let enough = reference.len().min(other.len()) >= MIN_SEEDS_FOR_P;
+    // An interval only where its coverage was simulated to hold: 10 seeds a side and an
+    // estimate in [0.1, 0.9] (near 0 and 1 none keeps it, docs/results.md).
     let gate = |(v, lo, hi): Estimate| {
-        if enough {
+        if enough && (P_SHOWN.0..=P_SHOWN.1).contains(&v) {
             (v, lo, hi)
         } else {
             (v, f64::NAN, f64::NAN)
