@@ -260,15 +260,10 @@ mod tests {
     use std::vec::Vec;
 
     fn weights(dims: &SetDims, seed: u32) -> [(Vec<f32>, Vec<f32>); 6] {
-        let mut s = seed | 1;
+        let mut next = crate::test_rng::xorshift(seed | 1);
         let mut gen = |n: usize| -> Vec<f32> {
             (0..n)
-                .map(|_| {
-                    s ^= s << 13;
-                    s ^= s >> 17;
-                    s ^= s << 5;
-                    (s % 2001) as f32 / 1000.0 - 1.0
-                })
+                .map(|_| (next() % 2001) as f32 / 1000.0 - 1.0)
                 .collect()
         };
         dims.lengths().map(|(w, b)| (gen(w), gen(b)))
