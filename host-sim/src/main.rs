@@ -347,20 +347,37 @@ fn inspect_model(path: &str) -> Result<()> {
         println!("{path}: safetensors float policy");
         println!("method          {}", p.method.name());
         println!("scenario        {}", p.scenario);
-        println!("UAVs, GTs       {}, {}", d.n_uav, d.n_gt);
-        println!("intervals       {:?}", p.intervals);
-        println!(
-            "layers          {} -> {} -> {} -> {}",
-            d.obs(),
-            d.hidden,
-            d.hidden,
-            d.out()
-        );
-        println!("actors          {}", p.actors.len());
-        for (a, act) in p.actors.iter().enumerate() {
+        match p.set_dims() {
+            Some(sd) => {
+                println!("network         GT-set (any K <= K_max)");
+                println!("UAVs, K_max     {}, {}", d.n_uav, d.n_gt);
+                println!("intervals       {:?}", p.intervals);
+                println!(
+                    "layers          per GT {} -> {} -> {}; context {} -> {}",
+                    onboard::setnet::SET_GT_INPUTS,
+                    sd.h1,
+                    sd.embed,
+                    sd.context_in(),
+                    d.hidden
+                );
+            }
+            None => {
+                println!("UAVs, GTs       {}, {}", d.n_uav, d.n_gt);
+                println!("intervals       {:?}", p.intervals);
+                println!(
+                    "layers          {} -> {} -> {} -> {}",
+                    d.obs(),
+                    d.hidden,
+                    d.hidden,
+                    d.out()
+                );
+            }
+        }
+        println!("actors          {}", p.n_actors());
+        for (a, k) in p.kappas().iter().enumerate() {
             println!(
                 "actor {a} kappa   sch {:.4}, tra {:.4}, int {:.4}",
-                act.kappa[0], act.kappa[1], act.kappa[2]
+                k[0], k[1], k[2]
             );
         }
         println!("file size       {} bytes", bytes.len());

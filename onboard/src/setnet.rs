@@ -11,7 +11,9 @@
 //! - context: c = ReLU(W_c [mean_k e_k; max_k e_k; g] + b_c), 2E + G → C (mean and max over
 //!   the view's GTs, in index order; both 0 with no GT);
 //! - query: q = W_q c + b_q, C → E;
-//! - scheduling logit of GT k: ⟨e_k, q⟩ + b_s; every other output from the context:
+//! - scheduling logit of GT k: ⟨e_k, q⟩ (no bias: one added to every GT's logit would change
+//!   nothing, since the mask allows either GTs or "no GT", never both, so its gradient is 0);
+//!   every other output from the context:
 //!   ["no GT" | 9 trajectory | |𝓛^int| interval | 3 gates] = W_h c + b_h.
 //!
 //! The output has the MLP's layout at the view's K ([`Dims::out`]), so masks, priors, gates
@@ -76,16 +78,14 @@ impl SetDims {
             None
         }
     }
-    /// Weight and bias lengths of the six layers: encoder 1 and 2, context, query, the
-    /// scheduling bias (one), head.
-    pub const fn lengths(&self) -> [(usize, usize); 6] {
+    /// Weight and bias lengths of the five layers: encoder 1 and 2, context, query, head.
+    pub const fn lengths(&self) -> [(usize, usize); 5] {
         let (h1, e, c) = (self.h1, self.embed, self.base.hidden);
         [
             (h1 * SET_GT_INPUTS, h1),
             (e * h1, e),
             (c * self.context_in(), c),
             (e * c, e),
-            (0, 1),
             (self.head_out() * c, self.head_out()),
         ]
     }
@@ -144,7 +144,7 @@ pub fn gt_inputs(obs: &[f32], n_uav: usize, k: usize, x: &mut [f32; SET_GT_INPUT
 #[derive(Debug, Clone, Copy)]
 pub struct F32SetActor<'a> {
     dims: SetDims,
-    layers: [(&'a [f32], &'a [f32]); 6],
+    layers: [(&'a [f32], &'a [f32]); 5],
     kappa: [f32; 3],
     uses_priors: bool,
 }
@@ -153,7 +153,7 @@ impl<'a> F32SetActor<'a> {
     /// Wraps weight slices after checking every length against `dims`.
     pub fn new(
         dims: SetDims,
-        layers: [(&'a [f32], &'a [f32]); 6],
+        layers: [(&'a [f32], &'a [f32]); 5],
         kappa: [f32; 3],
         uses_priors: bool,
     ) -> Result<Self, ShapeError> {
@@ -228,15 +228,14 @@ impl Network for F32SetActor<'_> {
         for (dst, src) in input[2 * e_w..2 * e_w + g].iter_mut().zip(obs) {
             *dst = *src;
         }
-        let [_, _, (wc, bc), (wq, bq), (_, bs), (wh, bh)] = self.layers;
+        let [_, _, (wc, bc), (wq, bq), (wh, bh)] = self.layers;
         let mut c = [0.0f32; MAX_HIDDEN];
         dense_f32(wc, bc, &input[..d.context_in()], &mut c[..c_w], true);
         let mut q = [0.0f32; MAX_EMBED];
         dense_f32(wq, bq, &c[..c_w], &mut q[..e_w], false);
-        let bias = bs.first().copied().unwrap_or(0.0);
         for k in 0..n {
             self.embed(obs, k, &mut e);
-            let mut acc = bias;
+            let mut acc = 0.0f32;
             for i in 0..e_w {
                 acc += e[i] * q[i];
             }
@@ -259,7 +258,7 @@ mod tests {
     use std::vec;
     use std::vec::Vec;
 
-    fn weights(dims: &SetDims, seed: u32) -> [(Vec<f32>, Vec<f32>); 6] {
+    fn weights(dims: &SetDims, seed: u32) -> [(Vec<f32>, Vec<f32>); 5] {
         let mut next = crate::test_rng::xorshift(seed | 1);
         let mut gen = |n: usize| -> Vec<f32> {
             (0..n)
@@ -397,7 +396,7 @@ mod tests {
     fn shapes_are_checked() {
         let d = dims();
         let w = weights(&d, 3);
-        let mut layers: [(&[f32], &[f32]); 6] =
+        let mut layers: [(&[f32], &[f32]); 5] =
             core::array::from_fn(|i| (w[i].0.as_slice(), w[i].1.as_slice()));
         assert!(F32SetActor::new(d, layers, [1.0; 3], true).is_ok());
         layers[2].0 = &w[2].0[1..];

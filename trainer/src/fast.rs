@@ -11,8 +11,9 @@
 //! snapshot the learner hands the rollouts.
 
 use crate::net::LstmWeights;
-use host_sim::model::FloatPolicy;
+use host_sim::model::{FloatPolicy, FloatSetActor};
 use onboard::mlp::{Dims, Network};
+use onboard::setnet::{F32SetActor, SetDims};
 use onboard::{MAX_HIDDEN, MAX_OUT};
 
 /// The weights rollouts act with: the float policy, plus one LSTM cell per actor for
@@ -207,10 +208,59 @@ impl Lstm {
 /// The networks a rollout acts with, built from a [`Snapshot`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Acting {
-    /// One per trained actor (one shared actor under parameter sharing).
+    /// One per trained actor (one shared actor under parameter sharing); empty for a GT-set
+    /// policy.
     pub actors: Vec<Actor>,
     /// LSTM cells, one per actor (LSTM-MAPPO only).
     pub lstm: Option<Vec<Lstm>>,
+    /// A GT-set policy's actors with their shape and whether they use priors (flown through
+    /// `onboard::setnet::F32SetActor` itself).
+    pub set: Option<(SetDims, Vec<FloatSetActor>, bool)>,
+}
+
+/// The network of one UAV in a rollout: the fast MLP or a GT-set actor.
+// Built on the stack for one decision and dropped: boxing the larger variant would allocate
+// per decision for nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy)]
+pub enum ActingNet<'a> {
+    /// The MLP, input-major.
+    Mlp(&'a Actor),
+    /// The GT-set actor.
+    Set(F32SetActor<'a>),
+}
+
+impl Network for ActingNet<'_> {
+    fn dims(&self) -> Dims {
+        match self {
+            ActingNet::Mlp(a) => a.dims(),
+            ActingNet::Set(a) => a.dims(),
+        }
+    }
+    fn dims_for(&self, n_gt: usize) -> Option<Dims> {
+        match self {
+            ActingNet::Mlp(a) => a.dims_for(n_gt),
+            ActingNet::Set(a) => a.dims_for(n_gt),
+        }
+    }
+    fn kappa(&self) -> [f32; 3] {
+        match self {
+            ActingNet::Mlp(a) => a.kappa(),
+            ActingNet::Set(a) => a.kappa(),
+        }
+    }
+    fn uses_priors(&self) -> bool {
+        match self {
+            ActingNet::Mlp(a) => a.uses_priors(),
+            ActingNet::Set(a) => a.uses_priors(),
+        }
+    }
+    fn forward(&self, obs: &[f32], out: &mut [f32; MAX_OUT]) {
+        match self {
+            ActingNet::Mlp(a) => a.forward(obs, out),
+            ActingNet::Set(a) => a.forward(obs, out),
+        }
+    }
 }
 
 impl Acting {
@@ -235,12 +285,24 @@ impl Acting {
             .lstm
             .as_ref()
             .map(|cells| cells.iter().map(Lstm::new).collect());
-        Acting { actors, lstm }
+        let set = p
+            .set_dims()
+            .zip(p.set.as_ref())
+            .map(|(d, s)| (d, s.actors.clone(), p.method.uses_priors()));
+        Acting { actors, lstm, set }
     }
 
     /// The actor UAV `uav` flies (the shared one if there is only one).
-    pub fn actor(&self, uav: usize) -> &Actor {
-        &self.actors[if self.actors.len() > uav { uav } else { 0 }]
+    pub fn actor(&self, uav: usize) -> ActingNet<'_> {
+        let pick = |n: usize| if n > uav { uav } else { 0 };
+        if let Some((d, actors, priors)) = &self.set {
+            let a = &actors[pick(actors.len())];
+            let layers = core::array::from_fn(|i| (&a.layers[i].0[..], &a.layers[i].1[..]));
+            if let Ok(net) = F32SetActor::new(*d, layers, a.kappa, *priors) {
+                return ActingNet::Set(net);
+            }
+        }
+        ActingNet::Mlp(&self.actors[pick(self.actors.len())])
     }
 }
 

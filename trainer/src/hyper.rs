@@ -61,6 +61,43 @@ pub enum CriticInput {
     LogAoi,
 }
 
+/// The actors' network (issue 42).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NetKind {
+    /// The paper's MLP over the whole observation (it reads GT k by index).
+    #[default]
+    Mlp,
+    /// The GT-set network of `onboard::setnet`: a shared per-GT encoder, pooled context,
+    /// any number of GTs up to K_max, independent of GT order.
+    Set,
+}
+
+impl NetKind {
+    /// Its name on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            NetKind::Mlp => "mlp",
+            NetKind::Set => "set",
+        }
+    }
+
+    /// By name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        [NetKind::Mlp, NetKind::Set]
+            .into_iter()
+            .find(|k| k.name() == s)
+    }
+}
+
+fn default_set_h1() -> usize {
+    24
+}
+
+fn default_set_embed() -> usize {
+    16
+}
+
 /// PPO hyperparameters and protocol choices of a [`Profile`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Hyper {
@@ -136,6 +173,16 @@ pub struct Hyper {
     /// layout.
     #[serde(default)]
     pub train_layouts: u64,
+    /// The actors' network: the paper's MLP or the GT-set network (its context width is the
+    /// hidden width).
+    #[serde(default)]
+    pub net: NetKind,
+    /// The GT-set network's encoder hidden width H₁ (unused by the MLP).
+    #[serde(default = "default_set_h1")]
+    pub set_h1: usize,
+    /// The GT-set network's embedding width E (unused by the MLP).
+    #[serde(default = "default_set_embed")]
+    pub set_embed: usize,
     /// Truncated-BPTT chunk length of recurrent actors (the MAPPO reference's
     /// `data_chunk_length`).
     pub bptt_chunk: usize,
@@ -171,6 +218,9 @@ impl Hyper {
             validation_episodes: 4,
             fault_randomization: 0.0,
             train_layouts: 0,
+            net: NetKind::Mlp,
+            set_h1: default_set_h1(),
+            set_embed: default_set_embed(),
             bptt_chunk: 10,
         }
     }
@@ -287,6 +337,16 @@ impl Hyper {
         for (k, v) in counts {
             if v == 0 {
                 return Err(Error::Config(format!("`{k}` must be at least 1")));
+            }
+        }
+        for (k, v, max) in [
+            ("set_h1", self.set_h1, onboard::setnet::MAX_SET_HIDDEN),
+            ("set_embed", self.set_embed, onboard::setnet::MAX_EMBED),
+        ] {
+            if !(1..=max).contains(&v) {
+                return Err(Error::Config(format!(
+                    "`{k}` = {v}: must be in 1..={max} (the onboard runtime's capacity)"
+                )));
             }
         }
         Ok(())

@@ -1,10 +1,11 @@
 //! Training initialisation: orthogonal weights (the MAPPO reference's init) for the actors,
 //! the critic and the LSTM cells, drawn from the `Policy` stream of the run's seed.
 
-use host_sim::model::{FloatActor, FloatPolicy, ModelError};
+use host_sim::model::{FloatActor, FloatPolicy, FloatSetActor, FloatSetNet, ModelError};
 use host_sim::rng::{gaussian, stream, Purpose, Rng};
 use onboard::blob::Method;
 use onboard::mlp::{check_dims, Dims};
+use onboard::setnet::{check_set_dims, SetDims, SET_GT_INPUTS};
 
 /// An orthogonal [rows × cols] matrix scaled by `gain` (rows orthonormal when rows ≤ cols,
 /// columns otherwise): Gram–Schmidt on a Gaussian matrix, the MAPPO reference's init.
@@ -86,6 +87,66 @@ pub fn float_policy(
         intervals,
         scenario: String::new(),
         actors,
+        set: None,
+    })
+}
+
+/// A freshly initialized GT-set policy ([`onboard::setnet`]) of shape `dims` (`n_gt` = K_max,
+/// `hidden` = the context width C, layout 3) with encoder widths `h1` and `embed`, in the
+/// MLP's conventions: orthogonal weights with gain √2 for the encoder, context and query
+/// layers, 0.01 for the head (policy and gate rows), zero biases, κ = 1, actor `a` from
+/// stream `a` of `seed`; Fixed-Gate's gate rows zero.
+pub fn float_set_policy(
+    dims: Dims,
+    h1: usize,
+    embed: usize,
+    method: Method,
+    intervals: Vec<u16>,
+    n_actors: usize,
+    seed: u64,
+) -> Result<FloatPolicy, ModelError> {
+    let sd = SetDims {
+        base: dims,
+        h1,
+        embed,
+    };
+    check_set_dims(&sd)?;
+    if intervals.len() != dims.n_int {
+        return Err(ModelError::IntervalCount);
+    }
+    let c = dims.hidden;
+    let root2 = std::f64::consts::SQRT_2;
+    let actors = (0..n_actors.max(1))
+        .map(|a| {
+            let mut rng = stream(seed, a as u64, Purpose::Policy);
+            let enc1 = orthogonal(h1, SET_GT_INPUTS, root2, &mut rng);
+            let enc2 = orthogonal(embed, h1, root2, &mut rng);
+            let ctx = orthogonal(c, sd.context_in(), root2, &mut rng);
+            let query = orthogonal(embed, c, root2, &mut rng);
+            let mut head = orthogonal(sd.head_out(), c, 0.01, &mut rng);
+            if method == Method::FixedGate {
+                let g = (sd.head_out() - 3) * c;
+                head[g..].iter_mut().for_each(|w| *w = 0.0);
+            }
+            FloatSetActor {
+                layers: [
+                    (enc1, vec![0.0; h1]),
+                    (enc2, vec![0.0; embed]),
+                    (ctx, vec![0.0; c]),
+                    (query, vec![0.0; embed]),
+                    (head, vec![0.0; sd.head_out()]),
+                ],
+                kappa: [1.0; 3],
+            }
+        })
+        .collect();
+    Ok(FloatPolicy {
+        dims,
+        method,
+        intervals,
+        scenario: String::new(),
+        actors: Vec::new(),
+        set: Some(FloatSetNet { h1, embed, actors }),
     })
 }
 

@@ -13,8 +13,9 @@
 
 use crate::batch::{Batch, ValueNorm};
 use crate::hyper::Hyper;
-use crate::net::{ActorVars, Adam, Critic, GateMode};
+use crate::net::{ActorRef, ActorVars, Adam, Critic, GateMode};
 use crate::rollout::Step;
+use crate::set_net::SetActorVars;
 use candle_core::{Device, Result, Var};
 use onboard::blob::Method;
 use rand_chacha::ChaCha8Rng;
@@ -91,8 +92,11 @@ pub trait GradientEngine {
 
 /// The learner: actors (one per UAV or one shared), critic, optimizer, value normalizer.
 pub struct Learner {
-    /// Actors.
+    /// MLP actors (empty when the actors are GT-set networks).
     pub actors: Vec<ActorVars>,
+    /// GT-set actors (issue 42; empty for the paper's MLP). Exactly one of `actors` and
+    /// `set_actors` is non-empty.
+    pub set_actors: Vec<SetActorVars>,
     /// Critic.
     pub critic: Critic,
     /// Optimizer over [`Learner::params`].
@@ -141,6 +145,7 @@ impl Learner {
         }
         let mut l = Learner {
             actors,
+            set_actors: Vec::new(),
             critic,
             adam: Adam {
                 m: Vec::new(),
@@ -162,9 +167,44 @@ impl Learner {
         Ok(l)
     }
 
-    /// Every trained parameter (shared handles) with its learning rate, in a fixed order.
+    /// The learner of [`Learner::new`] over GT-set actors.
+    pub fn new_set(
+        actors: Vec<SetActorVars>,
+        critic: Critic,
+        method: Method,
+        hyper: Hyper,
+        dev: &Device,
+    ) -> Result<Learner> {
+        let mut l = Learner::new(Vec::new(), critic, method, hyper, dev)?;
+        l.set_actors = actors;
+        for a in &mut l.set_actors {
+            a.detach_gate = l.train_gates && hyper.gate_detach;
+        }
+        let (p, _) = l.params();
+        l.adam = Adam::new(&p)?;
+        Ok(l)
+    }
+
+    /// Every trained parameter (shared handles) with its learning rate, in a fixed order
+    /// (per actor: base parameters, then gate rows, then κ, as trained; then the critic).
     pub fn params(&self) -> (Vec<Var>, Vec<f64>) {
         let (mut p, mut lr) = (Vec::new(), Vec::new());
+        for a in &self.set_actors {
+            for v in a.base_params() {
+                p.push(v.clone());
+                lr.push(self.hyper.lr);
+            }
+            if self.train_gates {
+                p.push(a.gate.0.clone());
+                p.push(a.gate.1.clone());
+                lr.push(self.hyper.gate_lr);
+                lr.push(self.hyper.gate_lr);
+            }
+            if self.train_kappa {
+                p.push(a.kappa.clone());
+                lr.push(self.hyper.gate_lr);
+            }
+        }
         for a in &self.actors {
             for v in a.base_params() {
                 p.push(v.clone());
@@ -190,7 +230,7 @@ impl Learner {
 
     /// The index of agent `u`'s actor: its own, or the shared actor 0.
     pub fn actor_index(&self, u: usize) -> usize {
-        if self.actors.len() > u {
+        if self.actors.len().max(self.set_actors.len()) > u {
             u
         } else {
             0
@@ -198,8 +238,12 @@ impl Learner {
     }
 
     /// Agent `u`'s actor (its own, or the shared one).
-    pub fn actor(&self, u: usize) -> &ActorVars {
-        &self.actors[self.actor_index(u)]
+    pub fn actor(&self, u: usize) -> ActorRef<'_> {
+        let i = self.actor_index(u);
+        match self.set_actors.get(i) {
+            Some(a) => ActorRef::Set(a),
+            None => ActorRef::Mlp(&self.actors[i]),
+        }
     }
 
     /// GAE over per-environment sequences, value targets, and the tensors of one update

@@ -8,6 +8,7 @@
 //! during the rollout — so the PPO ratio starts at 1 (see the `ratio_starts_at_one` test).
 
 use crate::init::orthogonal;
+use crate::set_net::SetActorVars;
 use candle_core::{DType, Device, Result, Tensor, Var, D};
 use host_sim::model::FloatActor;
 use onboard::mlp::Dims;
@@ -262,6 +263,42 @@ impl ActorVars {
     }
 }
 
+/// The actor one agent's policy terms come from: the paper's MLP ([`ActorVars`], with its
+/// optional LSTM cell) or a GT-set actor ([`SetActorVars`]).
+#[derive(Clone, Copy)]
+pub enum ActorRef<'a> {
+    /// The MLP.
+    Mlp(&'a ActorVars),
+    /// The GT-set network.
+    Set(&'a SetActorVars),
+}
+
+impl ActorRef<'_> {
+    /// Its shape (at K_max for a GT-set actor).
+    pub fn dims(&self) -> Dims {
+        match self {
+            ActorRef::Mlp(a) => a.dims,
+            ActorRef::Set(a) => a.dims.base,
+        }
+    }
+
+    /// κ `[3]` as the fusion uses it.
+    pub fn kappa(&self) -> Result<Tensor> {
+        match self {
+            ActorRef::Mlp(a) => a.kappa(),
+            ActorRef::Set(a) => a.kappa(),
+        }
+    }
+
+    /// Learned and gate logits on a minibatch.
+    pub fn forward(&self, b: &PolicyBatch) -> Result<(Tensor, Tensor)> {
+        match self {
+            ActorRef::Mlp(a) => a.forward(&b.obs, b.state.as_ref().map(|(h, c)| (h, c)), b.chunk),
+            ActorRef::Set(a) => a.forward_obs(&b.obs),
+        }
+    }
+}
+
 /// A minibatch for one agent, as tensors.
 pub struct PolicyBatch {
     /// Observations `[B, D]`.
@@ -321,13 +358,13 @@ fn entropy_of(lsm: &Tensor) -> Result<Tensor> {
 /// The fused masked policy of `eq:logit_mixing` / `eq:hybrid_logits` on a minibatch, its joint
 /// log-probability over the three heads (`eq:HEAD`), with the entropy `which` asks for.
 pub fn policy_terms(
-    actor: &ActorVars,
+    actor: ActorRef<'_>,
     b: &PolicyBatch,
     gates: GateMode,
     which: Entropy,
 ) -> Result<PolicyTerms> {
-    let d = actor.dims;
-    let (z, gl) = actor.forward(&b.obs, b.state.as_ref().map(|(h, c)| (h, c)), b.chunk)?;
+    let d = actor.dims();
+    let (z, gl) = actor.forward(b)?;
     let zeta = match gates {
         GateMode::Learned => candle_nn::ops::sigmoid(&gl)?,
         GateMode::NoPriors => gl.ones_like()?,

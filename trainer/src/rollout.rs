@@ -204,14 +204,17 @@ impl Policy for RolloutPolicy<'_> {
         for (u, d) in out.iter_mut().enumerate() {
             let view = &ctx.views[u];
             let actor = self.net.actor(u);
-            let dims = actor.dims();
             let sel = if self.greedy {
                 Selection::Greedy
             } else {
                 Selection::Sample(&mut *rng)
             };
-            if view.num_gts() != dims.n_gt || ctx.params.intervals.len() != dims.n_int {
+            // The shape at the view's K (a GT-set actor serves any K ≤ K_max).
+            let Some(dims) = actor.dims_for(view.num_gts()) else {
                 continue; // what `decide` refuses
+            };
+            if ctx.params.intervals.len() != dims.n_int {
+                continue;
             }
             // Observation, masks and unit priors once per agent-step: the record needs them,
             // and `decide_with` on them (the priors scaled to κ bit for bit, see
@@ -226,7 +229,7 @@ impl Policy for RolloutPolicy<'_> {
                 [0.0; 3]
             };
             let masks = onboard::mask::compute(view, ctx.params);
-            let o = decide_with(actor, &obs, masks, unit.scaled(kappa), sel);
+            let o = decide_with(&actor, &obs, masks, unit.scaled(kappa), sel);
             *d = o.decision;
             let mut prior = unit.sch().to_vec();
             prior.extend_from_slice(unit.tra());

@@ -1,5 +1,5 @@
-//! The GT-set actor on the gradient side (issue 42; not yet wired into training): the
-//! layers of `onboard::setnet` as candle variables, on a minibatch laid out per GT.
+//! The GT-set actor on the gradient side (issue 42): the layers of `onboard::setnet` as
+//! candle variables, on a minibatch laid out per GT.
 //!
 //! A minibatch of B observations with up to K GTs arrives as per-GT rows `[B, K, 8]`
 //! (`onboard::setnet::gt_inputs` of each), their presence `[B, K]` (1 for a GT of the view,
@@ -9,31 +9,8 @@
 //! logits are computed and then masked like any disallowed action.
 
 use candle_core::{Device, Result, Tensor, Var, D};
+pub use host_sim::model::FloatSetActor;
 use onboard::setnet::{SetDims, SET_GT_INPUTS};
-
-/// Float weights of a GT-set actor, each layer row-major `[out][in]` with its bias, in the
-/// order of [`SetDims::lengths`] (the head's last three rows are the gates), and κ.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SetWeights {
-    /// Encoder 1, encoder 2, context, query, the scheduling bias (an empty matrix and one
-    /// bias), head.
-    pub layers: [(Vec<f32>, Vec<f32>); 6],
-    /// Prior strengths κ.
-    pub kappa: [f32; 3],
-}
-
-impl SetWeights {
-    /// The onboard f32 reference actor over these weights.
-    pub fn actor(
-        &self,
-        dims: SetDims,
-        uses_priors: bool,
-    ) -> std::result::Result<onboard::setnet::F32SetActor<'_>, onboard::mlp::ShapeError> {
-        let layers =
-            core::array::from_fn(|i| (self.layers[i].0.as_slice(), self.layers[i].1.as_slice()));
-        onboard::setnet::F32SetActor::new(dims, layers, self.kappa, uses_priors)
-    }
-}
 
 fn var(data: &[f32], shape: &[usize], dev: &Device) -> Result<Var> {
     Var::from_tensor(&Tensor::from_slice(data, shape, dev)?)
@@ -55,19 +32,27 @@ pub struct SetActorVars {
     pub ctx: (Var, Var),
     /// Query layer, C → E.
     pub query: (Var, Var),
-    /// The scheduling logits' bias b_s `[1]`.
-    pub sch_bias: Var,
     /// "No GT", trajectory and interval rows of the head, from the context.
     pub head: (Var, Var),
     /// The three gate rows, from the context.
     pub gate: (Var, Var),
-    /// κ.
+    /// The trained prior-strength parameter (κ, or ln κ with `log_kappa`), as in
+    /// [`crate::net::ActorVars`].
     pub kappa: Var,
+    /// Whether `kappa` holds ln κ.
+    pub log_kappa: bool,
+    /// The gate rows read the context without passing gradient back into it.
+    pub detach_gate: bool,
 }
 
 impl SetActorVars {
-    /// From float weights.
-    pub fn from_weights(w: &SetWeights, dims: SetDims, dev: &Device) -> Result<Self> {
+    /// From float weights; with `log_kappa` the trained variable is ln κ.
+    pub fn from_weights(
+        w: &FloatSetActor,
+        dims: SetDims,
+        log_kappa: bool,
+        dev: &Device,
+    ) -> Result<Self> {
         let fits = w
             .layers
             .iter()
@@ -95,17 +80,97 @@ impl SetActorVars {
                 var(&l[2].1, &[c], dev)?,
             ),
             query: (var(&l[3].0, &[e, c], dev)?, var(&l[3].1, &[e], dev)?),
-            sch_bias: var(&l[4].1, &[1], dev)?,
             head: (
-                var(&l[5].0[..n_head * c], &[n_head, c], dev)?,
-                var(&l[5].1[..n_head], &[n_head], dev)?,
+                var(&l[4].0[..n_head * c], &[n_head, c], dev)?,
+                var(&l[4].1[..n_head], &[n_head], dev)?,
             ),
             gate: (
-                var(&l[5].0[n_head * c..], &[3, c], dev)?,
-                var(&l[5].1[n_head..], &[3], dev)?,
+                var(&l[4].0[n_head * c..], &[3, c], dev)?,
+                var(&l[4].1[n_head..], &[3], dev)?,
             ),
-            kappa: var(&w.kappa, &[3], dev)?,
+            kappa: var(
+                &if log_kappa {
+                    w.kappa.map(|k| k.max(f32::MIN_POSITIVE).ln())
+                } else {
+                    w.kappa
+                },
+                &[3],
+                dev,
+            )?,
+            log_kappa,
+            detach_gate: false,
         })
+    }
+
+    /// Back to float weights (the rollout side's copy).
+    pub fn to_float(&self) -> Result<FloatSetActor> {
+        let flat = |v: &Var| v.as_tensor().flatten_all()?.to_vec1::<f32>();
+        let [(w1, b1), (w2, b2)] = &self.enc;
+        let mut wh = flat(&self.head.0)?;
+        wh.extend(flat(&self.gate.0)?);
+        let mut bh = flat(&self.head.1)?;
+        bh.extend(flat(&self.gate.1)?);
+        let k: Vec<f32> = self.kappa()?.to_vec1()?;
+        Ok(FloatSetActor {
+            layers: [
+                (flat(w1)?, flat(b1)?),
+                (flat(w2)?, flat(b2)?),
+                (flat(&self.ctx.0)?, flat(&self.ctx.1)?),
+                (flat(&self.query.0)?, flat(&self.query.1)?),
+                (wh, bh),
+            ],
+            kappa: [k[0], k[1], k[2]],
+        })
+    }
+
+    /// κ `[3]` as the fusion uses it.
+    pub fn kappa(&self) -> Result<Tensor> {
+        if self.log_kappa {
+            self.kappa.as_tensor().exp()
+        } else {
+            Ok(self.kappa.as_tensor().clone())
+        }
+    }
+
+    /// Parameters trained with the base learning rate: every layer but the gate rows.
+    pub fn base_params(&self) -> Vec<&Var> {
+        let [(w1, b1), (w2, b2)] = &self.enc;
+        vec![
+            w1,
+            b1,
+            w2,
+            b2,
+            &self.ctx.0,
+            &self.ctx.1,
+            &self.query.0,
+            &self.query.1,
+            &self.head.0,
+            &self.head.1,
+        ]
+    }
+
+    /// Learned and gate logits for observations `[B, D]` of layout 3 with the actor's K_max
+    /// GTs each (the set inputs are computed from them on the host: they carry no
+    /// gradient).
+    pub fn forward_obs(&self, obs: &Tensor) -> Result<(Tensor, Tensor)> {
+        let d = self.dims;
+        let rows: Vec<Vec<f32>> = obs.to_vec2()?;
+        let k = d.base.n_gt;
+        let (mut x, mut p, mut g) = (Vec::new(), Vec::new(), Vec::new());
+        for o in &rows {
+            let n = onboard::setnet::gts_in(&d, o.len()).unwrap_or(0);
+            let (a, b, c) = set_inputs(&d, o, n, k);
+            x.extend(a);
+            p.extend(b);
+            g.extend(c);
+        }
+        let n = rows.len();
+        let dev = obs.device();
+        self.forward(
+            &Tensor::from_vec(x, (n, k, SET_GT_INPUTS), dev)?,
+            &Tensor::from_vec(p, (n, k), dev)?,
+            &Tensor::from_vec(g, (n, d.global()), dev)?,
+        )
     }
 
     /// Learned logits `[B, K + 1 + 9 + |𝓛|]` (the K GTs of the rows, padded ones included,
@@ -127,16 +192,14 @@ impl SetActorVars {
         let input = Tensor::cat(&[&mean, &max, global], 1)?;
         let c = linear(&input, &self.ctx.0, &self.ctx.1)?.relu()?;
         let q = linear(&c, &self.query.0, &self.query.1)?;
-        let sch = e
-            .broadcast_mul(&q.unsqueeze(1)?)?
-            .sum(D::Minus1)?
-            .broadcast_add(self.sch_bias.as_tensor())?;
+        let sch = e.broadcast_mul(&q.unsqueeze(1)?)?.sum(D::Minus1)?;
         let head = linear(&c, &self.head.0, &self.head.1)?;
-        let gates = linear(&c, &self.gate.0, &self.gate.1)?;
+        let gate_in = if self.detach_gate { c.detach() } else { c };
+        let gates = linear(&gate_in, &self.gate.0, &self.gate.1)?;
         Ok((Tensor::cat(&[&sch, &head], 1)?, gates))
     }
 
-    /// Every variable, in the order of [`SetWeights::layers`] (the head's gate rows last),
+    /// Every variable, in the order of [`FloatSetActor::layers`] (the head's gate rows last),
     /// then κ.
     pub fn params(&self) -> Vec<&Var> {
         let [(w1, b1), (w2, b2)] = &self.enc;
@@ -149,7 +212,6 @@ impl SetActorVars {
             &self.ctx.1,
             &self.query.0,
             &self.query.1,
-            &self.sch_bias,
             &self.head.0,
             &self.head.1,
             &self.gate.0,
@@ -198,7 +260,7 @@ mod tests {
         }
     }
 
-    fn weights(d: &SetDims) -> SetWeights {
+    fn weights(d: &SetDims) -> FloatSetActor {
         let mut s = 12345u32;
         let mut gen = |n: usize| -> Vec<f32> {
             (0..n)
@@ -210,7 +272,7 @@ mod tests {
                 })
                 .collect()
         };
-        SetWeights {
+        FloatSetActor {
             layers: d.lengths().map(|(w, b)| (gen(w), gen(b))),
             kappa: [1.0, 2.0, 0.5],
         }
@@ -240,8 +302,9 @@ mod tests {
         let d = dims();
         let w = weights(&d);
         let dev = Device::Cpu;
-        let vars = SetActorVars::from_weights(&w, d, &dev).unwrap();
-        let reference = w.actor(d, true).unwrap();
+        let vars = SetActorVars::from_weights(&w, d, false, &dev).unwrap();
+        let layers = core::array::from_fn(|i| (&w.layers[i].0[..], &w.layers[i].1[..]));
+        let reference = onboard::setnet::F32SetActor::new(d, layers, w.kappa, true).unwrap();
         let cases = [(5usize, 0.5f32), (12, 1.5)];
         let (mut rows, mut present, mut global) = (Vec::new(), Vec::new(), Vec::new());
         for &(k, salt) in &cases {
@@ -288,7 +351,7 @@ mod tests {
         let d = dims();
         let w = weights(&d);
         let dev = Device::Cpu;
-        let vars = SetActorVars::from_weights(&w, d, &dev).unwrap();
+        let vars = SetActorVars::from_weights(&w, d, false, &dev).unwrap();
         let (r, p, g) = set_inputs(&d, &obs(&d, 7, 0.2), 7, d.base.n_gt);
         let t = |v: &[f32], s: &[usize]| Tensor::from_slice(v, s, &dev).unwrap();
         let (z, gl) = vars
@@ -301,7 +364,7 @@ mod tests {
         let loss = (z.sqr().unwrap().sum_all().unwrap() + gl.sum_all().unwrap()).unwrap();
         let grads = loss.backward().unwrap();
         // κ only enters through the fusion, outside this forward.
-        for (i, v) in vars.params().iter().enumerate().take(13) {
+        for (i, v) in vars.params().iter().enumerate().take(12) {
             let gv = grads.get(v.as_tensor()).expect("a gradient");
             let norm: f32 = gv.sqr().unwrap().sum_all().unwrap().to_scalar().unwrap();
             assert!(norm > 0.0, "variable {i} has a zero gradient");

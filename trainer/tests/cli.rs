@@ -372,10 +372,6 @@ fn readers_refuse_damaged_copies(dir: &std::path::Path) {
     std::fs::remove_file(&bad).unwrap();
 }
 
-/// Observation layouts through the binary: `train` without `--obs-layout` trains layout 3 (the
-/// manifest, the blob header and the safetensors metadata record it, the run's identity says
-/// so, the int8 model flies a lost-UAV scenario without breaking a mask); `init` writes
-/// layouts 1 and 2 when asked; an unknown layout is refused.
 /// `--set layout=random --hyper train_layouts=N` reaches the run (its manifest records both);
 /// a pool of training layouts with a fixed layout is refused with one line.
 #[test]
@@ -425,6 +421,87 @@ fn a_pool_of_training_layouts_through_the_binary() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `--net set` through the binary: the run trains the GT-set network on random layouts, its
+/// manifest records it, it exports a GT-set `policy.safetensors` and no int8 blob, and that
+/// policy flies a scenario with fewer GTs than it was trained with and is refused on one with
+/// more. An unknown network, a layout other than 3, LSTM-MAPPO and widths beyond the onboard
+/// capacity are refused with one line.
+#[test]
+fn the_set_network_through_the_binary() {
+    use host_sim::model::FloatPolicy;
+    use host_sim::policy::{F32Policy, Policy};
+    let dir = std::env::temp_dir().join(format!("trainer-cli-set-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = dir.to_str().unwrap();
+    let common = [
+        "train",
+        "--steps",
+        "20",
+        "--episodes",
+        "2",
+        "--hidden",
+        "16",
+        "--eval-episodes",
+        "1",
+        "--threads",
+        "1",
+        "--envs",
+        "1",
+        "--quiet",
+        "--set",
+        "K=6",
+        "--set",
+        "layout=random",
+        "--out",
+        o,
+    ];
+    for (extra, needle) in [
+        (&["--net", "deep"][..], "unknown network `deep` (mlp, set)"),
+        (&["--net", "set", "--obs-layout", "1"][..], "layout 3"),
+        (&["--net", "set", "--method", "lstm-mappo"][..], "recurrent"),
+        (
+            &["--net", "set", "--hyper", "set_embed=33"][..],
+            "`set_embed` = 33",
+        ),
+    ] {
+        check_rejected(&[&common[..], extra].concat(), needle);
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args([&common[..], &["--net", "set", "--hyper", "set_h1=8"]].concat())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = trainer::train::Manifest::read(&dir.join("manifest.json")).unwrap();
+    assert_eq!(m.hyper.net, trainer::hyper::NetKind::Set);
+    assert_eq!((m.hyper.set_h1, m.hyper.set_embed), (8, 16));
+    assert!(m.eval_int8.is_none() && !dir.join("policy.q8").exists());
+    let fp = FloatPolicy::from_safetensors(&std::fs::read(dir.join("policy.safetensors")).unwrap())
+        .unwrap();
+    assert_eq!(
+        fp.set_dims().map(|d| (d.h1, d.embed, d.base.n_gt)),
+        Some((8, 16, 6))
+    );
+    let mut s = m.scenario.clone();
+    s.set("K=4").unwrap();
+    s.set("T=30").unwrap();
+    let mut p = F32Policy::new("set".into(), fp);
+    assert!(p.check_scenario(&s).is_ok());
+    let r = host_sim::run::run_episodes(&s, &mut p, 1, 5, None).unwrap();
+    assert_eq!(r.len(), 1);
+    s.set("K=7").unwrap();
+    let e = p.check_scenario(&s).unwrap_err().to_string();
+    assert!(e.contains("K_max = 6"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Observation layouts through the binary: `train` without `--obs-layout` trains layout 3 (the
+/// manifest, the blob header and the safetensors metadata record it, the run's identity says
+/// so, the int8 model flies a lost-UAV scenario without breaking a mask); `init` writes
+/// layouts 1 and 2 when asked; an unknown layout is refused.
 #[test]
 fn observation_layouts_through_the_binary() {
     use host_sim::model::FloatPolicy;

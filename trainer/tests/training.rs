@@ -102,6 +102,7 @@ fn ratio_starts_at_one() {
             .collect();
         let mut l = Learner {
             actors,
+            set_actors: Vec::new(),
             critic: Critic::init(state_dim(2, s.num_gts), 32, 1, &dev).unwrap(),
             adam: Adam {
                 m: vec![],

@@ -43,6 +43,13 @@ pub enum ShapeMismatch {
         /// The scenario's.
         scenario: usize,
     },
+    /// A GT-set model's K_max below the scenario's `num_gts`.
+    GtsAbove {
+        /// The model's K_max.
+        k_max: usize,
+        /// The scenario's.
+        scenario: usize,
+    },
     /// The model's U against the scenario's `num_uavs`.
     Uavs {
         /// The model's.
@@ -66,6 +73,12 @@ impl std::fmt::Display for ShapeMismatch {
                 write!(
                     f,
                     "model is for K = {model}, scenario has num_gts = {scenario}"
+                )
+            }
+            ShapeMismatch::GtsAbove { k_max, scenario } => {
+                write!(
+                    f,
+                    "model serves up to K_max = {k_max} GTs, scenario has num_gts = {scenario}"
                 )
             }
             ShapeMismatch::Uavs { model, scenario } => {

@@ -225,7 +225,21 @@ impl Policy for F32Policy {
         if self.policy.method == onboard::blob::Method::LstmMappo {
             return Err(PolicyError::Recurrent);
         }
-        check_shape(s, self.policy.dims, &self.policy.intervals)
+        let d = self.policy.dims;
+        if self.policy.set.is_some() {
+            // A GT-set network serves any K ≤ K_max: check the rest at the scenario's K.
+            if s.num_gts > d.n_gt {
+                return Err(ShapeMismatch::GtsAbove {
+                    k_max: d.n_gt,
+                    scenario: s.num_gts,
+                }
+                .into());
+            }
+            let mut at = d;
+            at.n_gt = s.num_gts;
+            return check_shape(s, at, &self.policy.intervals);
+        }
+        check_shape(s, d, &self.policy.intervals)
     }
 }
 

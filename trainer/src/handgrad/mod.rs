@@ -443,9 +443,12 @@ impl GradientEngine for Engine {
     }
 }
 
-/// Whether the update of `l` can run by hand: every method (a recurrent actor updated in
-/// HAPPO's sequence, which no method is, would need the cell in the factor pass).
+/// Whether the update of `l` can run by hand: every method with the paper's MLP (a recurrent
+/// actor updated in HAPPO's sequence, which no method is, would need the cell in the factor
+/// pass); not yet the GT-set actor.
 pub fn supports(l: &Learner) -> bool {
-    !(l.sequential && l.actors.iter().any(|a| a.lstm.is_some()))
+    // No pass for the GT-set actor yet: autodiff trains it.
+    l.set_actors.is_empty()
+        && !(l.sequential && l.actors.iter().any(|a| a.lstm.is_some()))
         && matches!(l.gates, GateMode::Learned | GateMode::NoPriors)
 }

@@ -23,6 +23,26 @@ pub(super) fn actor_vars(a: &ActorVars) -> Vec<(&'static str, &candle_core::Var)
     v
 }
 
+/// Checkpoint names of a GT-set actor's variables.
+pub(super) fn set_actor_vars(a: &SetActorVars) -> Vec<(&'static str, &candle_core::Var)> {
+    let [(w1, b1), (w2, b2)] = &a.enc;
+    vec![
+        ("enc1_w", w1),
+        ("enc1_b", b1),
+        ("enc2_w", w2),
+        ("enc2_b", b2),
+        ("ctx_w", &a.ctx.0),
+        ("ctx_b", &a.ctx.1),
+        ("query_w", &a.query.0),
+        ("query_b", &a.query.1),
+        ("head_w", &a.head.0),
+        ("head_b", &a.head.1),
+        ("gate_w", &a.gate.0),
+        ("gate_b", &a.gate.1),
+        ("kappa", &a.kappa),
+    ]
+}
+
 /// The named counters of a checkpoint.
 pub(super) fn checkpoint_counters(l: &Learner, p: &Progress) -> [(&'static str, f64); 7] {
     [
@@ -51,6 +71,11 @@ pub(super) fn save_checkpoint(
     for (i, a) in l.actors.iter().enumerate() {
         for (n, v) in actor_vars(a) {
             t.insert(format!("actor{i}.{n}"), v.as_tensor().clone());
+        }
+    }
+    for (i, a) in l.set_actors.iter().enumerate() {
+        for (n, v) in set_actor_vars(a) {
+            t.insert(format!("set{i}.{n}"), v.as_tensor().clone());
         }
     }
     for (i, (w, b)) in l.critic.layers.iter().enumerate() {
@@ -110,6 +135,13 @@ pub(super) fn save_best(t: &mut HashMap<String, Tensor>, b: &Best) -> Result<()>
         }
         t.insert(format!("best.actor{i}.kappa"), vec(&a.kappa)?);
     }
+    for (i, a) in b.snap.policy.set.iter().flat_map(|s| &s.actors).enumerate() {
+        for (j, (w, bias)) in a.layers.iter().enumerate() {
+            t.insert(format!("best.set{i}.w{j}"), vec(w)?);
+            t.insert(format!("best.set{i}.b{j}"), vec(bias)?);
+        }
+        t.insert(format!("best.set{i}.kappa"), vec(&a.kappa)?);
+    }
     for (i, c) in b.snap.lstm.iter().flatten().enumerate() {
         for (n, v) in [("w_ih", &c.w_ih), ("w_hh", &c.w_hh), ("b", &c.b)] {
             t.insert(format!("best.lstm{i}.{n}"), vec(v)?);
@@ -155,6 +187,21 @@ pub(super) fn load_best(
             *v = get(format!("best.actor{i}.{n}"), v.len())?;
         }
         let k = get(format!("best.actor{i}.kappa"), 3)?;
+        a.kappa = [k[0], k[1], k[2]];
+    }
+    for (i, a) in snap
+        .policy
+        .set
+        .iter_mut()
+        .flat_map(|s| &mut s.actors)
+        .enumerate()
+    {
+        for (j, (w, bias)) in a.layers.iter_mut().enumerate() {
+            // The scheduling bias's empty matrix is stored empty.
+            *w = get(format!("best.set{i}.w{j}"), w.len())?;
+            *bias = get(format!("best.set{i}.b{j}"), bias.len())?;
+        }
+        let k = get(format!("best.set{i}.kappa"), 3)?;
         a.kappa = [k[0], k[1], k[2]];
     }
     for (i, c) in snap.lstm.iter_mut().flatten().enumerate() {
@@ -221,6 +268,12 @@ pub(super) fn load_checkpoint(
     for (i, a) in l.actors.iter().enumerate() {
         for (n, v) in actor_vars(a) {
             v.set(&shaped(&format!("actor{i}.{n}"), v.as_tensor())?)
+                .map_err(|e| at(&e))?;
+        }
+    }
+    for (i, a) in l.set_actors.iter().enumerate() {
+        for (n, v) in set_actor_vars(a) {
+            v.set(&shaped(&format!("set{i}.{n}"), v.as_tensor())?)
                 .map_err(|e| at(&e))?;
         }
     }

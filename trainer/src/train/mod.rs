@@ -7,11 +7,12 @@ use crate::compare::{agreement, rollout_views, Agreement};
 use crate::envs::{Chunk, EnvSlot, Finished};
 use crate::error::{At, Error, Result};
 use crate::fast::Acting;
-use crate::hyper::{Hyper, Profile};
+use crate::hyper::{Hyper, NetKind, Profile};
 use crate::net::{ActorVars, Critic, LstmWeights};
 use crate::ppo::Learner;
 use crate::quantize::quantize_policy;
 use crate::rollout::{state_dim, Snapshot, SnapshotPolicy};
+use crate::set_net::SetActorVars;
 use candle_core::{Device, Tensor};
 use host_sim::model::FloatPolicy;
 use host_sim::policy::{F32Policy, Policy, Q8Policy, RuleOnly};
@@ -116,6 +117,18 @@ pub fn identity_at(version: u32, hyper: &Hyper, layout: ObsLayout) -> String {
 }
 
 fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Learner> {
+    let sdim = state_dim(cfg.scenario.num_uavs, cfg.scenario.num_gts);
+    if let (Some(set), Some(sd)) = (&fp.set, fp.set_dims()) {
+        let actors = set
+            .actors
+            .iter()
+            .map(|a| SetActorVars::from_weights(a, sd, cfg.hyper.log_kappa, dev))
+            .collect::<candle_core::Result<Vec<_>>>()?;
+        let critic = Critic::init(sdim, cfg.hidden, cfg.seed, dev)?;
+        return Ok(Learner::new_set(
+            actors, critic, cfg.method, cfg.hyper, dev,
+        )?);
+    }
     let actors = fp
         .actors
         .iter()
@@ -129,7 +142,6 @@ fn learner_from(fp: &FloatPolicy, cfg: &TrainConfig, dev: &Device) -> Result<Lea
             }
         })
         .collect::<candle_core::Result<Vec<_>>>()?;
-    let sdim = state_dim(cfg.scenario.num_uavs, cfg.scenario.num_gts);
     let critic = Critic::init(sdim, cfg.hidden, cfg.seed, dev)?;
     Ok(Learner::new(actors, critic, cfg.method, cfg.hyper, dev)?)
 }
@@ -141,6 +153,13 @@ fn snapshot(l: &Learner, template: &FloatPolicy) -> Result<Snapshot> {
         .iter()
         .map(|a| a.to_float())
         .collect::<candle_core::Result<_>>()?;
+    if let Some(set) = &mut fp.set {
+        set.actors = l
+            .set_actors
+            .iter()
+            .map(|a| a.to_float())
+            .collect::<candle_core::Result<_>>()?;
+    }
     let cells: Vec<LstmWeights> = l
         .actors
         .iter()
@@ -182,15 +201,46 @@ pub fn initial_policy(cfg: &TrainConfig) -> Result<FloatPolicy> {
     let s = &cfg.scenario;
     let mut dims = s.dims(cfg.hidden);
     dims.layout = cfg.obs_layout;
-    let mut template =
-        crate::init::float_policy(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)?;
-    template.scenario = s.name.clone();
     cfg.hyper
         .check()
         .map_err(|e| e.context("hyperparameters"))?;
+    let mut template = match cfg.hyper.net {
+        NetKind::Mlp => {
+            crate::init::float_policy(dims, cfg.method, s.intervals.clone(), s.num_uavs, cfg.seed)?
+        }
+        NetKind::Set => {
+            if cfg.method == Method::LstmMappo {
+                return Err(Error::Config(
+                    "the GT-set network has no recurrent cell: lstm-mappo trains the MLP only"
+                        .into(),
+                ));
+            }
+            if cfg.obs_layout != ObsLayout::V3 {
+                return Err(Error::Config(format!(
+                    "the GT-set network reads observation layout 3, not {}",
+                    cfg.obs_layout.version()
+                )));
+            }
+            crate::init::float_set_policy(
+                dims,
+                cfg.hyper.set_h1,
+                cfg.hyper.set_embed,
+                cfg.method,
+                s.intervals.clone(),
+                s.num_uavs,
+                cfg.seed,
+            )?
+        }
+    };
+    template.scenario = s.name.clone();
     if cfg.method.uses_priors() {
         let k0 = cfg.hyper.kappa0 as f32;
         template.actors.iter_mut().for_each(|a| a.kappa = [k0; 3]);
+        template
+            .set
+            .iter_mut()
+            .flat_map(|s| &mut s.actors)
+            .for_each(|a| a.kappa = [k0; 3]);
     }
     Ok(template)
 }

@@ -64,6 +64,14 @@ pub struct TrainArgs {
     /// default: the profile's (8 or 1).
     #[arg(long)]
     pub kappa0: Option<f64>,
+    /// Actor network: `mlp` (the paper's, over the whole observation, reading GT k by its
+    /// index) or `set` (the GT-set network: one encoder shared by every GT, a pooled context,
+    /// independent of GT order; needs --obs-layout 3 and is trained with autodiff; it has no
+    /// int8 form yet, so the run exports policy.safetensors only). The set network's widths
+    /// are `--hyper set_h1=24 --hyper set_embed=16`; its context width is --hidden. Recorded
+    /// in the manifest as `hyper.net`.
+    #[arg(long, default_value = "mlp", value_name = "mlp|set")]
+    pub net: String,
     /// Override one protocol value of the profile (repeatable), by its manifest name under
     /// `hyper`: e.g. `--hyper entropy=0 --hyper critic_lr=1e-3 --hyper entropy_on=fused`.
     #[arg(long = "hyper", value_name = "KEY=VALUE")]

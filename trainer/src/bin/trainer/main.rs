@@ -154,6 +154,8 @@ fn train_config(a: &TrainArgs) -> Result<trainer::train::TrainConfig> {
         }
         hyper.kappa0 = k;
     }
+    hyper.net = trainer::hyper::NetKind::from_name(&a.net)
+        .ok_or_else(|| anyhow!("--net: unknown network `{}` (mlp, set)", a.net))?;
     for kv in &a.hyper {
         hyper = trainer::ppo::Hyper::with_override(&hyper, kv)
             .map_err(|e| anyhow!("--hyper {kv}: {e}"))?;
