@@ -290,6 +290,22 @@ impl ActorRef<'_> {
         }
     }
 
+    /// Whether its κ variable holds ln κ.
+    pub fn log_kappa(&self) -> bool {
+        match self {
+            ActorRef::Mlp(a) => a.log_kappa,
+            ActorRef::Set(a) => a.log_kappa,
+        }
+    }
+
+    /// Whether its gate rows read the last hidden layer detached.
+    pub fn detach_gate(&self) -> bool {
+        match self {
+            ActorRef::Mlp(a) => a.detach_gate,
+            ActorRef::Set(a) => a.detach_gate,
+        }
+    }
+
     /// Learned and gate logits on a minibatch.
     pub fn forward(&self, b: &PolicyBatch) -> Result<(Tensor, Tensor)> {
         match self {

@@ -1,7 +1,7 @@
 //! The hand-written PPO update against candle's autodiff on the same batches: every trained
 //! parameter's gradient for the joint MAPPO loss, the value loss and HAPPO's factor-weighted
-//! actor loss, and the parameters after whole updates, for the four feed-forward methods under
-//! both profiles, with masked actions, ratios on both sides of the clip, a lost UAV's
+//! actor loss, and the parameters after whole updates, for every method under both profiles
+//! (the MLP, and the GT-set actor for the four feed-forward methods), with masked actions, ratios on both sides of the clip, a lost UAV's
 //! zero-weight rows and a shared actor.
 
 use candle_core::Device;
@@ -13,6 +13,7 @@ use trainer::init::float_policy;
 use trainer::net::{ActorVars, Critic, LstmWeights, MASKED};
 use trainer::ppo::{Batch, Hyper, Learner, Loss, UpdateEngine};
 use trainer::rollout::{state_dim, AgentStep, Step};
+use trainer::set_net::SetActorVars;
 
 type Buffer = Vec<(Vec<Step>, Option<Vec<f32>>)>;
 
@@ -56,12 +57,42 @@ fn learner(method: Method, hyper: Hyper, shared: bool) -> Learner {
     Learner::new(actors, critic, method, hyper, &dev).unwrap()
 }
 
+/// A GT-set learner of `method` at paper-k20-a1000 (layout 3, H₁ = 12, E = 8, C = 32), its
+/// head and query scaled as [`learner`] scales the MLP's head.
+fn set_learner(method: Method, hyper: Hyper, shared: bool) -> Learner {
+    let s = Scenario::load("paper-k20-a1000").unwrap();
+    let mut dims = s.dims(HIDDEN);
+    dims.layout = onboard::obs::ObsLayout::V3;
+    let mut fp =
+        trainer::init::float_set_policy(dims, 12, 8, method, s.intervals.clone(), s.num_uavs, 3)
+            .unwrap();
+    let sd = fp.set_dims().unwrap();
+    let gate_rows = (sd.head_out() - 3) * HIDDEN;
+    for a in &mut fp.set.as_mut().unwrap().actors {
+        a.layers[4].0.iter_mut().for_each(|w| *w *= 60.0);
+        a.layers[3].0.iter_mut().for_each(|w| *w *= 3.0);
+        a.kappa = [hyper.kappa0 as f32, 2.0, 0.5];
+        if method == Method::FixedGate {
+            a.layers[4].0[gate_rows..].iter_mut().for_each(|w| *w = 0.0);
+        }
+    }
+    let dev = Device::Cpu;
+    let all = &fp.set.as_ref().unwrap().actors;
+    let n = if shared { 1 } else { all.len() };
+    let actors = all[..n]
+        .iter()
+        .map(|a| SetActorVars::from_weights(a, sd, hyper.log_kappa, &dev).unwrap())
+        .collect();
+    let critic = Critic::init(state_dim(s.num_uavs, s.num_gts), HIDDEN, 1, &dev).unwrap();
+    Learner::new_set(actors, critic, method, hyper, &dev).unwrap()
+}
+
 /// Two environments of 150 and 143 transitions (the second's last BPTT chunk padded): uniform
 /// observations, priors, states and recurrent states, a quarter of the scheduling and
 /// trajectory actions masked, actions among the allowed ones; UAV 1 is lost for the last 33
 /// transitions of the second environment.
 fn buffer(l: &Learner, seed: u64) -> Buffer {
-    let d = l.actors[0].dims;
+    let d = l.actor(0).dims();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let heads = [
         (0, d.n_sch()),
@@ -69,7 +100,7 @@ fn buffer(l: &Learner, seed: u64) -> Buffer {
         (d.int_offset(), d.n_int),
     ];
     let out = d.gate_offset();
-    let recurrent = l.actors[0].lstm.is_some();
+    let recurrent = l.actors.first().is_some_and(|a| a.lstm.is_some());
     (0..2)
         .map(|e| {
             let len = if e == 0 { 150 } else { 143 };
@@ -126,7 +157,7 @@ fn buffer(l: &Learner, seed: u64) -> Buffer {
 /// about e^±0.3, so some rows are clipped on each side and most are not).
 fn batch(l: &mut Learner, seed: u64) -> Batch {
     let mut envs = buffer(l, seed);
-    let n_uav = l.actors[0].dims.n_uav;
+    let n_uav = l.actor(0).dims().n_uav;
     let b = l.prepare(&envs, n_uav).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 1);
     for u in 0..n_uav {
@@ -145,6 +176,20 @@ fn batch(l: &mut Learner, seed: u64) -> Batch {
 /// A fresh learner with `l`'s variables (its value normalizer reset, as `batch` needs the same
 /// one for both engines).
 fn learner_like(l: &Learner) -> Learner {
+    if !l.set_actors.is_empty() {
+        let actors = l
+            .set_actors
+            .iter()
+            .map(|a| {
+                SetActorVars::from_weights(&a.to_float().unwrap(), a.dims, a.log_kappa, &l.dev)
+                    .unwrap()
+            })
+            .collect();
+        let mut c =
+            Learner::new_set(actors, critic_copy(l), method_of(l), l.hyper, &l.dev).unwrap();
+        c.vnorm = l.vnorm;
+        return c;
+    }
     let mut c = Learner::new(
         l.actors
             .iter()
@@ -157,19 +202,7 @@ fn learner_like(l: &Learner) -> Learner {
                 }
             })
             .collect(),
-        Critic {
-            layers: l
-                .critic
-                .layers
-                .iter()
-                .map(|(w, b)| {
-                    (
-                        candle_core::Var::from_tensor(&w.as_tensor().copy().unwrap()).unwrap(),
-                        candle_core::Var::from_tensor(&b.as_tensor().copy().unwrap()).unwrap(),
-                    )
-                })
-                .collect(),
-        },
+        critic_copy(l),
         method_of(l),
         l.hyper,
         &l.dev,
@@ -179,8 +212,24 @@ fn learner_like(l: &Learner) -> Learner {
     c
 }
 
+fn critic_copy(l: &Learner) -> Critic {
+    Critic {
+        layers: l
+            .critic
+            .layers
+            .iter()
+            .map(|(w, b)| {
+                (
+                    candle_core::Var::from_tensor(&w.as_tensor().copy().unwrap()).unwrap(),
+                    candle_core::Var::from_tensor(&b.as_tensor().copy().unwrap()).unwrap(),
+                )
+            })
+            .collect(),
+    }
+}
+
 fn method_of(l: &Learner) -> Method {
-    if l.actors[0].lstm.is_some() {
+    if l.actors.first().is_some_and(|a| a.lstm.is_some()) {
         return Method::LstmMappo;
     }
     match (l.gates, l.train_gates, l.sequential) {
@@ -227,9 +276,25 @@ const METHODS: [Method; 5] = [
     Method::LstmMappo,
 ];
 
+type MakeLearner = fn(Method, Hyper, bool) -> Learner;
+
+/// The MLP for every method, the GT-set actor for every method but LSTM-MAPPO.
+fn cases() -> Vec<(&'static str, MakeLearner, Method)> {
+    let mut v: Vec<(&'static str, MakeLearner, Method)> = METHODS
+        .iter()
+        .map(|&m| ("mlp", learner as MakeLearner, m))
+        .collect();
+    v.extend(
+        METHODS[..4]
+            .iter()
+            .map(|&m| ("set", set_learner as MakeLearner, m)),
+    );
+    v
+}
+
 #[test]
 fn gradients_match_autodiff_for_every_method_and_profile() {
-    for method in METHODS {
+    for (net, make, method) in cases() {
         // Each profile, and each with an entropy bonus that weighs as much as the surrogate
         // (at 0.01 and 0.05 an error in its gradient would hide under the rounding).
         let profiles = [Hyper::default_profile(), Hyper::paper()];
@@ -243,10 +308,10 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
         for hyper in profiles.into_iter().chain(heavy) {
             for shared in [false, true] {
                 let what = format!(
-                    "{method:?} {:?} entropy {} gate prior {} detached {} shared={shared}",
+                    "{net} {method:?} {:?} entropy {} gate prior {} detached {} shared={shared}",
                     hyper.profile, hyper.entropy, hyper.gate_prior, hyper.gate_detach
                 );
-                let mut l = learner(method, hyper, shared);
+                let mut l = make(method, hyper, shared);
                 let b = batch(&mut l, 11);
                 let mut e = trainer::handgrad::Engine::new(&l).unwrap();
                 let units: Vec<u32> = (0..b.units as u32).rev().step_by(2).collect();
@@ -281,14 +346,14 @@ fn gradients_match_autodiff_for_every_method_and_profile() {
 /// agent order and factor included) agree to a small fraction of one Adam step.
 #[test]
 fn one_update_moves_the_parameters_as_autodiff_does() {
-    for method in METHODS {
+    for (net, make, method) in cases() {
         for hyper in [Hyper::default_profile(), Hyper::paper()] {
             let hyper = Hyper {
                 batch: 100,
                 epochs: 2,
                 ..hyper
             };
-            let mut a = learner(method, hyper, false);
+            let mut a = make(method, hyper, false);
             let b = batch(&mut a, 5);
             let mut f = learner_like(&a);
             a.engine = UpdateEngine::Autodiff;
@@ -330,7 +395,7 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
                     let d = (x[k] - y[k]).abs();
                     assert!(
                         d <= 0.02 * *lr as f32 + 1e-6 * x[k].abs(),
-                        "{method:?} {:?}: parameter {i}[{k}]: autodiff {} hand {} (lr {lr})",
+                        "{net} {method:?} {:?}: parameter {i}[{k}]: autodiff {} hand {} (lr {lr})",
                         hyper.profile,
                         x[k],
                         y[k]
@@ -339,7 +404,7 @@ fn one_update_moves_the_parameters_as_autodiff_does() {
             }
             assert!(
                 moved > 1000,
-                "{method:?}: the update moved only {moved} entries by half a step"
+                "{net} {method:?}: the update moved only {moved} entries by half a step"
             );
         }
     }

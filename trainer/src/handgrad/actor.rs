@@ -16,6 +16,7 @@ use super::gemm;
 use super::layout::ActorAt;
 use super::lstm::{self, Chunks, LstmWork};
 use super::math::{exp_in_place, split_wb};
+use super::set_actor::{self, SetWork};
 use crate::hyper::EntropyOn;
 use crate::net::GateMode;
 
@@ -47,6 +48,8 @@ pub struct ActorWork {
     hseq: Vec<f32>,
     g_seq: Vec<f32>,
     cell: Option<LstmWork>,
+    /// The GT-set trunk's buffers (a GT-set actor).
+    set: Option<SetWork>,
 }
 
 impl ActorWork {
@@ -75,6 +78,7 @@ impl ActorWork {
             hseq: if at.lstm.is_some() { m(h) } else { Vec::new() },
             g_seq: if at.lstm.is_some() { m(h) } else { Vec::new() },
             cell: at.lstm.as_ref().map(|_| LstmWork::new(cap, h)),
+            set: at.set.as_ref().map(|s| SetWork::new(cap, s, o)),
         }
     }
 }
@@ -181,18 +185,22 @@ fn forward(
         w.x[r * dim..(r + 1) * dim].copy_from_slice(&d.obs[i * dim..(i + 1) * dim]);
     }
     let t = |r: &std::ops::Range<usize>| &theta[r.clone()];
-    gemm::forward(&w.x, t(&at.w1), t(&at.b1), &mut w.a1, n);
-    gemm::relu(&w.a1[..n * h], &mut w.h1[..n * h]);
-    let x2 = match (&at.lstm, &mut w.cell, mb.chunks(d)) {
-        (Some(la), Some(cell), Some(ch)) => {
-            lstm::forward(theta, la, cell, &w.h1, &ch, &mut w.hseq);
-            &w.hseq
-        }
-        _ => &w.h1,
-    };
-    gemm::forward(x2, t(&at.w2), t(&at.b2), &mut w.a2, n);
-    gemm::relu(&w.a2[..n * h], &mut w.h2[..n * h]);
-    gemm::forward(&w.h2, t(&at.w3), t(&at.b3), &mut w.out, n);
+    if let (Some(s), Some(sw)) = (&at.set, &mut w.set) {
+        set_actor::forward(theta, at, s, sw, &w.x, n, &mut w.out);
+    } else {
+        gemm::forward(&w.x, t(&at.w1), t(&at.b1), &mut w.a1, n);
+        gemm::relu(&w.a1[..n * h], &mut w.h1[..n * h]);
+        let x2 = match (&at.lstm, &mut w.cell, mb.chunks(d)) {
+            (Some(la), Some(cell), Some(ch)) => {
+                lstm::forward(theta, la, cell, &w.h1, &ch, &mut w.hseq);
+                &w.hseq
+            }
+            _ => &w.h1,
+        };
+        gemm::forward(x2, t(&at.w2), t(&at.b2), &mut w.a2, n);
+        gemm::relu(&w.a2[..n * h], &mut w.h2[..n * h]);
+        gemm::forward(&w.h2, t(&at.w3), t(&at.b3), &mut w.out, n);
+    }
     let kappa = kappa_of(theta, at, cfg.log_kappa);
     let mut f = [0.0f32; onboard::config::MAX_OUT];
     for (r, &i) in rows.iter().enumerate() {
@@ -365,6 +373,10 @@ pub fn policy_pass(
             let s = at.kappa.start + k;
             grad[s] += if cfg.log_kappa { gk * kappa[k] } else { *gk };
         }
+    }
+    if let (Some(s), Some(sw)) = (&at.set, &mut w.set) {
+        set_actor::backward(theta, grad, at, s, sw, &w.g_out, n, cfg.detach_gate);
+        return;
     }
     let t = |r: &std::ops::Range<usize>| &theta[r.clone()];
     let (gw, gb) = split_wb(grad, &at.w3, &at.b3);

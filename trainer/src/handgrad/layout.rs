@@ -5,12 +5,16 @@
 use super::math::flat;
 use crate::learner::Learner;
 use crate::net::ActorVars;
+use crate::set_net::SetActorVars;
 use candle_core::{Result, Tensor};
+use onboard::setnet::SetDims;
 use std::ops::Range;
 
 /// One actor's ranges in θ: the head layer's policy rows and gate rows are adjacent
 /// (`w3` = policy rows then gate rows, as in [`host_sim::model::FloatActor`]), so the head
-/// layer is one matrix product.
+/// layer is one matrix product. For a GT-set actor (`set`), `hidden` is the context width C,
+/// the head layer is the context head ("no GT", trajectory, interval and gate rows, from the
+/// context), W₁ … b₂ are empty and the trunk's ranges are in [`SetAt`].
 #[derive(Debug, Clone)]
 pub struct ActorAt {
     /// Observation length.
@@ -35,6 +39,18 @@ pub struct ActorAt {
     pub kappa: Range<usize>,
     /// The LSTM cell between the hidden layers (LSTM-MAPPO).
     pub lstm: Option<LstmAt>,
+    /// The GT-set trunk (issue 42).
+    pub set: Option<SetAt>,
+}
+
+/// A GT-set actor's trunk in θ (each bias right after its weights).
+#[derive(Debug, Clone)]
+pub struct SetAt {
+    /// Its shape (K = K_max).
+    pub dims: SetDims,
+    /// Encoder 1 (8 → H₁), encoder 2 (H₁ → E), context (2E + G → C), query (C → E):
+    /// (weights, bias).
+    pub layers: [(Range<usize>, Range<usize>); 4],
 }
 
 /// An LSTM cell's ranges in θ (`b` right after `w_ih`, so that they take one weight-gradient
@@ -158,6 +174,68 @@ impl Layout {
                 b3: bh.start..bg.end,
                 kappa,
                 lstm,
+                set: None,
+            });
+        }
+        for a in &l.set_actors {
+            let d = a.dims;
+            let [(w1, b1), (w2, b2)] = &a.enc;
+            let mut layers = Vec::new();
+            for (w, b) in [
+                (w1, b1),
+                (w2, b2),
+                (&a.ctx.0, &a.ctx.1),
+                (&a.query.0, &a.query.1),
+            ] {
+                let wr = push(w.as_tensor())?;
+                let br = push(b.as_tensor())?;
+                layers.push((wr, br));
+            }
+            let wh = push(a.head.0.as_tensor())?;
+            let wg = push(a.gate.0.as_tensor())?;
+            let bh = push(a.head.1.as_tensor())?;
+            let bg = push(a.gate.1.as_tensor())?;
+            let kappa = push(a.kappa.as_tensor())?;
+            let base = |r: &Range<usize>| Trained {
+                range: r.clone(),
+                lr: h.lr as f32,
+                critic: false,
+            };
+            let gate = |r: &Range<usize>| Trained {
+                range: r.clone(),
+                lr: h.gate_lr as f32,
+                critic: false,
+            };
+            // `SetActorVars::base_params` order, then gates and κ as `Learner::params`.
+            for (w, b) in &layers {
+                trained.extend([base(w), base(b)]);
+            }
+            trained.extend([base(&wh), base(&bh)]);
+            if l.train_gates {
+                trained.extend([gate(&wg), gate(&bg)]);
+            }
+            if l.train_kappa {
+                trained.push(gate(&kappa));
+            }
+            let layers: [(Range<usize>, Range<usize>); 4] = [
+                layers[0].clone(),
+                layers[1].clone(),
+                layers[2].clone(),
+                layers[3].clone(),
+            ];
+            actors.push(ActorAt {
+                obs: d.global() + onboard::config::GT_FEATURES * d.base.n_gt,
+                hidden: d.base.hidden,
+                logits: d.base.gate_offset(),
+                w1: 0..0,
+                b1: 0..0,
+                w2: 0..0,
+                b2: 0..0,
+                w3: wh.start..wg.end,
+                b3: bh.start..bg.end,
+                kappa,
+                lstm: None,
+                set: Some(SetAt { dims: d, layers }),
             });
         }
         let mut w = Vec::new();
@@ -204,6 +282,9 @@ impl Layout {
         };
         for (a, at) in l.actors.iter().zip(&self.actors) {
             store_actor(a, at, &set)?;
+        }
+        for (a, at) in l.set_actors.iter().zip(&self.actors) {
+            store_set_actor(a, at, &set)?;
         }
         for ((wv, bv), (wr, br)) in l
             .critic
@@ -256,5 +337,37 @@ fn store_actor(
         set(&c.w_hh, &r.w_hh)?;
         set(&c.b, &r.b)?;
     }
+    set(&a.kappa, &at.kappa)
+}
+
+fn store_set_actor(
+    a: &SetActorVars,
+    at: &ActorAt,
+    set: &dyn Fn(&candle_core::Var, &Range<usize>) -> Result<()>,
+) -> Result<()> {
+    let Some(sa) = &at.set else {
+        candle_core::bail!("a GT-set actor laid out as an MLP");
+    };
+    let [(w1, b1), (w2, b2)] = &a.enc;
+    for ((w, b), (wr, br)) in [
+        (w1, b1),
+        (w2, b2),
+        (&a.ctx.0, &a.ctx.1),
+        (&a.query.0, &a.query.1),
+    ]
+    .into_iter()
+    .zip(&sa.layers)
+    {
+        set(w, wr)?;
+        set(b, br)?;
+    }
+    let c = at.hidden;
+    let n_head = at.b3.len() - 3;
+    let wh = at.w3.start..at.w3.start + n_head * c;
+    let bh = at.b3.start..at.b3.start + n_head;
+    set(&a.head.0, &wh)?;
+    set(&a.gate.0, &(wh.end..at.w3.end))?;
+    set(&a.head.1, &bh)?;
+    set(&a.gate.1, &(bh.end..at.b3.end))?;
     set(&a.kappa, &at.kappa)
 }

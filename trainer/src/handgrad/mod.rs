@@ -26,6 +26,7 @@ pub mod gemm;
 pub mod layout;
 pub mod lstm;
 pub mod math;
+pub mod set_actor;
 
 use crate::batch::Batch;
 use crate::hyper::Hyper;
@@ -145,11 +146,11 @@ fn loss_cfg(l: &Learner) -> LossCfg {
         entropy_on: h.entropy_on,
         entropy: h.entropy as f32,
         gate_prior: l.gate_prior() as f32,
-        detach_gate: l.actors[0].detach_gate,
+        detach_gate: l.actor(0).detach_gate(),
         clip: ((1.0 - h.clip) as f32, (1.0 + h.clip) as f32),
-        log_kappa: l.actors[0].log_kappa,
+        log_kappa: l.actor(0).log_kappa(),
         heads: {
-            let d = l.actors[0].dims;
+            let d = l.actor(0).dims();
             [
                 (0, d.n_sch()),
                 (d.tra_offset(), onboard::N_MOVES),
@@ -443,12 +444,10 @@ impl GradientEngine for Engine {
     }
 }
 
-/// Whether the update of `l` can run by hand: every method with the paper's MLP (a recurrent
-/// actor updated in HAPPO's sequence, which no method is, would need the cell in the factor
-/// pass); not yet the GT-set actor.
+/// Whether the update of `l` can run by hand: every method, with the MLP or the GT-set actor
+/// (a recurrent actor updated in HAPPO's sequence, which no method is, would need the cell in
+/// the factor pass).
 pub fn supports(l: &Learner) -> bool {
-    // No pass for the GT-set actor yet: autodiff trains it.
-    l.set_actors.is_empty()
-        && !(l.sequential && l.actors.iter().any(|a| a.lstm.is_some()))
+    !(l.sequential && l.actors.iter().any(|a| a.lstm.is_some()))
         && matches!(l.gates, GateMode::Learned | GateMode::NoPriors)
 }
