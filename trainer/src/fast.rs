@@ -13,7 +13,7 @@
 use crate::net::LstmWeights;
 use host_sim::model::{FloatPolicy, FloatSetActor};
 use onboard::mlp::{Dims, Network};
-use onboard::setnet::{F32SetActor, SetDims};
+use onboard::setnet::{SetDims, SET_GT_INPUTS};
 use onboard::{MAX_HIDDEN, MAX_OUT};
 
 /// The weights rollouts act with: the float policy, plus one LSTM cell per actor for
@@ -213,21 +213,106 @@ pub struct Acting {
     pub actors: Vec<Actor>,
     /// LSTM cells, one per actor (LSTM-MAPPO only).
     pub lstm: Option<Vec<Lstm>>,
-    /// A GT-set policy's actors with their shape and whether they use priors (flown through
-    /// `onboard::setnet::F32SetActor` itself).
-    pub set: Option<(SetDims, Vec<FloatSetActor>, bool)>,
+    /// A GT-set policy's actors, input-major ([`SetActor`]).
+    pub set: Option<Vec<SetActor>>,
+}
+
+/// A GT-set actor laid out as [`Actor`] is: each layer input-major, every GT embedded once per
+/// decision; bit-identical to `onboard::setnet::F32SetActor` (the same layers in the same
+/// order, each sum from its bias in the reference's order; pooling in GT index order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetActor {
+    dims: SetDims,
+    /// Encoder 1, encoder 2, context, query, head.
+    layers: [Dense; 5],
+    kappa: [f32; 3],
+    uses_priors: bool,
+}
+
+impl SetActor {
+    /// From float weights.
+    pub fn new(dims: SetDims, a: &FloatSetActor, uses_priors: bool) -> Self {
+        SetActor {
+            dims,
+            layers: core::array::from_fn(|i| Dense::from_rows(&a.layers[i].0, &a.layers[i].1)),
+            kappa: a.kappa,
+            uses_priors,
+        }
+    }
+}
+
+impl Network for SetActor {
+    fn dims(&self) -> Dims {
+        self.dims.base
+    }
+    fn dims_for(&self, n_gt: usize) -> Option<Dims> {
+        self.dims.for_gts(n_gt)
+    }
+    fn kappa(&self) -> [f32; 3] {
+        self.kappa
+    }
+    fn uses_priors(&self) -> bool {
+        self.uses_priors
+    }
+    fn forward(&self, obs: &[f32], out: &mut [f32; MAX_OUT]) {
+        // As `F32SetActor::forward`, step for step.
+        let d = &self.dims;
+        let n = onboard::setnet::gts_in(d, obs.len())
+            .unwrap_or(0)
+            .min(d.base.n_gt);
+        let (e_w, c_w) = (d.embed, d.base.hidden.min(MAX_HIDDEN));
+        let mut emb = [0.0f32; onboard::config::MAX_GT * onboard::setnet::MAX_EMBED];
+        let mut input = [0.0f32; onboard::setnet::MAX_CONTEXT_IN];
+        let mut x = [0.0f32; SET_GT_INPUTS];
+        let mut h = [0.0f32; onboard::setnet::MAX_SET_HIDDEN];
+        for k in 0..n {
+            onboard::setnet::gt_inputs(obs, d.base.n_uav, k, &mut x);
+            self.layers[0].apply(&x, &mut h[..d.h1], true);
+            let e = &mut emb[k * e_w..(k + 1) * e_w];
+            self.layers[1].apply(&h[..d.h1], e, true);
+            for i in 0..e_w {
+                input[i] += e[i];
+                input[e_w + i] = input[e_w + i].max(e[i]);
+            }
+        }
+        if n > 0 {
+            let inv = 1.0 / n as f32;
+            for v in &mut input[..e_w] {
+                *v *= inv;
+            }
+        }
+        let g = d.global();
+        for (dst, src) in input[2 * e_w..2 * e_w + g].iter_mut().zip(obs) {
+            *dst = *src;
+        }
+        let mut c = [0.0f32; MAX_HIDDEN];
+        self.layers[2].apply(&input[..d.context_in()], &mut c[..c_w], true);
+        let mut q = [0.0f32; onboard::setnet::MAX_EMBED];
+        self.layers[3].apply(&c[..c_w], &mut q[..e_w], false);
+        for k in 0..n {
+            let e = &emb[k * e_w..(k + 1) * e_w];
+            let mut acc = 0.0f32;
+            for i in 0..e_w {
+                acc += e[i] * q[i];
+            }
+            out[k] = acc;
+        }
+        let mut head = [0.0f32; MAX_OUT];
+        let hn = d.head_out().min(MAX_OUT);
+        self.layers[4].apply(&c[..c_w], &mut head[..hn], false);
+        for (dst, src) in out.iter_mut().skip(n).zip(&head[..hn]) {
+            *dst = *src;
+        }
+    }
 }
 
 /// The network of one UAV in a rollout: the fast MLP or a GT-set actor.
-// Built on the stack for one decision and dropped: boxing the larger variant would allocate
-// per decision for nothing.
-#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 pub enum ActingNet<'a> {
     /// The MLP, input-major.
     Mlp(&'a Actor),
     /// The GT-set actor.
-    Set(F32SetActor<'a>),
+    Set(&'a SetActor),
 }
 
 impl Network for ActingNet<'_> {
@@ -285,22 +370,20 @@ impl Acting {
             .lstm
             .as_ref()
             .map(|cells| cells.iter().map(Lstm::new).collect());
-        let set = p
-            .set_dims()
-            .zip(p.set.as_ref())
-            .map(|(d, s)| (d, s.actors.clone(), p.method.uses_priors()));
+        let set = p.set_dims().zip(p.set.as_ref()).map(|(d, s)| {
+            s.actors
+                .iter()
+                .map(|a| SetActor::new(d, a, p.method.uses_priors()))
+                .collect()
+        });
         Acting { actors, lstm, set }
     }
 
     /// The actor UAV `uav` flies (the shared one if there is only one).
     pub fn actor(&self, uav: usize) -> ActingNet<'_> {
         let pick = |n: usize| if n > uav { uav } else { 0 };
-        if let Some((d, actors, priors)) = &self.set {
-            let a = &actors[pick(actors.len())];
-            let layers = core::array::from_fn(|i| (&a.layers[i].0[..], &a.layers[i].1[..]));
-            if let Ok(net) = F32SetActor::new(*d, layers, a.kappa, *priors) {
-                return ActingNet::Set(net);
-            }
+        if let Some(actors) = &self.set {
+            return ActingNet::Set(&actors[pick(actors.len())]);
         }
         ActingNet::Mlp(&self.actors[pick(self.actors.len())])
     }
@@ -346,6 +429,43 @@ mod tests {
                 let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&got), bits(&want), "{n_out}×{n_in} relu {relu}");
             }
+        }
+    }
+
+    /// The input-major GT-set actor is `onboard::setnet::F32SetActor` bit for bit, at every
+    /// K from 1 to K_max.
+    #[test]
+    fn set_actor_is_the_reference_bit_for_bit() {
+        let mut rng = host_sim::rng::stream(9, 0, host_sim::rng::Purpose::Policy);
+        let d = SetDims {
+            base: Dims {
+                n_uav: 3,
+                n_gt: 12,
+                n_int: 8,
+                hidden: 40,
+                layout: onboard::obs::ObsLayout::V3,
+            },
+            h1: 12,
+            embed: 8,
+        };
+        let w = FloatSetActor {
+            layers: d
+                .lengths()
+                .map(|(nw, nb)| (values(&mut rng, nw), values(&mut rng, nb))),
+            kappa: [1.0, 2.0, 3.0],
+        };
+        let fast = SetActor::new(d, &w, true);
+        let layers = core::array::from_fn(|i| (&w.layers[i].0[..], &w.layers[i].1[..]));
+        let reference = onboard::setnet::F32SetActor::new(d, layers, w.kappa, true).unwrap();
+        for k in 1..=12 {
+            let mut obs = values(&mut rng, d.global() + 6 * k);
+            obs[3 + 2] = 1.0; // neighbour 1 present
+            let (mut a, mut b) = ([0.0f32; MAX_OUT], [0.0f32; MAX_OUT]);
+            fast.forward(&obs, &mut a);
+            reference.forward(&obs, &mut b);
+            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "K = {k}");
+            assert_eq!(fast.dims_for(k), reference.dims_for(k));
         }
     }
 

@@ -343,6 +343,32 @@ mod tests {
         }
     }
 
+    /// The same for a GT-set policy: the rollout's input-major set actor flies host-sim's
+    /// `model-f32` (`onboard::setnet::F32SetActor`) slot for slot, on random layouts.
+    #[test]
+    fn greedy_set_rollout_is_onboard_decide() {
+        let mut s = Scenario::builtin("paper-k20-a1000").unwrap();
+        s.set("T=120").unwrap();
+        s.set("layout=random").unwrap();
+        let mut dims = s.dims(32);
+        dims.layout = onboard::obs::ObsLayout::V3;
+        let method = onboard::blob::Method::MaHeadNet;
+        let mut fp =
+            crate::init::float_set_policy(dims, 16, 8, method, s.intervals.clone(), s.num_uavs, 4)
+                .unwrap();
+        for a in &mut fp.set.as_mut().unwrap().actors {
+            a.layers[4].0.iter_mut().for_each(|w| *w *= 40.0);
+            a.layers[3].0.iter_mut().for_each(|w| *w *= 5.0);
+            a.kappa = [3.0, 0.7, 1.9];
+        }
+        let snap = Snapshot::mlp(fp.clone());
+        let mut ours = SnapshotPolicy::new("ours".into(), &snap, true);
+        let mut theirs = host_sim::policy::F32Policy::new("theirs".into(), fp);
+        let a = host_sim::run::run_episodes(&s, &mut ours, 3, 17, None).unwrap();
+        let b = host_sim::run::run_episodes(&s, &mut theirs, 3, 17, None).unwrap();
+        assert_eq!(a, b);
+    }
+
     #[test]
     fn global_state_is_the_own_and_absolute_gt_features() {
         let s = Scenario::builtin("paper-k20-a1000").unwrap();
