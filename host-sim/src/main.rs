@@ -127,6 +127,13 @@ struct CompareArgs {
     /// Comma-separated policies to compare (default: every built-in policy).
     #[arg(long, value_delimiter = ',')]
     policies: Vec<String>,
+    /// Also print every policy's objective P1 against this one, episode by episode: the
+    /// geometric mean of the ratios and the episodes where it is worse. With
+    /// `--set layout=random` every episode flies its own GT layout, so these are per-layout
+    /// figures (e.g. `--baseline wi-lyap --baseline rule-only`). Repeatable; each must be one
+    /// of --policies, as written there. Text output only.
+    #[arg(long, value_name = "POLICY")]
+    baseline: Vec<String>,
 }
 
 fn load_scenario(a: &CommonArgs) -> Result<Scenario> {
@@ -151,6 +158,56 @@ fn print_runs(runs: &[RunSummary], json: bool) -> Result<()> {
         write!(out, "{}", table(runs))?;
     }
     Ok(())
+}
+
+/// The `--baseline` table: per policy, for each baseline, the geometric mean of the per-episode
+/// P1 ratios and the episodes where the policy is worse.
+fn against_table(runs: &[RunSummary], baselines: &[usize]) -> String {
+    let mut header = vec!["policy".to_string()];
+    for &b in baselines {
+        header.push(format!("P1 / {} (geo. mean)", runs[b].policy));
+        header.push(format!("worse than {}", runs[b].policy));
+    }
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let mut row = vec![r.policy.clone()];
+            for &b in baselines {
+                match host_sim::run::against(r, &runs[b]) {
+                    Some(x) => {
+                        row.push(format!("{:.3}", x.ratio));
+                        row.push(format!("{}/{}", x.worse, x.episodes));
+                    }
+                    None => row.extend(["-".to_string(), "-".to_string()]),
+                }
+            }
+            row
+        })
+        .collect();
+    let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for row in &rows {
+        for (w, c) in width.iter_mut().zip(row) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let mut out = String::from("\nobjective P1 episode by episode against a baseline\n");
+    for row in std::iter::once(&header).chain(&rows) {
+        let cells: Vec<String> = row
+            .iter()
+            .zip(&width)
+            .enumerate()
+            .map(|(i, (c, &w))| {
+                if i == 0 {
+                    format!("{c:<w$}")
+                } else {
+                    format!("{c:>w$}")
+                }
+            })
+            .collect();
+        out.push_str(cells.join("  ").trim_end());
+        out.push('\n');
+    }
+    out
 }
 
 /// One stderr line with the liveness monitor on: how often it took over, per policy.
@@ -238,6 +295,18 @@ fn real_main() -> Result<()> {
             } else {
                 a.policies.clone()
             };
+            let baselines: Vec<usize> = a
+                .baseline
+                .iter()
+                .map(|b| {
+                    names.iter().position(|n| n == b).ok_or_else(|| {
+                        anyhow!(
+                            "--baseline {b}: not one of the compared policies ({})",
+                            names.join(", ")
+                        )
+                    })
+                })
+                .collect::<Result<_>>()?;
             let mut runs = Vec::new();
             for n in &names {
                 let mut policy = by_name(n).map_err(|e| anyhow!("--policies: {e}"))?;
@@ -249,6 +318,9 @@ fn real_main() -> Result<()> {
                 runs.push(RunSummary::new(policy.name(), &s.name, eps));
             }
             print_runs(&runs, a.common.json)?;
+            if !a.common.json && !baselines.is_empty() {
+                print!("{}", against_table(&runs, &baselines));
+            }
             report_monitor(&runs, &s);
         }
     }

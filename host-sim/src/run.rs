@@ -228,6 +228,44 @@ impl RunSummary {
     }
 }
 
+/// One policy's objective P1 against a baseline's on the same episodes (`host-sim compare
+/// --baseline`): with `layout = random` every episode flies its own layout, so these are
+/// per-layout figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Against {
+    /// The geometric mean over the episodes of P1 / P1 of the baseline (P1 floored at 10⁻⁹ so
+    /// that a zero cannot make it infinite or NaN).
+    pub ratio: f64,
+    /// Episodes where the policy's P1 exceeds the baseline's.
+    pub worse: usize,
+    /// Episodes compared.
+    pub episodes: usize,
+}
+
+/// [`Against`] of `run` against `baseline`, pairing episodes by index (both flew the same
+/// seeds); `None` if their episode counts differ or are 0.
+pub fn against(run: &RunSummary, baseline: &RunSummary) -> Option<Against> {
+    let (a, b) = (&run.per_episode, &baseline.per_episode);
+    if a.len() != b.len() || a.is_empty() {
+        return None;
+    }
+    let floor = |x: f64| x.max(1e-9);
+    let log_sum: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (floor(x.objective) / floor(y.objective)).ln())
+        .sum();
+    Some(Against {
+        ratio: (log_sum / a.len() as f64).exp(),
+        worse: a
+            .iter()
+            .zip(b)
+            .filter(|(x, y)| x.objective > y.objective)
+            .count(),
+        episodes: a.len(),
+    })
+}
+
 /// Formats run summaries as an aligned text table, one row per run.
 pub fn table(runs: &[RunSummary]) -> String {
     let f = |(m, h): (f64, f64), prec: usize| {
@@ -294,4 +332,40 @@ pub fn table(runs: &[RunSummary]) -> String {
         out.push('\n');
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(p1: &[f64]) -> RunSummary {
+        let eps = p1
+            .iter()
+            .enumerate()
+            .map(|(i, &o)| {
+                // Every other field at its zero, through the file format.
+                serde_json::from_value(serde_json::json!({
+                    "episode": i, "seed": 0, "slots": 1, "return": 0.0, "aoi_lp": 0.0,
+                    "aoi_sp": 0.0, "objective": o, "psr_lp": 0.0, "psr_sp": 0.0,
+                    "collisions": 0, "boundary": 0, "energy_violation": false,
+                    "mask_violations": 0
+                }))
+                .unwrap()
+            })
+            .collect();
+        RunSummary::new("p", "s", eps)
+    }
+
+    /// Ratios 2, ½ and 1 have geometric mean 1; one episode is worse; a zero P1 is floored,
+    /// not infinite; unequal runs are not compared.
+    #[test]
+    fn against_by_hand() {
+        let a = against(&run(&[200.0, 50.0, 80.0]), &run(&[100.0, 100.0, 80.0])).unwrap();
+        assert!((a.ratio - 1.0).abs() < 1e-12);
+        assert_eq!((a.worse, a.episodes), (1, 3));
+        let z = against(&run(&[0.0, 4.0]), &run(&[0.0, 1.0])).unwrap();
+        assert!((z.ratio - 2.0).abs() < 1e-12, "{}", z.ratio);
+        assert!(against(&run(&[1.0]), &run(&[1.0, 2.0])).is_none());
+        assert!(against(&run(&[]), &run(&[])).is_none());
+    }
 }

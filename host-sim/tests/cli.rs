@@ -99,3 +99,65 @@ fn good_runs_print_tables_and_json() {
     assert_eq!(code, 0);
     assert_eq!(out.lines().filter(|l| l.starts_with("paper-k")).count(), 8);
 }
+
+/// `compare --baseline`: the table's geometric mean of the per-episode P1 ratios and its
+/// count of worse episodes are the ones computed here from the same run's JSON; a baseline
+/// that is not compared is refused with one line.
+#[test]
+fn compare_against_a_baseline() {
+    let common = [
+        "compare",
+        "--episodes",
+        "6",
+        "--seed",
+        "3",
+        "--set",
+        "T=60",
+        "--set",
+        "K=6",
+        "--set",
+        "layout=random",
+        "--policies",
+        "rule-only,wi-lyap,aoi-hungarian",
+    ];
+    let (code, json, err) = host_sim(&[&common[..], &["--json"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let p1 = |i: usize| -> Vec<f64> {
+        v[i]["per_episode"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["objective"].as_f64().unwrap())
+            .collect()
+    };
+    let (code, out, err) = host_sim(&[&common[..], &["--baseline", "wi-lyap"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let table = out
+        .split("against a baseline")
+        .nth(1)
+        .expect("the baseline table");
+    let base = p1(1);
+    for (i, name) in ["rule-only", "wi-lyap", "aoi-hungarian"].iter().enumerate() {
+        let mine = p1(i);
+        let gm = (mine
+            .iter()
+            .zip(&base)
+            .map(|(a, b)| (a / b).ln())
+            .sum::<f64>()
+            / 6.0)
+            .exp();
+        let worse = mine.iter().zip(&base).filter(|(a, b)| a > b).count();
+        let row = table
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(name))
+            .unwrap_or_else(|| panic!("no row for {name}: {table}"));
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        assert_eq!(cells[1], format!("{gm:.3}"), "{row}");
+        assert_eq!(cells[2], format!("{worse}/6"), "{row}");
+    }
+    check_rejected(
+        &[&common[..], &["--baseline", "random"]].concat(),
+        "--baseline random: not one of the compared policies",
+    );
+}
