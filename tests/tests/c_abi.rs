@@ -1,0 +1,93 @@
+//! The C ABI (`onboard-ffi`) from a C program built with the host's C compiler (gcc): it decides all 16
+//! golden vectors of a trained-shape model through `mhn_decide` and digests them through
+//! `mhn_forward_digest`, bit for bit against what the host recorded, and provokes every error
+//! code it can reach from C (null pointers, an uninitialized model, corrupted, truncated and
+//! wrong-version blobs, bad parameters, views beyond capacity or not fitting the model).
+
+use cross_crate_tests::{model_in, scenario};
+use onboard::blob::{Method, QModel};
+use onboard::decide::{decide, GREEDY};
+use onboard::obs::ObsLayout;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use trainer::compare::rollout_views;
+use trainer::golden::{onboard_digest, write_vectors};
+
+fn target_dir() -> PathBuf {
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"),
+    }
+}
+
+#[test]
+fn a_c_program_reproduces_the_golden_vectors_and_every_error_code() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = std::env::temp_dir().join(format!("c-abi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A K = 20 model of the shipped shape (layout 3, U = 2, per-UAV actors) and 16 vectors,
+    // as `trainer golden` writes them.
+    let s = scenario("paper-k20-a1000", &[]);
+    let (_, _, blob) = model_in(&s, Method::MaHeadNet, 32, false, 7, ObsLayout::V3);
+    let q = QModel::new(&blob).unwrap();
+    let params = s.onboard_params();
+    let mut vectors = Vec::new();
+    for v in rollout_views(&s, "wi-lyap", 1, 8, 3)
+        .unwrap()
+        .into_iter()
+        .take(16)
+    {
+        let actor = q.actor(usize::from(v.id));
+        let d = decide(&actor, &v, &params, GREEDY).unwrap().decision;
+        let dims = q.header().dims();
+        let mut obs = vec![0.0f32; onboard::MAX_OBS];
+        let n = onboard::obs::observe(&v, &params, dims.layout, dims.n_uav, &mut obs);
+        vectors.push((v, d, onboard_digest(&actor, &dims, &obs[..n])));
+    }
+    assert_eq!(vectors.len(), 16);
+    std::fs::write(dir.join("model.q8"), &blob).unwrap();
+    std::fs::write(dir.join("golden.gld"), write_vectors(&params, &vectors)).unwrap();
+    // The static library, as a C build would link it.
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let st = Command::new(cargo)
+        .args(["build", "-q", "-p", "onboard-ffi"])
+        .current_dir(&root)
+        .status()
+        .unwrap();
+    assert!(st.success(), "cargo build -p onboard-ffi");
+    let lib = target_dir().join("debug/libonboard_ffi.a");
+    let exe = dir.join("golden");
+    // The C compiler Rust links with on this host (`cc`, gcc on Debian), or $CC.
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let out = Command::new(&cc)
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-O1", "-I"])
+        .arg(root.join("onboard-ffi/include"))
+        .arg(root.join("onboard-ffi/tests/c/golden.c"))
+        .arg(&lib)
+        .args(["-lm", "-lpthread", "-ldl", "-o"])
+        .arg(&exe)
+        .output()
+        .unwrap_or_else(|e| panic!("{cc}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cc}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = Command::new(&exe)
+        .arg(dir.join("model.q8"))
+        .arg(dir.join("golden.gld"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains("golden vectors: 16/16 bit for bit"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("error codes: 26 checked"), "{stdout}");
+    std::fs::remove_dir_all(&dir).ok();
+}
