@@ -377,32 +377,60 @@ fn inspect_model(path: &str) -> Result<()> {
             onboard::blob::QModel::new(&bytes).map_err(|e| anyhow!("model file {path}: {e}"))?;
         let h = m.header();
         let d = h.dims();
+        let version = u16::from_le_bytes([bytes[4], bytes[5]]);
         println!(
-            "{path}: quantized blob, format version {} (int8 weights, int16 activations)",
-            onboard::blob::FORMAT_VERSION
+            "{path}: quantized blob, format version {version} (int8 weights, int16 activations)"
         );
         println!("method          {}", h.method.name());
         println!("obs layout      {}", h.obs_layout);
-        println!("UAVs, GTs       {}, {}", h.n_uav, h.n_gt);
-        println!("intervals       {:?}", &h.intervals[..usize::from(h.n_int)]);
-        println!(
-            "layers          {} -> {} -> {} -> {} (sch {} | tra {} | int {} | gates 3)",
-            d.obs(),
-            d.hidden,
-            d.hidden,
-            d.out(),
-            d.n_sch(),
-            onboard::N_MOVES,
-            d.n_int
-        );
+        match m.net() {
+            onboard::blob::NetLayout::Set(sd, _) => {
+                println!("network         GT-set (any K <= K_max)");
+                println!("UAVs, K_max     {}, {}", h.n_uav, h.n_gt);
+                println!("intervals       {:?}", &h.intervals[..usize::from(h.n_int)]);
+                println!(
+                    "layers          per GT {} -> {} -> {}; context {} -> {}; query {} -> {}; head {} -> {}",
+                    onboard::setnet::SET_GT_INPUTS,
+                    sd.h1,
+                    sd.embed,
+                    sd.context_in(),
+                    d.hidden,
+                    d.hidden,
+                    sd.embed,
+                    d.hidden,
+                    sd.head_out()
+                );
+                let per_gt = onboard::setnet::SET_GT_INPUTS * sd.h1 + sd.h1 * sd.embed + sd.embed;
+                let rest = d.hidden * (sd.context_in() + sd.embed + sd.head_out());
+                println!(
+                    "MACs/decision   {} + {per_gt} per GT ({} at K_max)",
+                    rest,
+                    rest + per_gt * d.n_gt
+                );
+            }
+            onboard::blob::NetLayout::Mlp(_) => {
+                println!("UAVs, GTs       {}, {}", h.n_uav, h.n_gt);
+                println!("intervals       {:?}", &h.intervals[..usize::from(h.n_int)]);
+                println!(
+                    "layers          {} -> {} -> {} -> {} (sch {} | tra {} | int {} | gates 3)",
+                    d.obs(),
+                    d.hidden,
+                    d.hidden,
+                    d.out(),
+                    d.n_sch(),
+                    onboard::N_MOVES,
+                    d.n_int
+                );
+                println!(
+                    "MACs/decision   {}",
+                    d.hidden * d.obs() + d.hidden * d.hidden + d.out() * d.hidden
+                );
+            }
+        }
         println!(
             "actors          {} ({} bytes each)",
             h.n_actors,
             m.actor_len()
-        );
-        println!(
-            "MACs/decision   {}",
-            d.hidden * d.obs() + d.hidden * d.hidden + d.out() * d.hidden
         );
         for a in 0..usize::from(h.n_actors) {
             let k = m.actor(a).kappa_values();

@@ -69,6 +69,11 @@
 #define MHN_ERR_BLOB_QUANT -18
 
 /*
+ The blob (format 4) holds a network kind this runtime does not know.
+ */
+#define MHN_ERR_BLOB_NET_KIND -19
+
+/*
  A parameter is not finite and positive where it must be, or the interval set is bad, or
  the GNSS margin leaves no room to move (`Params::check`).
  */
@@ -113,7 +118,7 @@
 /*
  64-bit words of an [`MhnModel`]'s opaque storage.
  */
-#define MHN_MODEL_WORDS 20
+#define MHN_MODEL_WORDS 32
 
 /*
  The mission's constants (the fields of `onboard::Params`, in the same units; start from
@@ -247,11 +252,11 @@ struct MhnModelInfo {
    */
   uint16_t n_uav;
   /*
-   GTs K.
+   GTs K of an MLP; the most GTs K_max a GT-set network serves (any K up to it).
    */
   uint16_t n_gt;
   /*
-   Hidden width.
+   Hidden width (of a GT-set network: its context width).
    */
   uint16_t hidden;
   /*
@@ -270,6 +275,10 @@ struct MhnModelInfo {
    0 MA-HEAD-Net, 1 MAPPO, 2 Fixed-Gate, 3 HAPPO.
    */
   uint16_t method;
+  /*
+   0 the paper's MLP (blob format 3), 1 the GT-set network (format 4).
+   */
+  uint16_t net_kind;
 };
 
 /*

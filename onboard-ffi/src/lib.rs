@@ -52,6 +52,8 @@ pub const MHN_ERR_BLOB_LENGTH: i32 = -16;
 pub const MHN_ERR_BLOB_CRC: i32 = -17;
 /// The blob's quantization parameters are out of range.
 pub const MHN_ERR_BLOB_QUANT: i32 = -18;
+/// The blob (format 4) holds a network kind this runtime does not know.
+pub const MHN_ERR_BLOB_NET_KIND: i32 = -19;
 /// A parameter is not finite and positive where it must be, or the interval set is bad, or
 /// the GNSS margin leaves no room to move (`Params::check`).
 pub const MHN_ERR_PARAMS: i32 = -20;
@@ -72,7 +74,7 @@ pub const MHN_MAX_GT: usize = 128;
 /// Most checkpoint intervals.
 pub const MHN_MAX_INTERVALS: usize = 8;
 /// 64-bit words of an [`MhnModel`]'s opaque storage.
-pub const MHN_MODEL_WORDS: usize = 20;
+pub const MHN_MODEL_WORDS: usize = 32;
 
 // The header's numbers are the runtime's.
 const _: () = assert!(MHN_MAX_UAV == MAX_UAV && MHN_MAX_GT == MAX_GT);
@@ -211,9 +213,9 @@ pub struct MhnDecision {
 pub struct MhnModelInfo {
     /// UAVs it was built for.
     pub n_uav: u16,
-    /// GTs K.
+    /// GTs K of an MLP; the most GTs K_max a GT-set network serves (any K up to it).
     pub n_gt: u16,
-    /// Hidden width.
+    /// Hidden width (of a GT-set network: its context width).
     pub hidden: u16,
     /// Checkpoint intervals.
     pub n_intervals: u16,
@@ -223,6 +225,8 @@ pub struct MhnModelInfo {
     pub obs_layout: u16,
     /// 0 MA-HEAD-Net, 1 MAPPO, 2 Fixed-Gate, 3 HAPPO.
     pub method: u16,
+    /// 0 the paper's MLP (blob format 3), 1 the GT-set network (format 4).
+    pub net_kind: u16,
 }
 
 /// A validated model: caller memory (static, or on the stack) that `mhn_model_init` fills and
@@ -255,6 +259,9 @@ fn blob_code(e: BlobError) -> i32 {
         BlobError::BadLength => MHN_ERR_BLOB_LENGTH,
         BlobError::BadCrc => MHN_ERR_BLOB_CRC,
         BlobError::BadQuantParams => MHN_ERR_BLOB_QUANT,
+        BlobError::UnknownNetKind(_) => MHN_ERR_BLOB_NET_KIND,
+        // K_max beyond MHN_MAX_GT: a dimension beyond capacity.
+        BlobError::KMaxTooLarge(_) => MHN_ERR_BLOB_DIMS,
     }
 }
 
@@ -437,6 +444,10 @@ pub unsafe extern "C" fn mhn_model_info(model: *const MhnModel, info: *mut MhnMo
             Method::FixedGate => 2,
             Method::Happo => 3,
             Method::LstmMappo => 4,
+        },
+        net_kind: match q.net() {
+            onboard::blob::NetLayout::Mlp(_) => 0,
+            onboard::blob::NetLayout::Set(..) => 1,
         },
     };
     MHN_OK
@@ -639,6 +650,7 @@ mod tests {
             MHN_ERR_BLOB_LENGTH,
             MHN_ERR_BLOB_CRC,
             MHN_ERR_BLOB_QUANT,
+            MHN_ERR_BLOB_NET_KIND,
             MHN_ERR_PARAMS,
             MHN_ERR_VIEW_TOO_LARGE,
             MHN_ERR_GT_COUNT,
@@ -659,9 +671,11 @@ mod tests {
             BlobError::BadLength,
             BlobError::BadCrc,
             BlobError::BadQuantParams,
+            BlobError::UnknownNetKind(2),
         ]
         .map(blob_code);
-        assert_eq!(blob[..], codes[2..11]);
+        assert_eq!(blob[..], codes[2..12]);
+        assert_eq!(blob_code(BlobError::KMaxTooLarge(129)), MHN_ERR_BLOB_DIMS);
     }
 
     /// The paper's parameters go to C and back unchanged (the monitor, which `mhn_decide` does

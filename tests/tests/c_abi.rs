@@ -42,7 +42,7 @@ fn a_c_program_reproduces_the_golden_vectors_and_every_error_code() {
         let dims = q.header().dims();
         let mut obs = vec![0.0f32; onboard::MAX_OBS];
         let n = onboard::obs::observe(&v, &params, dims.layout, dims.n_uav, &mut obs);
-        vectors.push((v, d, onboard_digest(&actor, &dims, &obs[..n])));
+        vectors.push((v, d, onboard_digest(&actor, &obs[..n])));
     }
     assert_eq!(vectors.len(), 16);
     std::fs::write(dir.join("model.q8"), &blob).unwrap();

@@ -9,9 +9,10 @@
 //! Golden vector files (`GLD1`, read by the firmware test program) are written with
 //! `onboard::golden`, the one codec both sides use; its module docs give the format.
 
-use crate::quantize::QuantActor;
-use onboard::blob::{QActor, QTrace};
+use crate::quantize::{QuantActor, QuantSetActor};
+use onboard::blob::QActor;
 use onboard::mlp::Dims;
+use onboard::setnet::{gt_inputs, gts_in, SetDims, SET_GT_INPUTS};
 use onboard::{LocalView, Params};
 
 /// Integer intermediates and dequantized logits of the golden model.
@@ -121,12 +122,118 @@ pub fn digest(x: &[i16], h1: &[i16], h2: &[i16], acc3: &[i32]) -> u32 {
     onboard::golden::digest(x, h1, h2, acc3)
 }
 
-/// The digest of `onboard`'s own quantized pass.
-pub fn onboard_digest(actor: &QActor<'_>, dims: &Dims, obs: &[f32]) -> u32 {
-    let mut t = QTrace::default();
+/// The digest of `onboard`'s own quantized pass (either network).
+pub fn onboard_digest(actor: &QActor<'_>, obs: &[f32]) -> u32 {
     let mut out = [0.0f32; onboard::MAX_OUT];
-    actor.forward_traced(obs, &mut t, &mut out);
-    onboard::golden::trace_digest(&t, dims)
+    actor.forward_digest(obs, &mut out)
+}
+
+/// The golden digest and dequantized logits of a GT-set actor's quantized pass.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetGoldenOut {
+    /// The CRC-32 of the intermediates, in `onboard::blob::Probe`'s order.
+    pub digest: u32,
+    /// The K scheduling logits, then the head's outputs.
+    pub logits: Vec<f32>,
+}
+
+/// A layer without ReLU: clamp(requantize(b + Σ w x), −32768, 32767).
+fn dense_linear(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i16]) -> Vec<i16> {
+    let n = x.len();
+    (0..b.len())
+        .map(|o| {
+            let mut acc = i64::from(b[o]);
+            for i in 0..n {
+                acc += i64::from(w[o * n + i]) * i64::from(x[i]);
+            }
+            let acc = i32::try_from(acc).expect("a validated blob keeps every sum inside i32");
+            requantize(acc, m[o], sh[o]).clamp(-32768, 32767) as i16
+        })
+        .collect()
+}
+
+fn quantize_golden(v: f32, inv: f32) -> i16 {
+    let r = (v * inv).round();
+    if r.is_nan() {
+        0
+    } else {
+        r.clamp(-32768.0, 32767.0) as i16
+    }
+}
+
+/// The golden quantized pass of GT-set actor `q` of shape `d` on an observation of layout 3
+/// (blob format 4's semantics, `onboard::blob`), recomputed from the plain vectors with i64
+/// sums, 128-bit products and its own rounding; the digest over the same values in the same
+/// order as `onboard`'s probe.
+pub fn set_forward(q: &QuantSetActor, d: &SetDims, obs: &[f32]) -> SetGoldenOut {
+    let n = gts_in(d, obs.len()).unwrap_or(0).min(d.base.n_gt);
+    let e_w = d.embed;
+    let mut bytes: Vec<u8> = Vec::new();
+    let put16 = |bytes: &mut Vec<u8>, v: &[i16]| {
+        for x in v {
+            bytes.extend(x.to_le_bytes());
+        }
+    };
+    let inv_in = 1.0f32 / q.s_in;
+    let [l1, l2, lc, lq] = &q.layers;
+    let mut emb: Vec<Vec<i16>> = Vec::with_capacity(n);
+    for k in 0..n {
+        let mut xf = [0.0f32; SET_GT_INPUTS];
+        gt_inputs(obs, d.base.n_uav, k, &mut xf);
+        let x: Vec<i16> = xf.iter().map(|&v| quantize_golden(v, inv_in)).collect();
+        let h = dense(&l1.w, &l1.b, &l1.m, &l1.shift, &x);
+        let e = dense(&l2.w, &l2.b, &l2.m, &l2.shift, &h);
+        put16(&mut bytes, &x);
+        put16(&mut bytes, &h);
+        put16(&mut bytes, &e);
+        emb.push(e);
+    }
+    let mut ctx: Vec<i16> = (0..e_w)
+        .map(|i| {
+            if n == 0 {
+                return 0;
+            }
+            let total: i64 = emb.iter().map(|e| i64::from(e[i])).sum();
+            // Round half up: ⌊(Σ + ⌊n/2⌋) / n⌋.
+            ((total + n as i64 / 2) / n as i64) as i16
+        })
+        .collect();
+    ctx.extend((0..e_w).map(|i| emb.iter().map(|e| e[i]).max().unwrap_or(0).max(0)));
+    let inv_ctx = 1.0f32 / q.s_ctx;
+    ctx.extend(
+        obs[..d.global()]
+            .iter()
+            .map(|&v| quantize_golden(v, inv_ctx)),
+    );
+    put16(&mut bytes, &ctx);
+    let c = dense(&lc.w, &lc.b, &lc.m, &lc.shift, &ctx);
+    put16(&mut bytes, &c);
+    let qv = dense_linear(&lq.w, &lq.b, &lq.m, &lq.shift, &c);
+    put16(&mut bytes, &qv);
+    let mut logits = Vec::new();
+    for e in &emb {
+        let acc: i64 = e
+            .iter()
+            .zip(&qv)
+            .map(|(&a, &b)| i64::from(a) * i64::from(b))
+            .sum();
+        bytes.extend(acc.to_le_bytes());
+        logits.push(acc as f32 * q.deq_sch);
+    }
+    let h = c.len();
+    for o in 0..q.head_b.len() {
+        let mut acc = i64::from(q.head_b[o]);
+        for i in 0..h {
+            acc += i64::from(q.head_w[o * h + i]) * i64::from(c[i]);
+        }
+        let acc = i32::try_from(acc).expect("a validated blob keeps every sum inside i32");
+        bytes.extend(acc.to_le_bytes());
+        logits.push(acc as f32 * q.head_deq[o]);
+    }
+    SetGoldenOut {
+        digest: onboard::blob::crc32(&bytes),
+        logits,
+    }
 }
 
 /// Serializes params and vectors with their expected decision and digest into a `GLD1` file.

@@ -478,7 +478,8 @@ fn the_set_network_through_the_binary() {
     let m = trainer::train::Manifest::read(&dir.join("manifest.json")).unwrap();
     assert_eq!(m.hyper.net, trainer::hyper::NetKind::Set);
     assert_eq!((m.hyper.set_h1, m.hyper.set_embed), (8, 16));
-    assert!(m.eval_int8.is_none() && !dir.join("policy.q8").exists());
+    assert!(m.eval_int8.is_some());
+    let blob = std::fs::read(dir.join("policy.q8")).unwrap();
     let fp = FloatPolicy::from_safetensors(&std::fs::read(dir.join("policy.safetensors")).unwrap())
         .unwrap();
     assert_eq!(
@@ -489,12 +490,78 @@ fn the_set_network_through_the_binary() {
     s.set("K=4").unwrap();
     s.set("T=30").unwrap();
     let mut p = F32Policy::new("set".into(), fp);
-    assert!(p.check_scenario(&s).is_ok());
-    let r = host_sim::run::run_episodes(&s, &mut p, 1, 5, None).unwrap();
-    assert_eq!(r.len(), 1);
+    let mut q = host_sim::policy::Q8Policy::new("set-int8".into(), blob).unwrap();
+    assert!(p.check_scenario(&s).is_ok() && q.check_scenario(&s).is_ok());
+    for r in [
+        host_sim::run::run_episodes(&s, &mut p, 1, 5, None).unwrap(),
+        host_sim::run::run_episodes(&s, &mut q, 1, 5, None).unwrap(),
+    ] {
+        assert_eq!(r.len(), 1);
+    }
     s.set("K=7").unwrap();
-    let e = p.check_scenario(&s).unwrap_err().to_string();
-    assert!(e.contains("K_max = 6"), "{e}");
+    for e in [p.check_scenario(&s), q.check_scenario(&s)] {
+        let e = e.unwrap_err().to_string();
+        assert!(e.contains("K_max = 6"), "{e}");
+    }
+    // `quantize` writes the same format-4 blob from the safetensors file, and `golden` writes
+    // vectors at K = 4 < K_max whose decisions and digests the file's reader gives back.
+    let (q8, gld) = (dir.join("again.q8"), dir.join("k4.gld"));
+    let st = dir.join("policy.safetensors");
+    let run = |args: &[&str]| {
+        let r = Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            r.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+    };
+    let scen = ["--set", "K=6", "--set", "layout=random"];
+    run(&[
+        &[
+            "quantize",
+            "--model",
+            st.to_str().unwrap(),
+            "--out",
+            q8.to_str().unwrap(),
+        ][..],
+        &scen[..],
+    ]
+    .concat());
+    let again = std::fs::read(&q8).unwrap();
+    let qm = onboard::blob::QModel::new(&again).unwrap();
+    assert!(matches!(qm.net(), onboard::blob::NetLayout::Set(..)));
+    run(&[
+        "golden",
+        "--model",
+        q8.to_str().unwrap(),
+        "--set",
+        "K=4",
+        "--set",
+        "layout=random",
+        "--count",
+        "6",
+        "--out",
+        gld.to_str().unwrap(),
+    ]);
+    let file = std::fs::read(&gld).unwrap();
+    let mut r = onboard::golden::Reader::new(&file);
+    assert_eq!(r.header(), Some(6));
+    let params = r.params().unwrap();
+    let mut v = onboard::LocalView::new(0, 0.0, 0.0, 0.0);
+    for _ in 0..6 {
+        let want = r.vector(&mut v).unwrap();
+        assert_eq!(v.gts.len(), 4);
+        let a = qm.actor(usize::from(v.id));
+        let o = onboard::decide::decide(&a, &v, &params, onboard::decide::GREEDY).unwrap();
+        let mut obs = [0.0f32; onboard::MAX_OBS];
+        let n = onboard::obs::observe(&v, &params, onboard::obs::ObsLayout::V3, 2, &mut obs);
+        let mut out = [0.0f32; onboard::MAX_OUT];
+        assert_eq!(a.forward_digest(&obs[..n], &mut out), want.digest);
+        assert_eq!(o.decision, want.decision);
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -1,7 +1,7 @@
 //! The GT-set actor in training (issue 42): its PPO ratio starts at 1 (the candle forward on
 //! the gradient side computes what `onboard::setnet::F32SetActor` computed in the rollout, up
 //! to f32 summation order), every method with priors or without trains it, a run resumes bit
-//! for bit, and the export is a GT-set `policy.safetensors` (no int8 form yet).
+//! for bit, and the export is a GT-set `policy.safetensors` and a format-4 `policy.q8`.
 
 use candle_core::Device;
 use host_sim::model::FloatPolicy;
@@ -156,8 +156,12 @@ fn set_runs_resume_exactly_and_export_the_set_network() {
     let whole = config(Method::MaHeadNet, "whole");
     let man = train(&whole).unwrap();
     assert_eq!(man.hyper.net, NetKind::Set);
-    assert!(man.eval_int8.is_none() && man.agreement.is_none());
-    assert!(!whole.out.join("policy.q8").exists(), "no int8 form yet");
+    // The int8 form is blob format 4, evaluated beside the f32 one.
+    let blob = std::fs::read(whole.out.join("policy.q8")).unwrap();
+    let q = onboard::blob::QModel::new(&blob).unwrap();
+    assert!(matches!(q.net(), onboard::blob::NetLayout::Set(..)));
+    assert_eq!(&blob[4..6], &4u16.to_le_bytes());
+    assert!(man.eval_int8.is_some() && man.agreement.is_some());
     let fp = FloatPolicy::from_safetensors(
         &std::fs::read(whole.out.join("policy.safetensors")).unwrap(),
     )

@@ -175,7 +175,8 @@ impl Policy for Q8Policy {
 
     fn check_scenario(&self, s: &crate::scenario::Scenario) -> Result<(), PolicyError> {
         let h = self.model.header();
-        check_shape(s, h.dims(), &h.intervals[..usize::from(h.n_int)])
+        let set = matches!(self.model.net(), onboard::blob::NetLayout::Set(..));
+        check_model_shape(s, h.dims(), set, &h.intervals[..usize::from(h.n_int)])
     }
 }
 
@@ -225,22 +226,36 @@ impl Policy for F32Policy {
         if self.policy.method == onboard::blob::Method::LstmMappo {
             return Err(PolicyError::Recurrent);
         }
-        let d = self.policy.dims;
-        if self.policy.set.is_some() {
-            // A GT-set network serves any K ≤ K_max: check the rest at the scenario's K.
-            if s.num_gts > d.n_gt {
-                return Err(ShapeMismatch::GtsAbove {
-                    k_max: d.n_gt,
-                    scenario: s.num_gts,
-                }
-                .into());
-            }
-            let mut at = d;
-            at.n_gt = s.num_gts;
-            return check_shape(s, at, &self.policy.intervals);
-        }
-        check_shape(s, d, &self.policy.intervals)
+        check_model_shape(
+            s,
+            self.policy.dims,
+            self.policy.set.is_some(),
+            &self.policy.intervals,
+        )
     }
+}
+
+/// [`check_shape`] for a model of shape `d`: a GT-set network (`set`) serves any K ≤ K_max
+/// (`d.n_gt`), so the rest is checked at the scenario's K.
+fn check_model_shape(
+    s: &crate::scenario::Scenario,
+    d: onboard::mlp::Dims,
+    set: bool,
+    intervals: &[u16],
+) -> Result<(), PolicyError> {
+    if !set {
+        return check_shape(s, d, intervals);
+    }
+    if s.num_gts > d.n_gt {
+        return Err(ShapeMismatch::GtsAbove {
+            k_max: d.n_gt,
+            scenario: s.num_gts,
+        }
+        .into());
+    }
+    let mut at = d;
+    at.n_gt = s.num_gts;
+    check_shape(s, at, intervals)
 }
 
 /// A model fits a scenario when K, U and 𝓛^int agree.

@@ -1,7 +1,9 @@
 //! The quantized model blob: its format (this file) and its zero-copy view with the quantized
 //! inference path, int8 weights and int16 activations (`view`: [`QModel`], [`QActor`]).
 //!
-//! **API Boundary** — the blob format, version 3 (all integers little-endian):
+//! **API Boundary** — the blob format, version 3 for the paper's MLP (all integers
+//! little-endian); version 4, the GT-set network, has the same framing with its own header and
+//! sections (`set.rs`: [`SetHeader`], [`SetLayout`]):
 //!
 //! | offset | size | field |
 //! | --- | --- | --- |
@@ -45,8 +47,13 @@ use crate::obs::ObsLayout;
 use crate::quant::{quantize, requantize_relu};
 use serde::{Deserialize, Serialize};
 
+mod set;
 mod view;
-pub use view::{QActor, QModel, QTrace};
+pub use set::{
+    set_prelude, CrcProbe, LayerAt, NoProbe, Probe, SetHeader, SetLayout, NET_KIND_SET,
+    SET_FORMAT_VERSION,
+};
+pub use view::{NetLayout, QActor, QModel, QTrace};
 
 /// Magic bytes of a blob.
 pub const MAGIC: [u8; 4] = *b"MHN8";
@@ -166,6 +173,10 @@ pub enum BlobError {
     /// A shift, multiplier or scale is out of range, or a layer row whose sums could leave
     /// i32.
     BadQuantParams,
+    /// A version-4 blob of a network kind this runtime does not know.
+    UnknownNetKind(u8),
+    /// A version-4 blob whose K_max exceeds [`crate::config::MAX_GT`].
+    KMaxTooLarge(u16),
 }
 
 impl core::fmt::Display for BlobError {
@@ -192,6 +203,15 @@ impl core::fmt::Display for BlobError {
             BlobError::BadLength => f.write_str("blob length does not match its dimensions"),
             BlobError::BadCrc => f.write_str("blob CRC mismatch (the file is corrupted)"),
             BlobError::BadQuantParams => f.write_str("blob quantization parameters out of range"),
+            BlobError::UnknownNetKind(k) => write!(
+                f,
+                "blob holds network kind {k}; this runtime reads kind {NET_KIND_SET} (the GT-set network) in format 4"
+            ),
+            BlobError::KMaxTooLarge(k) => write!(
+                f,
+                "blob serves up to K_max = {k} GTs; this runtime holds at most {}",
+                crate::config::MAX_GT
+            ),
         }
     }
 }

@@ -2,13 +2,34 @@
 //! offsets only; the quantized inference of one actor ([`QActor`], the [`Network`] the
 //! decision pipeline runs).
 
+use super::set::{self, SetSection};
 use super::*;
+use crate::setnet::SetDims;
+
+/// The network of a validated blob and where its section's fields lie.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NetLayout {
+    /// The paper's MLP (format 3).
+    Mlp(ActorLayout),
+    /// The GT-set network (format 4).
+    Set(SetDims, SetLayout),
+}
+
+impl NetLayout {
+    /// Bytes of one actor section.
+    pub fn section_len(&self) -> usize {
+        match self {
+            NetLayout::Mlp(l) => l.len,
+            NetLayout::Set(_, l) => l.len,
+        }
+    }
+}
 
 /// A validated blob.
 #[derive(Debug, Clone, Copy)]
 pub struct QModel<B: AsRef<[u8]>> {
     header: Header,
-    layout: ActorLayout,
+    net: NetLayout,
     /// The whole blob (borrowed, as the firmware's flash image, or owned, as a host's file).
     bytes: B,
     /// Where the payload lies in `bytes`: `payload.0..payload.1`.
@@ -16,7 +37,7 @@ pub struct QModel<B: AsRef<[u8]>> {
 }
 
 #[inline]
-fn rd_u32(b: &[u8], at: usize) -> u32 {
+pub(super) fn rd_u32(b: &[u8], at: usize) -> u32 {
     let mut w = [0u8; 4];
     if let Some(s) = b.get(at..at + 4) {
         w.copy_from_slice(s);
@@ -25,12 +46,12 @@ fn rd_u32(b: &[u8], at: usize) -> u32 {
 }
 
 #[inline]
-fn rd_i32(b: &[u8], at: usize) -> i32 {
+pub(super) fn rd_i32(b: &[u8], at: usize) -> i32 {
     rd_u32(b, at) as i32
 }
 
 #[inline]
-fn rd_f32(b: &[u8], at: usize) -> f32 {
+pub(super) fn rd_f32(b: &[u8], at: usize) -> f32 {
     f32::from_bits(rd_u32(b, at))
 }
 
@@ -41,7 +62,7 @@ impl<B: AsRef<[u8]>> QModel<B> {
         let payload = validate(storage.as_ref())?;
         Ok(QModel {
             header: payload.0,
-            layout: payload.1,
+            net: payload.1,
             bytes: storage,
             payload: payload.2,
         })
@@ -50,17 +71,28 @@ impl<B: AsRef<[u8]>> QModel<B> {
     fn section(&self, a: usize) -> &[u8] {
         let (start, end) = self.payload;
         let payload = self.bytes.as_ref().get(start..end).unwrap_or(&[]);
-        section(&self.header, &self.layout, payload, a)
+        section(&self.header, self.net.section_len(), payload, a)
     }
 
-    /// The header.
+    /// The header (for a GT-set blob its version-3 view: `n_gt` = K_max, `hidden` = C).
     pub fn header(&self) -> &Header {
         &self.header
     }
 
+    /// The network and its section layout.
+    pub fn net(&self) -> &NetLayout {
+        &self.net
+    }
+
+    /// The most GTs a view may hold: K for an MLP, K_max for a GT-set network (which serves
+    /// any K up to it).
+    pub fn max_gts(&self) -> usize {
+        usize::from(self.header.n_gt)
+    }
+
     /// Payload bytes per actor.
     pub fn actor_len(&self) -> usize {
-        self.layout.len
+        self.net.section_len()
     }
 
     /// The actor that flies UAV `uav`: section `uav` when there is one per UAV, else the
@@ -74,21 +106,21 @@ impl<B: AsRef<[u8]>> QModel<B> {
         QActor {
             dims: self.header.dims(),
             method: self.header.method,
-            layout: self.layout,
+            net: self.net,
             s: self.section(a),
         }
     }
 }
 
-/// Everything [`QModel::new`] checks, once for every storage type: the header, the layout and
-/// where the payload lies.
-fn validate(bytes: &[u8]) -> Result<(Header, ActorLayout, (usize, usize)), BlobError> {
+/// Everything [`QModel::new`] checks, once for every storage type: the header, the network
+/// layout and where the payload lies.
+fn validate(bytes: &[u8]) -> Result<(Header, NetLayout, (usize, usize)), BlobError> {
     let prefix = bytes.get(..PREFIX_LEN).ok_or(BlobError::Truncated)?;
     if prefix[..4] != MAGIC {
         return Err(BlobError::BadMagic);
     }
     let version = u16::from_le_bytes([prefix[4], prefix[5]]);
-    if version != FORMAT_VERSION {
+    if version != FORMAT_VERSION && version != SET_FORMAT_VERSION {
         return Err(BlobError::UnsupportedVersion(version));
     }
     // The CRC covers every byte before it: check it before decoding anything else.
@@ -105,33 +137,33 @@ fn validate(bytes: &[u8]) -> Result<(Header, ActorLayout, (usize, usize)), BlobE
     let header_bytes = covered
         .get(PREFIX_LEN..PREFIX_LEN + hl)
         .ok_or(BlobError::Truncated)?;
-    let (header, rest): (Header, &[u8]) =
-        postcard::take_from_bytes(header_bytes).map_err(|_| BlobError::BadHeader)?;
-    if !rest.is_empty() {
-        return Err(BlobError::BadHeader);
-    }
-    if header.method == Method::LstmMappo {
-        return Err(BlobError::BadHeader);
-    }
-    if ObsLayout::from_version(header.obs_layout).is_none() {
-        return Err(BlobError::ObsLayoutMismatch(header.obs_layout));
-    }
-    let dims = header.dims();
-    check_dims(&dims).map_err(|_| BlobError::BadDims)?;
+    let (header, net) = if version == SET_FORMAT_VERSION {
+        let (header, dims, layout) = set::decode(header_bytes)?;
+        (header, NetLayout::Set(dims, layout))
+    } else {
+        let header = decode_mlp(header_bytes)?;
+        let layout = ActorLayout::new(&header.dims()).ok_or(BlobError::BadDims)?;
+        (header, NetLayout::Mlp(layout))
+    };
     let n_int = usize::from(header.n_int);
-    let iv = &header.intervals[..n_int];
-    if iv.first() == Some(&0) || !iv.iter().zip(iv.iter().skip(1)).all(|(a, b)| a < b) {
+    let iv = &header.intervals[..n_int.min(MAX_INTERVALS)];
+    if n_int > MAX_INTERVALS
+        || iv.first() == Some(&0)
+        || !iv.iter().zip(iv.iter().skip(1)).all(|(a, b)| a < b)
+    {
         return Err(BlobError::BadDims);
     }
     let n_actors = usize::from(header.n_actors);
     if n_actors == 0 || n_actors > MAX_UAV {
         return Err(BlobError::BadDims);
     }
-    let layout = ActorLayout::new(&dims).ok_or(BlobError::BadDims)?;
     let start = PREFIX_LEN + hl;
     let lens = covered.get(start..start + 4).ok_or(BlobError::Truncated)?;
     let pl = rd_u32(lens, 0) as usize;
-    let want = layout.len.checked_mul(n_actors).ok_or(BlobError::BadDims)?;
+    let want = net
+        .section_len()
+        .checked_mul(n_actors)
+        .ok_or(BlobError::BadDims)?;
     if pl != want {
         return Err(BlobError::BadLength);
     }
@@ -145,14 +177,35 @@ fn validate(bytes: &[u8]) -> Result<(Header, ActorLayout, (usize, usize)), BlobE
     }
     let payload = covered.get(body..end).unwrap_or(&[]);
     for a in 0..n_actors {
-        check_actor(&header, &layout, section(&header, &layout, payload, a))?;
+        let s = section(&header, net.section_len(), payload, a);
+        match &net {
+            NetLayout::Mlp(layout) => check_actor(&header, layout, s)?,
+            NetLayout::Set(_, layout) => set::check_section(layout, s)?,
+        }
     }
-    Ok((header, layout, (body, end)))
+    Ok((header, net, (body, end)))
 }
 
-/// Section `a` of the payload (the last one for an out-of-range `a`).
-fn section<'p>(header: &Header, layout: &ActorLayout, payload: &'p [u8], a: usize) -> &'p [u8] {
-    let len = layout.len;
+/// Decodes and checks a version-3 (MLP) header.
+fn decode_mlp(header_bytes: &[u8]) -> Result<Header, BlobError> {
+    let (header, rest): (Header, &[u8]) =
+        postcard::take_from_bytes(header_bytes).map_err(|_| BlobError::BadHeader)?;
+    if !rest.is_empty() {
+        return Err(BlobError::BadHeader);
+    }
+    if header.method == Method::LstmMappo {
+        return Err(BlobError::BadHeader);
+    }
+    if ObsLayout::from_version(header.obs_layout).is_none() {
+        return Err(BlobError::ObsLayoutMismatch(header.obs_layout));
+    }
+    check_dims(&header.dims()).map_err(|_| BlobError::BadDims)?;
+    Ok(header)
+}
+
+/// Section `a` of the payload (the last one for an out-of-range `a`), sections of `len`
+/// bytes.
+fn section<'p>(header: &Header, len: usize, payload: &'p [u8], a: usize) -> &'p [u8] {
     let a = a.min(usize::from(header.n_actors).saturating_sub(1));
     payload.get(a * len..(a + 1) * len).unwrap_or(&[])
 }
@@ -209,7 +262,7 @@ fn check_actor(header: &Header, layout: &ActorLayout, s: &[u8]) -> Result<(), Bl
 /// |b[r]| + 32768 Σ_i |w[r][i]| ≤ i32::MAX. Then the kernels' sums modulo 2³² are the true
 /// sums, as the golden model computes them (and rows of at most 511 columns always fit the
 /// weights' part).
-fn sums_fit(w: &[u8], b: &[u8], cols: usize, rows: usize) -> bool {
+pub(super) fn sums_fit(w: &[u8], b: &[u8], cols: usize, rows: usize) -> bool {
     let rows_w = w.chunks_exact(cols.max(1)).take(rows);
     let mut n = 0;
     for (row, bias) in rows_w.zip(b.chunks_exact(4)) {
@@ -231,7 +284,7 @@ fn sums_fit(w: &[u8], b: &[u8], cols: usize, rows: usize) -> bool {
 pub struct QActor<'a> {
     dims: Dims,
     method: Method,
-    layout: ActorLayout,
+    net: NetLayout,
     s: &'a [u8],
 }
 
@@ -260,7 +313,7 @@ impl Default for QTrace {
 }
 
 #[inline]
-fn le_i32(b: &[u8]) -> i32 {
+pub(super) fn le_i32(b: &[u8]) -> i32 {
     let mut w = [0u8; 4];
     if let Some(s) = b.get(..4) {
         w.copy_from_slice(s);
@@ -296,9 +349,50 @@ fn dense_relu(w: &[u8], bmq: &[u8], x: &[i16], out: &mut [i16], acc: &mut [i32])
 }
 
 impl QActor<'_> {
+    /// The network and its section layout.
+    pub fn net(&self) -> &NetLayout {
+        &self.net
+    }
+
+    /// The quantized forward pass, writing the dequantized head output into `out` and
+    /// returning the golden digest of its integer intermediates
+    /// ([`crate::golden::trace_digest`] for an MLP, the set digest of [`Probe`]'s order for a
+    /// GT-set network).
+    pub fn forward_digest(&self, obs: &[f32], out: &mut [f32; MAX_OUT]) -> u32 {
+        match &self.net {
+            NetLayout::Mlp(_) => {
+                let mut t = QTrace::default();
+                self.forward_traced(obs, &mut t, out);
+                crate::golden::trace_digest(&t, &self.dims)
+            }
+            NetLayout::Set(dims, layout) => {
+                let mut probe = set::CrcProbe::default();
+                self.set_section(dims, layout).forward(obs, &mut probe, out);
+                probe.digest()
+            }
+        }
+    }
+
+    fn set_section(&self, dims: &SetDims, layout: &SetLayout) -> SetSection<'_> {
+        SetSection {
+            dims: *dims,
+            layout: *layout,
+            s: self.s,
+        }
+    }
+
     /// The quantized forward pass, recording the integer intermediates into `t`, and writing
-    /// the dequantized head output into `out`.
+    /// the dequantized head output into `out`. `t` is the MLP's trace: a GT-set actor writes
+    /// `out` and leaves `t` as it was (its intermediates: [`QActor::forward_digest`]).
     pub fn forward_traced(&self, obs: &[f32], t: &mut QTrace, out: &mut [f32; MAX_OUT]) {
+        let l = match &self.net {
+            NetLayout::Mlp(l) => *l,
+            NetLayout::Set(dims, layout) => {
+                self.set_section(dims, layout)
+                    .forward(obs, &mut set::NoProbe, out);
+                return;
+            }
+        };
         let d = self.dims;
         let (n_in, h, o) = (
             d.obs().min(MAX_OBS),
@@ -310,7 +404,6 @@ impl QActor<'_> {
         for (q, &x) in t.x[..n_in].iter_mut().zip(obs) {
             *q = quantize(x, inv);
         }
-        let l = self.layout;
         let part = |a: usize, b: usize| s.get(a..b).unwrap_or(&[]);
         // One accumulator buffer for both hidden layers (the kernel overwrites it).
         let mut acc = [0i32; MAX_HIDDEN];
@@ -359,6 +452,12 @@ impl Network for QActor<'_> {
     fn dims(&self) -> Dims {
         self.dims
     }
+    fn dims_for(&self, n_gt: usize) -> Option<Dims> {
+        match &self.net {
+            NetLayout::Mlp(_) => (self.dims.n_gt == n_gt).then_some(self.dims),
+            NetLayout::Set(d, _) => d.for_gts(n_gt),
+        }
+    }
     fn kappa(&self) -> [f32; 3] {
         self.kappa_values()
     }
@@ -366,7 +465,15 @@ impl Network for QActor<'_> {
         self.method.uses_priors()
     }
     fn forward(&self, obs: &[f32], out: &mut [f32; MAX_OUT]) {
-        let mut t = QTrace::default();
-        self.forward_traced(obs, &mut t, out);
+        match &self.net {
+            NetLayout::Mlp(_) => {
+                let mut t = QTrace::default();
+                self.forward_traced(obs, &mut t, out);
+            }
+            NetLayout::Set(dims, layout) => {
+                self.set_section(dims, layout)
+                    .forward(obs, &mut set::NoProbe, out);
+            }
+        }
     }
 }

@@ -21,7 +21,10 @@
 //! read as k = 3, the margins they were made with.
 //!
 //! The digest ([`digest`]) is the CRC-32 of the quantized input, both hidden layers (i16 LE)
-//! and the head accumulators (i32 LE) of the quantized forward pass (blob format 3). The writer emits into any byte
+//! and the head accumulators (i32 LE) of the quantized forward pass (blob format 3); for a GT-set
+//! actor (format 4) it is the CRC-32 of the values its probe sees, in order (`crate::blob::Probe`:
+//! each GT's x_k, h_k, e_k, then the context input, c, q, the dot products as i64 LE and the
+//! head accumulators). Vectors carry their own K, so one file may mix any K ≤ K_max. The writer emits into any byte
 //! sink (no allocation); the reader never panics: a short or inconsistent file reads as `None`.
 
 use crate::blob::{crc32_update, QTrace};

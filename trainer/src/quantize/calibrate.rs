@@ -103,3 +103,21 @@ pub fn quantize_policy(
         actors,
     })
 }
+
+/// The int8 blob of any float policy, calibrated on `episodes` rollouts of `slots` slots:
+/// format 3 for the paper's MLP ([`quantize_policy`]), format 4 for a GT-set network
+/// ([`super::set`]).
+pub fn quantized_blob(
+    p: &FloatPolicy,
+    scenario: &Scenario,
+    episodes: u64,
+    slots: usize,
+    seed: u64,
+) -> crate::error::Result<Vec<u8>> {
+    if p.set.is_none() {
+        return Ok(quantize_policy(p, scenario, episodes, slots, seed)?.to_blob());
+    }
+    let obs = rollout_observations(p, scenario, episodes, slots, seed)?;
+    let q = super::set::quantize_set_actors(p, &obs).expect("a set policy has set actors");
+    Ok(q.to_blob())
+}

@@ -24,7 +24,9 @@ use onboard::mlp::{dense_f32, Dims};
 
 mod calibrate;
 pub mod gptq;
-pub use calibrate::{quantize_policy, ranges, rollout_observations};
+pub mod set;
+pub use calibrate::{quantize_policy, quantized_blob, ranges, rollout_observations};
+pub use set::{QuantSetActor, QuantSetPolicy};
 
 /// Observed value ranges of one actor.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,6 +1,6 @@
-//! The export of a trained policy: `policy.safetensors`, `policy.q8` (or the LSTM cells; a
-//! GT-set network has no int8 form yet), and `manifest.json` with the evaluation of every path
-//! on the held-out episodes.
+//! The export of a trained policy: `policy.safetensors`, `policy.q8` (blob format 3 for the
+//! MLP, 4 for the GT-set network; the LSTM cells instead for LSTM-MAPPO), and `manifest.json`
+//! with the evaluation of every path on the held-out episodes.
 
 use super::*;
 
@@ -55,18 +55,9 @@ pub fn export(
             run_episodes(s, &mut p, cfg.eval_episodes, eval_seed, None)?,
         );
         (eval, None, None)
-    } else if policy.set.is_some() {
-        // No int8 form of the GT-set network yet (issue 42's blob v4): the f32 path only.
-        let mut f32p = F32Policy::new(format!("{}-f32", cfg.method.name()), policy.clone());
-        let eval = RunSummary::new(
-            "f32",
-            &s.name,
-            run_episodes(s, &mut f32p, cfg.eval_episodes, eval_seed, None)?,
-        );
-        (eval, None, None)
     } else {
-        let q = quantize_policy(policy, s, 4, 250, cfg.seed ^ 0xCA11)?;
-        let blob = q.to_blob();
+        // Format 3 for the MLP, 4 for the GT-set network.
+        let blob = quantized_blob(policy, s, 4, 250, cfg.seed ^ 0xCA11)?;
         let blob_path = cfg.out.join("policy.q8");
         std::fs::write(&blob_path, &blob).at(&blob_path)?;
         let mut f32p = F32Policy::new(format!("{}-f32", cfg.method.name()), policy.clone());

@@ -10,7 +10,7 @@ use crate::fast::Acting;
 use crate::hyper::{Hyper, NetKind, Profile};
 use crate::net::{ActorVars, Critic, LstmWeights};
 use crate::ppo::Learner;
-use crate::quantize::quantize_policy;
+use crate::quantize::quantized_blob;
 use crate::rollout::{state_dim, Snapshot, SnapshotPolicy};
 use crate::set_net::SetActorVars;
 use candle_core::{Device, Tensor};

@@ -14,7 +14,7 @@ use onboard::mlp::Dims;
 use std::process::ExitCode;
 use trainer::compare::{agreement, rollout_views};
 use trainer::golden::{onboard_digest, write_vectors};
-use trainer::quantize::quantize_policy;
+use trainer::quantize::quantized_blob;
 
 fn experiment(a: &ExperimentArgs) -> Result<()> {
     use trainer::experiment::{self as ex, Experiment, Protocol};
@@ -313,9 +313,8 @@ fn real_main() -> Result<()> {
         } => {
             let s = sc.load()?;
             let fp = float_policy(&model)?;
-            let q = quantize_policy(&fp, &s, episodes, slots, seed)
+            let blob = quantized_blob(&fp, &s, episodes, slots, seed)
                 .map_err(|e| anyhow!("--model {model}: {e}"))?;
-            let blob = q.to_blob();
             QModel::new(&blob)
                 .map_err(|e| anyhow!("internal: the written blob does not validate: {e}"))?;
             write(&out, &blob)?;
@@ -343,7 +342,7 @@ fn real_main() -> Result<()> {
                 let mut obs = vec![0.0f32; onboard::MAX_OBS];
                 let dims = actor_dims(&q);
                 let n = onboard::obs::observe(&v, &params, dims.layout, dims.n_uav, &mut obs);
-                let dig = onboard_digest(&actor, &actor_dims(&q), &obs[..n]);
+                let dig = onboard_digest(&actor, &obs[..n]);
                 vectors.push((v, o.decision, dig));
             }
             write(&out, &write_vectors(&params, &vectors))?;
