@@ -17,12 +17,22 @@ fw="$root/target/fw"
 mkdir -p "$fw"
 K=${FW_K:-40}
 HIDDEN=${FW_HIDDEN:-128}
+# FW_NET=set: the GT-set network (blob format 4, K_max = FW_K, encoder FW_SET_H1 -> FW_SET_EMBED,
+# context HIDDEN), checked against issue 42's budgets: the decision at K = 40 within 150 k
+# instructions and at K = 128 within 400 k (DSP kernel), decide()'s stack plus the view within
+# 32 KiB, flash with the model within 256 KiB.
+NET=${FW_NET:-mlp}
+SET_H1=${FW_SET_H1:-24}
+SET_EMBED=${FW_SET_EMBED:-16}
+# The MLP at the paper's scenarios (K = 20 or 40); the set network at any K from the K = 40 one.
+if [ "$NET" = set ]; then scen=(--scenario paper-k40-a1000 --set "K=$K"); else scen=(--scenario "paper-k${K}-a1000"); fi
 
 cargo build --release -q -p trainer
 T="$root/target/release/trainer"
-"$T" init --scenario "paper-k${K}-a1000" --hidden "$HIDDEN" --shared --seed 1 --out "$fw/model.safetensors" >/dev/null
-"$T" quantize --model "$fw/model.safetensors" --scenario "paper-k${K}-a1000" --out "$fw/model.q8" >/dev/null
-"$T" golden --model "$fw/model.q8" --scenario "paper-k${K}-a1000" --count 16 --out "$fw/golden.gld" >/dev/null
+"$T" init "${scen[@]}" --hidden "$HIDDEN" --shared --seed 1 --net "$NET" --set-h1 "$SET_H1" --set-embed "$SET_EMBED" --out "$fw/model.safetensors" >/dev/null
+"$T" quantize --model "$fw/model.safetensors" "${scen[@]}" --out "$fw/model.q8" >/dev/null
+"$T" golden --model "$fw/model.q8" "${scen[@]}" --count 16 --out "$fw/golden.gld" >/dev/null
+echo "firmware: network $NET, K = $K, hidden $HIDDEN$([ "$NET" = set ] && echo ", encoder 8 -> $SET_H1 -> $SET_EMBED")"
 
 app="$root/firmware/target/thumbv7em-none-eabihf/release/onboard-fw"
 # build GOLDEN [CARGO_FLAGS...]
@@ -52,7 +62,13 @@ echo "firmware: corrupted golden vector rejected (negative control ok)"
 
 plugin_src="$root/../shared/tools/qemu-insncount/insncount.c"
 [ -f "$plugin_src" ] && gcc -shared -fPIC -O2 -o "$fw/libinsncount.so" "$plugin_src"
-macs=$(( HIDDEN * (3 + 2 + 6 * K) + HIDDEN * HIDDEN + (K + 1 + 9 + 8 + 3) * HIDDEN ))
+if [ "$NET" = set ]; then
+  # Per GT 8 -> H1 -> E and the dot product; context (2E + G) -> C, query C -> E, head C -> 21
+  # (G = 3 + 4 (U - 1) = 7 at U = 2).
+  macs=$(( K * (8 * SET_H1 + SET_H1 * SET_EMBED + SET_EMBED) + HIDDEN * (2 * SET_EMBED + 7) + SET_EMBED * HIDDEN + 21 * HIDDEN ))
+else
+  macs=$(( HIDDEN * (3 + 2 + 6 * K) + HIDDEN * HIDDEN + (K + 1 + 9 + 8 + 3) * HIDDEN ))
+fi
 
 # check LABEL [CARGO_FLAGS...]: build with the golden vectors, run them, report the figures.
 check() {
@@ -77,7 +93,7 @@ check() {
       END {
         printf "decision (observation to action): %.0f instructions, %.2f per MAC (%d MACs)\n", d[1]/c[1], d[1]/c[1]/macs, macs
         printf "  observation %.0f, masks %.0f, priors %.0f, network %.0f (%.2f per MAC)\n", d[3]/c[3], d[4]/c[4], d[5]/c[5], d[6]/c[6], d[6]/c[6]/macs
-      }' "$log"
+      }' "$log" | tee "$fw/insn-$label.txt"
   fi
   golden=$(stat -c %s "$fw/golden.gld")
   model=$(stat -c %s "$fw/model.q8")
@@ -87,7 +103,22 @@ check() {
     END {
       printf "flash: %d bytes (.text %d + .rodata with the %d-byte model; golden vectors excluded) = %.1f KiB\n", flash - g, text, m, (flash - g) / 1024
       printf "static RAM of the test harness: .data %d + .bss %d bytes (onboard itself has no statics)\n", data, bss
-    }'
+    }' | tee "$fw/flash-$label.txt"
+  if [ "$NET" = set ] && [ "$label" = dsp ]; then
+    budget=$(( K <= 40 ? 150000 : 400000 ))
+    insn=$(awk '/^decision/ { print $5 }' "$fw/insn-$label.txt" 2>/dev/null || true)
+    stack=$(sed -n 's/.*decide() \([0-9]*\) bytes.*the view \([0-9]*\) bytes.*/\1 \2/p' "$log" | awk '{ print $1 + $2 }')
+    flash=$(awk '/^flash:/ { print $2 }' "$fw/flash-$label.txt")
+    echo "budgets: decision ${insn:-unmeasured} <= $budget instructions, decide() stack + view $stack <= 32768 bytes, flash $flash <= 262144 bytes"
+    # FW_BUDGETS=report prints the budgets without failing (CI, until the per-GT kernels meet
+    # the instruction budget: docs/performance.md); the stack and flash budgets always hold.
+    if [ -n "$insn" ] && [ "$insn" -gt "$budget" ]; then
+      if [ "${FW_BUDGETS:-enforce}" = report ]; then echo "note: over the instruction budget (reported, not enforced)"
+      else echo "error: over the instruction budget" >&2; exit 1; fi
+    fi
+    [ "$stack" -le 32768 ] || { echo "error: over the stack budget" >&2; exit 1; }
+    [ "$flash" -le 262144 ] || { echo "error: over the flash budget" >&2; exit 1; }
+  fi
 }
 
 # The portable reference kernel, then the DSP kernel (SXTB16/SMLAD): the same golden vectors

@@ -20,7 +20,7 @@ use core::panic::PanicInfo;
 use core::sync::atomic::{AtomicU32, Ordering};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use onboard::blob::{QModel, QTrace};
+use onboard::blob::{NetLayout, QModel, QTrace};
 use onboard::decide::{decide, GREEDY};
 use onboard::golden;
 use onboard::{LocalView, Params, MAX_HIDDEN, MAX_OBS, MAX_OUT};
@@ -193,8 +193,17 @@ fn run(view: &mut LocalView, trace: &mut QTrace) -> Option<(u32, u32)> {
         let mut obs = [0.0f32; MAX_OBS];
         let n = onboard::obs::observe(view, &params, dims.layout, dims.n_uav, &mut obs);
         let mut logits = [0.0f32; MAX_OUT];
-        actor.forward_traced(obs.get(..n).unwrap_or(&[]), trace, &mut logits);
-        let ok_digest = golden::trace_digest(trace, &dims) == want.digest;
+        let obs_n = obs.get(..n).unwrap_or(&[]);
+        let digest = match actor.net() {
+            // The MLP's trace lives in a static (3 KiB off the stack).
+            NetLayout::Mlp(_) => {
+                actor.forward_traced(obs_n, trace, &mut logits);
+                golden::trace_digest(trace, &dims)
+            }
+            // The GT-set pass feeds its digest as it goes: no trace is stored.
+            NetLayout::Set(..) => actor.forward_digest(obs_n, &mut logits),
+        };
+        let ok_digest = digest == want.digest;
         // Cost of the stages of one decision, each between two markers (3…7).
         bench_marker(3);
         let n = onboard::obs::observe(view, &params, dims.layout, dims.n_uav, &mut obs);
@@ -285,7 +294,9 @@ fn golden_main() -> ! {
     out_u32(stack_high_water());
     out(b" bytes (whole program); decide() ");
     out_u32(DECIDE_STACK.load(Ordering::Relaxed));
-    out(b" bytes below its caller\n");
+    out(b" bytes below its caller; the view ");
+    out_u32(core::mem::size_of::<LocalView>() as u32);
+    out(b" bytes\n");
     let ok = match result {
         Some((n, 0)) => {
             out(b"firmware: ");

@@ -519,6 +519,47 @@ fn the_set_network_through_the_binary() {
         );
     };
     let scen = ["--set", "K=6", "--set", "layout=random"];
+    // `init --net set` writes a fresh GT-set policy of the asked widths; layout 1 is refused.
+    let fresh = dir.join("fresh.safetensors");
+    run(&[
+        &[
+            "init",
+            "--net",
+            "set",
+            "--set-h1",
+            "12",
+            "--set-embed",
+            "4",
+            "--hidden",
+            "8",
+            "--out",
+            fresh.to_str().unwrap(),
+        ][..],
+        &scen[..],
+    ]
+    .concat());
+    let f = FloatPolicy::from_safetensors(&std::fs::read(&fresh).unwrap()).unwrap();
+    assert_eq!(
+        f.set_dims()
+            .map(|d| (d.h1, d.embed, d.base.hidden, d.base.n_gt)),
+        Some((12, 4, 8, 6))
+    );
+    check_rejected(
+        &[
+            "init",
+            "--net",
+            "set",
+            "--obs-layout",
+            "1",
+            "--out",
+            fresh.to_str().unwrap(),
+        ],
+        "layout 3",
+    );
+    check_rejected(
+        &["init", "--net", "sets", "--out", fresh.to_str().unwrap()],
+        "unknown network `sets`",
+    );
     run(&[
         &[
             "quantize",

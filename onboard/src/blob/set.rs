@@ -311,6 +311,55 @@ impl Probe for CrcProbe {
     }
 }
 
+/// The requantization parameters of one encoder layer (bias, multiplier, shift per output
+/// channel), copied out of the blob's bytes into aligned words once per decision: the
+/// encoder runs K times, and reading them per GT cost more than its multiply-accumulates.
+struct Requant {
+    b: [i32; MAX_SET_HIDDEN],
+    m: [i32; MAX_SET_HIDDEN],
+    sh: [i32; MAX_SET_HIDDEN],
+    rows: usize,
+}
+
+// The encoder's layers have at most this many outputs (H₁ and E).
+const _: () = assert!(MAX_SET_HIDDEN >= MAX_EMBED);
+
+impl Requant {
+    fn of(s: &[u8], at: &LayerAt) -> Requant {
+        let mut r = Requant {
+            b: [0; MAX_SET_HIDDEN],
+            m: [0; MAX_SET_HIDDEN],
+            sh: [0; MAX_SET_HIDDEN],
+            rows: at.rows.min(MAX_SET_HIDDEN),
+        };
+        for i in 0..r.rows {
+            r.b[i] = rd_i32(s, at.b() + 4 * i);
+            r.m[i] = rd_i32(s, at.m() + 4 * i);
+            r.sh[i] = rd_i32(s, at.sh() + 4 * i);
+        }
+        r
+    }
+
+    /// out = ReLU(requantize(b + W x)) for the layer's weights `w`.
+    #[inline]
+    fn apply(&self, w: &[u8], x: &[i16], out: &mut [i16], acc: &mut [i32]) {
+        let rows = self.rows.min(out.len()).min(acc.len());
+        let (Some(acc), Some(out)) = (acc.get_mut(..rows), out.get_mut(..rows)) else {
+            return;
+        };
+        crate::kernel::matvec_i8(w, x, acc);
+        for ((((o, &a), &b), &m), &sh) in out
+            .iter_mut()
+            .zip(acc.iter())
+            .zip(&self.b)
+            .zip(&self.m)
+            .zip(&self.sh)
+        {
+            *o = requantize_relu(b.wrapping_add(a), m, sh);
+        }
+    }
+}
+
 /// A set actor section, validated.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct SetSection<'a> {
@@ -326,13 +375,14 @@ impl SetSection<'_> {
 
     /// One requantized layer: `x` in, `out[..rows]` out (ReLU, or a clamp to int16).
     #[inline]
-    fn layer(&self, i: usize, x: &[i16], out: &mut [i16], relu: bool) {
+    fn layer(&self, i: usize, x: &[i16], out: &mut [i16], relu: bool, acc: &mut [i32]) {
         let Some(&at) = self.layout.layers.get(i) else {
             return;
         };
-        let mut acc = [0i32; MAX_HIDDEN];
-        let rows = at.rows.min(out.len()).min(MAX_HIDDEN);
-        let acc = &mut acc[..rows];
+        let rows = at.rows.min(out.len()).min(acc.len());
+        let Some(acc) = acc.get_mut(..rows) else {
+            return;
+        };
         crate::kernel::matvec_i8(self.part(at.w, at.b()), x, acc);
         let (b, m, sh) = (
             self.part(at.b(), at.m()),
@@ -375,6 +425,11 @@ impl SetSection<'_> {
         let s = self.s;
         let inv_in = 1.0 / rd_f32(s, set_prelude::S_IN);
         let inv_ctx = 1.0 / rd_f32(s, set_prelude::S_CTX);
+        // One accumulator buffer for every layer (the kernel overwrites it, never adds).
+        let mut acc = [0i32; MAX_HIDDEN];
+        // The encoder's requantization parameters, read out of the blob once, not per GT.
+        let [w0, w1, ..] = self.layout.layers;
+        let enc = [Requant::of(self.s, &w0), Requant::of(self.s, &w1)];
         // Every GT's embedding, kept for the dot products (K·E int16: 8 KiB at most).
         let mut emb = [0i16; MAX_GT * MAX_EMBED];
         let mut sum = [0u32; MAX_EMBED];
@@ -387,8 +442,8 @@ impl SetSection<'_> {
                 *q = quantize(v, inv_in);
             }
             let mut h = [0i16; MAX_SET_HIDDEN];
-            self.layer(0, &x, &mut h[..h1], true);
-            self.layer(1, &h[..h1], e, true);
+            enc[0].apply(self.part(w0.w, w0.b()), &x, &mut h[..h1], &mut acc);
+            enc[1].apply(self.part(w1.w, w1.b()), &h[..h1], e, &mut acc);
             probe.i16s(&x);
             probe.i16s(&h[..h1]);
             probe.i16s(e);
@@ -413,10 +468,10 @@ impl SetSection<'_> {
         let ci = (2 * e_w + g).min(MAX_CONTEXT_IN);
         probe.i16s(&ctx_in[..ci]);
         let mut c = [0i16; MAX_HIDDEN];
-        self.layer(2, &ctx_in[..ci], &mut c[..c_w], true);
+        self.layer(2, &ctx_in[..ci], &mut c[..c_w], true, &mut acc);
         probe.i16s(&c[..c_w]);
         let mut q = [0i16; MAX_EMBED];
-        self.layer(3, &c[..c_w], &mut q[..e_w], false);
+        self.layer(3, &c[..c_w], &mut q[..e_w], false, &mut acc);
         probe.i16s(&q[..e_w]);
         let deq_sch = rd_f32(s, set_prelude::DEQ_SCH);
         for (logit, e) in out.iter_mut().zip(emb.chunks_exact(e_w.max(1)).take(n)) {
@@ -430,8 +485,8 @@ impl SetSection<'_> {
         // "No GT", trajectory, interval and gates from the context, after the K GT logits.
         let head = self.layout.layers[4];
         let o = head.rows.min(MAX_OUT.saturating_sub(n));
-        let mut acc = [0i32; MAX_OUT];
-        let acc = &mut acc[..o];
+        let mut head_acc = [0i32; MAX_OUT];
+        let acc = &mut head_acc[..o];
         crate::kernel::matvec_i8(self.part(head.w, head.b()), &c[..c_w], acc);
         let (b, deq) = (
             self.part(head.b(), head.m()),

@@ -66,10 +66,9 @@ pub struct TrainArgs {
     pub kappa0: Option<f64>,
     /// Actor network: `mlp` (the paper's, over the whole observation, reading GT k by its
     /// index) or `set` (the GT-set network: one encoder shared by every GT, a pooled context,
-    /// independent of GT order; needs --obs-layout 3 and is trained with autodiff; it has no
-    /// int8 form yet, so the run exports policy.safetensors only). The set network's widths
-    /// are `--hyper set_h1=24 --hyper set_embed=16`; its context width is --hidden. Recorded
-    /// in the manifest as `hyper.net`.
+    /// independent of GT order, any K up to the scenario's; needs --obs-layout 3; its
+    /// policy.q8 is blob format 4). The set network's widths are `--hyper set_h1=24 --hyper
+    /// set_embed=16`; its context width is --hidden. Recorded in the manifest as `hyper.net`.
     #[arg(long, default_value = "mlp", value_name = "mlp|set")]
     pub net: String,
     /// Override one protocol value of the profile (repeatable), by its manifest name under
@@ -101,6 +100,16 @@ pub enum Command {
         /// Seed of the initialization.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Actor network: `mlp` (the paper's) or `set` (the GT-set network, K_max = the
+        /// scenario's K, context width --hidden; needs --obs-layout 3).
+        #[arg(long, default_value = "mlp", value_name = "mlp|set")]
+        net: String,
+        /// The GT-set network's encoder hidden width H₁ (with --net set).
+        #[arg(long, default_value_t = 24)]
+        set_h1: usize,
+        /// The GT-set network's embedding width E (with --net set).
+        #[arg(long, default_value_t = 16)]
+        set_embed: usize,
         /// Output file (.safetensors).
         #[arg(long)]
         out: String,

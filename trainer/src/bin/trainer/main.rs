@@ -279,6 +279,9 @@ fn real_main() -> Result<()> {
             policy,
             shared,
             seed,
+            net,
+            set_h1,
+            set_embed,
             out,
         } => {
             let s = sc.load()?;
@@ -292,16 +295,45 @@ fn real_main() -> Result<()> {
             let mut dims = s.dims(hidden);
             dims.layout = policy.layout()?;
             let n_actors = if shared { 1 } else { s.num_uavs };
-            let mut p = trainer::init::float_policy(dims, m, s.intervals.clone(), n_actors, seed)
-                .map_err(|e| anyhow!("--hidden: {e}"))?;
+            let kind = trainer::hyper::NetKind::from_name(&net)
+                .ok_or_else(|| anyhow!("--net: unknown network `{net}` (mlp, set)"))?;
+            let mut p = match kind {
+                trainer::hyper::NetKind::Mlp => {
+                    trainer::init::float_policy(dims, m, s.intervals.clone(), n_actors, seed)
+                        .map_err(|e| anyhow!("--hidden: {e}"))?
+                }
+                trainer::hyper::NetKind::Set => {
+                    if dims.layout != onboard::obs::ObsLayout::V3 {
+                        return Err(anyhow!("--net set reads observation layout 3 only"));
+                    }
+                    trainer::init::float_set_policy(
+                        dims,
+                        set_h1,
+                        set_embed,
+                        m,
+                        s.intervals.clone(),
+                        n_actors,
+                        seed,
+                    )
+                    .map_err(|e| anyhow!("--hidden, --set-h1, --set-embed: {e}"))?
+                }
+            };
             p.scenario = s.name.clone();
             write(&out, &p.to_safetensors())?;
-            println!(
-                "wrote {out}: {} actor(s), {} -> {hidden} -> {hidden} -> {}",
-                n_actors,
-                dims.obs(),
-                dims.out()
-            );
+            match p.set_dims() {
+                Some(sd) => println!(
+                    "wrote {out}: {n_actors} GT-set actor(s), per GT {} -> {set_h1} -> {set_embed}, context {} -> {hidden}, K_max {}",
+                    onboard::setnet::SET_GT_INPUTS,
+                    sd.context_in(),
+                    dims.n_gt
+                ),
+                None => println!(
+                    "wrote {out}: {} actor(s), {} -> {hidden} -> {hidden} -> {}",
+                    n_actors,
+                    dims.obs(),
+                    dims.out()
+                ),
+            }
         }
         Command::Quantize {
             model,
