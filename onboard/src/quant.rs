@@ -101,6 +101,66 @@ pub fn requantize_relu(x: i32, multiplier: i32, shift: i32) -> i16 {
     y.min(MAX) as i16
 }
 
+/// [`requantize_relu`] of one output channel with its constants worked out once, for a layer
+/// that runs many times per decision (the GT-set network's encoder runs once per GT). For a
+/// right shift e = −shift ≥ 2 (every encoder channel of the shipped models) it is
+/// clamp(⌊(⌊(x M + 2³⁰) / 2³²⌋ + 2^(e−2)) / 2^(e−1)⌋, 0, 32767) in i32 after one 64-bit
+/// product: [`requantize_relu`]'s formula for x M ≥ 0, and for x M < 0 the quotient is ≤ 0
+/// (⌊(x M + 2³⁰) / 2³²⌋ ≤ 0 and the nudge 2^(e−2) < 2^(e−1)), which the clamp makes 0, as the
+/// ReLU does. Other shifts go through [`requantize_relu`]. Tested against it on every shift.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReluRequant {
+    multiplier: i32,
+    shift: i32,
+    /// 2^(e−2) for e ≥ 2.
+    nudge: i32,
+    /// e − 1 for e ≥ 2; `u32::MAX` for the other shifts.
+    shr: u32,
+}
+
+impl ReluRequant {
+    /// The constants of a validated channel (`multiplier ≥ 0`, `shift` ∈ [−31, 30]).
+    pub const fn new(multiplier: i32, shift: i32) -> Self {
+        let fast = shift <= -2 && shift >= -31;
+        let e = if fast { shift.wrapping_neg() as u32 } else { 2 };
+        ReluRequant {
+            multiplier,
+            shift,
+            nudge: 1 << (e - 2),
+            shr: if fast { e - 1 } else { u32::MAX },
+        }
+    }
+
+    /// `requantize_relu(x, multiplier, shift)`.
+    #[inline]
+    pub fn apply(&self, x: i32) -> i16 {
+        match self.right_shift() {
+            Some((nudge, shr)) => Self::right(x, self.multiplier, nudge, shr),
+            None => requantize_relu(x, self.multiplier, self.shift),
+        }
+    }
+
+    /// The nudge 2^(e−2) and the shift e − 1 of a right shift e ≥ 2, `None` for the other
+    /// shifts.
+    pub const fn right_shift(&self) -> Option<(i32, u32)> {
+        if self.shr == u32::MAX {
+            None
+        } else {
+            Some((self.nudge, self.shr))
+        }
+    }
+
+    /// The one-product form for a channel whose [`ReluRequant::right_shift`] is
+    /// `Some((nudge, shr))`.
+    #[inline]
+    pub fn right(x: i32, multiplier: i32, nudge: i32, shr: u32) -> i16 {
+        // |x M| ≤ 2⁶², so the high word is in [−2³⁰, 2³⁰] and the nudge (≤ 2²⁹) cannot
+        // overflow it.
+        let hi = ((i64::from(x) * i64::from(multiplier) + (1 << 30)) >> 32) as i32;
+        (hi.wrapping_add(nudge) >> (shr & 31)).clamp(0, i32::from(i16::MAX)) as i16
+    }
+}
+
 /// [`rounding_divide_by_pot`] for an exponent in [0, 31] (taken modulo 32, so that any input
 /// stays total).
 #[inline]
@@ -273,6 +333,38 @@ mod tests {
                             assert_eq!(
                                 requantize_relu(x, m, -e),
                                 two_step(x, m, -e),
+                                "{x} {m} {}",
+                                -e
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The precomputed channel is [`requantize_relu`] on every shift, at the same inputs as
+    /// its own test (random, every rounding boundary, the clamp, the extremes).
+    #[test]
+    fn precomputed_relu_requantization_is_requantize_relu() {
+        requantization_cases(0x0BAD_F00D, 2000, |x, m, shift| {
+            assert_eq!(
+                ReluRequant::new(m, shift).apply(x),
+                requantize_relu(x, m, shift),
+                "{x} {m} {shift}"
+            );
+        });
+        for e in 0..=31 {
+            for k in (0i64..40).chain(32_760..32_775) {
+                for d in -2i64..=2 {
+                    for base in [k << (1 + e), (k << (1 + e)) + (1 << e), -(k << (1 + e))] {
+                        let Ok(x) = i32::try_from(base + d) else {
+                            continue;
+                        };
+                        for m in [1 << 30, (1 << 30) + 1, (1 << 30) - 1, i32::MAX, 0] {
+                            assert_eq!(
+                                ReluRequant::new(m, -e).apply(x),
+                                requantize_relu(x, m, -e),
                                 "{x} {m} {}",
                                 -e
                             );

@@ -37,6 +37,7 @@
 use super::view::{le_i32, rd_f32, rd_i32, sums_fit};
 use super::*;
 use crate::config::{GT_FEATURES, MAX_GT};
+use crate::quant::ReluRequant;
 use crate::setnet::{
     check_set_dims, gt_inputs, gts_in, SetDims, MAX_CONTEXT_IN, MAX_EMBED, MAX_SET_HIDDEN,
     SET_GT_INPUTS,
@@ -311,14 +312,21 @@ impl Probe for CrcProbe {
     }
 }
 
-/// The requantization parameters of one encoder layer (bias, multiplier, shift per output
-/// channel), copied out of the blob's bytes into aligned words once per decision: the
-/// encoder runs K times, and reading them per GT cost more than its multiply-accumulates.
+/// The requantization of one encoder layer, its constants read out of the blob's bytes into
+/// aligned words once per decision: the encoder runs K times, and reading them per GT cost
+/// more than its multiply-accumulates. Channels with a right shift e ≥ 2 (every encoder
+/// channel of the trained models) take [`ReluRequant`]'s one-product form, the others
+/// [`requantize_relu`] (`fast` false).
 struct Requant {
+    /// Bias, Q31 multiplier, the nudge 2^(e−2) and e − 1 of each channel.
     b: [i32; MAX_SET_HIDDEN],
     m: [i32; MAX_SET_HIDDEN],
-    sh: [i32; MAX_SET_HIDDEN],
+    nudge: [i32; MAX_SET_HIDDEN],
+    shr: [u32; MAX_SET_HIDDEN],
+    /// The shifts as stored, for the other channels.
+    shift: [i32; MAX_SET_HIDDEN],
     rows: usize,
+    fast: bool,
 }
 
 // The encoder's layers have at most this many outputs (H₁ and E).
@@ -329,13 +337,20 @@ impl Requant {
         let mut r = Requant {
             b: [0; MAX_SET_HIDDEN],
             m: [0; MAX_SET_HIDDEN],
-            sh: [0; MAX_SET_HIDDEN],
+            nudge: [0; MAX_SET_HIDDEN],
+            shr: [0; MAX_SET_HIDDEN],
+            shift: [0; MAX_SET_HIDDEN],
             rows: at.rows.min(MAX_SET_HIDDEN),
+            fast: true,
         };
         for i in 0..r.rows {
             r.b[i] = rd_i32(s, at.b() + 4 * i);
             r.m[i] = rd_i32(s, at.m() + 4 * i);
-            r.sh[i] = rd_i32(s, at.sh() + 4 * i);
+            r.shift[i] = rd_i32(s, at.sh() + 4 * i);
+            match ReluRequant::new(r.m[i], r.shift[i]).right_shift() {
+                Some((nudge, shr)) => (r.nudge[i], r.shr[i]) = (nudge, shr),
+                None => r.fast = false,
+            }
         }
         r
     }
@@ -348,14 +363,27 @@ impl Requant {
             return;
         };
         crate::kernel::matvec_i8(w, x, acc);
-        for ((((o, &a), &b), &m), &sh) in out
-            .iter_mut()
-            .zip(acc.iter())
-            .zip(&self.b)
-            .zip(&self.m)
-            .zip(&self.sh)
-        {
-            *o = requantize_relu(b.wrapping_add(a), m, sh);
+        if self.fast {
+            for (((((o, &a), &b), &m), &nudge), &shr) in out
+                .iter_mut()
+                .zip(acc.iter())
+                .zip(&self.b)
+                .zip(&self.m)
+                .zip(&self.nudge)
+                .zip(&self.shr)
+            {
+                *o = ReluRequant::right(b.wrapping_add(a), m, nudge, shr);
+            }
+        } else {
+            for ((((o, &a), &b), &m), &sh) in out
+                .iter_mut()
+                .zip(acc.iter())
+                .zip(&self.b)
+                .zip(&self.m)
+                .zip(&self.shift)
+            {
+                *o = requantize_relu(b.wrapping_add(a), m, sh);
+            }
         }
     }
 }
@@ -434,6 +462,7 @@ impl SetSection<'_> {
         let mut emb = [0i16; MAX_GT * MAX_EMBED];
         let mut sum = [0u32; MAX_EMBED];
         let mut ctx_in = [0i16; MAX_CONTEXT_IN];
+        let mut h = [0i16; MAX_SET_HIDDEN];
         for (k, e) in emb.chunks_exact_mut(e_w.max(1)).take(n).enumerate() {
             let mut xf = [0.0f32; SET_GT_INPUTS];
             gt_inputs(obs, d.base.n_uav, k, &mut xf);
@@ -441,7 +470,6 @@ impl SetSection<'_> {
             for (q, &v) in x.iter_mut().zip(&xf) {
                 *q = quantize(v, inv_in);
             }
-            let mut h = [0i16; MAX_SET_HIDDEN];
             enc[0].apply(self.part(w0.w, w0.b()), &x, &mut h[..h1], &mut acc);
             enc[1].apply(self.part(w1.w, w1.b()), &h[..h1], e, &mut acc);
             probe.i16s(&x);
