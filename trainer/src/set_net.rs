@@ -202,22 +202,9 @@ impl SetActorVars {
     /// Every variable, in the order of [`FloatSetActor::layers`] (the head's gate rows last),
     /// then κ.
     pub fn params(&self) -> Vec<&Var> {
-        let [(w1, b1), (w2, b2)] = &self.enc;
-        vec![
-            w1,
-            b1,
-            w2,
-            b2,
-            &self.ctx.0,
-            &self.ctx.1,
-            &self.query.0,
-            &self.query.1,
-            &self.head.0,
-            &self.head.1,
-            &self.gate.0,
-            &self.gate.1,
-            &self.kappa,
-        ]
+        let mut p = self.base_params();
+        p.extend([&self.gate.0, &self.gate.1, &self.kappa]);
+        p
     }
 }
 
