@@ -117,6 +117,29 @@ impl Layout {
         let mut actors = Vec::new();
         let mut trained = Vec::new();
         let h = &l.hyper;
+        // An actor's ranges train at the actor's learning rate, its gates and κ at the gates'.
+        let base = |r: &Range<usize>| Trained {
+            range: r.clone(),
+            lr: h.lr as f32,
+            critic: false,
+        };
+        let gate = |r: &Range<usize>| Trained {
+            range: r.clone(),
+            lr: h.gate_lr as f32,
+            critic: false,
+        };
+        // Gates, then κ, where the method trains them (`Learner::params` order).
+        let gates_and_kappa = |trained: &mut Vec<Trained>,
+                               wg: &Range<usize>,
+                               bg: &Range<usize>,
+                               kappa: &Range<usize>| {
+            if l.train_gates {
+                trained.extend([gate(wg), gate(bg)]);
+            }
+            if l.train_kappa {
+                trained.push(gate(kappa));
+            }
+        };
         for a in &l.actors {
             let d = a.dims;
             let w1 = push(a.w1.as_tensor())?;
@@ -142,26 +165,11 @@ impl Layout {
                 }
                 None => None,
             };
-            let base = |r: &Range<usize>| Trained {
-                range: r.clone(),
-                lr: h.lr as f32,
-                critic: false,
-            };
-            let gate = |r: &Range<usize>| Trained {
-                range: r.clone(),
-                lr: h.gate_lr as f32,
-                critic: false,
-            };
             trained.extend([&w1, &b1, &w2, &b2, &wh, &bh].map(base));
             if let Some(c) = &lstm {
                 trained.extend([&c.w_ih, &c.w_hh, &c.b].map(base));
             }
-            if l.train_gates {
-                trained.extend([gate(&wg), gate(&bg)]);
-            }
-            if l.train_kappa {
-                trained.push(gate(&kappa));
-            }
+            gates_and_kappa(&mut trained, &wg, &bg, &kappa);
             actors.push(ActorAt {
                 obs: d.obs(),
                 hidden: d.hidden,
@@ -196,27 +204,12 @@ impl Layout {
             let bh = push(a.head.1.as_tensor())?;
             let bg = push(a.gate.1.as_tensor())?;
             let kappa = push(a.kappa.as_tensor())?;
-            let base = |r: &Range<usize>| Trained {
-                range: r.clone(),
-                lr: h.lr as f32,
-                critic: false,
-            };
-            let gate = |r: &Range<usize>| Trained {
-                range: r.clone(),
-                lr: h.gate_lr as f32,
-                critic: false,
-            };
             // `SetActorVars::base_params` order, then gates and κ as `Learner::params`.
             for (w, b) in &layers {
                 trained.extend([base(w), base(b)]);
             }
             trained.extend([base(&wh), base(&bh)]);
-            if l.train_gates {
-                trained.extend([gate(&wg), gate(&bg)]);
-            }
-            if l.train_kappa {
-                trained.push(gate(&kappa));
-            }
+            gates_and_kappa(&mut trained, &wg, &bg, &kappa);
             let layers: [(Range<usize>, Range<usize>); 4] = [
                 layers[0].clone(),
                 layers[1].clone(),
