@@ -55,39 +55,58 @@ pub fn float_policy(
     seed: u64,
 ) -> Result<FloatPolicy, ModelError> {
     check_dims(&dims)?;
+    let (d, h, o) = (dims.obs(), dims.hidden, dims.out());
+    let actors = actors(n_actors, seed, |rng| {
+        let w1 = orthogonal(h, d, std::f64::consts::SQRT_2, rng);
+        let w2 = orthogonal(h, h, std::f64::consts::SQRT_2, rng);
+        let mut w3 = orthogonal(o, h, 0.01, rng);
+        freeze_gates(method, &mut w3, dims.gate_offset(), h);
+        FloatActor {
+            w1,
+            b1: vec![0.0; h],
+            w2,
+            b2: vec![0.0; h],
+            w3,
+            b3: vec![0.0; o],
+            kappa: [1.0; 3],
+        }
+    });
+    policy(dims, method, intervals, actors, None)
+}
+
+/// `n_actors` actors (at least one), actor `a` made from stream `a` of `seed`.
+fn actors<A>(n_actors: usize, seed: u64, mut make: impl FnMut(&mut Rng) -> A) -> Vec<A> {
+    (0..n_actors.max(1))
+        .map(|a| make(&mut stream(seed, a as u64, Purpose::Policy)))
+        .collect()
+}
+
+/// Fixed-Gate's gates stay at ζ = ½: the head's gate rows (from row `gate_row` on, `cols`
+/// wide) zero.
+fn freeze_gates(method: Method, head: &mut [f32], gate_row: usize, cols: usize) {
+    if method == Method::FixedGate {
+        head[gate_row * cols..].iter_mut().for_each(|w| *w = 0.0);
+    }
+}
+
+/// The policy of fresh actors, its intervals checked against the head.
+fn policy(
+    dims: Dims,
+    method: Method,
+    intervals: Vec<u16>,
+    actors: Vec<FloatActor>,
+    set: Option<FloatSetNet>,
+) -> Result<FloatPolicy, ModelError> {
     if intervals.len() != dims.n_int {
         return Err(ModelError::IntervalCount);
     }
-    let (d, h, o) = (dims.obs(), dims.hidden, dims.out());
-    let actors = (0..n_actors.max(1))
-        .map(|a| {
-            let mut rng = stream(seed, a as u64, Purpose::Policy);
-            let w1 = orthogonal(h, d, std::f64::consts::SQRT_2, &mut rng);
-            let w2 = orthogonal(h, h, std::f64::consts::SQRT_2, &mut rng);
-            let mut w3 = orthogonal(o, h, 0.01, &mut rng);
-            if method == Method::FixedGate {
-                w3[dims.gate_offset() * h..]
-                    .iter_mut()
-                    .for_each(|w| *w = 0.0);
-            }
-            FloatActor {
-                w1,
-                b1: vec![0.0; h],
-                w2,
-                b2: vec![0.0; h],
-                w3,
-                b3: vec![0.0; o],
-                kappa: [1.0; 3],
-            }
-        })
-        .collect();
     Ok(FloatPolicy {
         dims,
         method,
         intervals,
         scenario: String::new(),
         actors,
-        set: None,
+        set,
     })
 }
 
@@ -111,43 +130,28 @@ pub fn float_set_policy(
         embed,
     };
     check_set_dims(&sd)?;
-    if intervals.len() != dims.n_int {
-        return Err(ModelError::IntervalCount);
-    }
     let c = dims.hidden;
     let root2 = std::f64::consts::SQRT_2;
-    let actors = (0..n_actors.max(1))
-        .map(|a| {
-            let mut rng = stream(seed, a as u64, Purpose::Policy);
-            let enc1 = orthogonal(h1, SET_GT_INPUTS, root2, &mut rng);
-            let enc2 = orthogonal(embed, h1, root2, &mut rng);
-            let ctx = orthogonal(c, sd.context_in(), root2, &mut rng);
-            let query = orthogonal(embed, c, root2, &mut rng);
-            let mut head = orthogonal(sd.head_out(), c, 0.01, &mut rng);
-            if method == Method::FixedGate {
-                let g = (sd.head_out() - 3) * c;
-                head[g..].iter_mut().for_each(|w| *w = 0.0);
-            }
-            FloatSetActor {
-                layers: [
-                    (enc1, vec![0.0; h1]),
-                    (enc2, vec![0.0; embed]),
-                    (ctx, vec![0.0; c]),
-                    (query, vec![0.0; embed]),
-                    (head, vec![0.0; sd.head_out()]),
-                ],
-                kappa: [1.0; 3],
-            }
-        })
-        .collect();
-    Ok(FloatPolicy {
-        dims,
-        method,
-        intervals,
-        scenario: String::new(),
-        actors: Vec::new(),
-        set: Some(FloatSetNet { h1, embed, actors }),
-    })
+    let actors = actors(n_actors, seed, |rng| {
+        let enc1 = orthogonal(h1, SET_GT_INPUTS, root2, rng);
+        let enc2 = orthogonal(embed, h1, root2, rng);
+        let ctx = orthogonal(c, sd.context_in(), root2, rng);
+        let query = orthogonal(embed, c, root2, rng);
+        let mut head = orthogonal(sd.head_out(), c, 0.01, rng);
+        freeze_gates(method, &mut head, sd.head_out() - 3, c);
+        FloatSetActor {
+            layers: [
+                (enc1, vec![0.0; h1]),
+                (enc2, vec![0.0; embed]),
+                (ctx, vec![0.0; c]),
+                (query, vec![0.0; embed]),
+                (head, vec![0.0; sd.head_out()]),
+            ],
+            kappa: [1.0; 3],
+        }
+    });
+    let set = FloatSetNet { h1, embed, actors };
+    policy(dims, method, intervals, Vec::new(), Some(set))
 }
 
 #[cfg(test)]
