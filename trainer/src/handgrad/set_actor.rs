@@ -96,9 +96,10 @@ pub fn forward(
     let (h1, e, c) = (d.h1, d.embed, d.base.hidden);
     let (dim, o) = (at.obs, at.logits + 3);
     let t = |r: &std::ops::Range<usize>| &theta[r.clone()];
+    // Every row has the batch's observation length, so the same GT count.
+    let gts = onboard::setnet::gts_in(d, dim).unwrap_or(0).min(k);
     for r in 0..n {
         let row = &obs[r * dim..(r + 1) * dim];
-        let gts = onboard::setnet::gts_in(d, dim).unwrap_or(0).min(k);
         for j in 0..k {
             let x: &mut [f32; SET_GT_INPUTS] = (&mut w.x
                 [(r * k + j) * SET_GT_INPUTS..(r * k + j + 1) * SET_GT_INPUTS])
