@@ -5,55 +5,20 @@
 
 use candle_core::Device;
 use host_sim::model::FloatPolicy;
-use host_sim::scenario::Scenario;
+mod common;
+use common::{outputs, small_config};
 use onboard::blob::Method;
 use trainer::hyper::NetKind;
-use trainer::ppo::{Hyper, Learner};
+use trainer::ppo::Learner;
 use trainer::train::{train, ObsLayout, TrainConfig};
 
 fn config(method: Method, out: &str) -> TrainConfig {
-    let mut s = Scenario::builtin("paper-k20-a1000").unwrap();
-    s.set("T=120").unwrap();
-    s.set("K=8").unwrap();
-    s.set("layout=random").unwrap();
-    let dir = std::env::temp_dir().join(format!("set-train-{}-{out}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    TrainConfig {
-        scenario: s,
-        method,
-        episodes: 4,
-        seed: 3,
-        out: dir,
-        resume: false,
-        envs: 2,
-        threads: 2,
-        hidden: 32,
-        obs_layout: ObsLayout::V3,
-        hyper: Hyper {
-            buffer: 128,
-            batch: 64,
-            net: NetKind::Set,
-            set_h1: 12,
-            set_embed: 8,
-            ..Hyper::default()
-        },
-        progress: false,
-        eval_episodes: 1,
-        stop_after_rounds: None,
-    }
-}
-
-/// metrics.csv without its wall-time column and the policy file's bytes.
-fn outputs(c: &TrainConfig) -> (String, Vec<u8>) {
-    let metrics = std::fs::read_to_string(c.out.join("metrics.csv")).unwrap();
-    let metrics: String = metrics
-        .lines()
-        .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
-        .collect();
-    (
-        metrics,
-        std::fs::read(c.out.join("policy.safetensors")).unwrap(),
-    )
+    let mut c = small_config(method, "set-train", out);
+    c.scenario.set("layout=random").unwrap();
+    c.obs_layout = ObsLayout::V3;
+    c.hyper.net = NetKind::Set;
+    (c.hyper.set_h1, c.hyper.set_embed) = (12, 8);
+    c
 }
 
 #[test]

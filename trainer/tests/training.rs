@@ -1,51 +1,14 @@
 //! Training: the PPO ratio starts at exactly 1 (rollout and gradient sides agree), results do
 //! not depend on the thread count, and `--resume` continues a run bit for bit.
 
-use host_sim::scenario::Scenario;
+mod common;
+use common::{outputs, small_config};
 use onboard::blob::Method;
 use trainer::ppo::Hyper;
 use trainer::train::{train, TrainConfig};
 
 fn config(method: Method, out: &str) -> TrainConfig {
-    let mut s = Scenario::builtin("paper-k20-a1000").unwrap();
-    s.set("T=120").unwrap();
-    s.set("K=8").unwrap();
-    let dir = std::env::temp_dir().join(format!("trainer-test-{}-{out}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    TrainConfig {
-        scenario: s,
-        method,
-        episodes: 4,
-        seed: 3,
-        out: dir,
-        resume: false,
-        envs: 2,
-        threads: 2,
-        hidden: 32,
-        obs_layout: trainer::train::ObsLayout::V1,
-        hyper: Hyper {
-            buffer: 128,
-            batch: 64,
-            ..Hyper::default()
-        },
-        progress: false,
-        eval_episodes: 1,
-        stop_after_rounds: None,
-    }
-}
-
-/// metrics.csv without the wall-time column (the only non-deterministic output) and a digest
-/// of the trained policy file.
-fn outputs(c: &TrainConfig) -> (String, u32) {
-    let metrics = std::fs::read_to_string(c.out.join("metrics.csv")).unwrap();
-    let metrics: String = metrics
-        .lines()
-        .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
-        .collect();
-    (
-        metrics,
-        onboard::blob::crc32(&std::fs::read(c.out.join("policy.safetensors")).unwrap()),
-    )
+    small_config(method, "trainer-test", out)
 }
 
 #[test]
