@@ -66,8 +66,8 @@ fn a_set_model_through_the_binary() {
         "{out}"
     );
     let policy = format!("model-f32:{f}");
-    for k in ["5", "12"] {
-        let (code, out, err) = host_sim(&[
+    let run = |k: usize| -> Vec<String> {
+        [
             "run",
             "--policy",
             &policy,
@@ -76,25 +76,21 @@ fn a_set_model_through_the_binary() {
             "--set",
             "T=20",
             "--set",
-            &format!("K={k}"),
-            "--set",
-            "layout=random",
-        ]);
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .chain([format!("K={k}"), "--set".into(), "layout=random".into()])
+        .collect()
+    };
+    for k in [5, 12] {
+        let a = run(k);
+        let (code, out, err) = host_sim(&a.iter().map(String::as_str).collect::<Vec<_>>());
         assert_eq!(code, 0, "K = {k}: {err}");
         assert!(out.contains("model-f32"), "{out}");
     }
+    let a = run(13);
     check_rejected(
-        &[
-            "run",
-            "--policy",
-            &policy,
-            "--episodes",
-            "1",
-            "--set",
-            "T=20",
-            "--set",
-            "K=13",
-        ],
+        &a.iter().map(String::as_str).collect::<Vec<_>>(),
         "model serves up to K_max = 12 GTs, scenario has num_gts = 13",
     );
     std::fs::remove_dir_all(&dir).ok();
