@@ -446,8 +446,9 @@ int32_t mhn_decide(const struct MhnModel *model,
 
 /*
  The golden-vector digest of the quantized forward pass on this view
- (`onboard::golden::trace_digest`: the CRC-32 of the quantized input, both hidden layers and
- the head accumulators), into `digest`: what `trainer golden` records for each vector, so a
+ (`QActor::forward_digest`: for an MLP the CRC-32 of the quantized input, both hidden
+ layers and the head accumulators; for a GT-set network that of its probe's values), into
+ `digest`: what `trainer golden` records for each vector, so a
  C port can check its integration bit for bit.
 
  # Safety

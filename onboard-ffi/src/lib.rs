@@ -22,11 +22,12 @@
 //! rule, as `docs/integration.md` describes).
 #![cfg_attr(target_os = "none", no_std)]
 
-use onboard::blob::{BlobError, Method, QModel, QTrace};
+use onboard::blob::{BlobError, Method, QModel};
 use onboard::decide::{decide, DecideError, GREEDY};
+use onboard::mlp::Network;
 use onboard::params::{CollisionRule, MonitorParams};
 use onboard::view::{GtStatus, Neighbor};
-use onboard::{LocalView, Params, MAX_GT, MAX_HIDDEN, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV};
+use onboard::{LocalView, Params, MAX_GT, MAX_INTERVALS, MAX_OBS, MAX_OUT, MAX_UAV};
 
 /// Success.
 pub const MHN_OK: i32 = 0;
@@ -570,8 +571,9 @@ pub unsafe extern "C" fn mhn_decide(
 }
 
 /// The golden-vector digest of the quantized forward pass on this view
-/// (`onboard::golden::trace_digest`: the CRC-32 of the quantized input, both hidden layers and
-/// the head accumulators), into `digest`: what `trainer golden` records for each vector, so a
+/// (`QActor::forward_digest`: for an MLP the CRC-32 of the quantized input, both hidden
+/// layers and the head accumulators; for a GT-set network that of its probe's values), into
+/// `digest`: what `trainer golden` records for each vector, so a
 /// C port can check its integration bit for bit.
 ///
 /// # Safety
@@ -594,25 +596,19 @@ pub unsafe extern "C" fn mhn_forward_digest(
     let Some(digest) = (unsafe { digest.as_mut() }) else {
         return MHN_ERR_NULL;
     };
-    let dims = q.header().dims();
-    if local.num_gts() != dims.n_gt {
-        return MHN_ERR_GT_COUNT;
-    }
+    let actor = q.actor(usize::from(local.id));
+    // An MLP serves exactly its K, a GT-set network any K up to its K_max.
+    let Some(dims) = actor.dims_for(local.num_gts()) else {
+        return if local.num_gts() > q.max_gts() {
+            MHN_ERR_TOO_MANY_GTS
+        } else {
+            MHN_ERR_GT_COUNT
+        };
+    };
     let mut obs = [0.0f32; MAX_OBS];
     let n = onboard::obs::observe(&local, &p, dims.layout, dims.n_uav, &mut obs);
-    let mut trace = QTrace {
-        x: [0; MAX_OBS],
-        h1: [0; MAX_HIDDEN],
-        h2: [0; MAX_HIDDEN],
-        acc3: [0; MAX_OUT],
-    };
     let mut logits = [0.0f32; MAX_OUT];
-    q.actor(usize::from(local.id)).forward_traced(
-        obs.get(..n).unwrap_or(&[]),
-        &mut trace,
-        &mut logits,
-    );
-    *digest = onboard::golden::trace_digest(&trace, &dims);
+    *digest = actor.forward_digest(obs.get(..n).unwrap_or(&[]), &mut logits);
     MHN_OK
 }
 

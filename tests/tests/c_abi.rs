@@ -2,9 +2,10 @@
 //! golden vectors of a trained-shape model through `mhn_decide` and digests them through
 //! `mhn_forward_digest`, bit for bit against what the host recorded, and provokes every error
 //! code it can reach from C (null pointers, an uninitialized model, corrupted, truncated and
-//! wrong-version blobs, bad parameters, views beyond capacity or not fitting the model).
+//! wrong-version blobs, bad parameters, views beyond capacity or not fitting the model), for
+//! an MLP (blob format 3) and a GT-set network (format 4).
 
-use cross_crate_tests::{model_in, scenario};
+use cross_crate_tests::{model_in, scenario, set_model};
 use onboard::blob::{Method, QModel};
 use onboard::decide::{decide, GREEDY};
 use onboard::obs::ObsLayout;
@@ -20,33 +21,9 @@ fn target_dir() -> PathBuf {
     }
 }
 
-#[test]
-fn a_c_program_reproduces_the_golden_vectors_and_every_error_code() {
+/// Builds the static library and the C program once.
+fn c_program(dir: &Path) -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let dir = std::env::temp_dir().join(format!("c-abi-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    // A K = 20 model of the shipped shape (layout 3, U = 2, per-UAV actors) and 16 vectors,
-    // as `trainer golden` writes them.
-    let s = scenario("paper-k20-a1000", &[]);
-    let (_, _, blob) = model_in(&s, Method::MaHeadNet, 32, false, 7, ObsLayout::V3);
-    let q = QModel::new(&blob).unwrap();
-    let params = s.onboard_params();
-    let mut vectors = Vec::new();
-    for v in rollout_views(&s, "wi-lyap", 1, 8, 3)
-        .unwrap()
-        .into_iter()
-        .take(16)
-    {
-        let actor = q.actor(usize::from(v.id));
-        let d = decide(&actor, &v, &params, GREEDY).unwrap().decision;
-        let dims = q.header().dims();
-        let mut obs = vec![0.0f32; onboard::MAX_OBS];
-        let n = onboard::obs::observe(&v, &params, dims.layout, dims.n_uav, &mut obs);
-        vectors.push((v, d, onboard_digest(&actor, &obs[..n])));
-    }
-    assert_eq!(vectors.len(), 16);
-    std::fs::write(dir.join("model.q8"), &blob).unwrap();
-    std::fs::write(dir.join("golden.gld"), write_vectors(&params, &vectors)).unwrap();
     // The static library, as a C build would link it.
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let st = Command::new(cargo)
@@ -73,21 +50,71 @@ fn a_c_program_reproduces_the_golden_vectors_and_every_error_code() {
         "{cc}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let run = Command::new(&exe)
-        .arg(dir.join("model.q8"))
-        .arg(dir.join("golden.gld"))
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
+    exe
+}
+
+/// 16 golden vectors of `blob` on rollout views of `s`, as `trainer golden` writes them, run
+/// through the C program: its report.
+fn run_c(
+    exe: &Path,
+    dir: &Path,
+    name: &str,
+    s: &host_sim::scenario::Scenario,
+    blob: &[u8],
+) -> String {
+    let q = QModel::new(blob).unwrap();
+    let params = s.onboard_params();
+    let mut vectors = Vec::new();
+    for v in rollout_views(s, "wi-lyap", 1, 8, 3)
+        .unwrap()
+        .into_iter()
+        .take(16)
+    {
+        let actor = q.actor(usize::from(v.id));
+        let d = decide(&actor, &v, &params, GREEDY).unwrap().decision;
+        let dims = q.header().dims();
+        let mut obs = vec![0.0f32; onboard::MAX_OBS];
+        let n = onboard::obs::observe(&v, &params, dims.layout, dims.n_uav, &mut obs);
+        vectors.push((v, d, onboard_digest(&actor, &obs[..n])));
+    }
+    assert_eq!(vectors.len(), 16);
+    let (model, golden) = (
+        dir.join(format!("{name}.q8")),
+        dir.join(format!("{name}.gld")),
+    );
+    std::fs::write(&model, blob).unwrap();
+    std::fs::write(&golden, write_vectors(&params, &vectors)).unwrap();
+    let run = Command::new(exe).arg(&model).arg(&golden).output().unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
     assert!(
         run.status.success(),
-        "{stdout}{}",
+        "{name}: {stdout}{}",
         String::from_utf8_lossy(&run.stderr)
     );
     assert!(
         stdout.contains("golden vectors: 16/16 bit for bit"),
-        "{stdout}"
+        "{name}: {stdout}"
     );
-    assert!(stdout.contains("error codes: 26 checked"), "{stdout}");
+    assert!(
+        stdout.contains("error codes: 26 checked"),
+        "{name}: {stdout}"
+    );
+    stdout
+}
+
+#[test]
+fn a_c_program_reproduces_the_golden_vectors_and_every_error_code() {
+    let dir = std::env::temp_dir().join(format!("c-abi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let exe = c_program(&dir);
+    // A K = 20 model of the shipped shape (layout 3, U = 2, per-UAV actors), blob format 3.
+    let s = scenario("paper-k20-a1000", &[]);
+    let (_, _, blob) = model_in(&s, Method::MaHeadNet, 32, false, 7, ObsLayout::V3);
+    let said = run_c(&exe, &dir, "mlp", &s, &blob);
+    assert!(said.contains("network kind 0, n_gt 20"), "{said}");
+    // A GT-set network (format 4, K_max = 20): the same calls, and a view of fewer GTs decides.
+    let (_, _, blob) = set_model(&s, Method::MaHeadNet, 32, 16, 8, 20, false, 7);
+    let said = run_c(&exe, &dir, "set", &s, &blob);
+    assert!(said.contains("network kind 1, n_gt 20"), "{said}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -226,8 +226,10 @@ int main(int argc, char **argv) {
     CODE(mhn_decide(&model, &p, &w, &d), MHN_ERR_VIEW_TOO_LARGE);
     w = last;
     w.n_gts = (uint16_t)(last.n_gts - 1);
-    CODE(mhn_decide(&model, &p, &w, &d), MHN_ERR_GT_COUNT);
-    CODE(mhn_forward_digest(&model, &p, &w, &digest), MHN_ERR_GT_COUNT);
+    /* An MLP serves exactly its K; a GT-set network (kind 1) any K up to its K_max. */
+    int fewer = info.net_kind == 1 ? MHN_OK : MHN_ERR_GT_COUNT;
+    CODE(mhn_decide(&model, &p, &w, &d), fewer);
+    CODE(mhn_forward_digest(&model, &p, &w, &digest), fewer);
     w = last;
     gts[last.n_gts] = gts[0];
     w.n_gts = (uint16_t)(last.n_gts + 1);
@@ -235,6 +237,7 @@ int main(int argc, char **argv) {
     w = last;
     w.gts = NULL;
     CODE(mhn_decide(&model, &p, &w, &d), MHN_ERR_NULL);
+    printf("network kind %u, n_gt %u\n", (unsigned)info.net_kind, (unsigned)info.n_gt);
     printf("error codes: %d checked\n", codes);
     free(blob);
     free(gold);
