@@ -5,7 +5,8 @@
 # the same through `hil:serial` over a pseudo-terminal (QEMU's `-serial pty`); then the bad
 # inputs: another model, another scenario, a dead QEMU, a missing port (exit 2, one line
 # each), and damaged frames sent to the firmware (an error reply each, never silence).
-#   scripts/hil-check.sh                 # CI: one 100-slot episode at K=20
+#   scripts/hil-check.sh                 # CI: one 100-slot episode at K=20 (MLP), and at K=12
+#                                        # of a K_max = 20 GT-set network on random layouts
 #   FULL=1 scripts/hil-check.sh          # 3 x 1000 slots at K=20 and K=40, with and without faults
 # Needs qemu-system-arm (installed by .ci/run).
 set -euo pipefail
@@ -68,6 +69,17 @@ if [ "${FULL:-0}" = 1 ]; then
 else
   equal paper-k20-a1000 "$m20" "$out/k20.elf" 1 100
 fi
+
+# The GT-set network (blob format 4, K_max = 20, a fresh `trainer init --net set` model) flies
+# K = 12 on random layouts in the loop, byte-identical to its native int8 path; K = 21 is
+# refused at the hello.
+cargo build --release -q -p trainer
+"$root/target/release/trainer" init --net set --set layout=random --shared --seed 3 --out "$out/set.safetensors" > /dev/null
+"$root/target/release/trainer" quantize --model "$out/set.safetensors" --set layout=random --out "$out/set.q8" > /dev/null
+build_fw target/hil/set.q8 set
+equal paper-k20-a1000 "$out/set.q8" "$out/set.elf" 1 100 --set K=12 --set layout=random
+refused "K_max=20" --scenario paper-k20-a1000 --set K=21 --policy "hil:qemu:$out/set.elf"
+build_fw "$m20" k20
 
 # The serial path (hil:serial, what a real board uses) through a real tty: QEMU's UART0 on a
 # pseudo-terminal.

@@ -103,6 +103,10 @@ pub fn serve(model_bytes: &'static [u8]) -> ! {
                             n_int: d.n_int as u16,
                             hidden: d.hidden as u16,
                             obs_layout: d.layout.version() as u8,
+                            net_kind: match m.net() {
+                                onboard::blob::NetLayout::Mlp(_) => 0,
+                                onboard::blob::NetLayout::Set(..) => 1,
+                            },
                         }
                     }
                 },

@@ -53,6 +53,7 @@ fn fake_firmware(mut port: TTYPort, faults: Faults, stop: Arc<AtomicBool>) {
                         n_int: p.intervals.len() as u16,
                         hidden: 128,
                         obs_layout: 3,
+                        net_kind: 0,
                     };
                     params = Some(p);
                     r

@@ -26,8 +26,9 @@ use crate::params::Params;
 use crate::view::LocalView;
 use serde::{Deserialize, Serialize};
 
-/// The protocol version both ends must share. 2: [`Params`] gained `gnss_k` (safety v2).
-pub const PROTOCOL_VERSION: u16 = 2;
+/// The protocol version both ends must share. 2: [`Params`] gained `gnss_k` (safety v2);
+/// 3: [`Reply::Hello`] gained `net_kind` (the GT-set network, blob format 4).
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// The longest encoded frame, delimiter included: a view at the runtime's capacities
 /// (`MAX_GT` GTs, `MAX_UAV − 1` neighbours) is under 3 KiB of postcard.
@@ -73,14 +74,16 @@ pub enum Reply {
         model_crc: u32,
         /// The model's U.
         n_uav: u16,
-        /// The model's K.
+        /// The model's K (a GT-set network: K_max, and it serves any K up to it).
         n_gt: u16,
         /// The model's |𝓛^int|.
         n_int: u16,
         /// The model's hidden width.
         hidden: u16,
-        /// The observation layout the model reads (1, 2).
+        /// The observation layout the model reads (1, 2, 3).
         obs_layout: u8,
+        /// 0 the paper's MLP (blob format 3), 1 the GT-set network (format 4).
+        net_kind: u8,
     },
     /// The decision of one slot, echoing the request's slot and UAV.
     Decision {

@@ -111,6 +111,7 @@ fn no_damaged_frame_reads_as_a_message() {
         n_int: 8,
         hidden: 128,
         obs_layout: 1,
+        net_kind: 0,
     });
     let mut b = r[..r.len() - 1].to_vec();
     assert!(decode::<Request>(&mut b).is_err());

@@ -85,10 +85,12 @@ pub enum HilError {
     },
     /// The firmware's model has other dimensions than the scenario.
     WrongShape {
-        /// The firmware's U, K, |𝓛^int| and hidden width.
+        /// The firmware's U, K (K_max for a GT-set network), |𝓛^int| and hidden width.
         dims: [u16; 4],
         /// Its observation layout.
         layout: u8,
+        /// Its network: 0 the MLP, 1 the GT-set network (any K up to K_max).
+        net_kind: u8,
         /// The scenario's U, K, |𝓛^int|.
         want: [u16; 3],
     },
@@ -145,10 +147,22 @@ impl std::fmt::Display for HilError {
                 f,
                 "hil: the firmware was flashed with the model of CRC {firmware:08x}, the model file has {file:08x}"
             ),
-            HilError::WrongShape { dims, layout, want } => write!(
+            HilError::WrongShape {
+                dims,
+                layout,
+                net_kind,
+                want,
+            } => write!(
                 f,
-                "hil: the firmware's model has U={}, K={}, {} intervals (hidden {}, observation layout {layout}); the scenario has U={}, K={}, {} intervals",
-                dims[0], dims[1], dims[2], dims[3], want[0], want[1], want[2]
+                "hil: the firmware's model has U={}, {}={}, {} intervals (hidden {}, observation layout {layout}); the scenario has U={}, K={}, {} intervals",
+                dims[0],
+                if *net_kind == 1 { "K_max" } else { "K" },
+                dims[1],
+                dims[2],
+                dims[3],
+                want[0],
+                want[1],
+                want[2]
             ),
             HilError::ViewRefused(code) => write!(f, "the firmware refused the view: {code:?}"),
             HilError::UnexpectedReply(r) => write!(f, "unexpected reply {r:?}"),
@@ -174,7 +188,7 @@ struct Link {
     to_fw: Box<dyn Write + Send>,
     from_fw: Receiver<Incoming>,
     /// The model the firmware reported at hello.
-    model: Option<(u32, [u16; 4], u8)>,
+    model: Option<(u32, [u16; 4], u8, u8)>,
     /// Replies that failed their frame check and were asked for again.
     bad_replies: u32,
     /// Wall time spent waiting for decisions, and how many.
@@ -405,7 +419,7 @@ impl Policy for HilPolicy {
             scenario.num_gts as u16,
             scenario.intervals.len() as u16,
         ];
-        let (crc, dims, layout) = match l.model {
+        let (crc, dims, layout, net_kind) = match l.model {
             Some(m) => m,
             None => {
                 let hello = Request::Hello {
@@ -426,10 +440,17 @@ impl Policy for HilPolicy {
                         n_int,
                         hidden,
                         obs_layout,
+                        net_kind,
                         ..
                     } => {
-                        l.model = Some((model_crc, [n_uav, n_gt, n_int, hidden], obs_layout));
-                        (model_crc, [n_uav, n_gt, n_int, hidden], obs_layout)
+                        let m = (
+                            model_crc,
+                            [n_uav, n_gt, n_int, hidden],
+                            obs_layout,
+                            net_kind,
+                        );
+                        l.model = Some(m);
+                        m
                     }
                     Reply::Error { code } => return Err(HilError::HelloRefused(code).into()),
                     other => return Err(HilError::UnexpectedHello(Box::new(other)).into()),
@@ -443,8 +464,22 @@ impl Policy for HilPolicy {
             }
             .into());
         }
-        if dims[..3] != want {
-            return Err(HilError::WrongShape { dims, layout, want }.into());
+        // A GT-set network (kind 1) serves any K up to its K_max; an MLP exactly its K.
+        let fits = dims[0] == want[0]
+            && dims[2] == want[2]
+            && if net_kind == 1 {
+                (1..=dims[1]).contains(&want[1])
+            } else {
+                dims[1] == want[1]
+            };
+        if !fits {
+            return Err(HilError::WrongShape {
+                dims,
+                layout,
+                net_kind,
+                want,
+            }
+            .into());
         }
         Ok(())
     }
