@@ -160,8 +160,8 @@ int main(int argc, char **argv) {
             fprintf(stderr,
                     "vector %d: codes %d %d, decision (%u, %u, %u) want (%u, %u, %u), digest %08x "
                     "want %08x\n",
-                    v, rd, rg, d.gt, d.mv, d.interval, want_gt, want_mv, want_int, digest,
-                    want_digest);
+                    v, rd, rg, d.gt, d.mv, d.interval, want_gt, want_mv, want_int,
+                    (unsigned)digest, (unsigned)want_digest);
         }
         last = view;
     }
