@@ -3,7 +3,8 @@
 //! `mhn_forward_digest`, bit for bit against what the host recorded, and provokes every error
 //! code it can reach from C (null pointers, an uninitialized model, corrupted, truncated and
 //! wrong-version blobs, bad parameters, views beyond capacity or not fitting the model), for
-//! an MLP (blob format 3) and a GT-set network (format 4).
+//! an MLP (blob format 3) and a GT-set network (format 4); blobs wrong behind a valid CRC
+//! (header, layout, kind, dimensions, K_max, a shift) each get their own code from C.
 
 use cross_crate_tests::{model_in, scenario, set_model};
 use onboard::blob::{Method, QModel};
@@ -61,6 +62,7 @@ fn run_c(
     name: &str,
     s: &host_sim::scenario::Scenario,
     blob: &[u8],
+    bad: &[(&str, Vec<u8>, i32)],
 ) -> String {
     let q = QModel::new(blob).unwrap();
     let params = s.onboard_params();
@@ -84,7 +86,14 @@ fn run_c(
     );
     std::fs::write(&model, blob).unwrap();
     std::fs::write(&golden, write_vectors(&params, &vectors)).unwrap();
-    let run = Command::new(exe).arg(&model).arg(&golden).output().unwrap();
+    let mut cmd = Command::new(exe);
+    cmd.arg(&model).arg(&golden);
+    for (what, bytes, code) in bad {
+        let path = dir.join(format!("{name}-{what}.q8"));
+        std::fs::write(&path, bytes).unwrap();
+        cmd.arg(&path).arg(code.to_string());
+    }
+    let run = cmd.output().unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout).to_string();
     assert!(
         run.status.success(),
@@ -110,11 +119,54 @@ fn a_c_program_reproduces_the_golden_vectors_and_every_error_code() {
     // A K = 20 model of the shipped shape (layout 3, U = 2, per-UAV actors), blob format 3.
     let s = scenario("paper-k20-a1000", &[]);
     let (_, _, blob) = model_in(&s, Method::MaHeadNet, 32, false, 7, ObsLayout::V3);
-    let said = run_c(&exe, &dir, "mlp", &s, &blob);
+    // The header's first field, the observation layout (a one-byte varint), made 9 behind a
+    // recomputed CRC.
+    let mut layout9 = blob.clone();
+    assert_eq!(layout9[8], 3);
+    layout9[8] = 9;
+    let body = layout9.len() - 4;
+    let crc = onboard::blob::crc32(&layout9[..body]);
+    layout9[body..].copy_from_slice(&crc.to_le_bytes());
+    let said = run_c(
+        &exe,
+        &dir,
+        "mlp",
+        &s,
+        &blob,
+        &[("layout", layout9, onboard_ffi::MHN_ERR_BLOB_LAYOUT)],
+    );
     assert!(said.contains("network kind 0, n_gt 20"), "{said}");
+    assert!(said.contains("bad blobs: 1 refused"), "{said}");
     // A GT-set network (format 4, K_max = 20): the same calls, and a view of fewer GTs decides.
-    let (_, _, blob) = set_model(&s, Method::MaHeadNet, 32, 16, 8, 20, false, 7);
-    let said = run_c(&exe, &dir, "set", &s, &blob);
+    let (_, q, blob) = set_model(&s, Method::MaHeadNet, 32, 16, 8, 20, false, 7);
+    let with = |f: &dyn Fn(&mut onboard::blob::SetHeader)| {
+        let mut h = q.header();
+        f(&mut h);
+        q.to_blob_with(&h)
+    };
+    let mut shift = q.clone();
+    shift.actors[0].layers[1].shift[0] = 31;
+    let bad = [
+        (
+            "header",
+            with(&|h| h.method = Method::LstmMappo),
+            onboard_ffi::MHN_ERR_BLOB_HEADER,
+        ),
+        (
+            "kind",
+            with(&|h| h.net_kind = 2),
+            onboard_ffi::MHN_ERR_BLOB_NET_KIND,
+        ),
+        ("dims", with(&|h| h.h1 = 33), onboard_ffi::MHN_ERR_BLOB_DIMS),
+        (
+            "kmax",
+            with(&|h| h.k_max = 129),
+            onboard_ffi::MHN_ERR_BLOB_DIMS,
+        ),
+        ("quant", shift.to_blob(), onboard_ffi::MHN_ERR_BLOB_QUANT),
+    ];
+    let said = run_c(&exe, &dir, "set", &s, &blob, &bad);
     assert!(said.contains("network kind 1, n_gt 20"), "{said}");
+    assert!(said.contains("bad blobs: 5 refused"), "{said}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -77,8 +77,8 @@ static struct MhnNeighbor neighbors[MHN_MAX_UAV];
 static struct MhnGt gts[MHN_MAX_GT + 1];
 
 int main(int argc, char **argv) {
-    if (argc != 3) {
-        fprintf(stderr, "usage: golden MODEL.q8 GOLDEN.gld\n");
+    if (argc < 3 || argc % 2 == 0) {
+        fprintf(stderr, "usage: golden MODEL.q8 GOLDEN.gld [BAD_BLOB CODE]...\n");
         return 2;
     }
     size_t blob_len = 0, gold_len = 0;
@@ -239,6 +239,26 @@ int main(int argc, char **argv) {
     CODE(mhn_decide(&model, &p, &w, &d), MHN_ERR_NULL);
     printf("network kind %u, n_gt %u\n", (unsigned)info.net_kind, (unsigned)info.n_gt);
     printf("error codes: %d checked\n", codes);
+    /* Blobs that are wrong behind a valid CRC (a header that does not decode, an unknown
+     * observation layout or network kind, dimensions beyond capacity, a quantization
+     * parameter out of range): each refused with its own code, the model left
+     * uninitialized. */
+    int refused = 0;
+    for (int i = 3; i + 1 < argc; i += 2) {
+        size_t n = 0;
+        unsigned char *b = read_file(argv[i], &n);
+        CHECK(b != NULL, "cannot read %s", argv[i]);
+        if (!b) continue;
+        static struct MhnModel m;
+        int want = atoi(argv[i + 1]);
+        int got = mhn_model_init(&m, b, n);
+        CHECK(got == want, "%s: mhn_model_init returned %d, want %d", argv[i], got, want);
+        CHECK(mhn_model_info(&m, &info) == MHN_ERR_UNINITIALIZED, "%s: model left uninitialized",
+              argv[i]);
+        refused++;
+        free(b);
+    }
+    if (refused) printf("bad blobs: %d refused with their codes\n", refused);
     free(blob);
     free(gold);
     if (failures) {
