@@ -92,8 +92,13 @@ pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {
     if n == 0 {
         return 0;
     }
+    // 4n cannot wrap for a real slice, but a caller the compiler cannot see through must not
+    // make `chunks_exact(0)` reachable (its panic would survive the link).
+    let Some(stride4) = n.checked_mul(4) else {
+        return 0;
+    };
     let mut done = 0;
-    for (rows, a) in w.chunks_exact(4 * n).zip(acc.chunks_exact_mut(4)) {
+    for (rows, a) in w.chunks_exact(stride4).zip(acc.chunks_exact_mut(4)) {
         if let [a0, a1, a2, a3] = a {
             // Each chunk is exactly 4n bytes: row r's reads end at r·n + 4·groups ≤ 4n.
             let mut s = [0; 4];

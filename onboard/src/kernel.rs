@@ -20,6 +20,27 @@ pub fn matvec_i8(w: &[u8], x: &[i16], acc: &mut [i32]) {
     matvec_i8_reference(w, x, acc);
 }
 
+/// [`matvec_i8`] for a layer of `R` rows and `C` columns known at compile time, inlined into
+/// its caller so that the kernel is specialized for the shape: the GT-set encoder's small
+/// layers run once per GT, and the generic kernel's per-call set-up (laying out the inputs,
+/// starting each row group) cost as much as their multiply-accumulates. The same sums
+/// (whatever the rows `w`, `x` and `acc` hold beyond the shape is left alone).
+#[inline(always)]
+pub fn matvec_i8_fixed<const R: usize, const C: usize>(w: &[u8], x: &[i16], acc: &mut [i32]) {
+    let (Some(w), Some(x), Some(acc)) = (w.get(..R * C), x.get(..C), acc.get_mut(..R)) else {
+        return;
+    };
+    // Lane words for up to 32 inputs (the encoder's widths), else the general buffer.
+    #[cfg(feature = "dsp")]
+    if C <= 32 {
+        matvec_i8_dsp_body::<16>(w, x, acc);
+    } else {
+        matvec_i8_dsp_body::<{ 2 * (MAX_OBS / 4) }>(w, x, acc);
+    }
+    #[cfg(not(feature = "dsp"))]
+    matvec_i8_reference(w, x, acc);
+}
+
 /// Four rows at a time through the DSP kernel; the rows left over (fewer than four, or all
 /// that follow a short weight slice) through the reference, which thus decides every edge case.
 #[cfg(any(feature = "dsp", test))]
@@ -30,10 +51,17 @@ use crate::config::MAX_OBS;
 #[cfg(any(feature = "dsp", test))]
 #[inline]
 fn matvec_i8_dsp(w: &[u8], x: &[i16], acc: &mut [i32]) {
-    // The activations laid out in lanes once for all the row groups (an input longer than MAX_OBS
-    // widens its first columns; the rest goes through the kernel's scalar tail).
+    matvec_i8_dsp_body::<{ 2 * (MAX_OBS / 4) }>(w, x, acc);
+}
+
+/// [`matvec_i8_dsp`] with a lane buffer of `N` words (2 per 4 inputs).
+#[cfg(any(feature = "dsp", test))]
+#[inline(always)]
+fn matvec_i8_dsp_body<const N: usize>(w: &[u8], x: &[i16], acc: &mut [i32]) {
+    // The activations laid out in lanes once for all the row groups (an input longer than the
+    // buffer holds widens its first columns; the rest goes through the kernel's scalar tail).
     // Left uninitialized: `expand` hands out only the words it writes.
-    let mut buf = [core::mem::MaybeUninit::uninit(); 2 * (MAX_OBS / 4)];
+    let mut buf = [core::mem::MaybeUninit::uninit(); N];
     let xe = onboard_dsp::expand(x, &mut buf);
     let rows = onboard_dsp::matvec4(w, &xe, acc);
     let (Some(w_rest), Some(acc_rest)) = (
@@ -154,6 +182,38 @@ mod tests {
                 matvec_i8_dsp(&w[..cut], &x, &mut got);
                 assert_eq!(got, want, "{rows}×{cols}, {cut} weight bytes");
             }
+        }
+    }
+
+    /// The fixed-shape kernel (its small lane buffer) is the reference on the encoder's shapes,
+    /// on inputs wider than its buffer, and on short slices (then it leaves `acc` alone).
+    #[test]
+    fn fixed_shape_kernel_is_the_reference() {
+        let mut next = xorshift(0x1234_5679);
+        fn both<const R: usize, const C: usize>(w: &[u8], x: &[i16], held: &[i32]) {
+            let (mut want, mut got, mut dsp) = (held.to_vec(), held.to_vec(), held.to_vec());
+            if w.len() >= R * C && x.len() >= C && held.len() >= R {
+                matvec_i8_reference(&w[..R * C], &x[..C], &mut want[..R]);
+            }
+            matvec_i8_fixed::<R, C>(w, x, &mut got);
+            assert_eq!(got, want, "{R}×{C}");
+            if let (Some(w), Some(x), Some(a)) = (w.get(..R * C), x.get(..C), dsp.get_mut(..R)) {
+                matvec_i8_dsp_body::<16>(w, x, a);
+            }
+            assert_eq!(dsp, want, "{R}×{C}, 16 lane words");
+        }
+        for _ in 0..20 {
+            let w: Vec<u8> = (0..24 * 40).map(|_| next() as u8).collect();
+            let x: Vec<i16> = (0..40).map(|_| next() as i16).collect();
+            let held: Vec<i32> = (0..30).map(|_| next() as i32).collect();
+            both::<24, 8>(&w, &x, &held);
+            both::<16, 24>(&w, &x, &held);
+            both::<5, 3>(&w, &x, &held);
+            // 40 inputs: more than 16 lane words hold; the rest through the scalar tail.
+            both::<20, 40>(&w, &x, &held);
+            // Too short a slice: nothing changes.
+            both::<24, 8>(&w[..100], &x, &held);
+            both::<16, 24>(&w, &x[..10], &held);
         }
     }
 

@@ -362,7 +362,12 @@ impl Requant {
         let (Some(acc), Some(out)) = (acc.get_mut(..rows), out.get_mut(..rows)) else {
             return;
         };
-        crate::kernel::matvec_i8(w, x, acc);
+        // The default encoder's shapes (8 -> 24 -> 16) through kernels specialized for them.
+        match (rows, x.len()) {
+            (24, 8) => crate::kernel::matvec_i8_fixed::<24, 8>(w, x, acc),
+            (16, 24) => crate::kernel::matvec_i8_fixed::<16, 24>(w, x, acc),
+            _ => crate::kernel::matvec_i8(w, x, acc),
+        }
         if self.fast {
             for (((((o, &a), &b), &m), &nudge), &shr) in out
                 .iter_mut()
