@@ -5,6 +5,7 @@ use host_sim::model::FloatPolicy;
 use host_sim::scenario::Scenario;
 use onboard::blob::Method;
 use onboard::obs::ObsLayout;
+pub use trainer::quantize::QuantSetActor;
 use trainer::quantize::{quantize_policy, QuantPolicy, QuantSetPolicy};
 
 /// A scenario by built-in name with overrides.

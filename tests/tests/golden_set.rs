@@ -48,9 +48,11 @@ fn check(
     let mut rng = XorShift(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
     for i in 0..400 {
         let k = i % (k_max + 1);
+        // Every third round of K values is wild, so that every K meets them.
+        let wild = (i / (k_max + 1)).is_multiple_of(3) || i.is_multiple_of(5);
         let o: Vec<f32> = (0..d.global() + 6 * k)
             .map(|_| {
-                if i % 3 == 0 {
+                if wild {
                     rng.wild(-2.0, 12.0)
                 } else {
                     rng.range(-1.0, 6.0)
@@ -58,6 +60,18 @@ fn check(
             })
             .collect();
         inputs.push((i % d.base.n_uav, o));
+    }
+    // Lengths `decide` never produces: shorter than the global part, a partial GT, more GTs
+    // than K_max (onboard and golden both read the first K_max).
+    for len in [
+        0,
+        3,
+        d.global() - 1,
+        d.global() + 3,
+        d.global() + 6 * (k_max + 3),
+    ] {
+        let o: Vec<f32> = (0..len).map(|_| rng.range(-1.0, 6.0)).collect();
+        inputs.push((0, o));
     }
     for (u, o) in &inputs {
         let a = if q.actors.len() == 1 { 0 } else { *u };
@@ -201,6 +215,8 @@ fn bad_set_blobs_are_refused_by_value() {
         with(&|h| h.method = Method::LstmMappo),
         BlobError::BadHeader
     );
+    // Neither one shared actor nor one per UAV (U = 2).
+    assert_eq!(with(&|h| h.n_actors = 3), BlobError::BadDims);
     // The payload no longer matches a header with another width.
     assert_eq!(with(&|h| h.embed = 9), BlobError::BadLength);
     for (name, e) in [
@@ -225,10 +241,52 @@ fn bad_set_blobs_are_refused_by_value() {
         QModel::new(bad.to_blob()).map(|_| ()).unwrap_err(),
         BlobError::BadQuantParams
     );
-    let mut bad = q.clone();
-    bad.actors[0].s_ctx = f32::NAN;
-    assert_eq!(
-        QModel::new(bad.to_blob()).map(|_| ()).unwrap_err(),
-        BlobError::BadQuantParams
-    );
+    // Every other quantization rule of the validator, each behind a valid CRC.
+    type Fault<'a> = (&'a str, &'a dyn Fn(&mut cross_crate_tests::QuantSetActor));
+    let faults: [Fault; 7] = [
+        ("s_ctx NaN", &|a| a.s_ctx = f32::NAN),
+        ("deq_sch 0", &|a| a.deq_sch = 0.0),
+        ("deq_sch negative", &|a| a.deq_sch = -1e-6),
+        ("a negative multiplier", &|a| a.layers[0].m[1] = -1),
+        ("a head scale NaN", &|a| a.head_deq[2] = f32::NAN),
+        ("kappa infinite", &|a| a.kappa[1] = f32::INFINITY),
+        // A bias beyond the row's headroom: some int16 input would leave i32.
+        ("sums beyond i32", &|a| a.layers[2].b[0] = i32::MAX),
+    ];
+    for (what, f) in faults {
+        let mut bad = q.clone();
+        f(&mut bad.actors[0]);
+        assert_eq!(
+            QModel::new(bad.to_blob()).map(|_| ()).unwrap_err(),
+            BlobError::BadQuantParams,
+            "{what}"
+        );
+    }
+}
+
+/// Calibrated at K = 20, a K_max = 40 model still follows its f32 network at K = 40 and K = 7
+/// (the blob serves any K up to K_max, and its scales come from one K's rollouts).
+#[test]
+fn int8_set_decisions_follow_the_f32_network_at_other_k() {
+    let s = scenario("paper-k20-a1000", &["layout=random"]);
+    let (fp, _, blob) = set_model(&s, Method::MaHeadNet, 64, 24, 16, 40, false, 9);
+    let m = QModel::new(&blob).unwrap();
+    for k in ["K=40", "K=7"] {
+        let at = scenario("paper-k20-a1000", &["layout=random", k]);
+        let p = at.onboard_params();
+        let (mut same, mut total) = (0, 0);
+        for v in rollout_views(&at, "wi-lyap", 2, 300, 9).unwrap() {
+            let u = usize::from(v.id);
+            let f = decide::<_, rand_chacha::ChaCha8Rng>(&fp.actor(u), &v, &p, Selection::Greedy);
+            let i = decide::<_, rand_chacha::ChaCha8Rng>(&m.actor(u), &v, &p, Selection::Greedy);
+            same += usize::from(f.unwrap().decision == i.unwrap().decision);
+            total += 1;
+        }
+        let share = same as f64 / total as f64;
+        assert!(
+            share > 0.9,
+            "{k}: int8 and f32 agree on {same} of {total} decisions"
+        );
+        eprintln!("{k}: int8 and f32 agree on {same} of {total} decisions");
+    }
 }

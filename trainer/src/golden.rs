@@ -200,10 +200,9 @@ pub fn set_forward(q: &QuantSetActor, d: &SetDims, obs: &[f32]) -> SetGoldenOut 
         .collect();
     ctx.extend((0..e_w).map(|i| emb.iter().map(|e| e[i]).max().unwrap_or(0).max(0)));
     let inv_ctx = 1.0f32 / q.s_ctx;
+    // Entries past a short observation read as 0, as onboard reads them.
     ctx.extend(
-        obs[..d.global()]
-            .iter()
-            .map(|&v| quantize_golden(v, inv_ctx)),
+        (0..d.global()).map(|i| quantize_golden(obs.get(i).copied().unwrap_or(0.0), inv_ctx)),
     );
     put16(&mut bytes, &ctx);
     let c = dense(&lc.w, &lc.b, &lc.m, &lc.shift, &ctx);

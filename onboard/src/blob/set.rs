@@ -223,14 +223,15 @@ pub(super) fn decode(header_bytes: &[u8]) -> Result<(Header, SetDims, SetLayout)
     Ok((h.common(), d, layout))
 }
 
-/// The quantization parameters of one set section: scales finite and positive, κ finite,
-/// multipliers ≥ 0 and shifts in [−31, 30] for the four requantized layers, every row's sums
-/// inside i32 ([`sums_fit`]), the head's and the dot product's dequantization finite.
+/// The quantization parameters of one set section: scales (s_in, s_ctx, deq_sch) finite and
+/// positive, κ finite, multipliers ≥ 0 and shifts in [−31, 30] for the four requantized
+/// layers, every row's sums inside i32 ([`sums_fit`]), the head's dequantization finite.
 pub(super) fn check_section(l: &SetLayout, s: &[u8]) -> Result<(), BlobError> {
     let positive = |v: f32| v.is_finite() && v > 0.0 && (1.0 / v).is_finite();
+    // deq_sch = s_ctx s_q > 0: zero would tie every GT's logit, a negative value invert them.
     let ok = positive(rd_f32(s, set_prelude::S_IN))
         && positive(rd_f32(s, set_prelude::S_CTX))
-        && rd_f32(s, set_prelude::DEQ_SCH).is_finite()
+        && positive(rd_f32(s, set_prelude::DEQ_SCH))
         && (0..3).all(|i| rd_f32(s, set_prelude::KAPPA + 4 * i).is_finite());
     if !ok {
         return Err(BlobError::BadQuantParams);

@@ -153,8 +153,13 @@ fn validate(bytes: &[u8]) -> Result<(Header, NetLayout, (usize, usize)), BlobErr
     {
         return Err(BlobError::BadDims);
     }
+    // One actor shared by every UAV, or one per UAV: any other count would leave some UAV
+    // flying another's section.
     let n_actors = usize::from(header.n_actors);
-    if n_actors == 0 || n_actors > MAX_UAV {
+    if n_actors == 0
+        || n_actors > MAX_UAV
+        || (n_actors != 1 && n_actors != usize::from(header.n_uav))
+    {
         return Err(BlobError::BadDims);
     }
     let start = PREFIX_LEN + hl;
