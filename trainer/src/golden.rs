@@ -62,8 +62,8 @@ fn requantize(acc: i32, m: i32, shift: i32) -> i32 {
     shift_round(high_mul(x, m), right)
 }
 
-/// A hidden layer with ReLU: clamp(requantize(b + Σ w x), 0, 32767), the sum in i64.
-fn dense(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i16]) -> Vec<i16> {
+/// b + Σ w x per row (`x.len()` columns), summed in i64.
+fn sums(w: &[i8], b: &[i32], x: &[i16]) -> Vec<i32> {
     let n = x.len();
     (0..b.len())
         .map(|o| {
@@ -71,10 +71,23 @@ fn dense(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i16]) -> Vec<i16> {
             for i in 0..n {
                 acc += i64::from(w[o * n + i]) * i64::from(x[i]);
             }
-            let acc = i32::try_from(acc).expect("a validated blob keeps every sum inside i32");
-            requantize(acc, m[o], sh[o]).clamp(0, 32767) as i16
+            i32::try_from(acc).expect("a validated blob keeps every sum inside i32")
         })
         .collect()
+}
+
+/// A requantized layer: clamp(requantize(b + Σ w x), lo, 32767); `lo` = 0 is the ReLU.
+fn requantized(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i16], lo: i32) -> Vec<i16> {
+    sums(w, b, x)
+        .into_iter()
+        .enumerate()
+        .map(|(o, acc)| requantize(acc, m[o], sh[o]).clamp(lo, 32767) as i16)
+        .collect()
+}
+
+/// A hidden layer with ReLU: clamp(requantize(b + Σ w x), 0, 32767), the sum in i64.
+fn dense(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i16]) -> Vec<i16> {
+    requantized(w, b, m, sh, x, 0)
 }
 
 /// The golden quantized forward pass of actor `q` with shape `dims` on `obs`.
@@ -93,16 +106,7 @@ pub fn forward(q: &QuantActor, dims: &Dims, obs: &[f32]) -> GoldenOut {
         .collect();
     let h1 = dense(&q.l1.w, &q.l1.b, &q.l1.m, &q.l1.shift, &x);
     let h2 = dense(&q.l2.w, &q.l2.b, &q.l2.m, &q.l2.shift, &h1);
-    let h = dims.hidden;
-    let acc3: Vec<i32> = (0..q.b3.len())
-        .map(|o| {
-            let mut acc = i64::from(q.b3[o]);
-            for i in 0..h {
-                acc += i64::from(q.w3[o * h + i]) * i64::from(h2[i]);
-            }
-            i32::try_from(acc).expect("a validated blob keeps every sum inside i32")
-        })
-        .collect();
+    let acc3 = sums(&q.w3, &q.b3, &h2[..dims.hidden]);
     let logits = acc3
         .iter()
         .zip(&q.deq3)
@@ -139,17 +143,7 @@ pub struct SetGoldenOut {
 
 /// A layer without ReLU: clamp(requantize(b + Σ w x), −32768, 32767).
 fn dense_linear(w: &[i8], b: &[i32], m: &[i32], sh: &[i32], x: &[i16]) -> Vec<i16> {
-    let n = x.len();
-    (0..b.len())
-        .map(|o| {
-            let mut acc = i64::from(b[o]);
-            for i in 0..n {
-                acc += i64::from(w[o * n + i]) * i64::from(x[i]);
-            }
-            let acc = i32::try_from(acc).expect("a validated blob keeps every sum inside i32");
-            requantize(acc, m[o], sh[o]).clamp(-32768, 32767) as i16
-        })
-        .collect()
+    requantized(w, b, m, sh, x, -32768)
 }
 
 fn quantize_golden(v: f32, inv: f32) -> i16 {
@@ -219,13 +213,7 @@ pub fn set_forward(q: &QuantSetActor, d: &SetDims, obs: &[f32]) -> SetGoldenOut 
         bytes.extend(acc.to_le_bytes());
         logits.push(acc as f32 * q.deq_sch);
     }
-    let h = c.len();
-    for o in 0..q.head_b.len() {
-        let mut acc = i64::from(q.head_b[o]);
-        for i in 0..h {
-            acc += i64::from(q.head_w[o * h + i]) * i64::from(c[i]);
-        }
-        let acc = i32::try_from(acc).expect("a validated blob keeps every sum inside i32");
+    for (o, acc) in sums(&q.head_w, &q.head_b, &c).into_iter().enumerate() {
         bytes.extend(acc.to_le_bytes());
         logits.push(acc as f32 * q.head_deq[o]);
     }
