@@ -110,8 +110,8 @@ check() {
     stack=$(sed -n 's/.*decide() \([0-9]*\) bytes.*the view \([0-9]*\) bytes.*/\1 \2/p' "$log" | awk '{ print $1 + $2 }')
     flash=$(awk '/^flash:/ { print $2 }' "$fw/flash-$label.txt")
     echo "budgets: decision ${insn:-unmeasured} <= $budget instructions, decide() stack + view $stack <= 32768 bytes, flash $flash <= 262144 bytes"
-    # FW_BUDGETS=report prints the budgets without failing (CI, until the per-GT kernels meet
-    # the instruction budget: docs/performance.md); the stack and flash budgets always hold.
+    # FW_BUDGETS=report prints the budgets without failing (for trying a change that is
+    # over); CI enforces them. The stack and flash budgets always hold.
     if [ -n "$insn" ] && [ "$insn" -gt "$budget" ]; then
       if [ "${FW_BUDGETS:-enforce}" = report ]; then echo "note: over the instruction budget (reported, not enforced)"
       else echo "error: over the instruction budget" >&2; exit 1; fi

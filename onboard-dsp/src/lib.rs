@@ -14,13 +14,14 @@
 //! columns per loop turn. Elsewhere the same lanes are multiplied in portable code; the
 //! columns past the last group of four always are.
 //!
-//! **Invariants** (what makes the four `unsafe` blocks sound and the results exact):
+//! **Invariants** (what makes the five `unsafe` blocks sound and the results exact):
 //! - [`expand`] hands out only the prefix of its (possibly uninitialized) buffer that it wrote;
 //! - the assembly reads only the lane words `[..2·groups]` and, of a chunk of exactly 4n
 //!   weight bytes, `[r·n ..][..4·groups]` for r < 4, where `1 ≤ groups`, `2·groups` ≤ the
 //!   lane words and `4·groups ≤ n` hold by construction ([`Expanded::groups`],
-//!   `chunks_exact`); it writes only its register operands and the condition flags, never
-//!   memory;
+//!   `chunks_exact`); [`dot4_lanes_fixed`]'s reads the same ranges with n = STRIDE and
+//!   groups = GROUPS, after checking those bounds on the slices it is given; both write only
+//!   their register operands and the condition flags, never memory;
 //! - word loads may be unaligned: ARMv7-M performs unaligned `LDR` unless `CCR.UNALIGN_TRP`
 //!   is set (reset value: clear) — the same assumption the compiler makes for these targets;
 //!   `LDRD` needs word alignment, which `[u32]` guarantees;
@@ -52,9 +53,11 @@ impl<'a> Expanded<'a> {
     }
 }
 
-/// One int16 lane pair (`lo` in bits 0–15, `hi` in bits 16–31).
-#[inline]
-fn lanes(lo: i16, hi: i16) -> u32 {
+/// One int16 lane pair (`lo` in bits 0–15, `hi` in bits 16–31): with `lo` = input 4g + j and
+/// `hi` = input 4g + j + 2 (j = 0, 1), word 2g + j of [`expand`]'s layout, for a caller that
+/// produces activations four at a time and lays them out as it goes ([`dot4_lanes_fixed`]).
+#[inline(always)]
+pub fn lanes(lo: i16, hi: i16) -> u32 {
     u32::from(lo as u16) | (u32::from(hi as u16) << 16)
 }
 
@@ -116,6 +119,105 @@ pub fn matvec4(w: &[u8], xe: &Expanded<'_>, acc: &mut [i32]) -> usize {
     done
 }
 
+/// `init[r] + Σ_{i < 4·GROUPS} w[r·STRIDE + i]·x[i]` (modulo 2³²) for the four rows r < 4 of
+/// `w` (row r at `r·STRIDE`), where `words[..2·GROUPS]` hold the inputs in [`expand`]'s layout
+/// (built with [`lanes`]): one row group of [`matvec4`] for a shape known at compile time,
+/// for a caller whose layer is small and runs many times (the GT-set network's per-GT
+/// encoder), which keeps its activations in lanes and starts the sums from the biases. On ARM
+/// the loop is unrolled and the rows' offsets are immediates, so the kernel holds 10 registers
+/// and leaves the caller's loop its own (around [`matvec4`]'s loop, with 13 registers taken,
+/// the encoder spilled more instructions than it multiplied).
+///
+/// `None` unless 1 ≤ GROUPS, 4·GROUPS ≤ STRIDE, 3·STRIDE < 4096 (an immediate offset),
+/// `2·GROUPS ≤ words.len()` and `3·STRIDE + 4·GROUPS ≤ w.len()` (the bounds the loop reads
+/// within).
+#[inline(always)]
+pub fn dot4_lanes_fixed<const STRIDE: usize, const GROUPS: usize>(
+    w: &[u8],
+    words: &[u32],
+    init: [i32; 4],
+) -> Option<[i32; 4]> {
+    let span = GROUPS.checked_mul(4)?;
+    let rows3 = STRIDE.checked_mul(3)?;
+    let fits = GROUPS >= 1
+        && span <= STRIDE
+        && rows3 < 4096
+        && GROUPS.checked_mul(2)? <= words.len()
+        && rows3.checked_add(span)? <= w.len();
+    fits.then(|| lanes_dot4_fixed::<STRIDE, GROUPS>(w, words, init))
+}
+
+/// [`dot4_lanes_fixed`] past its checks (portable: the general loop).
+#[cfg(not(target_arch = "arm"))]
+#[inline(always)]
+fn lanes_dot4_fixed<const STRIDE: usize, const GROUPS: usize>(
+    w: &[u8],
+    words: &[u32],
+    init: [i32; 4],
+) -> [i32; 4] {
+    lanes_dot4(w, STRIDE, words, GROUPS, init)
+}
+
+/// [`dot4_lanes_fixed`] past its checks (ARM: `GROUPS` half-turns unrolled, immediate row
+/// offsets).
+#[cfg(target_arch = "arm")]
+#[inline(always)]
+fn lanes_dot4_fixed<const STRIDE: usize, const GROUPS: usize>(
+    w: &[u8],
+    words: &[u32],
+    init: [i32; 4],
+) -> [i32; 4] {
+    use core::arch::asm;
+    let [mut a0, mut a1, mut a2, mut a3] = init;
+    // SAFETY: see the crate invariants; the caller checked 1 ≤ GROUPS, 4·GROUPS ≤ STRIDE,
+    // 2·GROUPS ≤ words.len() and 3·STRIDE + 4·GROUPS ≤ w.len(). Half-turn g (g < GROUPS)
+    // reads lane words 2g and 2g + 1 (LDRD, word-aligned as `[u32]` is) and word g of each
+    // row: bytes r·STRIDE + 4g .. + 4 for r < 4, the last ending at 3·STRIDE + 4·GROUPS.
+    unsafe {
+        asm!(
+            ".rept {groups}",
+            "ldrd {xe}, {xo}, [{xp}], #8",
+            "ldr {t}, [{w0}, #{s1}]",
+            "sxtb16 {u}, {t}",
+            "smlad {a1}, {u}, {xe}, {a1}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a1}, {u}, {xo}, {a1}",
+            "ldr {t}, [{w0}, #{s2}]",
+            "sxtb16 {u}, {t}",
+            "smlad {a2}, {u}, {xe}, {a2}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a2}, {u}, {xo}, {a2}",
+            "ldr {t}, [{w0}, #{s3}]",
+            "sxtb16 {u}, {t}",
+            "smlad {a3}, {u}, {xe}, {a3}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a3}, {u}, {xo}, {a3}",
+            "ldr {t}, [{w0}], #4",
+            "sxtb16 {u}, {t}",
+            "smlad {a0}, {u}, {xe}, {a0}",
+            "sxtb16 {u}, {t}, ror #8",
+            "smlad {a0}, {u}, {xo}, {a0}",
+            ".endr",
+            groups = const GROUPS,
+            s1 = const STRIDE,
+            s2 = const 2 * STRIDE,
+            s3 = const 3 * STRIDE,
+            xp = inout(reg) words.as_ptr() => _,
+            w0 = inout(reg) w.as_ptr() => _,
+            a0 = inout(reg) a0,
+            a1 = inout(reg) a1,
+            a2 = inout(reg) a2,
+            a3 = inout(reg) a3,
+            xe = out(reg) _,
+            xo = out(reg) _,
+            t = out(reg) _,
+            u = out(reg) _,
+            options(nostack, readonly, pure),
+        );
+    }
+    [a0, a1, a2, a3]
+}
+
 /// The scalar reference: one multiply-accumulate per term, over columns `from..` of the first
 /// four rows of `w` that it holds completely (row r is `w[r·stride..][..stride]`), against
 /// `x[from..]`.
@@ -143,7 +245,7 @@ fn dot4_add(w: &[u8], stride: usize, x: &[i16], from: usize, init: [i32; 4]) -> 
 /// lane pairs; the caller guarantees the bounds of the invariants (`1 ≤ groups`,
 /// `2·groups ≤ words.len()`, `3·stride + 4·groups ≤ w.len()`).
 #[cfg(not(target_arch = "arm"))]
-#[inline]
+#[inline(always)]
 fn lanes_dot4(w: &[u8], stride: usize, words: &[u32], groups: usize, init: [i32; 4]) -> [i32; 4] {
     let lo = |v: u32| i32::from(v as u16 as i16);
     let hi = |v: u32| i32::from((v >> 16) as u16 as i16);
@@ -195,7 +297,7 @@ macro_rules! half_turn {
     };
 }
 #[cfg(target_arch = "arm")]
-#[inline]
+#[inline(always)]
 fn lanes_dot4(w: &[u8], stride: usize, words: &[u32], groups: usize, init: [i32; 4]) -> [i32; 4] {
     use core::arch::asm;
     let [mut a0, mut a1, mut a2, mut a3] = init;
@@ -281,6 +383,61 @@ mod tests {
         let xe = expand(&x, &mut buf);
         assert_eq!(matvec4(&w[..19], &xe, &mut acc), 0);
         assert_eq!(matvec4(&w, &xe, &mut acc[..3]), 0);
+    }
+
+    /// One row group from lanes built by hand, with the sums starting at `init`; every bound
+    /// the loop relies on refused.
+    #[test]
+    fn dot4_lanes_fixed_by_hand() {
+        // Four rows of 8 weights (stride 10: two spare bytes per row), x = 1..=8.
+        let w: [u8; 40] = core::array::from_fn(|i| ((i % 10) as i8 - (i / 10) as i8) as u8);
+        let x: [i16; 8] = core::array::from_fn(|i| i as i16 + 1);
+        let words = [
+            lanes(x[0], x[2]),
+            lanes(x[1], x[3]),
+            lanes(x[4], x[6]),
+            lanes(x[5], x[7]),
+        ];
+        assert_eq!(words[0], 0x0003_0001);
+        let init = [100, -5, 0, i32::MAX];
+        let got = dot4_lanes_fixed::<10, 2>(&w, &words, init).unwrap();
+        for r in 0..4 {
+            // Row r is (j − r) for j = 0..8: Σ (j − r)(j + 1).
+            let want = (0..8).map(|j| (j - r as i32) * (j + 1)).sum::<i32>();
+            assert_eq!(got[r], init[r].wrapping_add(want), "row {r}");
+        }
+        // One group: row 1's first four weights (−1, 0, 1, 2) against (1, 2, 3, 4).
+        assert_eq!(
+            dot4_lanes_fixed::<10, 1>(&w, &words, init).map(|s| s[1]),
+            Some(-5 + (-1 + 3 + 2 * 4))
+        );
+        // The exact bound passes (the last row's 8 bytes end at 3·10 + 8 = 38), one less not.
+        assert_eq!(dot4_lanes_fixed::<10, 2>(&w[..38], &words, init), Some(got));
+        assert_eq!(
+            dot4_lanes_fixed::<10, 2>(&w[..37], &words, init),
+            None,
+            "last row short"
+        );
+        assert_eq!(
+            dot4_lanes_fixed::<7, 2>(&w, &words, init),
+            None,
+            "stride below 8"
+        );
+        assert_eq!(
+            dot4_lanes_fixed::<10, 2>(&w, &words[..3], init),
+            None,
+            "lanes short"
+        );
+        assert_eq!(
+            dot4_lanes_fixed::<10, 0>(&w, &words, init),
+            None,
+            "no group"
+        );
+        assert_eq!(
+            dot4_lanes_fixed::<2000, 2>(&[0; 6100], &words, init),
+            None,
+            "offset"
+        );
     }
 
     /// Every group-count parity and tail length against the scalar sums, with a lane buffer

@@ -126,7 +126,7 @@ pub fn gt_inputs(obs: &[f32], n_uav: usize, k: usize, x: &mut [f32; SET_GT_INPUT
         *v = obs.get(base + i).copied().unwrap_or(0.0);
     }
     let (gx, gy) = (x[0], x[1]);
-    x[6] = sqrt_f32(gx * gx + gy * gy).min(FAR);
+    x[6] = at_most(sqrt_f32(gx * gx + gy * gy), FAR);
     let mut near = FAR;
     for j in 0..slots {
         let n = OWN_FEATURES + 4 * j;
@@ -134,10 +134,23 @@ pub fn gt_inputs(obs: &[f32], n_uav: usize, k: usize, x: &mut [f32; SET_GT_INPUT
         if present {
             let dx = gx - obs.get(n).copied().unwrap_or(0.0);
             let dy = gy - obs.get(n + 1).copied().unwrap_or(0.0);
-            near = near.min(sqrt_f32(dx * dx + dy * dy));
+            near = at_most(sqrt_f32(dx * dx + dy * dy), near);
         }
     }
     x[7] = near;
+}
+
+/// `v.min(bound)` for a `bound` that is not NaN: `bound` for a NaN `v`, as `f32::min` gives.
+/// A compare and a select on Cortex-M4F, where `f32::min` is a call to `fminf` (twice per GT
+/// here). Zeros of both signs never meet: the values are square roots of sums of squares
+/// (+0 or more) and the bounds positive or such a root.
+#[inline]
+fn at_most(v: f32, bound: f32) -> f32 {
+    if v < bound {
+        v
+    } else {
+        bound
+    }
 }
 
 /// An f32 GT-set actor over borrowed weight slices (layers as in [`SetDims::lengths`]).

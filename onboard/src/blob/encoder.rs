@@ -10,9 +10,9 @@
 //! Two formulations of the same integers:
 //! - **per layer** ([`EncoderLayer::apply`]): the layer kernel (`crate::kernel`), then the
 //!   requantization of its accumulators; every shape, every shift;
-//! - **fused** ([`Encoder::run`] with the `dsp` feature, when both widths are multiples of 4
-//!   and every channel takes the one-product form): four output channels at a time through
-//!   `onboard_dsp::dot4_lanes`, their sums started at the biases and requantized from
+//! - **fused** ([`Encoder::run`] with the `dsp` feature, when H₁ is 8, 16, 24 or 32, E a
+//!   multiple of 4 and every channel takes the one-product form): four output channels at a
+//!   time through `onboard_dsp::dot4_lanes_fixed`, their sums started at the biases and requantized from
 //!   registers, and h_k laid out in int16 lane pairs as it is produced, so that the second
 //!   layer reads its inputs without a layout pass, a call or per-row-group set-up (on
 //!   Cortex-M4 these cost as much as the encoder's multiply-accumulates: 2 535 instructions

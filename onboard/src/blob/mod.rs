@@ -47,6 +47,7 @@ use crate::obs::ObsLayout;
 use crate::quant::{quantize, requantize_relu};
 use serde::{Deserialize, Serialize};
 
+mod encoder;
 mod set;
 mod view;
 pub use set::{

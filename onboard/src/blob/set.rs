@@ -34,10 +34,10 @@
 //! permutation-equivariant in the GTs and equal on every target. The validator applies version
 //! 3's rules to every layer (shifts, multipliers, finite scales, sums inside i32).
 
+use super::encoder::{dot_lanes, lane_words, pack_lanes, EmbedLanes, Encoder, Scratch};
 use super::view::{le_i32, rd_f32, rd_i32, sums_fit};
 use super::*;
 use crate::config::{GT_FEATURES, MAX_GT};
-use crate::quant::ReluRequant;
 use crate::setnet::{
     check_set_dims, gt_inputs, gts_in, SetDims, MAX_CONTEXT_IN, MAX_EMBED, MAX_SET_HIDDEN,
     SET_GT_INPUTS,
@@ -313,87 +313,6 @@ impl Probe for CrcProbe {
     }
 }
 
-/// The requantization of one encoder layer, its constants read out of the blob's bytes into
-/// aligned words once per decision: the encoder runs K times, and reading them per GT cost
-/// more than its multiply-accumulates. Channels with a right shift e ≥ 2 (every encoder
-/// channel of the trained models) take [`ReluRequant`]'s one-product form, the others
-/// [`requantize_relu`] (`fast` false).
-struct Requant {
-    /// Bias, Q31 multiplier, the nudge 2^(e−2) and e − 1 of each channel.
-    b: [i32; MAX_SET_HIDDEN],
-    m: [i32; MAX_SET_HIDDEN],
-    nudge: [i32; MAX_SET_HIDDEN],
-    shr: [u32; MAX_SET_HIDDEN],
-    /// The shifts as stored, for the other channels.
-    shift: [i32; MAX_SET_HIDDEN],
-    rows: usize,
-    fast: bool,
-}
-
-// The encoder's layers have at most this many outputs (H₁ and E).
-const _: () = assert!(MAX_SET_HIDDEN >= MAX_EMBED);
-
-impl Requant {
-    fn of(s: &[u8], at: &LayerAt) -> Requant {
-        let mut r = Requant {
-            b: [0; MAX_SET_HIDDEN],
-            m: [0; MAX_SET_HIDDEN],
-            nudge: [0; MAX_SET_HIDDEN],
-            shr: [0; MAX_SET_HIDDEN],
-            shift: [0; MAX_SET_HIDDEN],
-            rows: at.rows.min(MAX_SET_HIDDEN),
-            fast: true,
-        };
-        for i in 0..r.rows {
-            r.b[i] = rd_i32(s, at.b() + 4 * i);
-            r.m[i] = rd_i32(s, at.m() + 4 * i);
-            r.shift[i] = rd_i32(s, at.sh() + 4 * i);
-            match ReluRequant::new(r.m[i], r.shift[i]).right_shift() {
-                Some((nudge, shr)) => (r.nudge[i], r.shr[i]) = (nudge, shr),
-                None => r.fast = false,
-            }
-        }
-        r
-    }
-
-    /// out = ReLU(requantize(b + W x)) for the layer's weights `w`.
-    #[inline]
-    fn apply(&self, w: &[u8], x: &[i16], out: &mut [i16], acc: &mut [i32]) {
-        let rows = self.rows.min(out.len()).min(acc.len());
-        let (Some(acc), Some(out)) = (acc.get_mut(..rows), out.get_mut(..rows)) else {
-            return;
-        };
-        // The default encoder's shapes (8 -> 24 -> 16) through kernels specialized for them.
-        match (rows, x.len()) {
-            (24, 8) => crate::kernel::matvec_i8_fixed::<24, 8>(w, x, acc),
-            (16, 24) => crate::kernel::matvec_i8_fixed::<16, 24>(w, x, acc),
-            _ => crate::kernel::matvec_i8(w, x, acc),
-        }
-        if self.fast {
-            for (((((o, &a), &b), &m), &nudge), &shr) in out
-                .iter_mut()
-                .zip(acc.iter())
-                .zip(&self.b)
-                .zip(&self.m)
-                .zip(&self.nudge)
-                .zip(&self.shr)
-            {
-                *o = ReluRequant::right(b.wrapping_add(a), m, nudge, shr);
-            }
-        } else {
-            for ((((o, &a), &b), &m), &sh) in out
-                .iter_mut()
-                .zip(acc.iter())
-                .zip(&self.b)
-                .zip(&self.m)
-                .zip(&self.shift)
-            {
-                *o = requantize_relu(b.wrapping_add(a), m, sh);
-            }
-        }
-    }
-}
-
 /// A set actor section, validated.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct SetSection<'a> {
@@ -463,21 +382,26 @@ impl SetSection<'_> {
         let mut acc = [0i32; MAX_HIDDEN];
         // The encoder's requantization parameters, read out of the blob once, not per GT.
         let [w0, w1, ..] = self.layout.layers;
-        let enc = [Requant::of(self.s, &w0), Requant::of(self.s, &w1)];
-        // Every GT's embedding, kept for the dot products (K·E int16: 8 KiB at most).
-        let mut emb = [0i16; MAX_GT * MAX_EMBED];
+        let enc = Encoder::new(self.s, &w0, &w1);
+        let mut scratch = Scratch::default();
+        // Every GT's embedding in lane pairs, kept for the dot products (8 KiB at most), in a
+        // `heapless::Vec`: its storage is not cleared (clearing 8 KiB cost more than the
+        // encoder of a GT), and each GT's row is pushed whole (aligned word moves).
+        let mut emb: heapless::Vec<EmbedLanes, MAX_GT> = heapless::Vec::new();
         let mut sum = [0u32; MAX_EMBED];
         let mut ctx_in = [0i16; MAX_CONTEXT_IN];
         let mut h = [0i16; MAX_SET_HIDDEN];
-        for (k, e) in emb.chunks_exact_mut(e_w.max(1)).take(n).enumerate() {
+        let mut e_k = [0i16; MAX_EMBED];
+        let mut el: EmbedLanes = [0; MAX_EMBED / 2];
+        for k in 0..n {
+            let e = &mut e_k[..e_w];
             let mut xf = [0.0f32; SET_GT_INPUTS];
             gt_inputs(obs, d.base.n_uav, k, &mut xf);
             let mut x = [0i16; SET_GT_INPUTS];
             for (q, &v) in x.iter_mut().zip(&xf) {
                 *q = quantize(v, inv_in);
             }
-            enc[0].apply(self.part(w0.w, w0.b()), &x, &mut h[..h1], &mut acc);
-            enc[1].apply(self.part(w1.w, w1.b()), &h[..h1], e, &mut acc);
+            enc.run(&x, &mut h[..h1], e, &mut el, &mut scratch);
             probe.i16s(&x);
             probe.i16s(&h[..h1]);
             probe.i16s(e);
@@ -487,6 +411,8 @@ impl SetSection<'_> {
                 *s = s.wrapping_add(v as u32);
                 *m = (*m).max(v);
             }
+            // n ≤ K_max ≤ MAX_GT GTs: never full.
+            let _ = emb.push(el);
         }
         if let Some(nz) = NonZeroU32::new(n as u32) {
             let half = n as u32 / 2;
@@ -508,13 +434,20 @@ impl SetSection<'_> {
         self.layer(3, &c[..c_w], &mut q[..e_w], false, &mut acc);
         probe.i16s(&q[..e_w]);
         let deq_sch = rd_f32(s, set_prelude::DEQ_SCH);
-        for (logit, e) in out.iter_mut().zip(emb.chunks_exact(e_w.max(1)).take(n)) {
-            let acc = e
-                .iter()
-                .zip(&q[..e_w])
-                .fold(0i64, |a, (&x, &y)| a + i64::from(x) * i64::from(y));
+        let mut ql: EmbedLanes = [0; MAX_EMBED / 2];
+        pack_lanes(&q[..e_w], &mut ql);
+        for (logit, e) in out.iter_mut().zip(&emb) {
+            let acc = dot_lanes(e, &ql, lane_words(e_w));
             probe.i64(acc);
-            *logit = acc as f32 * deq_sch;
+            // An i64 to f32 conversion is a library call on Cortex-M4F; a sum that fits i32
+            // (nearly all) converts in one instruction to the same value (both round to
+            // nearest, ties to even). `black_box` keeps the compiler from merging the two
+            // conversions back into the library call (it knows they agree).
+            let v = match i32::try_from(acc) {
+                Ok(a) => core::hint::black_box(a) as f32,
+                Err(_) => acc as f32,
+            };
+            *logit = v * deq_sch;
         }
         // "No GT", trajectory, interval and gates from the context, after the K GT logits.
         let head = self.layout.layers[4];
