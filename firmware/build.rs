@@ -1,14 +1,24 @@
-//! Copies the model blob and golden vectors into OUT_DIR for `include_bytes!`, and the linker
-//! script into the link search path. Paths come from ONBOARD_FW_MODEL / ONBOARD_FW_GOLDEN
-//! (written by `scripts/firmware-check.sh`).
+//! Copies the model blob and golden vectors into OUT_DIR for `include_bytes!`, and the board's
+//! memory map (memory-mps2.x or memory-f405.x, as memory.x) into the link search path. Paths
+//! come from ONBOARD_FW_MODEL / ONBOARD_FW_GOLDEN (written by `scripts/firmware-check.sh`).
 use std::path::PathBuf;
 
 fn main() {
     let out = PathBuf::from(std::env::var("OUT_DIR").unwrap());
     let here = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
-    std::fs::copy(here.join("memory.x"), out.join("memory.x")).unwrap();
+    // The board's memory map, as the `memory.x` cortex-m-rt's link.x includes: the
+    // MPS2-AN386's, or the STM32F405's (feature `board-f405`). Neither file is named
+    // memory.x in the crate: the linker looks in its working directory (this crate) before
+    // the search path, so a memory.x here would win whatever the board.
+    let memory = if std::env::var_os("CARGO_FEATURE_BOARD_F405").is_some() {
+        "memory-f405.x"
+    } else {
+        "memory-mps2.x"
+    };
+    std::fs::copy(here.join(memory), out.join("memory.x")).unwrap();
     println!("cargo:rustc-link-search={}", out.display());
-    println!("cargo:rerun-if-changed=memory.x");
+    println!("cargo:rerun-if-changed=memory-mps2.x");
+    println!("cargo:rerun-if-changed=memory-f405.x");
     for (var, name) in [
         ("ONBOARD_FW_MODEL", "model.q8"),
         ("ONBOARD_FW_GOLDEN", "golden.gld"),

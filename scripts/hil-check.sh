@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
 # Hardware in the loop under QEMU: builds the HIL firmware (firmware/, feature `hil`) with a
 # shipped model, flies `host-sim run --policy hil:qemu:FIRMWARE.elf@MODEL.q8` and checks that
-# its trace is byte-identical to the native int8 path (`model:MODEL.q8`) on the same episodes;
+# its trace is byte-identical to the native int8 path (`model:MODEL.q8`) on the same episodes,
+# on the MPS2-AN386 and on the STM32F405 (`netduinoplus2`, the firmware built with
+# `board-f405`: USART1 through stm32f4xx-hal);
 # the same through `hil:serial` over a pseudo-terminal (QEMU's `-serial pty`); then the bad
 # inputs: another model, another scenario, a dead QEMU, a missing port (exit 2, one line
 # each), and damaged frames sent to the firmware (an error reply each, never silence).
-#   scripts/hil-check.sh                 # CI: one 100-slot episode at K=20 (MLP), and at K=12
-#                                        # of a K_max = 20 GT-set network on random layouts
-#   FULL=1 scripts/hil-check.sh          # 3 x 1000 slots at K=20 and K=40, with and without faults
+#   scripts/hil-check.sh                 # CI: one 100-slot episode at K=20 (MLP) on each board,
+#                                        # and at K=12 of a K_max = 20 GT-set network on random
+#                                        # layouts
+#   FULL=1 scripts/hil-check.sh          # 3 x 1000 slots at K=20 and K=40, with and without
+#                                        # faults (MPS2), and 1000 slots at K=20 and K=40 (F405)
 # Needs qemu-system-arm (installed by .ci/run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,17 +22,19 @@ cargo build --release -q -p host-sim
 HS="$root/target/release/host-sim"
 elf="$root/firmware/target/thumbv7em-none-eabihf/release/onboard-fw"
 
-# build_fw MODEL: the HIL firmware with MODEL embedded, copied to target/hil/<tag>.elf
+# build_fw MODEL TAG [FEATURES]: the HIL firmware with MODEL embedded (features `hil` and
+# FEATURES, e.g. board-f405), copied to target/hil/<TAG>.elf
 build_fw() {
-  (cd firmware && ONBOARD_FW_MODEL="$root/$1" cargo build --release -q --features hil)
+  (cd firmware && ONBOARD_FW_MODEL="$root/$1" cargo build --release -q --features "hil${3:+,$3}")
   cp "$elf" "$out/$2.elf"
 }
 
-# equal SCENARIO MODEL ELF EPISODES SLOTS [--set ...]: traces of HIL and native, byte for byte.
+# equal SCENARIO MODEL [MACHINE:]ELF EPISODES SLOTS [--set ...]: traces of HIL and native, byte
+# for byte.
 equal() {
   local sc=$1 model=$2 fw=$3 eps=$4 slots=$5; shift 5
   local tag
-  tag="$sc-$eps-$slots$(printf '%s' "$*" | tr -c 'a-z0-9' '_')"
+  tag="$(basename "$fw" .elf)-$sc-$eps-$slots$(printf '%s' "$*" | tr -c 'a-z0-9' '_')"
   local t0 t1
   t0=$(date +%s.%N)
   "$HS" run --scenario "$sc" --set "T=$slots" "$@" --episodes "$eps" --seed 7 \
@@ -39,8 +45,8 @@ equal() {
   if ! cmp -s "$out/$tag.hil.jsonl" "$out/$tag.native.jsonl"; then
     echo "error: $sc $*: the HIL trace differs from the native int8 path's" >&2; exit 1
   fi
-  printf 'hil: %s %s, %s x %s slots: traces byte-identical, sha256 %s, %.1f ms per slot (HIL run incl. QEMU start)\n' \
-    "$sc" "$*" "$eps" "$slots" "$(sha256sum < "$out/$tag.hil.jsonl" | cut -c1-16)" \
+  printf 'hil: %s, %s %s, %s x %s slots: traces byte-identical, sha256 %s, %.1f ms per slot (HIL run incl. QEMU start)\n' \
+    "${fw/$root\//}" "$sc" "$*" "$eps" "$slots" "$(sha256sum < "$out/$tag.hil.jsonl" | cut -c1-16)" \
     "$(awk -v a="$t0" -v b="$t1" -v n="$((eps * slots))" 'BEGIN { print (b - a) * 1000 / n }')"
 }
 
@@ -69,6 +75,19 @@ if [ "${FULL:-0}" = 1 ]; then
 else
   equal paper-k20-a1000 "$m20" "$out/k20.elf" 1 100
 fi
+
+# The STM32F405 (QEMU netduinoplus2): the same firmware for its memory map and USART1.
+build_fw "$m20" f405-k20 board-f405
+if [ "${FULL:-0}" = 1 ]; then
+  build_fw "$m40" f405-k40 board-f405
+  equal paper-k20-a1000 "$m20" "netduinoplus2:$out/f405-k20.elf" 1 1000
+  equal paper-k40-a1000 "$m40" "netduinoplus2:$out/f405-k40.elf" 1 1000
+else
+  equal paper-k20-a1000 "$m20" "netduinoplus2:$out/f405-k20.elf" 1 100
+fi
+arm-none-eabi-size -A "$out/f405-k20.elf" | awk -v m="$(stat -c %s "$m20")" '
+  $1 == ".vector_table" || $1 == ".text" || $1 == ".rodata" { flash += $2 } $1 == ".data" || $1 == ".bss" { ram += $2 }
+  END { printf "hil: STM32F405 firmware (K=20 MLP, %d-byte model): flash %d bytes (%.1f %% of the F405'"'"'s 1 MiB, %.1f %% of an H743'"'"'s 2 MiB), static RAM %d bytes (the frame buffers) + the stack\n", m, flash, flash / 10485.76, flash / 20971.52, ram }'
 
 # The GT-set network (blob format 4, K_max = 20, a fresh `trainer init --net set` model) flies
 # K = 12 on random layouts in the loop, byte-identical to its native int8 path; K = 21 is
@@ -133,6 +152,11 @@ def reply():
         if b == b"\0":
             return bytes(buf)
         buf += b
+# First, unasked, the boot announcement: Reply::Ready { version: 4 } (variant 3).
+ready = reply()
+if ready != frame(bytes([3, 4]))[:-1]:
+    sys.exit(f"error: the first frame {ready.hex()} is not the ready frame")
+print("hil: the firmware announced itself (ready frame, protocol 4)")
 # Reply::Error { code: ErrorCode::Frame } in postcard: variant 2, code 0.
 want = frame(bytes([2, 0]))[:-1]
 good = frame(bytes([1, 1]))  # Request::Decide with a truncated body: not a Request

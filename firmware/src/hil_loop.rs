@@ -1,8 +1,9 @@
-//! The hardware-in-the-loop mode (feature `hil`): read a request frame from UART0, act, send
-//! one reply frame; for ever. The protocol is `onboard::hil`; every request gets exactly one
-//! reply, a frame the firmware cannot act on an error reply, never silence.
+//! The hardware-in-the-loop mode (feature `hil`): announce readiness, then read a request
+//! frame from the serial link, act, send one reply frame; for ever. The protocol is
+//! `onboard::hil`; every request gets exactly one reply, a frame the firmware cannot act on an
+//! error reply, never silence. The link is the board's ([`Link`]): the MPS2 UART0
+//! (`uart.rs`) or the STM32F405's USART1 (`usart_f405.rs`).
 
-use crate::uart;
 use cortex_m::peripheral::DWT;
 use onboard::blob::QModel;
 use onboard::decide::{decide, GREEDY};
@@ -29,13 +30,21 @@ fn cycle_counter() -> Option<cortex_m::peripheral::DWT> {
     Some(p.DWT)
 }
 
+/// A board's serial link, polled: one byte out, one byte in (waiting for it).
+pub trait Link {
+    /// Sends one byte, waiting while the transmitter is busy.
+    fn put(&mut self, b: u8);
+    /// Receives one byte, waiting until one arrives.
+    fn get(&mut self) -> u8;
+}
+
 /// Reads bytes up to the next 0x00 into `rx`; returns the frame's length, or `None` when it
 /// was longer than the buffer (its bytes up to the delimiter are dropped).
-fn read_frame(rx: &mut [u8]) -> Option<usize> {
+fn read_frame(link: &mut impl Link, rx: &mut [u8]) -> Option<usize> {
     let mut n = 0;
     let mut overflow = false;
     loop {
-        let b = uart::get();
+        let b = link.get();
         if b == 0 {
             return (!overflow).then_some(n);
         }
@@ -49,18 +58,17 @@ fn read_frame(rx: &mut [u8]) -> Option<usize> {
     }
 }
 
-fn send(reply: &Reply, scratch: &mut [u8], tx: &mut [u8]) {
+fn send(link: &mut impl Link, reply: &Reply, scratch: &mut [u8], tx: &mut [u8]) {
     // Every reply fits: the largest is a few dozen bytes.
     if let Ok(n) = encode(reply, scratch, tx) {
         for &b in tx.get(..n).unwrap_or(&[]) {
-            uart::put(b);
+            link.put(b);
         }
     }
 }
 
-/// Serves requests for ever with the embedded model.
-pub fn serve(model_bytes: &'static [u8]) -> ! {
-    uart::init();
+/// Serves requests over `link` (ready to receive) for ever with the embedded model.
+pub fn serve(model_bytes: &'static [u8], mut link: impl Link) -> ! {
     let counter = cycle_counter();
     // SAFETY: single-threaded, no interrupts use these buffers, and this function never
     // returns, so these are the only references to them.
@@ -73,8 +81,13 @@ pub fn serve(model_bytes: &'static [u8]) -> ! {
     };
     let model = QModel::new(model_bytes).ok();
     let mut params: Option<Params> = None;
+    // The receiver is on: from here no byte the host sends is lost.
+    let ready = Reply::Ready {
+        version: PROTOCOL_VERSION,
+    };
+    send(&mut link, &ready, scratch, tx);
     loop {
-        let reply = match read_frame(rx) {
+        let reply = match read_frame(&mut link, rx) {
             None => Reply::Error {
                 code: ErrorCode::Frame,
             },
@@ -134,6 +147,6 @@ pub fn serve(model_bytes: &'static [u8]) -> ! {
                 },
             },
         };
-        send(&reply, scratch, tx);
+        send(&mut link, &reply, scratch, tx);
     }
 }

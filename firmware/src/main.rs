@@ -27,8 +27,10 @@ use onboard::{LocalView, Params, MAX_HIDDEN, MAX_OBS, MAX_OUT};
 
 #[cfg(feature = "hil")]
 mod hil_loop;
-#[cfg(feature = "hil")]
+#[cfg(all(feature = "hil", not(feature = "board-f405")))]
 mod uart;
+#[cfg(all(feature = "hil", feature = "board-f405"))]
+mod usart_f405;
 
 static MODEL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/model.q8"));
 static GOLDEN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/golden.gld"));
@@ -271,9 +273,18 @@ fn stack_high_water() -> u32 {
 
 #[entry]
 fn main() -> ! {
-    // Hardware in the loop: serve the simulator over UART0 instead of the golden vectors.
-    #[cfg(feature = "hil")]
-    hil_loop::serve(MODEL);
+    // Hardware in the loop: serve the simulator over the board's serial port instead of the
+    // golden vectors.
+    #[cfg(all(feature = "hil", not(feature = "board-f405")))]
+    hil_loop::serve(MODEL, uart::Uart0::init());
+    #[cfg(all(feature = "hil", feature = "board-f405"))]
+    match usart_f405::Usart1::init() {
+        Some(link) => hil_loop::serve(MODEL, link),
+        // Never at reset (the peripherals are untaken, the configuration valid): halt.
+        None => loop {
+            cortex_m::asm::wfi();
+        },
+    }
     #[cfg(not(feature = "hil"))]
     golden_main()
 }

@@ -26,21 +26,27 @@ fn write(addr: usize, v: u32) {
     unsafe { core::ptr::write_volatile(addr as *mut u32, v) }
 }
 
-/// Enables transmit and receive (the baud divider at 16, the smallest the UART accepts; the
-/// emulated link runs at the host's speed, a real one at its clock / 16).
-pub fn init() {
-    write(BAUDDIV, 16);
-    write(CTRL, 0b11);
+/// UART0, enabled.
+pub struct Uart0;
+
+impl Uart0 {
+    /// Enables transmit and receive (the baud divider at 16, the smallest the UART accepts;
+    /// the emulated link runs at the host's speed, a real one at its clock / 16).
+    pub fn init() -> Uart0 {
+        write(BAUDDIV, 16);
+        write(CTRL, 0b11);
+        Uart0
+    }
 }
 
-/// Sends one byte, waiting while the transmit buffer is full.
-pub fn put(b: u8) {
-    while read(STATE) & TX_FULL != 0 {}
-    write(DATA, u32::from(b));
-}
+impl crate::hil_loop::Link for Uart0 {
+    fn put(&mut self, b: u8) {
+        while read(STATE) & TX_FULL != 0 {}
+        write(DATA, u32::from(b));
+    }
 
-/// Receives one byte, waiting until one arrives.
-pub fn get() -> u8 {
-    while read(STATE) & RX_FULL == 0 {}
-    (read(DATA) & 0xFF) as u8
+    fn get(&mut self) -> u8 {
+        while read(STATE) & RX_FULL == 0 {}
+        (read(DATA) & 0xFF) as u8
+    }
 }

@@ -105,8 +105,10 @@ struct RunArgs {
     /// Policy: random, rule-only, aoi-sto-lite, aoi-hungarian, wi-lyap, adversarial (the
     /// allowed move nearest a neighbour: a test of the collision-free mask), model:FILE.q8 (the int8
     /// onboard path), model-f32:FILE.safetensors (the f32 onboard path), or
-    /// hil:qemu:FIRMWARE.elf[@MODEL.q8] (hardware in the loop: the HIL firmware on an emulated
-    /// Cortex-M4 decides, over its serial port) or hil:serial:PORT[@BAUD][@MODEL.q8] (the HIL
+    /// hil:qemu:[MACHINE:]FIRMWARE.elf[@MODEL.q8] (hardware in the loop: the HIL firmware on an
+    /// emulated Cortex-M4 decides, over its serial port; MACHINE mps2-an386, the default, or
+    /// netduinoplus2, an STM32F405, for a firmware built with board-f405) or
+    /// hil:serial:PORT[@BAUD][@MODEL.q8] (the HIL
     /// firmware on a board, over a serial port, 115200 baud by default); @MODEL.q8 refuses a
     /// firmware flashed with another model.
     #[arg(long, default_value = "wi-lyap")]

@@ -18,9 +18,18 @@ fn hil_policies_refuse_bad_input_with_one_line() {
         "hil:qemu:/nonexistent/fw.elf",
         "firmware /nonexistent/fw.elf: no such file",
     );
+    // The machine prefix is taken off before the firmware path.
+    refused(
+        "hil:qemu:netduinoplus2:/nonexistent/fw.elf",
+        "firmware /nonexistent/fw.elf: no such file",
+    );
+    refused(
+        "hil:qemu:mps2-an386:/nonexistent/fw.elf@x.q8",
+        "firmware /nonexistent/fw.elf: no such file",
+    );
     refused(
         "hil:usb:x",
-        "hil:qemu:FIRMWARE.elf[@MODEL.q8] or hil:serial:PORT",
+        "hil:qemu:[MACHINE:]FIRMWARE.elf[@MODEL.q8] or hil:serial:PORT",
     );
     refused(
         "hil:serial:/dev/hil-test-no-port@9600",

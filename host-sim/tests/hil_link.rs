@@ -13,11 +13,13 @@ use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-/// Which replies the fake firmware corrupts: (slot, how many of that slot's tries).
+/// Which replies the fake firmware corrupts: (slot, how many of that slot's tries); and before
+/// which slot's replies it announces itself again (a board that restarted its link).
 #[derive(Clone, Copy)]
 struct Faults {
     slot: u32,
     tries: u32,
+    ready_before: Option<u32>,
 }
 
 /// Serves one run on `port`: answers the hello with the scenario's shape, each view with the
@@ -69,11 +71,18 @@ fn fake_firmware(mut port: TTYPort, faults: Faults, stop: Arc<AtomicBool>) {
                 }
                 Err(e) => panic!("the host sent a bad frame: {e:?}"),
             };
-            let len = encode(&reply, &mut scratch, &mut out).unwrap();
             let slot = match reply {
                 Reply::Decision { slot, .. } => Some(slot),
                 _ => None,
             };
+            if slot.is_some() && slot == faults.ready_before {
+                let ready = Reply::Ready {
+                    version: PROTOCOL_VERSION,
+                };
+                let len = encode(&ready, &mut scratch, &mut out).unwrap();
+                port.write_all(&out[..len]).unwrap();
+            }
+            let len = encode(&reply, &mut scratch, &mut out).unwrap();
             if slot == Some(faults.slot) && corrupted < faults.tries {
                 corrupted += 1;
                 // A flipped bit inside the frame (never a zero: the frame stays one frame) fails
@@ -124,7 +133,14 @@ fn run(faults: Faults, tag: &str) -> (i32, String, Vec<String>) {
 
 #[test]
 fn a_corrupted_reply_is_asked_for_again() {
-    let (code, err, lines) = run(Faults { slot: 2, tries: 1 }, "once");
+    let (code, err, lines) = run(
+        Faults {
+            slot: 2,
+            tries: 1,
+            ready_before: None,
+        },
+        "once",
+    );
     assert_eq!(code, 0, "{err}");
     assert!(
         err.contains("1 replies failed their frame check and were asked for again"),
@@ -140,6 +156,7 @@ fn replies_that_stay_corrupted_are_refused_with_one_line_and_the_trace_kept() {
         Faults {
             slot: 3,
             tries: u32::MAX,
+            ready_before: None,
         },
         "always",
     );
@@ -156,4 +173,29 @@ fn replies_that_stay_corrupted_are_refused_with_one_line_and_the_trace_kept() {
     for (t, l) in lines[1..].iter().enumerate() {
         assert!(l.contains(&format!("\"t\":{}", t + 1)), "{l}");
     }
+}
+
+/// A ready frame in the middle of a run (a board that restarted its link) is no reply: it is
+/// skipped, not counted as a bad frame, and the run flies every slot as without it.
+#[test]
+fn a_ready_frame_mid_run_is_skipped() {
+    let clean = Faults {
+        slot: 0,
+        tries: 0,
+        ready_before: None,
+    };
+    let (code, err, plain) = run(clean, "plain");
+    assert_eq!(code, 0, "{err}");
+    let (code, err, lines) = run(
+        Faults {
+            ready_before: Some(3),
+            ..clean
+        },
+        "ready",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("0 replies failed their frame check"), "{err}");
+    assert_eq!(lines.len(), 7, "{lines:?}");
+    // The same slots, decision for decision (the header names the policy's port: skip it).
+    assert_eq!(lines[1..], plain[1..]);
 }

@@ -1,7 +1,12 @@
 //! The hardware-in-the-loop serial protocol, version [`PROTOCOL_VERSION`]: one definition for
 //! the simulator (`host-sim --policy hil:…`) and the firmware (`firmware/`, feature `hil`).
 //!
-//! Lock-step: the host sends one [`Request`] and waits for one [`Reply`]. First a
+//! At boot, once its serial port receives, the firmware sends [`Reply::Ready`] unasked: a host
+//! that starts the firmware (QEMU) waits for it before its first request, because a UART
+//! that is not yet enabled drops what arrives (QEMU's STM32 USART does; a real one too), and
+//! a host that finds a board already running ignores it wherever it comes.
+//!
+//! Then lock-step: the host sends one [`Request`] and waits for one [`Reply`]. First a
 //! [`Request::Hello`] with the protocol version and the mission's [`Params`]; the firmware
 //! answers [`Reply::Hello`] with its version and the model it was flashed with (CRC-32 of the
 //! blob, dimensions, observation layout), so the host refuses a firmware with another model
@@ -27,8 +32,9 @@ use crate::view::LocalView;
 use serde::{Deserialize, Serialize};
 
 /// The protocol version both ends must share. 2: [`Params`] gained `gnss_k` (safety v2);
-/// 3: [`Reply::Hello`] gained `net_kind` (the GT-set network, blob format 4).
-pub const PROTOCOL_VERSION: u16 = 3;
+/// 3: [`Reply::Hello`] gained `net_kind` (the GT-set network, blob format 4); 4:
+/// [`Reply::Ready`] at boot (the STM32F405 firmware, issue 40).
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// The longest encoded frame, delimiter included: a view at the runtime's capacities
 /// (`MAX_GT` GTs, `MAX_UAV − 1` neighbours) is under 3 KiB of postcard.
@@ -102,6 +108,11 @@ pub enum Reply {
     Error {
         /// Why.
         code: ErrorCode,
+    },
+    /// Sent once at boot, unasked, when the firmware's serial port receives.
+    Ready {
+        /// [`PROTOCOL_VERSION`] of the firmware.
+        version: u16,
     },
 }
 

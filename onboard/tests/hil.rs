@@ -79,6 +79,19 @@ fn requests_and_replies_round_trip_and_a_full_view_fits() {
     let f = frame_of(&reply);
     let mut body = f[..f.len() - 1].to_vec();
     assert_eq!(decode::<Reply>(&mut body).unwrap(), reply);
+    // The boot announcement: variant 3 of the reply, the version as a postcard varint (4).
+    let ready = Reply::Ready {
+        version: PROTOCOL_VERSION,
+    };
+    let f = frame_of(&ready);
+    let mut body = f[..f.len() - 1].to_vec();
+    assert_eq!(decode::<Reply>(&mut body).unwrap(), ready);
+    let mut buf = [0u8; 8];
+    assert_eq!(
+        postcard::to_slice(&ready, &mut buf).unwrap(),
+        &[3, 4],
+        "the bytes scripts/hil-check.sh expects"
+    );
 }
 
 #[test]

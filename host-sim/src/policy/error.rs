@@ -100,12 +100,12 @@ impl std::fmt::Display for PolicyError {
         match self {
             PolicyError::Unknown(name) => write!(
                 f,
-                "unknown policy `{name}` (known: {}, adversarial, model:FILE.q8, model-f32:FILE.safetensors, hil:qemu:FIRMWARE.elf[@MODEL.q8], hil:serial:PORT[@BAUD][@MODEL.q8])",
+                "unknown policy `{name}` (known: {}, adversarial, model:FILE.q8, model-f32:FILE.safetensors, hil:qemu:[MACHINE:]FIRMWARE.elf[@MODEL.q8], hil:serial:PORT[@BAUD][@MODEL.q8])",
                 super::POLICY_NAMES.join(", ")
             ),
             PolicyError::UnknownHilLink(name) => write!(
                 f,
-                "unknown HIL link `{name}`: hil:qemu:FIRMWARE.elf[@MODEL.q8] or hil:serial:PORT[@BAUD][@MODEL.q8]"
+                "unknown HIL link `{name}`: hil:qemu:[MACHINE:]FIRMWARE.elf[@MODEL.q8] or hil:serial:PORT[@BAUD][@MODEL.q8]"
             ),
             PolicyError::ModelFile { path, source } => write!(f, "model file {path}: {source}"),
             PolicyError::Model { path, source } => write!(f, "model file {path}: {source}"),

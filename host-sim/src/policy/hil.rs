@@ -1,6 +1,8 @@
-//! Hardware in the loop: `hil:qemu:FIRMWARE.elf[@MODEL.q8]` starts QEMU (`mps2-an386`,
-//! Cortex-M4) with the HIL firmware (`firmware/`, feature `hil`), its UART0 on QEMU's
-//! stdin/stdout; `hil:serial:PORT[@BAUD][@MODEL.q8]` talks to a board (or anything that
+//! Hardware in the loop: `hil:qemu:[MACHINE:]FIRMWARE.elf[@MODEL.q8]` starts QEMU with the HIL
+//! firmware (`firmware/`, feature `hil`), its first serial port on QEMU's stdin/stdout, and
+//! waits for the firmware's `Reply::Ready`. MACHINE ([`Machine`]) is `mps2-an386` (the
+//! default: the Arm MPS2 board, Cortex-M4F, UART0) or `netduinoplus2` (an STM32F405, the
+//! firmware built with `board-f405`, USART1); `hil:serial:PORT[@BAUD][@MODEL.q8]` talks to a board (or anything that
 //! speaks the protocol, e.g. QEMU with `-serial pty`) over a serial port. Either way the
 //! simulator flies whatever the firmware answers, lock-step: each slot, each flying UAV's
 //! view goes out as a `Request::Decide` and the simulator waits for the reply (protocol
@@ -63,6 +65,8 @@ pub enum HilError {
     FrameOverflow,
     /// No reply within the link's timeout (10 s).
     Timeout,
+    /// The firmware QEMU started did not announce itself (`Reply::Ready`) within the timeout.
+    NoReady,
     /// Every try's reply failed its frame check.
     BadFrames,
     /// The hello exchange failed.
@@ -129,6 +133,11 @@ impl std::fmt::Display for HilError {
             }
             HilError::FrameOverflow => f.write_str("a reply longer than a frame"),
             HilError::Timeout => write!(f, "no reply within {} s", TIMEOUT.as_secs()),
+            HilError::NoReady => write!(
+                f,
+                "the firmware did not announce itself within {} s (a firmware of protocol {PROTOCOL_VERSION} sends a ready frame at boot: rebuild it, or check the QEMU machine)",
+                TIMEOUT.as_secs()
+            ),
             HilError::BadFrames => write!(
                 f,
                 "{} replies in a row failed their frame check",
@@ -209,11 +218,56 @@ pub struct HilPolicy {
     failure: Option<HilError>,
 }
 
+/// The boards `hil:qemu` emulates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Machine {
+    /// Arm's MPS2-AN386 (Cortex-M4F), UART0: the firmware's default build.
+    Mps2An386,
+    /// The Netduino Plus 2, an STM32F405 (Cortex-M4F), USART1: the `board-f405` build.
+    NetduinoPlus2,
+}
+
+impl Machine {
+    /// Every machine, by its QEMU name.
+    pub const ALL: [Machine; 2] = [Machine::Mps2An386, Machine::NetduinoPlus2];
+
+    /// QEMU's name of the machine (`-M`).
+    pub fn qemu_name(self) -> &'static str {
+        match self {
+            Machine::Mps2An386 => "mps2-an386",
+            Machine::NetduinoPlus2 => "netduinoplus2",
+        }
+    }
+
+    /// `-M` and, where the machine has a choice, `-cpu`.
+    fn args(self) -> &'static [&'static str] {
+        match self {
+            Machine::Mps2An386 => &["-M", "mps2-an386", "-cpu", "cortex-m4"],
+            Machine::NetduinoPlus2 => &["-M", "netduinoplus2"],
+        }
+    }
+
+    /// Splits `MACHINE:REST` off a `hil:qemu:` argument; without a known machine name first,
+    /// the default machine and the whole argument.
+    pub fn split(arg: &str) -> (Machine, &str) {
+        for m in Machine::ALL {
+            if let Some(rest) = arg
+                .strip_prefix(m.qemu_name())
+                .and_then(|r| r.strip_prefix(':'))
+            {
+                return (m, rest);
+            }
+        }
+        (Machine::Mps2An386, arg)
+    }
+}
+
 impl HilPolicy {
-    /// Starts `qemu-system-arm` with `firmware`; `expect_model`, when given, is the blob the
-    /// firmware must have been flashed with.
+    /// Starts `qemu-system-arm` emulating `machine` with `firmware` and waits for its ready
+    /// frame; `expect_model`, when given, is the blob the firmware must have been flashed with.
     pub fn qemu(
         name: String,
+        machine: Machine,
         firmware: &str,
         expect_model: Option<&str>,
     ) -> Result<Self, HilError> {
@@ -222,7 +276,8 @@ impl HilPolicy {
         }
         let expect_crc = expected_crc(expect_model)?;
         let mut child = Command::new("qemu-system-arm")
-            .args(["-M", "mps2-an386", "-cpu", "cortex-m4", "-display", "none"])
+            .args(machine.args())
+            .args(["-display", "none"])
             .args(["-monitor", "none", "-serial", "stdio", "-kernel", firmware])
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -231,13 +286,17 @@ impl HilPolicy {
             .map_err(HilError::Qemu)?;
         let to_fw: ChildStdin = child.stdin.take().ok_or(HilError::QemuPipe("stdin"))?;
         let from_fw = child.stdout.take().ok_or(HilError::QemuPipe("stdout"))?;
-        Self::over(
+        let policy = Self::over(
             name,
             Box::new(to_fw),
             Box::new(from_fw),
             Some(child),
             expect_crc,
-        )
+        )?;
+        // A USART that is not yet enabled drops what arrives: nothing is sent before the
+        // firmware says its receiver is on.
+        policy.link.borrow_mut().wait_ready()?;
+        Ok(policy)
     }
 
     /// Opens serial port `port` at `baud` (8N1, no flow control).
@@ -345,21 +404,48 @@ impl Link {
             .map_err(|_| HilError::WriteClosed)
     }
 
-    /// One request, one reply: a reply that fails its frame check is asked for again.
+    /// Waits for the firmware's boot announcement (`Reply::Ready`); frames before it that are
+    /// not one (line noise at power-up) are skipped.
+    fn wait_ready(&mut self) -> Result<(), HilError> {
+        let deadline = Instant::now() + TIMEOUT;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.from_fw.recv_timeout(left) {
+                Ok(Incoming::Frame(mut f)) => match decode::<Reply>(&mut f) {
+                    Ok(Reply::Ready { version }) if version == PROTOCOL_VERSION => return Ok(()),
+                    Ok(Reply::Ready { version }) => {
+                        return Err(HilError::Protocol { firmware: version })
+                    }
+                    _ => {}
+                },
+                Ok(Incoming::Closed(why)) => return Err(why),
+                Err(RecvTimeoutError::Timeout) => return Err(HilError::NoReady),
+                Err(RecvTimeoutError::Disconnected) => return Err(HilError::WriteClosed),
+            }
+        }
+    }
+
+    /// One request, one reply: a reply that fails its frame check is asked for again; a ready
+    /// frame (a board that started, or restarted, on the line) is no reply and is skipped.
     fn exchange(&mut self, req: &Request) -> Result<Reply, HilError> {
         for _ in 0..=RETRIES {
             self.send(req)?;
             let start = Instant::now();
-            let got = self.from_fw.recv_timeout(TIMEOUT);
+            let got = loop {
+                match self.from_fw.recv_timeout(TIMEOUT) {
+                    Ok(Incoming::Frame(mut f)) => match decode::<Reply>(&mut f) {
+                        Ok(Reply::Ready { .. }) => continue,
+                        decoded => break Ok(decoded),
+                    },
+                    Ok(Incoming::Closed(why)) => break Err(why),
+                    Err(RecvTimeoutError::Timeout) => break Err(HilError::Timeout),
+                    Err(RecvTimeoutError::Disconnected) => break Err(HilError::WriteClosed),
+                }
+            };
             self.waited += start.elapsed();
-            match got {
-                Ok(Incoming::Frame(mut f)) => match decode::<Reply>(&mut f) {
-                    Ok(r) => return Ok(r),
-                    Err(_) => self.bad_replies += 1,
-                },
-                Ok(Incoming::Closed(why)) => return Err(why),
-                Err(RecvTimeoutError::Timeout) => return Err(HilError::Timeout),
-                Err(RecvTimeoutError::Disconnected) => return Err(HilError::WriteClosed),
+            match got? {
+                Ok(r) => return Ok(r),
+                Err(_) => self.bad_replies += 1,
             }
         }
         Err(HilError::BadFrames)
@@ -553,5 +639,31 @@ impl Policy for HilPolicy {
             "hil: {n} decisions by the firmware, {:.1} ms each (round trip), {cycles}; {bad} replies failed their frame check and were asked for again",
             per.as_secs_f64() * 1e3
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_machine_name_before_the_firmware_selects_the_machine() {
+        assert_eq!(
+            Machine::split("netduinoplus2:fw.elf@m.q8"),
+            (Machine::NetduinoPlus2, "fw.elf@m.q8")
+        );
+        assert_eq!(
+            Machine::split("mps2-an386:fw.elf"),
+            (Machine::Mps2An386, "fw.elf")
+        );
+        // No machine name: the default, and the whole argument is the firmware (a path with a
+        // colon included).
+        assert_eq!(Machine::split("fw.elf"), (Machine::Mps2An386, "fw.elf"));
+        assert_eq!(
+            Machine::split("netduinoplus2.elf"),
+            (Machine::Mps2An386, "netduinoplus2.elf")
+        );
+        assert_eq!(Machine::split("c:fw.elf"), (Machine::Mps2An386, "c:fw.elf"));
+        assert_eq!(Machine::NetduinoPlus2.args(), ["-M", "netduinoplus2"]);
     }
 }

@@ -15,7 +15,7 @@ mod random;
 
 pub use error::{PolicyError, ShapeMismatch};
 pub use heuristics::{AoiHungarian, AoiStoLite, WiLyap};
-pub use hil::{HilError, HilPolicy};
+pub use hil::{HilError, HilPolicy, Machine};
 pub use monitored::Monitored;
 pub use onboard_policies::{F32Policy, Q8Policy, RuleOnly};
 pub use random::RandomPolicy;
@@ -156,11 +156,18 @@ pub fn by_name(name: &str) -> Result<Box<dyn Policy>, PolicyError> {
         return Ok(Box::new(p));
     }
     if let Some(rest) = name.strip_prefix("hil:qemu:") {
+        // [MACHINE:]FIRMWARE.elf[@MODEL.q8]
+        let (machine, rest) = hil::Machine::split(rest);
         let (fw, model) = match rest.split_once('@') {
             Some((f, m)) => (f, Some(m)),
             None => (rest, None),
         };
-        return Ok(Box::new(HilPolicy::qemu(name.to_string(), fw, model)?));
+        return Ok(Box::new(HilPolicy::qemu(
+            name.to_string(),
+            machine,
+            fw,
+            model,
+        )?));
     }
     if let Some(rest) = name.strip_prefix("hil:serial:") {
         // PORT[@BAUD][@MODEL.q8]: a number after the first @ is the baud rate.
