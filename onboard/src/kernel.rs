@@ -48,8 +48,10 @@ use crate::config::MAX_OBS;
 
 /// Four rows at a time through the DSP kernel; the rows left over (fewer than four, or all
 /// that follow a short weight slice) through the reference, which thus decides every edge case.
+/// Not inlined: its 1.6 KiB lane buffer then lives only during the call, not in the frame of
+/// the whole pass (the MLP decision's stack 13 088 → 11 448 B, and no slower).
 #[cfg(any(feature = "dsp", test))]
-#[inline]
+#[inline(never)]
 fn matvec_i8_dsp(w: &[u8], x: &[i16], acc: &mut [i32]) {
     matvec_i8_dsp_body::<{ 2 * (MAX_OBS / 4) }>(w, x, acc);
 }
