@@ -45,7 +45,12 @@ qemu() {
     -semihosting-config enable=on,target=native "$@" -kernel "$app"
 }
 
+# FW_QUICK=1 skips the checks that do not depend on the model (the negative control and the
+# integration example), for the extra runs of one CI (the GT-set network's shapes).
+QUICK=${FW_QUICK:-0}
+
 # Negative control: one expected decision changed must make the firmware fail.
+if [ "$QUICK" != 1 ]; then
 python3 - "$fw/golden.gld" "$fw/golden-corrupt.gld" <<'PY'
 import sys
 b = bytearray(open(sys.argv[1], 'rb').read())
@@ -59,6 +64,7 @@ if qemu > "$fw/negative.log" 2>&1; then
 fi
 grep -q "FAILED" "$fw/negative.log" || { echo "error: corrupted vector not reported" >&2; cat "$fw/negative.log" >&2; exit 1; }
 echo "firmware: corrupted golden vector rejected (negative control ok)"
+fi
 
 plugin_src="$root/../shared/tools/qemu-insncount/insncount.c"
 [ -f "$plugin_src" ] && gcc -shared -fPIC -O2 -o "$fw/libinsncount.so" "$plugin_src"
@@ -128,6 +134,7 @@ check dsp --features dsp
 
 # The integration guide's call sequence (onboard/examples/flight_controller/slot.rs) on the
 # target: it links panic-free and decides one slot.
+[ "$QUICK" = 1 ] && exit 0
 build "$fw/golden.gld" --features integration-example
 qemu > "$fw/run-integration.log" 2>&1 || { cat "$fw/run-integration.log"; exit 1; }
 grep "integration example:" "$fw/run-integration.log" || { echo "error: the integration example did not decide" >&2; cat "$fw/run-integration.log" >&2; exit 1; }
