@@ -5,7 +5,7 @@
 use anyhow::{anyhow, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use host_sim::cli::ScenarioArgs;
-use host_sim::policy::{by_name, POLICY_NAMES};
+use host_sim::policy::{by_name, ViewDump, POLICY_NAMES};
 use host_sim::run::{run_episodes, table, RunSummary};
 use host_sim::scenario::Scenario;
 use host_sim::trace::TraceWriter;
@@ -120,6 +120,11 @@ struct RunArgs {
     /// trace; needs --trace.
     #[arg(long)]
     trace_decisions: bool,
+    /// Write every view the policy decides on, as the HIL link sends it (frames of
+    /// `onboard::hil::Request::Decide`, one per flying UAV and slot): the input of the MAVLink
+    /// companion bridge (`companion --views FILE`).
+    #[arg(long, value_name = "FILE")]
+    dump_views: Option<String>,
 }
 
 #[derive(Args)]
@@ -256,6 +261,11 @@ fn real_main() -> Result<()> {
         Command::Run(a) => {
             let s = load_scenario(&a.common)?;
             let mut policy = by_name(&a.policy).map_err(|e| anyhow!("--policy: {e}"))?;
+            if let Some(path) = &a.dump_views {
+                let f =
+                    std::fs::File::create(path).with_context(|| format!("--dump-views {path}"))?;
+                policy = Box::new(ViewDump::new(policy, Box::new(std::io::BufWriter::new(f))));
+            }
             if a.trace_decisions && a.trace.is_none() {
                 return Err(anyhow!("--trace-decisions: needs --trace FILE"));
             }

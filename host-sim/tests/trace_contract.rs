@@ -132,3 +132,83 @@ fn the_trace_reports_what_the_service_used() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `--dump-views`: the views the policy decided on, read back as HIL frames: one per UAV and
+/// slot, in order, each at the trace's slot-start position, and the trace unchanged by the
+/// dump; an unwritable path is refused with one line.
+#[test]
+fn dumped_views_are_the_views_decided_on() {
+    let dir = std::env::temp_dir().join(format!("host-sim-dump-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (dump, trace, plain) = (
+        dir.join("v.bin"),
+        dir.join("t.jsonl"),
+        dir.join("plain.jsonl"),
+    );
+    let base = [
+        "run",
+        "--scenario",
+        "paper-k20-a1000",
+        "--set",
+        "T=12",
+        "--episodes",
+        "1",
+        "--seed",
+        "5",
+        "--monitor",
+        "off",
+        "--policy",
+        "wi-lyap",
+        "--trace",
+    ];
+    let mut args: Vec<&str> = base.to_vec();
+    args.extend([
+        trace.to_str().unwrap(),
+        "--dump-views",
+        dump.to_str().unwrap(),
+    ]);
+    let (code, err) = run(&args);
+    assert_eq!(code, 0, "{err}");
+    let mut args: Vec<&str> = base.to_vec();
+    args.push(plain.to_str().unwrap());
+    assert_eq!(run(&args).0, 0);
+    assert_eq!(
+        std::fs::read(&trace).unwrap(),
+        std::fs::read(&plain).unwrap(),
+        "the dump changes nothing the run does"
+    );
+    let bytes = std::fs::read(&dump).unwrap();
+    let mut views = Vec::new();
+    for f in bytes.split(|&b| b == 0).filter(|f| !f.is_empty()) {
+        let mut f = f.to_vec();
+        match onboard::hil::decode::<onboard::hil::Request>(&mut f).unwrap() {
+            onboard::hil::Request::Decide { slot, view } => views.push((slot, view)),
+            other => panic!("{other:?}"),
+        }
+    }
+    assert_eq!(views.len(), 12 * 2);
+    let slots: Vec<_> = lines(&trace)
+        .into_iter()
+        .filter(|l| l["kind"] == "slot")
+        .collect();
+    for (i, (slot, view)) in views.iter().enumerate() {
+        assert_eq!(*slot as usize, i / 2 + 1);
+        assert_eq!(usize::from(view.id), i % 2);
+        assert_eq!(view.gts.len(), 20);
+        let u = &slots[i / 2]["uavs"][i % 2];
+        assert!(
+            (f(&u["x"]) - f64::from(view.x)).abs() < 1e-3,
+            "{u} {view:?}"
+        );
+        assert!(
+            (f(&u["y"]) - f64::from(view.y)).abs() < 1e-3,
+            "{u} {view:?}"
+        );
+    }
+    let mut args: Vec<&str> = base[..base.len() - 1].to_vec();
+    args.extend(["--dump-views", "/nonexistent-dir/v.bin"]);
+    let (code, err) = run(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--dump-views /nonexistent-dir/v.bin"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -31,6 +31,8 @@ pub enum PolicyError {
     Recurrent,
     /// The hardware-in-the-loop link.
     Hil(HilError),
+    /// `--dump-views FILE` could not be written.
+    DumpViews(std::io::Error),
 }
 
 /// Which of a model's dimensions differs from the scenario's.
@@ -114,6 +116,7 @@ impl std::fmt::Display for PolicyError {
                 "an lstm-mappo policy is recurrent: it flies through `trainer`, not the feed-forward onboard path",
             ),
             PolicyError::Hil(e) => e.fmt(f),
+            PolicyError::DumpViews(e) => write!(f, "--dump-views: {e}"),
         }
     }
 }

@@ -12,6 +12,7 @@ mod hil;
 mod monitored;
 mod onboard_policies;
 mod random;
+mod view_dump;
 
 pub use error::{PolicyError, ShapeMismatch};
 pub use heuristics::{AoiHungarian, AoiStoLite, WiLyap};
@@ -19,6 +20,7 @@ pub use hil::{HilError, HilPolicy, Machine};
 pub use monitored::Monitored;
 pub use onboard_policies::{F32Policy, Q8Policy, RuleOnly};
 pub use random::RandomPolicy;
+pub use view_dump::ViewDump;
 
 use crate::rng::Rng;
 use crate::scenario::Scenario;
