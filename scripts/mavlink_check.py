@@ -19,6 +19,7 @@ SILENT_FROM = 21   # UAV 1 stops reporting from this slot on
 LOSS_SLOTS = 3     # the bridge's --loss-slots
 SLOTS = 30
 ORIGIN = (47.0, 8.0)
+GLOBAL_ONLY = 10   # the slot UAV 1 reports by GLOBAL_POSITION_INT alone
 
 
 def fail(msg):
@@ -78,44 +79,71 @@ def main(addr, trace, decisions_path):
     own.write(bytes(raw))
     got = []
     for t in range(1, SLOTS + 1):
-        ms = 1000 * t
+        # Slot t starts at (t - 1) tau; the partner's clock runs 7 h ahead of the own one (the
+        # bridge ages reports by arrival, not by their senders' clocks).
+        ms = 1000 * (t - 1)
         if t < SILENT_FROM:
             p = slots[t][1]
-            # GLOBAL_POSITION_INT first (parsed, then replaced by the exact local report of the
-            # same slot).
             north, east = p["y"], p["x"]
             lat = ORIGIN[0] + math.degrees(north / 6371000.0)
             lon = ORIGIN[1] + math.degrees(east / (6371000.0 * math.cos(math.radians(ORIGIN[0]))))
-            partner.mav.global_position_int_send(ms, int(round(lat * 1e7)), int(round(lon * 1e7)),
-                                                 50000, 50000, 0, 0, 0, 0)
-            partner.mav.local_position_ned_send(ms, north, east, -50.0, 0, 0, 0)
+            partner.mav.global_position_int_send(ms + 25_200_000, int(round(lat * 1e7)),
+                                                 int(round(lon * 1e7)), 50000, 50000, 0, 0, 0, 0)
+            if t != GLOBAL_ONLY:
+                # The exact local report of the same time replaces the projected one.
+                partner.mav.local_position_ned_send(ms + 25_200_000, north, east, -50.0, 0, 0, 0)
         me = slots[t][0]
         own.mav.local_position_ned_send(ms, me["y"], me["x"], -50.0, 0, 0, 0)
-        sp = own.recv_match(type="SET_POSITION_TARGET_LOCAL_NED", blocking=True, timeout=10)
-        if sp is None:
-            fail(f"slot {t}: no setpoint")
-        if sp.time_boot_ms != ms or sp.target_system != 1:
+        while True:
+            # The bridge streams the current setpoint between decisions: wait for this slot's.
+            sp = own.recv_match(type="SET_POSITION_TARGET_LOCAL_NED", blocking=True, timeout=10)
+            if sp is None:
+                fail(f"slot {t}: no setpoint")
+            if sp.time_boot_ms == ms:
+                break
+        if sp.target_system != 1:
             fail(f"slot {t}: setpoint {sp.to_dict()}")
         if sp.coordinate_frame != mavutil.mavlink.MAV_FRAME_LOCAL_NED or sp.type_mask & 0b111000 != 0:
             fail(f"slot {t}: not a local NED velocity setpoint: {sp.to_dict()}")
         got.append((t, sp.vx, sp.vy))
     decisions = [json.loads(line) for line in open(decisions_path)]
+    if [d["slot"] for d in decisions] != list(range(1, SLOTS + 1)):
+        fail(f"the bridge logged slots {[d['slot'] for d in decisions]}")
     same = 0
     for (t, vx, vy) in got:
-        if t >= SILENT_FROM:
+        if t >= SILENT_FROM or t == GLOBAL_ONLY:
             continue
         want = expected_velocity(slots[t][0])
         if abs(vx - want[0]) > 1e-4 or abs(vy - want[1]) > 1e-4:
             fail(f"slot {t}: setpoint ({vx}, {vy}) but host-sim flew move {slots[t][0]['move']} = {want}")
         same += 1
-    print(f"mavlink: slots 1-{SILENT_FROM - 1}: every setpoint pymavlink decodes is the move host-sim flew ({same} of {same})")
+    print(f"mavlink: slots 1-{SILENT_FROM - 1} but {GLOBAL_ONLY}: every setpoint pymavlink decodes is "
+          f"the move host-sim flew ({same} of {same})")
     for d in decisions:
-        want = 1 if d["slot"] < SILENT_FROM + LOSS_SLOTS else 0
-        if d["partners"] != want:
-            fail(f"slot {d['slot']}: {d['partners']} partners in the view, expected {want}")
-    print(f"mavlink: UAV 1 silent from slot {SILENT_FROM}: in the view (its last report, aging) "
-          f"to slot {SILENT_FROM + LOSS_SLOTS - 1}, a lost partner from slot {SILENT_FROM + LOSS_SLOTS}")
-
+        t = d["slot"]
+        me = slots[t][0]
+        if abs(d["own"][0] - me["x"]) > 1e-3 or abs(d["own"][1] - me["y"]) > 1e-3:
+            fail(f"slot {t}: the bridge's own position {d['own']} is not the reported ({me['x']}, {me['y']})")
+        last = slots[min(t, SILENT_FROM - 1)][1]
+        age = max(0, t - (SILENT_FROM - 1))
+        if t < SILENT_FROM + LOSS_SLOTS:
+            if len(d["neighbors"]) != 1:
+                fail(f"slot {t}: neighbours {d['neighbors']}, expected UAV 1")
+            nid, nx, ny, nage = d["neighbors"][0]
+            tol = 0.05 if t == GLOBAL_ONLY else 1e-3   # 1e-7 degrees is about a centimetre
+            if nid != 1 or abs(nx - last["x"]) > tol or abs(ny - last["y"]) > tol or nage != age:
+                fail(f"slot {t}: neighbour {d['neighbors'][0]}, expected UAV 1 at "
+                     f"({last['x']}, {last['y']}), {age} slots old")
+        elif d["neighbors"]:
+            fail(f"slot {t}: UAV 1 still in the view: {d['neighbors']}")
+        lost = t >= SILENT_FROM + LOSS_SLOTS
+        if d["rule_prior"] != lost:
+            fail(f"slot {t}: rule prior {d['rule_prior']}; the monitor hands a lost partner's "
+                 f"slots to it, and only those here")
+    print(f"mavlink: the view holds the reported positions (slot {GLOBAL_ONLY}: GLOBAL_POSITION_INT "
+          f"alone, within a centimetre); UAV 1 silent from slot {SILENT_FROM} on: its last report, "
+          f"aging, to slot {SILENT_FROM + LOSS_SLOTS - 1}, then a lost partner: out of the view and "
+          f"the rule prior deciding (the liveness monitor)")
 
 if __name__ == "__main__":
     if sys.argv[1] == "--counters":

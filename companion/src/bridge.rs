@@ -12,7 +12,7 @@ pub struct Swarm {
     pub sysids: Vec<u8>,
     /// The UAV this companion decides for.
     pub own: u8,
-    /// Slots without a report after which a partner is lost (leaves the view).
+    /// Decisions without a report after which a partner is lost (leaves the view).
     pub loss_slots: u32,
 }
 
@@ -30,11 +30,12 @@ impl Swarm {
             .and_then(|u| u8::try_from(u).ok())
     }
 
-    /// `base` (the mission's data for this UAV at `slot`) with the own position and the
-    /// neighbours taken from the autopilots' reports: a partner heard within the loss timeout
-    /// is at its last reported position, `age_slots` old; one silent for longer, or never
-    /// heard, is not in the view. The own position is the own vehicle's last report.
-    pub fn view(&self, base: &LocalView, slot: u32, vehicles: &Vehicles) -> LocalView {
+    /// `base` (the mission's data for this UAV) with the own position and the neighbours taken
+    /// from the autopilots' reports, for the bridge's decision number `tick` (from 0): a
+    /// partner heard within the loss timeout is at its last reported position, `age_slots`
+    /// the decisions since it arrived; one silent for longer, or never heard, is not in the
+    /// view. The own position is the own vehicle's last report.
+    pub fn view(&self, base: &LocalView, tick: u32, vehicles: &Vehicles) -> LocalView {
         let mut v = base.clone();
         v.id = self.own;
         if let Some(me) = self.sysid(self.own).and_then(|s| vehicles.last(s)) {
@@ -49,7 +50,7 @@ impl Swarm {
             let Some(r) = vehicles.last(sysid) else {
                 continue;
             };
-            let age = slot.saturating_sub(r.slot);
+            let age = tick.saturating_sub(r.tick);
             if age > self.loss_slots {
                 continue;
             }
@@ -88,10 +89,12 @@ mod tests {
             })
             .unwrap();
         let mut v = Vehicles::default();
-        let at = |x: f32, slot| Report {
+        // Arrived before decisions 7 (own), 6 and 3; the senders' clocks are unrelated.
+        let at = |x: f32, tick: u32| Report {
             x,
             y: x + 1.0,
-            slot,
+            time_ms: 99_000 - 1000 * tick,
+            tick,
         };
         v.report(1, at(100.0, 7));
         v.report(2, at(200.0, 6));

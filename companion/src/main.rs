@@ -1,9 +1,12 @@
 //! `companion`: the MAVLink bridge of one UAV's companion computer (crate docs: the
 //! conventions). It listens on a UDP port for the autopilots' MAVLink 2 (each autopilot
 //! sends to it, as `udpout` / a GCS link), decides each slot when its own vehicle's position
-//! for that slot arrives, and sends the velocity setpoint, a heartbeat and `TIMESYNC` replies
-//! to the address its own autopilot sends from. One JSON line per decision on stdout; the
-//! counters as one JSON line on stderr at the end.
+//! for that slot arrives, under the liveness monitor as the shipped runtime flies
+//! (`onboard::monitor`: a stall or a lost partner hands the slot to the rule prior), and sends
+//! the velocity setpoint to the address its own autopilot sends from, again at `--stream-hz`
+//! until the next decision (PX4's offboard mode wants more than 2 Hz), with a heartbeat each
+//! second and replies to `TIMESYNC` requests. One JSON line per decision on stdout, written
+//! before its setpoint is sent; the counters as one JSON line on stderr at the end.
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
@@ -17,8 +20,9 @@ use mavlink::dialects::common::{
 };
 use mavlink::MavHeader;
 use onboard::blob::QModel;
-use onboard::decide::{decide, GREEDY};
+use onboard::decide::{decide, decide_rule_only, GREEDY};
 use onboard::hil::{decode, Request};
+use onboard::monitor::{Control, Monitor};
 use onboard::view::LocalView;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -47,9 +51,16 @@ struct Args {
     /// The UDP address to listen on.
     #[arg(long, default_value = "127.0.0.1:14560")]
     listen: String,
-    /// Slots without a report after which a partner is lost and leaves the view.
-    #[arg(long, default_value_t = 3)]
-    loss_slots: u32,
+    /// Decisions without a report after which a partner is lost and leaves the view
+    /// (default: the scenario's faults.loss_timeout_slots, the simulator's).
+    #[arg(long)]
+    loss_slots: Option<u32>,
+    /// The liveness monitor (`onboard::monitor`), as the shipped runtime flies: `on` or `off`.
+    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    monitor: String,
+    /// How often the current setpoint is sent again between decisions, Hz (0: once).
+    #[arg(long, default_value_t = 4.0)]
+    stream_hz: f64,
     /// The origin of GLOBAL_POSITION_INT positions, "LAT,LON" in degrees: the area's
     /// south-west corner (without it, GLOBAL_POSITION_INT is ignored).
     #[arg(long, value_name = "LAT,LON")]
@@ -76,7 +87,10 @@ fn read_views(path: &str) -> Result<BTreeMap<(u32, u8), LocalView>> {
         let mut f = f.to_vec();
         match decode::<Request>(&mut f) {
             Ok(Request::Decide { slot, view }) => {
-                out.insert((slot, view.id), view);
+                let id = view.id;
+                if out.insert((slot, id), view).is_some() {
+                    bail!("--views {path}: slot {slot} of UAV {id} twice (record one episode: --episodes 1)");
+                }
             }
             _ => bail!(
                 "--views {path}: frame {i} is not a recorded view (host-sim run --dump-views)"
@@ -135,12 +149,31 @@ fn run() -> Result<()> {
             a.sysids.len() - 1
         );
     }
+    let mut ids = a.sysids.clone();
+    ids.sort_unstable();
+    ids.dedup();
+    if ids.len() != a.sysids.len() || ids.first() == Some(&0) || ids.contains(&a.own_sysid) {
+        bail!(
+            "--sysids {:?}: distinct system ids from 1, none the companion's own ({})",
+            a.sysids,
+            a.own_sysid
+        );
+    }
+    if !(a.stream_hz.is_finite() && a.stream_hz >= 0.0) {
+        bail!("--stream-hz {}: a rate ≥ 0", a.stream_hz);
+    }
     let origin = origin(&a.origin)?;
     let swarm = Swarm {
         sysids: a.sysids.clone(),
         own: a.uav,
-        loss_slots: a.loss_slots,
+        loss_slots: a
+            .loss_slots
+            .unwrap_or(u32::try_from(scenario.faults.loss_timeout_slots).unwrap_or(u32::MAX)),
     };
+    let mut params = params;
+    params.monitor.enabled = a.monitor == "on";
+    let partners = u8::try_from(scenario.num_uavs - 1).unwrap_or(u8::MAX);
+    let mut monitor = Monitor::expecting(partners);
     let own_sysid = swarm.sysid(a.uav).unwrap_or(0);
     let socket = UdpSocket::bind(&a.listen).with_context(|| format!("--listen {}", a.listen))?;
     socket.set_read_timeout(Some(Duration::from_millis(100)))?;
@@ -149,8 +182,12 @@ fn run() -> Result<()> {
         component_id: 191, // MAV_COMP_ID_ONBOARD_COMPUTER
         sequence: 0,
     };
+    // Slot t starts at (t − 1) τ: a report stamped there is slot t's.
     let slot_ms = (scenario.tau_s * 1000.0).max(1.0);
-    let slot_of = |ms: u32| (f64::from(ms) / slot_ms).round() as u32;
+    let slot_of = |ms: u32| (f64::from(ms) / slot_ms).round() as u32 + 1;
+    let resend = (a.stream_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / a.stream_hz));
+    let mut current: Option<(SocketAddr, MavMessage)> = None;
+    let (mut sent_at, mut beat_at) = (Instant::now(), Instant::now());
     let actor = model.actor(usize::from(a.uav));
     let (mut vehicles, mut counters) = (Vehicles::default(), Counters::default());
     let mut own_addr: Option<SocketAddr> = None;
@@ -168,7 +205,25 @@ fn run() -> Result<()> {
         socket.send_to(&frame(h, msg), to)?;
         Ok(())
     };
+    let heartbeat = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: MavModeFlag::empty(),
+        system_status: MavState::MAV_STATE_ACTIVE,
+        ..Default::default()
+    });
     while decisions < stop {
+        // The setpoint streamed, a heartbeat each second, between decisions.
+        if let Some((to, sp)) = &current {
+            if resend.is_some_and(|r| sent_at.elapsed() >= r) {
+                send(&socket, *to, sp)?;
+                sent_at = Instant::now();
+            }
+            if beat_at.elapsed() >= Duration::from_secs(1) {
+                send(&socket, *to, &heartbeat)?;
+                beat_at = Instant::now();
+            }
+        }
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(r) => r,
             Err(e)
@@ -226,9 +281,24 @@ fn run() -> Result<()> {
                 counters.unused += 1;
                 continue;
             }
+            vehicles.report(
+                sysid,
+                Report {
+                    x,
+                    y,
+                    time_ms: ms,
+                    tick: decisions,
+                },
+            );
+            if sysid != own_sysid {
+                continue;
+            }
             let slot = slot_of(ms);
-            vehicles.report(sysid, Report { x, y, slot });
-            if sysid != own_sysid || slot <= last_slot {
+            if slot + 10 < last_slot {
+                eprintln!("note: the own autopilot's clock went back (a reboot): slots restart");
+                last_slot = 0;
+            }
+            if slot <= last_slot {
                 continue;
             }
             // The own vehicle is at a new slot: decide it.
@@ -237,10 +307,18 @@ fn run() -> Result<()> {
                 eprintln!("note: no recorded view for slot {slot}; the run ends");
                 return finish(&counters, decisions);
             };
-            let view = swarm.view(base, slot, &vehicles);
-            let o = decide(&actor, &view, &params, GREEDY)
-                .map_err(|e| anyhow!("slot {slot}: the view does not fit the model: {e:?}"))?;
-            let d = o.decision;
+            let view = swarm.view(base, decisions, &vehicles);
+            let by_rule = monitor.control_for(&view, &params) == Control::RulePrior;
+            let d = if by_rule {
+                decide_rule_only(&view, &params).0
+            } else {
+                decide(&actor, &view, &params, GREEDY)
+                    .map_err(|e| anyhow!("slot {slot}: the view does not fit the model: {e:?}"))?
+                    .decision
+            };
+            // The GT the UAV asked for stands for the one it served (the payload link would
+            // say; the simulator's conflict rule can give it to another UAV).
+            monitor.update(&view, &params, d.gt);
             let (vn, ve) = ned_velocity(d.mv, params.v_max_mps);
             let setpoint =
                 MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
@@ -263,25 +341,27 @@ fn run() -> Result<()> {
                     ..Default::default()
                 });
             let to = own_addr.unwrap_or(from);
-            send(&socket, to, &setpoint)?;
-            let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-                mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
-                autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-                base_mode: MavModeFlag::empty(),
-                system_status: MavState::MAV_STATE_ACTIVE,
-                ..Default::default()
-            });
-            send(&socket, to, &hb)?;
-            decisions += 1;
+            let neighbors: Vec<_> = view
+                .neighbors
+                .iter()
+                .map(|n| serde_json::json!([n.id, n.x, n.y, n.age_slots]))
+                .collect();
+            // The line first: whoever reads it after the setpoint finds it complete.
             writeln!(
                 out,
                 "{}",
                 serde_json::json!({
                     "slot": slot, "uav": a.uav, "gt": d.gt, "move": d.mv, "interval": d.interval,
-                    "vx_north": vn, "vy_east": ve, "partners": view.neighbors.len(),
+                    "vx_north": vn, "vy_east": ve, "own": [view.x, view.y],
+                    "neighbors": neighbors, "rule_prior": by_rule,
                 })
             )?;
             out.flush()?;
+            send(&socket, to, &setpoint)?;
+            send(&socket, to, &heartbeat)?;
+            (sent_at, beat_at) = (Instant::now(), Instant::now());
+            current = Some((to, setpoint));
+            decisions += 1;
         }
     }
     finish(&counters, decisions)

@@ -60,5 +60,15 @@ fn bad_input_is_refused_with_one_line() {
         ],
         "--listen not-an-address",
     );
+    for ids in ["1,1", "0,2", "1,200"] {
+        refused(
+            &["--model", model, "--views", ev, "--sysids", ids],
+            "distinct system ids from 1",
+        );
+    }
+    refused(
+        &["--model", model, "--views", ev, "--stream-hz=-1"],
+        "--stream-hz -1: a rate ≥ 0",
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,7 +2,9 @@
 //! link would send it (`onboard::hil` frames of `Request::Decide { slot, view }`, one per
 //! flying UAV and slot, in order), written beside the run. A consumer that decides from the
 //! same views (the MAVLink companion bridge, `companion/`) reads them back with
-//! `onboard::hil::decode` and must then decide exactly as the run's policy did.
+//! `onboard::hil::decode`; with the same model and monitor it decides as the run's policy did
+//! (its monitor sees the GT asked for where the run's saw the GT served: they differ only when
+//! the swarm's conflict rule gives a GT to another UAV).
 
 use super::{Decision, DecisionDetails, Policy, PolicyError, SlotContext};
 use crate::rng::Rng;
